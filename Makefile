@@ -1,0 +1,36 @@
+# uavrig: the two set-up commands are `make demo` and `make test` (each creates .venv on first use).
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+OUT    ?= out/demo
+export OPENBLAS_NUM_THREADS ?= 1
+export MUJOCO_GL ?= egl
+
+.PHONY: demo test test-all lint venv clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e '.[dev,fast]'
+	touch $@
+
+venv: $(VENV)/.installed
+
+## demo: the main job with built-in defaults (scenario 3 with NMPC: metrics, plots and video in $(OUT))
+demo: $(VENV)/.installed
+	$(BIN)/uavrig demo --out $(OUT)
+
+## test: the default test suite (slow tests deselected; `make test-all` runs them too)
+test: $(VENV)/.installed
+	$(BIN)/python -m pytest -q
+
+test-all: $(VENV)/.installed
+	$(BIN)/python -m pytest -q -m ''
+
+lint: $(VENV)/.installed
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) out build dist *.egg-info

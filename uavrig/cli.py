@@ -1,0 +1,64 @@
+"""The ``uavrig`` command line.
+
+Each group of subcommands lives in its own module with a ``register(subparsers)`` function that
+adds its parsers and sets ``func`` (called with the parsed arguments, returning the exit code).
+Heavy imports (MuJoCo, CasADi, the GL stack) happen inside the command functions, so ``uavrig
+--help`` stays fast and no command loads what it does not use.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from uavrig import __version__
+
+# Modules that contribute subcommands (each has register(subparsers)).
+COMMAND_MODULES: tuple[str, ...] = (
+    "uavrig.cli_model",  # check, analyze, sim-free, export-model
+    "uavrig.cli_sim",  # sim, list
+    "uavrig.cli_render",  # render, compare, demo
+)
+
+
+class CLIError(Exception):
+    """A user-facing error: printed as 'uavrig: error: ...' with exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every available subcommand."""
+    parser = argparse.ArgumentParser(prog="uavrig", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"uavrig {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue  # that group is not part of this build
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``uavrig`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except CLIError as exc:
+        print(f"uavrig: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uavrig: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""The analytic model of the rig: the Lagrangian equations of motion, written once.
+
+    M(q) qdd + D qd + h(q, qd) + Q(q) = L(q) u
+
+with q = [x, y, theta, phi] (phi absolute), u = [T, M]. ``D`` holds the viscous damping (its
+pendulum part depends on ``Params.phi_damping``), ``h`` the centrifugal terms (the thesis's
+gyroscopic matrix G(q, qd) times qd), ``Q`` gravity and ``L`` the input matrix. The derivation is in
+``docs/model.md``.
+
+The same code runs on numpy arrays (:func:`f`, :func:`terms`) and on CasADi symbols
+(:func:`casadi_f`): the expressions are written once against a tiny backend namespace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from uavrig.params import Params
+
+
+@dataclass(frozen=True)
+class _Backend:
+    sin: Any
+    cos: Any
+    matrix: Any  # rows (list of lists) -> matrix
+    vector: Any  # list -> column vector
+    solve: Any  # (A, b) -> A^-1 b
+    mv: Any  # (A, v) -> A v
+    concat: Any  # (a, b) -> [a; b]
+
+
+_NUMPY = _Backend(
+    sin=np.sin,
+    cos=np.cos,
+    matrix=lambda rows: np.array(rows, dtype=float),
+    vector=lambda items: np.array(items, dtype=float),
+    solve=np.linalg.solve,
+    mv=lambda A, v: A @ v,
+    concat=lambda a, c: np.concatenate([a, c]),
+)
+_CASADI = _Backend(
+    sin=ca.sin,
+    cos=ca.cos,
+    matrix=lambda rows: ca.vertcat(*[ca.horzcat(*r) for r in rows]),
+    vector=lambda items: ca.vertcat(*items),
+    solve=ca.solve,
+    mv=ca.mtimes,
+    concat=ca.vertcat,
+)
+
+
+def damping_matrix(p: Params) -> np.ndarray:
+    """Constant viscous damping matrix D (4, 4) acting on qd = [xd, yd, thetad, phid].
+
+    With ``phi_damping == "relative"`` the pendulum bearing torque c_phi (phid - thetad) acts on the
+    pendulum and its reaction on the quadrotor (Rayleigh term 1/2 c_phi (phid - thetad)^2); with
+    ``"absolute"`` it is c_phi phid on the pendulum alone (thesis eq. 5).
+    """
+    D = np.diag([p.c_x, p.c_y, p.c_theta, 0.0])
+    if p.phi_damping == "relative":
+        D[2:, 2:] += p.c_phi * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    else:
+        D[3, 3] += p.c_phi
+    return D
+
+
+def _terms(q: Any, qd: Any, p: Params, b: _Backend) -> tuple[Any, Any, Any, Any]:
+    """M (4, 4), h (4,), Q (4,), L (4, 2) at q, qd on backend b."""
+    _, _, th, ph = q[0], q[1], q[2], q[3]
+    thd, phd = qd[2], qd[3]
+    k = p.a2 * p.m2 + p.a3 * p.m1
+    m123 = p.m123
+    J2 = p.I_S2 + p.a2**2 * p.m2 + p.a3**2 * p.m1
+    J1 = p.I_S1 + p.l**2 * p.m1
+    lm = p.l * p.m1
+    alm = p.a3 * p.l * p.m1
+    s, c = b.sin(th), b.cos(th)
+    sp, cp = b.sin(ph), b.cos(ph)
+    sd, cd = b.sin(th - ph), b.cos(th - ph)
+    M = b.matrix(
+        [
+            [m123 + p.m4, 0.0, k * c, lm * cp],
+            [0.0, m123, k * s, lm * sp],
+            [k * c, k * s, J2, alm * cd],
+            [lm * cp, lm * sp, alm * cd, J1],
+        ]
+    )
+    h = b.vector(
+        [
+            -k * thd**2 * s - lm * phd**2 * sp,
+            k * thd**2 * c + lm * phd**2 * cp,
+            alm * phd**2 * sd,
+            -alm * thd**2 * sd,
+        ]
+    )
+    Q = b.vector([0.0, m123 * p.g, k * p.g * s, p.g * lm * sp])
+    L = b.matrix([[-s, 0.0], [c, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    return M, h, Q, L
+
+
+def terms(q: np.ndarray, qd: np.ndarray, p: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Numeric M(q) (4, 4), centrifugal h(q, qd) (4,), gravity Q(q) (4,), input matrix L(q) (4, 2)."""
+    return _terms(np.asarray(q, float), np.asarray(qd, float), p, _NUMPY)
+
+
+def gyroscopic_matrix(q: np.ndarray, qd: np.ndarray, p: Params) -> np.ndarray:
+    """The thesis's gyroscopic matrix G(q, qd) (4, 4) with G qd = h (corrected Appendix A)."""
+    _, _, th, ph = q
+    thd, phd = qd[2], qd[3]
+    k = p.a2 * p.m2 + p.a3 * p.m1
+    lm, alm = p.l * p.m1, p.a3 * p.l * p.m1
+    return np.array(
+        [
+            [0, 0, -k * thd * np.sin(th), -lm * phd * np.sin(ph)],
+            [0, 0, k * thd * np.cos(th), lm * phd * np.cos(ph)],
+            [0, 0, 0, alm * phd * np.sin(th - ph)],
+            [0, 0, -alm * thd * np.sin(th - ph), 0],
+        ]
+    )
+
+
+def _f(x: Any, u: Any, p: Params, b: _Backend, D: Any) -> Any:
+    q, qd = x[0:4], x[4:8]
+    M, h, Q, L = _terms(q, qd, p, b)
+    qdd = b.solve(M, b.mv(L, u) - b.mv(D, qd) - h - Q)
+    return b.concat(qd, qdd)
+
+
+def f(x: np.ndarray, u: np.ndarray, p: Params) -> np.ndarray:
+    """State derivative xdot (8,) of the analytic model at state x (8,) and input u = [T, M] (2,)."""
+    return _f(np.asarray(x, float), np.asarray(u, float), p, _NUMPY, damping_matrix(p))
+
+
+def casadi_f(p: Params, *, name: str = "f") -> ca.Function:
+    """CasADi Function ``f(x[8], u[2]) -> xdot[8]`` of the analytic model (SX graph)."""
+    x = ca.SX.sym("x", 8)
+    u = ca.SX.sym("u", 2)
+    xdot = _f(x, u, p, _CASADI, ca.DM(damping_matrix(p)))
+    return ca.Function(name, [x, u], [xdot], ["x", "u"], ["xdot"])
+
+
+def jacobians(p: Params, x: np.ndarray | None = None, u: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous Jacobians (A_c (8, 8), B_c (8, 2)) of the analytic model by CasADi AD.
+
+    Defaults to the hover equilibrium x = 0, u = u_e.
+    """
+    xs = ca.SX.sym("x", 8)
+    us = ca.SX.sym("u", 2)
+    xdot = casadi_f(p)(xs, us)
+    J = ca.Function("J", [xs, us], [ca.jacobian(xdot, xs), ca.jacobian(xdot, us)])
+    x0 = np.zeros(8) if x is None else np.asarray(x, float)
+    u0 = np.array(p.u_hover) if u is None else np.asarray(u, float)
+    A, B = J(x0, u0)
+    return np.array(A), np.array(B)
+
+
+def energy(x: np.ndarray, p: Params) -> float:
+    """Mechanical energy (kinetic + potential, J) of state x (8,): a check on the equations."""
+    q, qd = np.asarray(x[:4], float), np.asarray(x[4:], float)
+    M, _, _, _ = terms(q, qd, p)
+    _, y, th, ph = q
+    V = p.g * (p.m3 * y + p.m2 * (y - p.a2 * np.cos(th)) + p.m1 * (y - p.a3 * np.cos(th) - p.l * np.cos(ph)))
+    return float(0.5 * qd @ M @ qd + V)

@@ -1,0 +1,188 @@
+"""Physical parameters of the rig, written once.
+
+Both the MuJoCo plant (:mod:`uavrig.plant`) and the analytic model (:mod:`uavrig.model`) are built
+from one :class:`Params` object, so no parameter value is written twice. The defaults are the
+thesis's Table 1, with its unit errors corrected (``c_theta`` and ``c_phi`` are rotational dampings in
+N m s, see ``docs/model.md``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+DampingConvention = Literal["relative", "absolute"]
+DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
+
+
+class ParamsError(ValueError):
+    """A parameter file or override is malformed; the message names the source, key and expectation."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """Parameters of the planar UAV rig (thesis Table 1 and the actuator data).
+
+    Attributes:
+        m1: Load mass [kg].
+        m2: Quadrotor mass [kg].
+        m3: Trolley mass [kg] (moves in x and y).
+        m4: Vertical guide mass [kg] (moves in x only).
+        a1: Distance from the quadrotor centre to each propeller's thrust line [m].
+        a2: Distance from the quadrotor hinge down to the quadrotor's centre of mass [m].
+        a3: Distance from the quadrotor hinge down to the pendulum hinge, on the body axis [m].
+        l: Rope length, pendulum hinge to the load's centre of mass [m].
+        I_S1: Load's moment of inertia about its own centre of mass [kg m^2].
+        I_S2: Quadrotor's moment of inertia about its centre of mass [kg m^2].
+        c_x: Viscous damping of the horizontal rail [kg/s = N s/m].
+        c_y: Viscous damping of the vertical guide [kg/s = N s/m].
+        c_theta: Rotational damping of the quadrotor hinge [N m s].
+        c_phi: Rotational damping of the pendulum hinge [N m s].
+        g: Gravitational acceleration [m/s^2].
+        thrust_max: Largest thrust of one propeller [N] (1.8 kgf measured on the rig).
+        travel: Half-range of the x and y travel from the start position [m].
+        phi_damping: Which rate ``c_phi`` acts on: ``"relative"`` (phid - thetad, a bearing on the
+            quadrotor, the default) or ``"absolute"`` (phid, the thesis's Rayleigh function eq. 5).
+
+    """
+
+    m1: float = 0.3
+    m2: float = 0.72
+    m3: float = 1.0
+    m4: float = 0.4
+    a1: float = 0.225
+    a2: float = 0.07
+    a3: float = 0.066
+    l: float = 0.7  # noqa: E741 - the thesis's symbol for the rope length
+    I_S1: float = 0.061
+    I_S2: float = 0.02
+    c_x: float = 0.04
+    c_y: float = 0.3
+    c_theta: float = 0.013
+    c_phi: float = 0.013
+    g: float = 9.81
+    thrust_max: float = field(default=1.8 * 9.80665)
+    travel: float = 1.0
+    phi_damping: DampingConvention = "relative"
+
+    def __post_init__(self) -> None:
+        errors = validate_values({f.name: getattr(self, f.name) for f in fields(self)})
+        if errors:
+            raise ParamsError("invalid parameters: " + "; ".join(errors))
+
+    # Derived quantities used by both models (kept as properties so they are never stored twice).
+    @property
+    def m123(self) -> float:
+        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
+        return self.m1 + self.m2 + self.m3
+
+    @property
+    def hover_thrust(self) -> float:
+        """Total thrust that holds the rig at rest, (m1 + m2 + m3) g [N]."""
+        return self.m123 * self.g
+
+    @property
+    def u_hover(self) -> tuple[float, float]:
+        """Hover input u_e = [T, M] = [(m1 + m2 + m3) g, 0]."""
+        return (self.hover_thrust, 0.0)
+
+    def replace(self, **changes: Any) -> Params:
+        """Return a copy with some values changed (validated like the constructor)."""
+        unknown = sorted(set(changes) - {f.name for f in fields(self)})
+        if unknown:
+            raise ParamsError(f"unknown parameter(s) {unknown}; known: {param_names()}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """All values as a plain dict (YAML/JSON friendly)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, *, base: Params | None = None) -> Params:
+        """Load parameters from a YAML mapping; keys not given keep the value of ``base``.
+
+        Raises:
+            ParamsError: naming the file, the key and what was expected.
+
+        """
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except OSError as exc:
+            raise ParamsError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
+        except yaml.YAMLError as exc:
+            raise ParamsError(f"{path}: not valid YAML ({exc})") from exc
+        if data is None:
+            data = {}
+        return (base or cls()).with_overrides(data, source=str(path))
+
+    def with_overrides(self, data: Any, *, source: str = "overrides") -> Params:
+        """Return a copy with the values of a mapping applied, checked key by key.
+
+        Args:
+            data: Mapping of parameter name to value.
+            source: Where the mapping came from (a file name or key path), used in messages.
+
+        """
+        if not isinstance(data, Mapping):
+            raise ParamsError(f"{source}: expected a mapping of parameter names to values, got {_kind(data)}")
+        errors = []
+        values: dict[str, Any] = {}
+        known = {f.name: f for f in fields(self)}
+        for key, value in data.items():
+            if key not in known:
+                errors.append(f"{source}: unknown key '{key}' (known: {', '.join(known)})")
+                continue
+            if key == "phi_damping":
+                values[key] = value
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                errors.append(f"{source}: key '{key}' expected a number, got {_kind(value)} {value!r}")
+                continue
+            values[key] = float(value)
+        errors += [f"{source}: {e}" for e in validate_values({**self.to_dict(), **values}, only=values)]
+        if errors:
+            raise ParamsError("\n".join(errors))
+        return dataclasses.replace(self, **values)
+
+
+def param_names() -> list[str]:
+    """Names of all parameters, in declaration order."""
+    return [f.name for f in fields(Params)]
+
+
+_POSITIVE = ("m1", "m2", "m3", "m4", "a1", "l", "I_S1", "I_S2", "g", "thrust_max", "travel")
+_NON_NEGATIVE = ("a2", "a3", "c_x", "c_y", "c_theta", "c_phi")
+
+
+def validate_values(values: Mapping[str, Any], *, only: Mapping[str, Any] | None = None) -> list[str]:
+    """Check physical plausibility; return one message per bad key (empty when all is well)."""
+    errors = []
+    check = values if only is None else {k: values[k] for k in only}
+    for key, value in check.items():
+        if key == "phi_damping":
+            if value not in DAMPING_CONVENTIONS:
+                errors.append(f"key 'phi_damping' expected one of {list(DAMPING_CONVENTIONS)}, got {value!r}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            errors.append(f"key '{key}' expected a number, got {_kind(value)} {value!r}")
+            continue
+        if not math.isfinite(value):
+            errors.append(f"key '{key}' expected a finite number, got {value!r}")
+        elif key in _POSITIVE and value <= 0:
+            errors.append(f"key '{key}' expected a positive value, got {value!r}")
+        elif key in _NON_NEGATIVE and value < 0:
+            errors.append(f"key '{key}' expected a value >= 0, got {value!r}")
+    return errors
+
+
+def _kind(value: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean", type(None): "nothing"}.get(
+        type(value), type(value).__name__
+    )
