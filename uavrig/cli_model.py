@@ -1,0 +1,252 @@
+"""Model subcommands: ``check``, ``analyze``, ``sim-free``, ``export-model``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavrig.cli import CLIError
+from uavrig.params import Params, ParamsError
+
+
+def add_params_args(p: argparse.ArgumentParser) -> None:
+    """Add ``--params FILE`` and ``--set KEY=VALUE`` (parameter overrides) to a parser."""
+    p.add_argument("--params", metavar="FILE", help="YAML file of parameter overrides (keys of uavrig.params.Params)")
+    p.add_argument(
+        "--set", metavar="KEY=VALUE", action="append", default=[], dest="param_set",
+        help="override one parameter, e.g. --set m1=0.5 or --set phi_damping=absolute (repeatable)",
+    )
+
+
+def params_from_args(args: argparse.Namespace) -> Params:
+    """Params from ``--params`` and ``--set``; a bad file or value becomes a CLIError naming it."""
+    try:
+        p = Params.from_yaml(args.params) if getattr(args, "params", None) else Params()
+        overrides: dict[str, Any] = {}
+        for item in getattr(args, "param_set", []) or []:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise CLIError(f"--set expects KEY=VALUE, got '{item}'")
+            key = key.strip()
+            try:
+                overrides[key] = float(value) if key != "phi_damping" else value.strip()
+            except ValueError:
+                raise CLIError(f"--set {key}: expected a number, got '{value}'") from None
+        return p.with_overrides(overrides, source="--set") if overrides else p
+    except ParamsError as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _physics_args(p: argparse.ArgumentParser) -> None:
+    from uavrig.plant import DEFAULT_INTEGRATOR, DEFAULT_TIMESTEP, INTEGRATORS
+
+    p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP,
+                   help="MuJoCo physics step [s] (default %(default)s)")
+    p.add_argument("--integrator", choices=sorted(INTEGRATORS), default=DEFAULT_INTEGRATOR,
+                   help="MuJoCo integrator (default %(default)s)")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the model subcommands."""
+    p = sub.add_parser("check", help="cross-check the MuJoCo plant against the analytic model",
+                       description="Cross-check the MuJoCo plant against the analytic model; exits 1 if any row fails.")
+    add_params_args(p)
+    _physics_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("analyze", help="linearize about hover and analyse the model (or a controller's closed loop)",
+                       description="Print A_c, B_c, C_c, A_d, B_d, eigenvalues, Schur test, reachability and "
+                                   "observability ranks; with --ctrl, the designed closed-loop and observer poles.")
+    add_params_args(p)
+    p.add_argument("--source", choices=["mujoco", "analytic"], default="mujoco",
+                   help="linearize the MuJoCo model (default) or the analytic model")
+    p.add_argument("--Ts", type=float, default=0.05,
+                   help="sample period [s] of the discrete model (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE", help="write the pole map (PNG/SVG/PDF)")
+    p.add_argument("--ctrl", metavar="NAME", help="also show the closed-loop poles of a linear controller design")
+    p.add_argument("--preset", metavar="P", help="preset of --ctrl (default: the controller's default)")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("sim-free", help="simulate and plot the free response (thesis Fig. 10)",
+                       description="Free response at hover thrust from an initial pendulum angle; plots the "
+                                   "MuJoCo plant and the analytic model over each other.")
+    add_params_args(p)
+    _physics_args(p)
+    p.add_argument("--phi0", type=float, default=0.2, help="initial pendulum angle [rad] (default %(default)s)")
+    p.add_argument("--duration", type=float, default=10.0, help="duration [s] (default %(default)s)")
+    p.add_argument("--plot", metavar="FILE", default="out/free_response.png", help="figure file (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the final state and the limit events as JSON")
+    p.set_defaults(func=cmd_sim_free)
+
+    p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)")
+    add_params_args(p)
+    p.add_argument("file", help="output .xml file")
+    p.add_argument("--rig-only", action="store_true", help="the rig without the scene")
+    p.set_defaults(func=cmd_export_model)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """``uavrig check``."""
+    from uavrig.check import run_check
+
+    p = params_from_args(args)
+    if not args.json:
+        print("running the cross-check (about 5 s) ...", file=sys.stderr)
+    report = run_check(p, timestep=args.timestep, integrator=args.integrator)
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+    else:
+        print(report.table())
+    return 0 if report.passed else 1
+
+
+def _matrix_text(name: str, m: np.ndarray) -> str:
+    rows = ["  [" + " ".join(f"{v:9.4f}" for v in row) + "]" for row in np.atleast_2d(m)]
+    return f"{name} =\n" + "\n".join(rows)
+
+
+def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+    try:
+        from uavrig.controller import DesignModel
+        from uavrig.registry import build_controller
+    except ModuleNotFoundError as exc:  # pragma: no cover - the registry is part of every full install
+        raise CLIError(f"controller support is not available ({exc})") from None
+    design = DesignModel(params=p, linear=lm, Ts=lm.Ts)
+    try:
+        ctrl = build_controller(args.ctrl, design, preset=args.preset)
+    except (KeyError, ValueError, LookupError) as exc:
+        raise CLIError(str(exc)) from None
+    poles = getattr(ctrl, "poles", None)
+    if poles is None:
+        raise CLIError(f"controller '{args.ctrl}' has no linear closed loop to analyse (no poles() method)")
+    label = f"{args.ctrl} / {getattr(ctrl, 'preset', None) or args.preset or ctrl.default_preset}"
+    return label, {k: np.asarray(v) for k, v in poles().items()}
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """``uavrig analyze``."""
+    from uavrig.analysis import analyze, complex_pairs, plot_pole_map
+    from uavrig.linearize import linearize
+
+    p = params_from_args(args)
+    if not args.Ts > 0:
+        raise CLIError(f"--Ts must be positive, got {args.Ts}")
+    lm = linearize(p, Ts=args.Ts, source=args.source)
+    an = analyze(lm)
+    groups: dict[str, np.ndarray] = {}
+    label = ""
+    if args.ctrl:
+        label, groups = _controller_poles(args, p, lm)
+    elif args.preset:
+        raise CLIError("--preset needs --ctrl")
+    if args.json:
+        out: dict[str, Any] = {
+            "source": lm.source,
+            "Ts": lm.Ts,
+            "A_c": lm.A_c.tolist(), "B_c": lm.B_c.tolist(), "C_c": lm.C_c.tolist(),
+            "A_d": lm.A_d.tolist(), "B_d": lm.B_d.tolist(),
+            "eig_c": complex_pairs(an.eig_c), "eig_d": complex_pairs(an.eig_d),
+            "schur": an.schur, "max_abs_eig_d": an.max_abs_eig_d,
+            "reachability_rank": an.reachability_rank, "observability_rank": an.observability_rank,
+            "u_e": lm.u_e.tolist(),
+        }
+        if groups:
+            out["controller"] = label
+            out["poles"] = {k: complex_pairs(v) for k, v in groups.items()}
+    else:
+        with np.printoptions(precision=4, suppress=True):
+            print(f"Linearization about hover ({lm.source} model), u_e = [{lm.u_e[0]:.4f} N, 0], Ts = {lm.Ts} s")
+            print("state x = [x, y, theta, phi, xd, yd, thetad, phid] (phi absolute), input u = [T, M]\n")
+            for name in ("A_c", "B_c", "C_c", "A_d", "B_d"):
+                print(_matrix_text(name, getattr(lm, name)) + "\n")
+            print("continuous eigenvalues: " + ", ".join(f"{v:.4g}" for v in an.eig_c))
+            print("discrete eigenvalues:   " + ", ".join(f"{v:.4g}" for v in an.eig_d))
+            on_circle = int(np.sum(np.abs(np.abs(an.eig_d) - 1) < 1e-9))
+            verdict = "is Schur (asymptotically stable)" if an.schur else "is NOT Schur"
+            if not an.schur and on_circle:
+                verdict += f": {on_circle} poles on the unit circle (x and y are free integrators: marginally stable)"
+            print(f"|eig_d| max = {an.max_abs_eig_d:.6f} -> A_d {verdict}")
+            print(f"reachability rank {an.reachability_rank}/{an.n}, observability rank {an.observability_rank}/{an.n}")
+            for k, v in groups.items():
+                print(f"{label} {k} poles: " + ", ".join(f"{z:.4g}" for z in v))
+    if args.plot:
+        title = f"Pole map: {label}" if label else f"Open-loop poles ({lm.source} model, Ts = {lm.Ts} s)"
+        path = plot_pole_map(args.plot, an.eig_d, groups, title=title)
+        print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_sim_free(args: argparse.Namespace) -> int:
+    """``uavrig sim-free``: the free response of both models, plotted over each other."""
+    from uavrig.check import analytic_free_response, free_sample_period, mujoco_free_response
+    from uavrig.coords import STATE_NAMES, STATE_UNITS
+
+    p = params_from_args(args)
+    if not args.duration > 0:
+        raise CLIError(f"--duration must be positive, got {args.duration}")
+    x0 = np.zeros(8)
+    x0[3] = args.phi0
+    sample = free_sample_period(args.timestep)
+    times, xs, plant = mujoco_free_response(p, x0, args.duration, sample, timestep=args.timestep,
+                                            integrator=args.integrator)
+    ref = analytic_free_response(p.replace(travel=1e3), x0, times)
+    ev = plant.events
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
+    for i, ax in enumerate(axes.T.ravel()):
+        ax.plot(times, xs[:, i], label="MuJoCo plant")
+        ax.plot(times, ref[:, i], "--", label="analytic model (no end stops)")
+        ax.set_ylabel(f"{STATE_NAMES[i]} [{STATE_UNITS[i]}]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Free response at hover thrust, phi0 = {args.phi0} rad")
+    if ev.first_limit_time is not None:
+        for ax in axes.ravel():
+            ax.axvline(ev.first_limit_time, color="r", lw=0.8, alpha=0.6)
+    fig.tight_layout()
+    out = Path(args.plot)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    msg = f"wrote {out}"
+    if ev.first_limit_time is not None:
+        msg += (f"; the plant hit the travel limit of {sorted(ev.limit_joints)} at t = {ev.first_limit_time:.2f} s "
+                "(red line), the analytic model has no end stops")
+    if args.json:
+        print(json.dumps({
+            "final_state": dict(zip(STATE_NAMES, xs[-1].tolist(), strict=True)),
+            "limit_hit": ev.first_limit_time is not None, "first_limit_time": ev.first_limit_time,
+            "limit_joints": sorted(ev.limit_joints), "plot": str(out),
+        }, indent=2))
+        print(msg, file=sys.stderr)
+    else:
+        print(msg)
+    return 0
+
+
+def cmd_export_model(args: argparse.Namespace) -> int:
+    """``uavrig export-model FILE``."""
+    from uavrig.plant import build_spec
+
+    spec = build_spec(params_from_args(args), scene=not args.rig_only)
+    spec.compile()
+    out = Path(args.file)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(spec.to_xml())
+    print(f"wrote {out}")
+    return 0
