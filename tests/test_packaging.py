@@ -35,7 +35,8 @@ def test_missing_data_gives_a_clear_error(tmp_path, monkeypatch):
 
 def test_wheel_carries_models_and_scenarios(tmp_path):
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(tmp_path), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
+         "-w", str(tmp_path), str(ROOT)],
         check=True, timeout=300,
     )
     (wheel,) = tmp_path.glob("uavrig-*.whl")
