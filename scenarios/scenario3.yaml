@@ -1,0 +1,14 @@
+# Thesis scenario 3 (sec. 2.9.3): diagonal move, reference [x, y] = [0.5, 0.5] m from rest at the origin.
+# 20 s: the slowest presets need more than 10 s to settle.
+name: scenario3
+description: "thesis scenario 3: diagonal move to [x, y] = [0.5, 0.5] m from rest, 20 s"
+duration: 20.0
+initial_state: [0, 0, 0, 0, 0, 0, 0, 0]
+reference:
+  steps:
+    - {t: 0.0, x: 0.5, y: 0.5}
+seed: 0
+controllers:
+  pole-placement: {preset: poles1}
+  lqr: {preset: design2}
+  nmpc: {preset: n30}

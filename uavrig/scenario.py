@@ -1,0 +1,709 @@
+"""Scenarios: what a closed-loop run does (duration, start, reference, sensors, disturbances,
+parameter changes, seed, controller presets), loaded from YAML into frozen dataclasses.
+
+Every value is checked when the file is read. A bad file is refused with one line per problem,
+each naming the file, the key path and what was expected, for example::
+
+    scenarios/x.yaml: reference.steps[1].t: expected a number >= the previous step's t (2.0), got 1.0
+
+The schema, with units and defaults, is documented in ``docs/scenarios.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from uavrig import coords
+from uavrig.params import Params, ParamsError
+from uavrig.resources import scenarios_dir
+
+TS_DEFAULT = 0.05
+PHYSICS_TIMESTEP_DEFAULT = 0.001
+INTEGRATOR_DEFAULT = "RK4"
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+MAX_DURATION = 3600.0  # [s]; longer runs are almost certainly a unit mistake
+
+# --- sensor resolutions of the rig (model-notes.md, thesis sec. 2.2) ---------------------------------
+#: x: AS5304 magnetic linear encoder, 160 pulses per 4.0 mm pole pair on a quadrature (A/B) output.
+#: Counting every edge of both channels gives 4 counts per pulse: 640 counts per 4 mm = 6.25 um/count.
+X_RESOLUTION = 4.0e-3 / (160 * 4)
+#: y: optical incremental encoder (Megatron) on the shaft of a track roller. The thesis gives neither
+#: its line count nor the roller diameter; we assume 500 lines per revolution (quadrature: 2000
+#: counts/rev) on a 20 mm roller: pi * 20 mm / 2000 = 31.4 um/count. An assumption, stated in
+#: docs/scenarios.md; override it with an explicit resolution if the rig's values are known.
+Y_ROLLER_DIAMETER = 0.020
+Y_COUNTS_PER_REV = 500 * 4
+Y_RESOLUTION = math.pi * Y_ROLLER_DIAMETER / Y_COUNTS_PER_REV
+#: theta, phi: AS5048A 12-bit magnetic angle encoders: 2 pi / 4096 = 1.53 mrad/count.
+ANGLE_RESOLUTION = 2.0 * math.pi / 4096
+ENCODER_RESOLUTIONS: dict[str, float] = {
+    "x": X_RESOLUTION, "y": Y_RESOLUTION, "theta": ANGLE_RESOLUTION, "phi": ANGLE_RESOLUTION,
+}
+
+# Initial states are refused outside these (a start outside them is not a meaningful experiment).
+_ANGLE_LIMIT = math.pi / 2
+_RATE_LIMIT = 10.0
+
+
+class ScenarioError(ValueError):
+    """A scenario file is malformed; each line names the file, the key path and what was expected."""
+
+
+# --- the reference -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A reference point: position (x, y) [m] from time t [s] (a step) or reached at time t (a waypoint)."""
+
+    t: float
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class StepReference:
+    """Piecewise-constant reference: ``steps[i]`` holds from its t until the next step's t.
+
+    Before the first step the reference is ``start`` (the initial position). Implements the
+    :class:`~uavrig.controller.Reference` protocol and is vectorized: ``ref(t)`` with t a float gives
+    (2,), with t an array of shape (K,) gives (K, 2).
+    """
+
+    steps: tuple[Waypoint, ...]
+    start: tuple[float, float] = (0.0, 0.0)
+
+    kind = "steps"
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """Reference [x_ref, y_ref] at time(s) t [s]: (2,) for a scalar t, (K, 2) for t of shape (K,)."""
+        times = np.array([s.t for s in self.steps])
+        points = np.array([self.start] + [(s.x, s.y) for s in self.steps])
+        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right")
+        return points[idx]
+
+    def waypoints(self) -> tuple[Waypoint, ...]:
+        """The steps (for plots and markers)."""
+        return self.steps
+
+
+@dataclass(frozen=True)
+class WaypointReference:
+    """Timed waypoints joined by straight lines: the reference is at ``points[i]`` at its time t.
+
+    It starts at ``start`` (the initial position) at t = 0, moves linearly to each waypoint in turn
+    and holds the last one. Vectorized like :class:`StepReference`.
+    """
+
+    points: tuple[Waypoint, ...]
+    start: tuple[float, float] = (0.0, 0.0)
+
+    kind = "waypoints"
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """Reference [x_ref, y_ref] at time(s) t [s]: (2,) for a scalar t, (K, 2) for t of shape (K,)."""
+        pts = list(self.points)
+        if pts[0].t > 0.0:
+            pts.insert(0, Waypoint(0.0, *self.start))
+        times = np.array([p.t for p in pts])
+        tt = np.asarray(t, dtype=float)
+        xs = np.interp(tt, times, [p.x for p in pts])
+        ys = np.interp(tt, times, [p.y for p in pts])
+        return np.stack([xs, ys], axis=-1)
+
+    def waypoints(self) -> tuple[Waypoint, ...]:
+        """The waypoints (for plots and markers)."""
+        return self.points
+
+
+ScenarioReference = StepReference | WaypointReference
+
+
+# --- sensors and disturbances ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Measurement y = Q(y_true + noise) of the four positions [x, y, theta, phi].
+
+    Attributes:
+        noise_std: Standard deviation of additive white Gaussian noise per output (4,) [m, m, rad, rad].
+        resolution: Quantization step per output (4,) [m, m, rad, rad]; 0 means not quantized.
+
+    """
+
+    noise_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    resolution: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def noisy(self) -> bool:
+        """True when any output has noise."""
+        return any(s > 0 for s in self.noise_std)
+
+    @property
+    def quantized(self) -> bool:
+        """True when any output is quantized."""
+        return any(r > 0 for r in self.resolution)
+
+    def measure(self, y_true: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Measured outputs (4,) from the true outputs y_true (4,); noise drawn from ``rng``."""
+        y = np.array(y_true, dtype=float)
+        if self.noisy:
+            y = y + rng.standard_normal(4) * np.asarray(self.noise_std)
+        if self.quantized:
+            res = np.asarray(self.resolution)
+            q = res > 0
+            y[q] = np.round(y[q] / res[q]) * res[q]
+        return y
+
+
+@dataclass(frozen=True)
+class LoadImpulse:
+    """A force on the load's centre of mass, constant from t to t + duration.
+
+    Attributes:
+        t: Start time [s].
+        duration: How long it acts [s].
+        force: (Fx, Fz) [N] in the plane of the rig (Fz up, i.e. along the thesis's y).
+
+    """
+
+    t: float
+    duration: float
+    force: tuple[float, float]
+
+    def active(self, t: float) -> bool:
+        """True when the force acts at time t [s] (start included, end excluded)."""
+        return self.t <= t < self.t + self.duration
+
+
+@dataclass(frozen=True)
+class ControllerChoice:
+    """Per-controller choice in a scenario: the preset to use and settings that override it."""
+
+    preset: str | None = None
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A closed-loop experiment. See ``docs/scenarios.md`` for every key of the YAML form.
+
+    Attributes:
+        name: Short name (the file's stem unless given).
+        description: One line for ``uavrig list``.
+        duration: Simulated time [s].
+        x0: Initial state (8,), thesis order.
+        reference: The position reference (steps or timed waypoints).
+        sensors: The sensor model.
+        disturbances: Force impulses on the load.
+        params: Rig parameters (Table 1 with the scenario's overrides applied); used by plant and design.
+        param_overrides: The overrides as written in the file.
+        seed: Seed of the run's random generator (sensor noise).
+        controllers: Preset choice and settings per controller name.
+        Ts: Controller sample period [s].
+        physics_timestep: MuJoCo step [s] (Ts must be a whole multiple of it).
+        integrator: MuJoCo integrator.
+        source: File the scenario came from ("" if built in code).
+
+    """
+
+    name: str
+    duration: float
+    reference: ScenarioReference
+    description: str = ""
+    x0: tuple[float, ...] = (0.0,) * coords.NX
+    sensors: SensorModel = field(default_factory=SensorModel)
+    disturbances: tuple[LoadImpulse, ...] = ()
+    params: Params = field(default_factory=Params)
+    param_overrides: Mapping[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    controllers: Mapping[str, ControllerChoice] = field(default_factory=dict)
+    Ts: float = TS_DEFAULT
+    physics_timestep: float = PHYSICS_TIMESTEP_DEFAULT
+    integrator: str = INTEGRATOR_DEFAULT
+    source: str = ""
+    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of controller samples: duration / Ts."""
+        return int(round(self.duration / self.Ts))
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per controller sample: Ts / physics_timestep."""
+        return int(round(self.Ts / self.physics_timestep))
+
+    def choice(self, controller: str) -> ControllerChoice:
+        """The scenario's preset/settings for ``controller`` (empty when it names none)."""
+        return self.controllers.get(controller, ControllerChoice())
+
+    @classmethod
+    def from_dict(cls, data: Any, *, source: str = "<scenario>", name: str | None = None) -> Scenario:
+        """Build and check a scenario from a mapping (as read from YAML); ``source`` names it in errors."""
+        return _parse(data, source, default_name=name or "scenario")
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> Scenario:
+        """Load and check a scenario file."""
+        return load_scenario(path)
+
+
+# --- loading -----------------------------------------------------------------------------------------
+
+
+def builtin_scenarios() -> dict[str, Path]:
+    """Built-in scenario files by name (the YAML files in :func:`uavrig.resources.scenarios_dir`)."""
+    folder = scenarios_dir()
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """(name, description) of every built-in scenario (a broken file shows its error as description)."""
+    out = []
+    for name, path in builtin_scenarios().items():
+        try:
+            out.append((name, load_scenario(path).description))
+        except ScenarioError as exc:
+            out.append((name, f"(invalid: {str(exc).splitlines()[0]})"))
+    return out
+
+
+def _display(path: Path) -> str:
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
+def load_scenario(spec: str | Path | Scenario) -> Scenario:
+    """A scenario from a built-in name (``scenario3``), a path to a YAML file, or a Scenario (returned as is).
+
+    Raises:
+        ScenarioError: unknown name (the message lists the built-in ones), unreadable file or bad values.
+
+    """
+    if isinstance(spec, Scenario):
+        return spec
+    text = str(spec)
+    path = Path(text).expanduser()
+    looks_like_path = text.endswith((".yaml", ".yml")) or os.sep in text or "/" in text
+    if not looks_like_path:
+        builtins = builtin_scenarios()
+        if text not in builtins:
+            raise ScenarioError(
+                f"unknown scenario '{text}'; built-in scenarios: {', '.join(builtins) or 'none'} "
+                "(or give a path to a YAML file)"
+            )
+        path = builtins[text]
+    source = _display(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError as exc:
+        raise ScenarioError(f"{source}: scenario file not found") from exc
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read scenario file ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{source}: not valid YAML ({exc})") from exc
+    return _parse(data, source, default_name=path.stem)
+
+
+# --- checking ----------------------------------------------------------------------------------------
+
+_MISSING: Any = object()
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({value})"
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    if isinstance(value, str):
+        return f"a string {value!r}"
+    if isinstance(value, Sequence):
+        return f"a list of {len(value)}"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _join(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+class _Checker:
+    """Collects problems, one line each: '<source>: <key path>: <what was expected>, got <what>'."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.errors: list[str] = []
+
+    def fail(self, path: str, msg: str) -> None:
+        self.errors.append(f"{self.source}: {path or '(top level)'}: {msg}")
+
+    def mapping(self, data: Any, path: str, *, required: Sequence[str] = (), optional: Sequence[str] = ()) -> dict:
+        """A mapping with only the known keys (unknown ones and missing required ones reported)."""
+        if not isinstance(data, Mapping):
+            self.fail(path, f"expected a mapping with keys {', '.join([*required, *optional])}, got {_kind(data)}")
+            return {}
+        known = [*required, *optional]
+        for key in data:
+            if key not in known:
+                self.fail(_join(path, str(key)), f"unknown key (expected one of: {', '.join(known)})")
+        for key in required:
+            if key not in data:
+                self.fail(_join(path, key), "missing required value")
+        return {k: v for k, v in data.items() if k in known}
+
+    def number(
+        self,
+        data: Mapping[str, Any],
+        key: str,
+        path: str,
+        *,
+        default: Any = _MISSING,
+        lo: float | None = None,
+        hi: float | None = None,
+        lo_open: bool = False,
+        hi_open: bool = False,
+        what: str = "",
+    ) -> float | None:
+        """A finite number within [lo, hi] (open ends when asked); None after a reported problem."""
+        p = _join(path, key)
+        if key not in data:
+            if default is _MISSING:
+                return None  # reported as missing by mapping()
+            return default
+        return self.value_number(data[key], p, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, what=what)
+
+    def value_number(
+        self,
+        value: Any,
+        path: str,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        lo_open: bool = False,
+        hi_open: bool = False,
+        what: str = "",
+    ) -> float | None:
+        expect = _range_text(lo, hi, lo_open, hi_open, what)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(path, f"expected {expect}, got {_kind(value)}")
+            return None
+        v = float(value)
+        bad = not math.isfinite(v)
+        if lo is not None:
+            bad |= v <= lo if lo_open else v < lo
+        if hi is not None:
+            bad |= v >= hi if hi_open else v > hi
+        if bad:
+            self.fail(path, f"expected {expect}, got {value!r}")
+            return None
+        return v
+
+    def string(self, data: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> str | None:
+        p = _join(path, key)
+        if key not in data:
+            return None if default is _MISSING else default
+        value = data[key]
+        if not isinstance(value, str):
+            self.fail(p, f"expected a string, got {_kind(value)}")
+            return None
+        return value
+
+    def sequence(self, value: Any, path: str, what: str) -> list | None:
+        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+            self.fail(path, f"expected a list of {what}, got {_kind(value)}")
+            return None
+        return list(value)
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool, what: str) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '<='} {hi:g}")
+    base = "a finite number" + (" " + " and ".join(parts) if parts else "")
+    return f"{base} ({what})" if what else base
+
+
+_TOP_KEYS = (
+    "name", "description", "duration", "initial_state", "reference", "sensors", "disturbances",
+    "params", "seed", "controllers", "Ts", "physics",
+)
+
+
+def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
+    c = _Checker(source)
+    if data is None:
+        raise ScenarioError(f"{source}: the file is empty (expected a mapping with at least duration and reference)")
+    top = c.mapping(data, "", required=("duration", "reference"), optional=[k for k in _TOP_KEYS if k not in (
+        "duration", "reference")])
+
+    name = c.string(top, "name", "", default=default_name) or default_name
+    description = c.string(top, "description", "", default="") or ""
+    duration = c.number(top, "duration", "", lo=0.0, lo_open=True, hi=MAX_DURATION, what="seconds")
+
+    # parameters first: the travel limits bound the initial state and the reference
+    params = Params()
+    overrides: dict[str, Any] = {}
+    if "params" in top:
+        raw = top["params"]
+        try:
+            params = Params().with_overrides(raw, source=f"{source}: params")
+            overrides = dict(raw)
+        except ParamsError as exc:
+            c.errors.extend(str(exc).splitlines())
+    travel = params.travel
+
+    Ts = c.number(top, "Ts", "", default=TS_DEFAULT, lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s")
+    timestep, integrator = PHYSICS_TIMESTEP_DEFAULT, INTEGRATOR_DEFAULT
+    if "physics" in top:
+        ph = c.mapping(top["physics"], "physics", optional=("timestep", "integrator"))
+        timestep = c.number(ph, "timestep", "physics", default=PHYSICS_TIMESTEP_DEFAULT, lo=0.0, lo_open=True,
+                            hi=0.01, what="MuJoCo step, s")
+        integrator = c.string(ph, "integrator", "physics", default=INTEGRATOR_DEFAULT)
+        if integrator is not None and integrator not in INTEGRATORS:
+            c.fail("physics.integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+            integrator = None
+    if Ts is not None and timestep is not None:
+        ratio = Ts / timestep
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+            c.fail("Ts", f"expected a whole multiple of physics.timestep ({timestep:g} s), got {Ts:g}")
+    if duration is not None and Ts is not None and duration < Ts:
+        c.fail("duration", f"expected at least one sample period Ts ({Ts:g} s), got {duration:g}")
+
+    x0 = _parse_initial_state(c, top.get("initial_state", _MISSING), travel)
+    start = (x0[0], x0[1]) if x0 is not None else (0.0, 0.0)
+    reference = _parse_reference(c, top.get("reference", _MISSING), start, travel, duration) if "reference" in top \
+        else None
+    sensors = _parse_sensors(c, top["sensors"]) if "sensors" in top else SensorModel()
+    disturbances = _parse_disturbances(c, top["disturbances"], duration) if "disturbances" in top else ()
+
+    seed = 0
+    if "seed" in top:
+        s = top["seed"]
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            c.fail("seed", f"expected an integer >= 0, got {_kind(s)}")
+        else:
+            seed = s
+    controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else {}
+
+    if c.errors:
+        raise ScenarioError("\n".join(c.errors))
+    assert duration is not None and reference is not None and x0 is not None
+    assert Ts is not None and timestep is not None and integrator is not None
+    return Scenario(
+        name=name, description=description, duration=duration, x0=tuple(x0), reference=reference,
+        sensors=sensors, disturbances=disturbances, params=params, param_overrides=overrides, seed=seed,
+        controllers=controllers, Ts=Ts, physics_timestep=timestep, integrator=integrator, source=source,
+        raw=dict(data),
+    )
+
+
+def _parse_initial_state(c: _Checker, value: Any, travel: float) -> list[float] | None:
+    x0 = [0.0] * coords.NX
+    if value is _MISSING:
+        return x0
+    path = "initial_state"
+    limits = [travel, travel, _ANGLE_LIMIT, _ANGLE_LIMIT] + [_RATE_LIMIT] * 4
+    whats = ["m, inside the travel", "m, inside the travel", "rad", "rad", "m/s", "m/s", "rad/s", "rad/s"]
+    ok = True
+    if isinstance(value, Mapping):
+        entries = c.mapping(value, path, optional=coords.STATE_NAMES)
+        ok = not _has_unknown(value, coords.STATE_NAMES)
+        for key, v in entries.items():
+            i = coords.STATE_NAMES.index(key)
+            r = c.value_number(v, _join(path, key), lo=-limits[i], hi=limits[i], lo_open=True, hi_open=True,
+                               what=whats[i])
+            if r is None:
+                ok = False
+            else:
+                x0[i] = r
+        return x0 if ok else None
+    seq = c.sequence(value, path, "8 numbers [x, y, theta, phi, xd, yd, thetad, phid] or a mapping like {phi: 0.3}")
+    if seq is None:
+        return None
+    if len(seq) != coords.NX:
+        c.fail(path, f"expected 8 numbers [x, y, theta, phi, xd, yd, thetad, phid], got {len(seq)}")
+        return None
+    for i, v in enumerate(seq):
+        r = c.value_number(v, _join(path, i), lo=-limits[i], hi=limits[i], lo_open=True, hi_open=True,
+                           what=f"{coords.STATE_NAMES[i]}, {whats[i]}")
+        if r is None:
+            ok = False
+        else:
+            x0[i] = r
+    return x0 if ok else None
+
+
+def _has_unknown(value: Mapping[str, Any], known: Sequence[str]) -> bool:
+    return any(k not in known for k in value)
+
+
+def _parse_points(
+    c: _Checker, value: Any, path: str, travel: float, duration: float | None, *, strict: bool
+) -> list[Waypoint] | None:
+    seq = c.sequence(value, path, "{t, x, y} entries")
+    if seq is None:
+        return None
+    if not seq:
+        c.fail(path, "expected at least one {t, x, y} entry, got an empty list")
+        return None
+    points: list[Waypoint] = []
+    ok = True
+    prev_t: float | None = None
+    for i, item in enumerate(seq):
+        p = _join(path, i)
+        entry = c.mapping(item, p, required=("t", "x", "y"))
+        if not isinstance(item, Mapping) or any(k not in entry for k in ("t", "x", "y")):
+            ok = False
+            continue
+        hi = duration if duration is not None else None
+        t = c.number(entry, "t", p, lo=0.0, hi=hi, what="s, within the duration")
+        x = c.number(entry, "x", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
+                     what=f"m, inside the travel of +-{travel:g} m")
+        y = c.number(entry, "y", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
+                     what=f"m, inside the travel of +-{travel:g} m")
+        if t is not None and prev_t is not None and (t <= prev_t if strict else t < prev_t):
+            rel = ">" if strict else ">="
+            c.fail(_join(p, "t"), f"expected a time {rel} the previous entry's t ({prev_t:g}), got {t:g}")
+            t = None
+        if t is None or x is None or y is None:
+            ok = False
+            continue
+        prev_t = t
+        points.append(Waypoint(t, x, y))
+    return points if ok else None
+
+
+def _parse_reference(
+    c: _Checker, value: Any, start: tuple[float, float], travel: float, duration: float | None
+) -> ScenarioReference | None:
+    ref = c.mapping(value, "reference", optional=("steps", "waypoints"))
+    if not isinstance(value, Mapping):
+        return None
+    if ("steps" in ref) == ("waypoints" in ref):
+        if not _has_unknown(value, ("steps", "waypoints")):
+            c.fail("reference", "expected exactly one of 'steps' (a list of {t, x, y}) or 'waypoints' "
+                                f"(a list of {{t, x, y}}), got {'both' if ref else 'neither'}")
+        return None
+    if "steps" in ref:
+        steps = _parse_points(c, ref["steps"], "reference.steps", travel, duration, strict=True)
+        return StepReference(tuple(steps), start) if steps else None
+    pts = _parse_points(c, ref["waypoints"], "reference.waypoints", travel, duration, strict=True)
+    return WaypointReference(tuple(pts), start) if pts else None
+
+
+def _per_output(c: _Checker, value: Any, path: str, what: str) -> list[float] | None:
+    """Four non-negative numbers, as a list [x, y, theta, phi] or a mapping (missing names = 0)."""
+    out = [0.0] * 4
+    names = coords.OUTPUT_NAMES
+    if isinstance(value, Mapping):
+        entries = c.mapping(value, path, optional=names)
+        ok = not _has_unknown(value, names)
+        for key, v in entries.items():
+            r = c.value_number(v, _join(path, key), lo=0.0, what=what)
+            if r is None:
+                ok = False
+            else:
+                out[names.index(key)] = r
+        return out if ok else None
+    seq = c.sequence(value, path, f"4 numbers [x, y, theta, phi] ({what}) or a mapping like {{x: 0.001}}")
+    if seq is None:
+        return None
+    if len(seq) != 4:
+        c.fail(path, f"expected 4 numbers [x, y, theta, phi], got {len(seq)}")
+        return None
+    ok = True
+    for i, v in enumerate(seq):
+        r = c.value_number(v, _join(path, i), lo=0.0, what=what)
+        if r is None:
+            ok = False
+        else:
+            out[i] = r
+    return out if ok else None
+
+
+def _parse_sensors(c: _Checker, value: Any) -> SensorModel:
+    s = c.mapping(value, "sensors", optional=("noise_std", "quantization"))
+    noise = [0.0] * 4
+    res = [0.0] * 4
+    if "noise_std" in s:
+        noise = _per_output(c, s["noise_std"], "sensors.noise_std", "standard deviation in m or rad") or noise
+    if "quantization" in s:
+        q = s["quantization"]
+        if q is True or q == "encoders":
+            res = [ENCODER_RESOLUTIONS[n] for n in coords.OUTPUT_NAMES]
+        elif q is False or q is None:
+            pass
+        elif isinstance(q, Mapping):
+            res = _per_output(c, q, "sensors.quantization", "resolution in m or rad, 0 = none") or res
+        else:
+            c.fail("sensors.quantization", "expected true/'encoders' (the rig's encoders), false, or a mapping of "
+                                           f"resolutions like {{x: 6.25e-6}}, got {_kind(q)}")
+    return SensorModel(tuple(noise), tuple(res))  # type: ignore[arg-type]
+
+
+def _parse_disturbances(c: _Checker, value: Any, duration: float | None) -> tuple[LoadImpulse, ...]:
+    seq = c.sequence(value, "disturbances", "{type: load_impulse, t, duration, force: [Fx, Fz]} entries")
+    if seq is None:
+        return ()
+    out = []
+    for i, item in enumerate(seq):
+        p = _join("disturbances", i)
+        d = c.mapping(item, p, required=("t", "duration", "force"), optional=("type",))
+        if not isinstance(item, Mapping):
+            continue
+        kind = c.string(d, "type", p, default="load_impulse")
+        if kind is not None and kind != "load_impulse":
+            c.fail(_join(p, "type"), f"expected 'load_impulse' (the only disturbance kind), got {kind!r}")
+        t = c.number(d, "t", p, lo=0.0, hi=duration, hi_open=True, what="s, within the run")
+        dur = c.number(d, "duration", p, lo=0.0, lo_open=True, what="s")
+        force = None
+        if "force" in d:
+            f = c.sequence(d["force"], _join(p, "force"), "2 numbers [Fx, Fz] in N")
+            if f is not None and len(f) != 2:
+                c.fail(_join(p, "force"), f"expected 2 numbers [Fx, Fz] in N, got {len(f)}")
+            elif f is not None:
+                fx = c.value_number(f[0], _join(p, "force") + "[0]", lo=-1000, hi=1000, what="N")
+                fz = c.value_number(f[1], _join(p, "force") + "[1]", lo=-1000, hi=1000, what="N")
+                force = (fx, fz) if fx is not None and fz is not None else None
+        if t is not None and dur is not None and force is not None:
+            out.append(LoadImpulse(t, dur, force))
+    return tuple(out)
+
+
+def _parse_controllers(c: _Checker, value: Any) -> dict[str, ControllerChoice]:
+    if not isinstance(value, Mapping):
+        c.fail("controllers", f"expected a mapping of controller name to {{preset, settings}}, got {_kind(value)}")
+        return {}
+    out = {}
+    for name, entry in value.items():
+        p = _join("controllers", str(name))
+        e = c.mapping(entry, p, optional=("preset", "settings"))
+        if not isinstance(entry, Mapping):
+            continue
+        preset = c.string(e, "preset", p, default=None)
+        settings: Mapping[str, Any] = {}
+        if "settings" in e:
+            if isinstance(e["settings"], Mapping):
+                settings = dict(e["settings"])
+            else:
+                c.fail(_join(p, "settings"), f"expected a mapping of setting name to value, got {_kind(e['settings'])}")
+        out[str(name)] = ControllerChoice(preset, settings)
+    return out
