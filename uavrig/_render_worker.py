@@ -1,0 +1,81 @@
+"""The render worker: ``python -m uavrig._render_worker JOB.json`` (started by uavrig.render.run_worker).
+
+It runs in its own process so that ``MUJOCO_GL`` (set by the parent in its environment) is in
+place before MuJoCo is imported. Exit codes: 0 done; 3 (``BACKEND_FAILED``) the GL backend could
+not start; 1 any other error. Errors are also written to the job's status file as JSON.
+
+Job keys: ``kind`` ("video" or "frames"), ``tracks`` (npz paths), ``status`` (path), ``settings``
+(RenderSettings fields), ``progress``; for "video": ``out``, ``fps``, ``size`` [w, h]; for
+"frames": ``texts`` (overlay lines per frame, or null). A "frames" job renders each fine sample of
+its single track and writes ``frames.npz`` (frames (n, H, W, 3), load_px (n, 2)) next to the job.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from uavrig.render import BACKEND_FAILED
+
+
+def _fail(status: Path, message: str, code: int) -> int:
+    status.write_text(json.dumps({"error": message}))
+    return code
+
+
+def main(argv: list[str]) -> int:
+    """Run the job file ``argv[0]``; returns the exit code."""
+    job_path = Path(argv[0])
+    job = json.loads(job_path.read_text())
+    status = Path(job["status"])
+    try:
+        import mujoco  # noqa: F401  (MuJoCo reads MUJOCO_GL and loads its GL backend here)
+    except Exception as exc:  # an invalid MUJOCO_GL raises RuntimeError, missing libOSMesa AttributeError
+        return _fail(status, f"importing mujoco failed: {type(exc).__name__}: {exc}", BACKEND_FAILED)
+
+    from uavrig.render import RenderBackendError, RenderSettings, RigRenderer, Track
+
+    try:
+        settings = RenderSettings(**job.get("settings", {}))
+        tracks = [Track.load(p) for p in job["tracks"]]
+        # Probe: create a context and render one small frame before the real work.
+        try:
+            with RigRenderer(tracks[0].params, RenderSettings(width=64, height=48, overlay=False)) as probe:
+                probe.render(tracks[0].x[0])
+        except RenderBackendError as exc:
+            return _fail(status, str(exc), BACKEND_FAILED)
+
+        if job["kind"] == "video":
+            from uavrig.video import write_video
+
+            n = write_video(
+                tracks, job["out"], fps=job["fps"], size=tuple(job["size"]), progress=job.get("progress", False),
+                settings=settings,
+            )
+            status.write_text(json.dumps({"frames": n}))
+        elif job["kind"] == "frames":
+            import numpy as np
+
+            track = tracks[0]
+            texts = job.get("texts")
+            with RigRenderer(track.params, settings) as r:
+                frames = np.stack(
+                    [
+                        r.render(x, reference=track.reference[i], text=texts[i] if texts else ())
+                        for i, x in enumerate(track.x)
+                    ]
+                )
+                load_px = np.stack([r.load_pixel(x) for x in track.x])
+            np.savez(job_path.parent / "frames.npz", frames=frames, load_px=load_px)
+            status.write_text(json.dumps({"frames": len(frames)}))
+        else:
+            return _fail(status, f"unknown job kind {job['kind']!r}", 1)
+    except Exception as exc:  # reported to the parent, which raises it with this text
+        return _fail(status, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", 1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

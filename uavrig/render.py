@@ -1,0 +1,497 @@
+"""Offscreen rendering of the rig with ``mujoco.Renderer``, without a display.
+
+MuJoCo chooses its OpenGL backend once, when ``mujoco`` is first imported, from the ``MUJOCO_GL``
+environment variable (``import mujoco`` already imports the backend's modules: PyOpenGL's EGL
+bindings for ``egl``; with ``osmesa`` and no libOSMesa installed the import itself fails). The
+simulation imports MuJoCo long before anyone asks for a video, and it must not load any GL for
+that. So frames are rendered in a separate worker process (``python -m uavrig._render_worker``)
+that is started with ``MUJOCO_GL`` set before anything imports MuJoCo:
+
+* ``egl`` first (Mesa's software EGL on a CPU machine, the GPU elsewhere), then ``osmesa``; a
+  ``MUJOCO_GL`` set by the user is tried first.
+* A backend that cannot start (import or context creation fails) makes the worker exit with
+  :data:`BACKEND_FAILED`; the next one is tried. When none starts, :class:`RenderBackendError`
+  says what was tried and what to install.
+
+The worker renders from a :class:`Track` (the saved run's fine state trajectory, interpolated at
+the frame times), so rendering never touches the simulation. This module imports only numpy at
+import time; :class:`RigRenderer` imports MuJoCo when it is built (inside the worker).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+BACKENDS: tuple[str, ...] = ("egl", "osmesa")
+"""Headless OpenGL backends tried in this order (after a ``MUJOCO_GL`` set by the user)."""
+
+BACKEND_FAILED = 3
+"""Exit code of the worker when its GL backend cannot start."""
+
+INSTALL_HINT = (
+    "Offscreen rendering needs EGL or OSMesa. On Debian/Ubuntu install EGL with "
+    "'apt-get install libegl1 libgl1-mesa-dri' (Mesa's software renderer works without a GPU), "
+    "or OSMesa with 'apt-get install libosmesa6'; then run again (or pick one with MUJOCO_GL=egl|osmesa)."
+)
+
+# The box [m] in the camera's view plane that must stay in the picture, beyond the travel range.
+_RAIL_TOP = 1.35  # rail (models/rig.xml: z = 1.25, half height 0.02) plus margin
+_PROP_RADIUS = 0.127
+_MARGIN = 0.08
+_LOAD_RADIUS = 0.05
+_MAX_SWING = 0.6  # [rad] largest pendulum swing kept in the picture
+
+
+class RenderBackendError(RuntimeError):
+    """No OpenGL backend could start for offscreen rendering (the message says what to install)."""
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """How frames are rendered.
+
+    The defaults are the fast ones (see docs/rendering.md): no anti-aliasing, no shadows and no
+    floor reflection. MuJoCo's own defaults (4x anti-aliasing, shadows) are 5-10x slower under
+    software GL.
+
+    Attributes:
+        width: Image width [px].
+        height: Image height [px].
+        camera: Name of a camera in models/scene.xml ("front" frames the whole travel range).
+        fit: Move the camera along its view axis so that the travel range fits the image's aspect.
+        antialias: Multisamples of the offscreen buffer (MuJoCo's ``offsamples``; 0 = off).
+        shadows: Render shadows.
+        reflection: Render the floor's reflection.
+        skybox: Render the skybox (else the background is black).
+        overlay: Draw the text overlay (time, controller, preset, scenario).
+
+    """
+
+    width: int = 640
+    height: int = 480
+    camera: str = "front"
+    fit: bool = True
+    antialias: int = 0
+    shadows: bool = False
+    reflection: bool = False
+    skybox: bool = True
+    overlay: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= 8192:
+                raise ValueError(f"render {name} must be an integer in 16..8192 px, got {v!r}")
+        if isinstance(self.antialias, bool) or not isinstance(self.antialias, int) or self.antialias < 0:
+            raise ValueError(f"render antialias must be a non-negative integer, got {self.antialias!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """What rendering needs from one run: its fine state trajectory, its reference and its labels.
+
+    Attributes:
+        t: Times [s] of the fine states, shape (F,), increasing.
+        x: True states at ``t``, shape (F, 8) (thesis order, phi absolute).
+        t_ref: Sample times [s] of the reference, shape (K,), increasing.
+        reference: Reference [x_ref, y_ref] of the trolley at ``t_ref`` [m], shape (K, 2); held
+            constant between samples.
+        label: Short name shown in the overlay (e.g. "nmpc / default").
+        title: Scenario name shown in the overlay.
+        params: Rig parameters (``Params.to_dict()``) the run used; geometry follows them.
+
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    t_ref: np.ndarray
+    reference: np.ndarray
+    label: str = ""
+    title: str = ""
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float).reshape(-1)
+        x = np.asarray(self.x, dtype=float)
+        t_ref = np.asarray(self.t_ref, dtype=float).reshape(-1)
+        ref = np.asarray(self.reference, dtype=float)
+        if t.size < 1 or x.shape != (t.size, 8):
+            raise ValueError(f"track states must have shape (F, 8) matching t (F,), got x {x.shape}, t {t.shape}")
+        if np.any(np.diff(t) < 0):
+            raise ValueError("track times t must be increasing")
+        if ref.shape != (t_ref.size, 2) or t_ref.size < 1:
+            raise ValueError(f"track reference must have shape (K, 2) matching t_ref (K,), got {ref.shape}")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "t_ref", t_ref)
+        object.__setattr__(self, "reference", ref)
+        object.__setattr__(self, "params", dict(self.params))
+
+    @property
+    def duration(self) -> float:
+        """Last fine time [s]."""
+        return float(self.t[-1])
+
+    def state_at(self, times: np.ndarray) -> np.ndarray:
+        """States at ``times`` (n,), linearly interpolated, held beyond the ends: shape (n, 8)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        return np.stack([np.interp(times, self.t, self.x[:, i]) for i in range(8)], axis=1)
+
+    def reference_at(self, times: np.ndarray) -> np.ndarray:
+        """Reference at ``times`` (n,) (zero-order hold of the samples): shape (n, 2)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        idx = np.clip(np.searchsorted(self.t_ref, times, side="right") - 1, 0, self.t_ref.size - 1)
+        return self.reference[idx]
+
+    @classmethod
+    def from_result(cls, result: Any, *, label: str | None = None) -> Track:
+        """The track of a ``uavrig.results.RunResult`` (its ``t_fine``/``x_fine``, ``t``/``reference``, ``meta``)."""
+        meta = dict(getattr(result, "meta", {}) or {})
+        if label is None:
+            label = run_label(meta)
+        t_fine = getattr(result, "t_fine", None)
+        x_fine = getattr(result, "x_fine", None)
+        if t_fine is None or x_fine is None or np.size(t_fine) == 0:
+            t_fine, x_fine = result.t, result.x
+        return cls(
+            t=t_fine,
+            x=x_fine,
+            t_ref=result.t,
+            reference=result.reference,
+            label=label,
+            title=str(meta.get("scenario", "")),
+            params=dict(meta.get("params") or {}),
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Write the track to an npz file."""
+        path = Path(path)
+        meta = json.dumps({"label": self.label, "title": self.title, "params": self.params})
+        np.savez(path, t=self.t, x=self.x, t_ref=self.t_ref, reference=self.reference, meta=np.array(meta))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Track:
+        """Read a track written by :meth:`save`."""
+        with np.load(path) as f:
+            meta = json.loads(str(f["meta"]))
+            return cls(t=f["t"], x=f["x"], t_ref=f["t_ref"], reference=f["reference"], **meta)
+
+
+def run_label(meta: Mapping[str, Any]) -> str:
+    """"controller / preset" from a run's meta (what the overlay and the tiles show)."""
+    ctrl = str(meta.get("controller", "") or "")
+    preset = meta.get("preset")
+    return f"{ctrl} / {preset}" if ctrl and preset else ctrl
+
+
+def view_box(p: Any) -> tuple[float, float, float, float]:
+    """World box (x_min, x_max, z_min, z_max) [m] that the camera keeps in view for parameters ``p``:
+    the rail, the whole travel range with the propellers, and the load swinging up to 0.6 rad.
+    """
+    half_w = max(1.3, p.travel + max(p.a1 + _PROP_RADIUS, p.l * math.sin(_MAX_SWING) + _LOAD_RADIUS))
+    z_min = -(p.travel + max(p.a2, p.a3) + p.l + _LOAD_RADIUS)
+    return (-half_w - _MARGIN, half_w + _MARGIN, z_min - _MARGIN, _RAIL_TOP + _MARGIN)
+
+
+def backend_candidates(env: Mapping[str, str] | None = None) -> list[str]:
+    """GL backends to try, in order: the user's ``MUJOCO_GL`` (if set), then :data:`BACKENDS`."""
+    env = os.environ if env is None else env
+    user = env.get("MUJOCO_GL", "").strip().lower()
+    out = [user] if user else []
+    return out + [b for b in BACKENDS if b not in out]
+
+
+def params_from_dict(values: Mapping[str, Any] | None):  # -> Params
+    """``Params`` from a run's saved parameter dict (unknown keys refused; defaults for missing ones)."""
+    from uavrig.params import Params
+
+    return Params().with_overrides(dict(values or {}), source="run meta 'params'")
+
+
+class RigRenderer:
+    """Renders the rig at given states with ``mujoco.Renderer`` (call inside a process whose MuJoCo
+    was imported with a headless ``MUJOCO_GL``, i.e. in the render worker).
+
+    Args:
+        params: Rig parameters (a ``Params`` or its dict); the geometry follows them.
+        settings: Image size, camera and quality.
+
+    Raises:
+        RenderBackendError: when the OpenGL context cannot be created.
+
+    """
+
+    def __init__(self, params: Any = None, settings: RenderSettings | None = None) -> None:
+        import mujoco
+
+        from uavrig.params import Params
+        from uavrig.plant import build_spec
+
+        self.settings = s = settings or RenderSettings()
+        p = params if isinstance(params, Params) else params_from_dict(params)
+        self.params = p
+        spec = build_spec(p, scene=True)
+        spec.visual.global_.offwidth = max(s.width, 16)
+        spec.visual.global_.offheight = max(s.height, 16)
+        spec.visual.quality.offsamples = s.antialias
+        self.model = model = spec.compile()
+        self.data = mujoco.MjData(model)
+        self._mj = mujoco
+        cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, s.camera)
+        if cam < 0:
+            names = [model.camera(i).name for i in range(model.ncam)]
+            raise ValueError(f"models/scene.xml has no camera '{s.camera}' (cameras: {names})")
+        self.camera_id = cam
+        if s.fit:
+            self._fit_camera()
+        body = model.body("reference")
+        self._mocap = int(body.mocapid[0])
+        if self._mocap < 0:
+            raise ValueError("models/scene.xml: body 'reference' must be a mocap body")
+        self._load_site = model.site("load").id
+        try:
+            self.renderer = mujoco.Renderer(model, height=s.height, width=s.width)
+        except Exception as exc:  # ImportError, RuntimeError, mujoco.FatalError, ...
+            raise RenderBackendError(
+                f"cannot create an OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}): "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
+        self._option = mujoco.MjvOption()
+        self._font = None
+
+    # -- camera -----------------------------------------------------------------------------------
+    def view_box(self) -> tuple[float, float, float, float]:
+        """World box (x_min, x_max, z_min, z_max) [m] the camera keeps in view (see :func:`view_box`)."""
+        return view_box(self.params)
+
+    def _fit_camera(self) -> None:
+        mj, m = self._mj, self.model
+        cam = self.camera_id
+        mat = np.zeros(9)
+        mj.mju_quat2Mat(mat, m.cam_quat[cam])
+        rot = mat.reshape(3, 3)  # columns: camera x (right), y (up), z (backwards) in its parent frame
+        if m.cam_bodyid[cam] != 0:
+            return  # only world-fixed cameras are refitted
+        x0, x1, z0, z1 = self.view_box()
+        center = np.array([(x0 + x1) / 2, 0.0, (z0 + z1) / 2])
+        tan_half = math.tan(math.radians(float(m.cam_fovy[cam])) / 2)
+        aspect = self.settings.width / self.settings.height
+        # Distance at which the box's half height and half width fit (plane y = 0; small tilt ignored).
+        dist = max((z1 - z0) / 2 / tan_half, (x1 - x0) / 2 / (tan_half * aspect))
+        m.cam_pos[cam] = center + rot[:, 2] * dist
+
+    # -- frames -----------------------------------------------------------------------------------
+    def _set(self, x: np.ndarray, reference: np.ndarray | None) -> None:
+        from uavrig import coords
+
+        qpos, qvel = coords.mujoco_from_state(np.asarray(x, dtype=float))
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = qvel
+        if reference is not None:
+            self.data.mocap_pos[self._mocap] = [float(reference[0]), 0.0, float(reference[1])]
+        self._mj.mj_kinematics(self.model, self.data)
+        self._mj.mj_camlight(self.model, self.data)
+
+    def render(
+        self, x: np.ndarray, *, reference: np.ndarray | None = None, text: Sequence[str] = ()
+    ) -> np.ndarray:
+        """The frame (H, W, 3) uint8 at state ``x`` (8,), the ghost marker at ``reference`` (2,),
+        with ``text`` lines in the top-left corner (when the overlay is on).
+        """
+        self._set(x, reference)
+        s, mj = self.settings, self._mj
+        r = self.renderer
+        r.update_scene(self.data, camera=self.camera_id, scene_option=self._option)
+        flags = r.scene.flags
+        flags[mj.mjtRndFlag.mjRND_SHADOW] = s.shadows
+        flags[mj.mjtRndFlag.mjRND_REFLECTION] = s.reflection
+        flags[mj.mjtRndFlag.mjRND_SKYBOX] = s.skybox
+        img = r.render()
+        if s.overlay and text:
+            img = draw_text(img, text, font=self._get_font())
+        return img
+
+    def _get_font(self):  # noqa: ANN202
+        if self._font is None:
+            s = self.settings
+            self._font = _font(max(11, int(min(s.height, s.width * 0.75)) // 32))
+        return self._font
+
+    def project(self, point: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (column, row) (2,) of a world point (3,) in the last rendered camera view."""
+        d, cam = self.data, self.camera_id
+        pos, rot = d.cam_xpos[cam], d.cam_xmat[cam].reshape(3, 3)
+        pc = rot.T @ (np.asarray(point, dtype=float) - pos)  # camera frame: looks along -z, y up
+        f = (self.settings.height / 2) / math.tan(math.radians(float(self.model.cam_fovy[cam])) / 2)
+        return np.array([self.settings.width / 2 + f * pc[0] / -pc[2], self.settings.height / 2 - f * pc[1] / -pc[2]])
+
+    def load_pixel(self, x: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (column, row) (2,) of the load's centre at state ``x`` (8,)."""
+        self._set(x, None)
+        return self.project(self.data.site_xpos[self._load_site])
+
+    def close(self) -> None:
+        """Free the GL context."""
+        r = getattr(self, "renderer", None)
+        if r is not None:
+            r.close()
+            self.renderer = None
+
+    def __enter__(self) -> RigRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _font(size: int):  # noqa: ANN202
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: fixed-size bitmap font
+        return ImageFont.load_default()
+
+
+def draw_text(img: np.ndarray, lines: Sequence[str], *, font: Any = None, corner: str = "top-left") -> np.ndarray:
+    """Draw text lines on a frame (H, W, 3) uint8 on a dark translucent box; returns a new frame."""
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(img)
+    font = font or _font(max(11, img.shape[0] // 32))
+    draw = ImageDraw.Draw(im, "RGBA")
+    text = "\n".join(lines)
+    pad = max(3, img.shape[0] // 120)
+    x0, y0, x1, y1 = draw.multiline_textbbox((0, 0), text, font=font, spacing=pad)
+    w, h = x1 - x0, y1 - y0
+    left = pad if corner.endswith("left") else img.shape[1] - w - 3 * pad
+    top = pad
+    draw.rectangle((left, top, left + w + 2 * pad, top + h + 2 * pad + y0), fill=(0, 0, 0, 140))
+    draw.multiline_text((left + pad, top + pad), text, font=font, fill=(255, 255, 255, 255), spacing=pad)
+    return np.asarray(im)
+
+
+def overlay_lines(track: Track, t: float) -> list[str]:
+    """The overlay text of ``track`` at time ``t`` [s]: time, controller / preset, scenario."""
+    lines = [f"t = {t:5.2f} s"]
+    if track.label:
+        lines.append(track.label)
+    if track.title:
+        lines.append(track.title)
+    return lines
+
+
+def frame_times(duration: float, fps: float) -> np.ndarray:
+    """Frame times [s] for real-time playback: k / fps for k = 0 .. floor(duration * fps), shape (n,)."""
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    n = int(math.floor(duration * fps + 1e-9)) + 1
+    return np.arange(n) / float(fps)
+
+
+# -- the worker process ----------------------------------------------------------------------------
+def run_worker(job: Mapping[str, Any], tracks: Iterable[Track], *, env: Mapping[str, str] | None = None) -> Path:
+    """Run a render job in a fresh process, trying each GL backend of :func:`backend_candidates`.
+
+    Args:
+        job: Job description (``kind`` "video" or "frames" and its options; see uavrig._render_worker).
+        tracks: The tracks the job renders.
+        env: Environment for the worker (default: this process's).
+
+    Returns:
+        The job's folder (a temporary directory that holds the job's outputs, e.g. ``frames.npz``);
+        the caller removes it.
+
+    Raises:
+        RenderBackendError: when no backend could start, naming each one tried and its error.
+        RuntimeError: when the worker failed for another reason (its error output is included).
+
+    """
+    base_env = dict(os.environ if env is None else env)
+    workdir = Path(tempfile.mkdtemp(prefix="uavrig-render-"))
+    paths = [str(tr.save(workdir / f"track{i}.npz")) for i, tr in enumerate(tracks)]
+    status = workdir / "status.json"
+    (workdir / "job.json").write_text(json.dumps({**job, "tracks": paths, "status": str(status)}))
+    tried: list[str] = []
+    for backend in backend_candidates(base_env):
+        child_env = {**base_env, "MUJOCO_GL": backend}
+        if backend in ("egl", "osmesa"):
+            child_env["PYOPENGL_PLATFORM"] = backend
+        else:
+            child_env.pop("PYOPENGL_PLATFORM", None)
+        status.unlink(missing_ok=True)
+        proc = subprocess.run(
+            [sys.executable, "-m", "uavrig._render_worker", str(workdir / "job.json")],
+            env=child_env,
+            stdout=subprocess.PIPE,
+            stderr=None if job.get("progress") else subprocess.PIPE,
+            text=True,
+            check=False,
+        )
+        if proc.returncode == 0:
+            return workdir
+        info = json.loads(status.read_text()) if status.exists() else {}
+        if proc.returncode == BACKEND_FAILED:
+            tried.append(f"  MUJOCO_GL={backend}: {info.get('error', 'failed to start')}")
+            continue
+        detail = info.get("error") or (proc.stderr or proc.stdout or "").strip()[-3000:]
+        raise RuntimeError(f"rendering failed (MUJOCO_GL={backend}, exit code {proc.returncode}): {detail}")
+    raise RenderBackendError(
+        "no OpenGL backend could start for offscreen rendering:\n" + "\n".join(tried) + "\n" + INSTALL_HINT
+    )
+
+
+def render_states(
+    states: np.ndarray,
+    *,
+    params: Any = None,
+    references: np.ndarray | None = None,
+    texts: Sequence[Sequence[str]] | None = None,
+    settings: RenderSettings | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Render the rig at each state (in the render worker).
+
+    Args:
+        states: States, shape (n, 8).
+        params: Rig parameters (``Params`` or dict); defaults when None.
+        references: Ghost-marker positions [x_ref, y_ref], shape (n, 2); at the state's trolley when None.
+        texts: Overlay lines per frame (n sequences of strings); none when None.
+        settings: Image size and quality.
+
+    Returns:
+        frames (n, H, W, 3) uint8 and the load's pixel position (column, row) in each frame, (n, 2).
+
+    """
+    import shutil
+
+    from uavrig.params import Params
+
+    states = np.atleast_2d(np.asarray(states, dtype=float))
+    n = states.shape[0]
+    refs = states[:, :2] if references is None else np.asarray(references, dtype=float).reshape(n, 2)
+    pdict = params.to_dict() if isinstance(params, Params) else dict(params or {})
+    track = Track(t=np.arange(n, dtype=float), x=states, t_ref=np.arange(n, dtype=float), reference=refs, params=pdict)
+    job = {
+        "kind": "frames",
+        "settings": asdict(settings or RenderSettings()),
+        "texts": [list(t) for t in texts] if texts is not None else None,
+        "progress": False,
+    }
+    workdir = run_worker(job, [track])
+    try:
+        with np.load(workdir / "frames.npz") as f:
+            return f["frames"], f["load_px"]
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)

@@ -1,0 +1,243 @@
+"""Videos of saved runs: H.264 MP4 at real-time playback speed, one run or several side by side.
+
+Frame k shows the state at t = k / fps (interpolated from the run's fine trajectory), so a video of
+a 10 s run at 30 fps has 301 frames and plays for 10 s. Frames are rendered in the render worker
+(see :mod:`uavrig.render`), which also encodes the file with mediapy; no ffmpeg on PATH is needed:
+the binary of the imageio-ffmpeg wheel is used then.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import sys
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run_worker, view_box
+
+DEFAULT_FPS = 30
+DEFAULT_SIZE = (1280, 720)
+_BACKGROUND = (24, 26, 30)
+
+
+def render_run_video(
+    result: Any, path: str | Path, *, fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
+    progress: bool = True,
+) -> Path:
+    """Render a run (``uavrig.results.RunResult``) to an H.264 MP4 at real-time speed.
+
+    Args:
+        result: The run; its ``t_fine``/``x_fine``, ``t``/``reference`` and ``meta`` are used.
+        path: Output file (.mp4); its folder is created.
+        fps: Frames per second.
+        size: (width, height) [px], both even.
+        progress: Show a progress bar when stderr is a terminal.
+
+    Returns:
+        The path written.
+
+    Raises:
+        uavrig.render.RenderBackendError: no GL backend could start (the message says what to install).
+
+    """
+    return render_tracks_video([Track.from_result(result)], path, fps=fps, size=size, progress=progress)
+
+
+def render_compare_video(
+    results: Sequence[Any], path: str | Path, *, labels: Sequence[str] | None = None, fps: float = DEFAULT_FPS,
+    size: tuple[int, int] = DEFAULT_SIZE, progress: bool = True,
+) -> Path:
+    """Render several runs side by side (one labelled tile each, in sync) to one MP4.
+
+    Args:
+        results: The runs (``RunResult``), usually the same scenario with different controllers.
+        path: Output file (.mp4).
+        labels: Tile labels (default: "controller / preset" from each run's meta).
+        fps: Frames per second.
+        size: (width, height) of the whole video [px], both even.
+        progress: Show a progress bar when stderr is a terminal.
+
+    Returns:
+        The path written.
+
+    """
+    if labels is not None and len(labels) != len(results):
+        raise ValueError(f"got {len(labels)} labels for {len(results)} runs")
+    tracks = [Track.from_result(r, label=None if labels is None else labels[i]) for i, r in enumerate(results)]
+    return render_tracks_video(tracks, path, fps=fps, size=size, progress=progress)
+
+
+def render_tracks_video(
+    tracks: Sequence[Track], path: str | Path, *, fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
+    progress: bool = True, settings: RenderSettings | None = None,
+) -> Path:
+    """Render tracks (tiled when several) to an MP4 in the render worker; see :func:`render_run_video`.
+
+    ``settings`` sets the quality (anti-aliasing, shadows, ...); its size is replaced by the tiles'.
+    """
+    if not tracks:
+        raise ValueError("no runs to render")
+    width, height = _check_size(size)
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    job = {
+        "kind": "video",
+        "out": str(path.resolve()),
+        "fps": float(fps),
+        "size": [width, height],
+        "progress": bool(progress),
+        "settings": asdict(settings or RenderSettings()),
+    }
+    workdir = run_worker(job, tracks)
+    shutil.rmtree(workdir, ignore_errors=True)
+    return path
+
+
+def _check_size(size: Sequence[int]) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in size)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"video size must be (width, height), got {size!r}") from exc
+    if width < 16 or height < 16 or width % 2 or height % 2:
+        raise ValueError(f"video size must be even numbers of at least 16 px (H.264), got {width}x{height}")
+    return width, height
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'1280x720' -> (1280, 720), checked like the video size (even, at least 16 px)."""
+    try:
+        w, h = text.lower().split("x")
+        return _check_size((int(w), int(h)))
+    except ValueError as exc:
+        raise ValueError(f"size must look like 1280x720 (even width and height), got '{text}'") from exc
+
+
+def tile_layout(n: int, size: tuple[int, int], box_aspect: float) -> tuple[int, int]:
+    """(rows, cols) for ``n`` tiles in a frame of ``size`` (w, h) that shows the rig's view box
+    (aspect width/height ``box_aspect``) largest.
+    """
+    width, height = size
+    best, best_scale = (1, n), -1.0
+    for rows in range(1, n + 1):
+        cols = math.ceil(n / rows)
+        tw, th = width // cols, height // rows
+        scale = min(th, tw / box_aspect)
+        if scale > best_scale + 1e-9:
+            best, best_scale = (rows, cols), scale
+    return best
+
+
+def ensure_ffmpeg() -> str:
+    """Point mediapy at an ffmpeg: the one on PATH, else the imageio-ffmpeg wheel's binary; returns it."""
+    import mediapy
+
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        import imageio_ffmpeg
+
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    mediapy.set_ffmpeg(exe)
+    return exe
+
+
+class Progress:
+    """A one-line text progress bar on a terminal (silent when the stream is not one)."""
+
+    def __init__(self, total: int, label: str = "rendering", stream: IO[str] | None = None,
+                 enabled: bool = True) -> None:
+        self.total = max(int(total), 1)
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = enabled and bool(getattr(self.stream, "isatty", lambda: False)())
+        self.start = time.perf_counter()
+        self._last = -1.0
+
+    def update(self, done: int) -> None:
+        """Show ``done`` of ``total`` (at most ~10 redraws per second)."""
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if done < self.total and now - self._last < 0.1:
+            return
+        self._last = now
+        frac = done / self.total
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        rate = done / max(now - self.start, 1e-9)
+        self.stream.write(f"\r{self.label} [{bar}] {done}/{self.total} frames, {rate:5.1f} frames/s")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the line."""
+        if self.enabled:
+            self.update(self.total)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def write_video(
+    tracks: Sequence[Track], path: str | Path, *, fps: float, size: tuple[int, int], progress: bool,
+    settings: RenderSettings | None = None,
+) -> int:
+    """Render and encode in this process (whose MuJoCo must have a headless GL backend: the render
+    worker calls this). Returns the number of frames written.
+    """
+    import mediapy
+
+    from uavrig.render import RigRenderer, params_from_dict
+
+    width, height = _check_size(size)
+    base = settings or RenderSettings()
+    p0 = params_from_dict(tracks[0].params)
+    x0, x1, z0, z1 = view_box(p0)
+    rows, cols = tile_layout(len(tracks), (width, height), (x1 - x0) / (z1 - z0))
+    tw, th = width // cols, height // rows
+    tile = replace(base, width=tw, height=th)
+    renderers = [RigRenderer(tr.params, tile) for tr in tracks]
+    try:
+        duration = max(tr.duration for tr in tracks)
+        times = frame_times(duration, fps)
+        states = [tr.state_at(times) for tr in tracks]
+        refs = [tr.reference_at(times) for tr in tracks]
+        canvas = np.empty((height, width, 3), dtype=np.uint8)
+        off_x, off_y = (width - cols * tw) // 2, (height - rows * th) // 2
+        ensure_ffmpeg()
+        bar = Progress(len(times), f"rendering {Path(path).name}", enabled=progress)
+        with mediapy.VideoWriter(path, shape=(height, width), fps=fps, codec="h264") as writer:
+            for k, t in enumerate(times):
+                canvas[:] = _BACKGROUND
+                for i, (tr, r) in enumerate(zip(tracks, renderers, strict=True)):
+                    img = r.render(states[i][k], reference=refs[i][k], text=overlay_lines(tr, float(t)))
+                    row, col = divmod(i, cols)
+                    y, x = off_y + row * th, off_x + col * tw
+                    canvas[y : y + th, x : x + tw] = img
+                writer.add_image(canvas)
+                bar.update(k + 1)
+        bar.close()
+        return len(times)
+    finally:
+        for r in renderers:
+            r.close()
+
+
+def read_video(path: str | Path) -> tuple[np.ndarray, float]:
+    """Decode an MP4 with imageio-ffmpeg: frames (n, H, W, 3) uint8 and the stream's fps."""
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    frames = [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3) for b in gen]
+    return np.stack(frames) if frames else np.zeros((0, h, w, 3), np.uint8), float(meta.get("fps", 0.0))
+
+
+def tracks_from_results(results: Iterable[Any]) -> list[Track]:
+    """Tracks of several ``RunResult`` (labels from their meta)."""
+    return [Track.from_result(r) for r in results]
