@@ -1,0 +1,231 @@
+"""Nonlinear MPC (thesis sec. 2.10.1, eq. 61-67) with an EKF, solved as a real-time iteration.
+
+Per sample: the EKF corrects its prediction with y_k (or, for studies only, the true state is used);
+the OCP of eq. 65 (:mod:`uavrig.nmpc.ocp`) is linearized at the previous solution shifted by one
+stage (preparation) and one Gauss-Newton QP is solved by HPIPM with x_0 fixed to the estimate
+(feedback): the real-time iteration. ``sqp_iterations`` > 1 repeats the two phases up to that many
+times (stopping when the step is below ``sqp_tol``). The first input of the plan is applied; the
+EKF then predicts with the input the motors will actually give (the mixer's 0..thrust_max clip,
+which the controller knows).
+
+Time budget and fallback: the step's computing time (estimator + OCP) is measured against
+``budget_fraction`` x Ts. When the QP fails (solver status, non-finite step, exception) or the step
+runs over the budget, the controller applies the next input of the previous plan (the first input of
+the shifted plan; once a plan is exhausted its last input is held) and reports Status.FALLBACK; the
+events are logged per step as ``solver_failed`` and ``budget_overrun`` and summed by the metrics.
+A late but successful solution is still used as the next warm start.
+
+Logged per step (StepInfo.values): ``solve_time_ms`` (OCP preparation + feedback), ``step_time_ms``
+(with the estimator), ``iterations`` (SQP iterations), ``qp_iterations`` (HPIPM's), ``solver_failed``,
+``budget_overrun``, ``cost`` (objective at the new plan), ``state_bound_excess`` (how far the
+estimate lies outside the eq. 64 bounds, 0 inside; the bounds are hard in the OCP).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from uavrig import coords
+from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.nmpc.ekf import EKF, EKFSettings
+from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult
+
+_COMMON: dict[str, Any] = {"R": list(R_THESIS), "gamma": 20.0, "input_set": "box"}
+PRESETS: dict[str, dict[str, Any]] = {
+    # eq. 66
+    "n4": {"N": 4, "Q": list(Q_THESIS), **_COMMON},
+    "n8": {"N": 8, "Q": list(Q_THESIS), **_COMMON},
+    "n30": {"N": 30, "Q": list(Q_THESIS), **_COMMON},
+    # eq. 67
+    "q1": {"N": 12, "Q": [15, 15, 10, 10, 10, 10, 10, 10], **_COMMON},
+    "q2": {"N": 12, "Q": [40, 40, 40, 40, 10, 10, 10, 10], **_COMMON},
+    "q3": {"N": 12, "Q": [80, 80, 200, 200, 20, 20, 20, 20], **_COMMON},
+}
+
+#: Settings beyond the OCP's own fields, with their defaults.
+CONTROLLER_DEFAULTS: dict[str, Any] = {
+    "estimator": "ekf",
+    "budget_fraction": 0.8,
+    "sqp_iterations": 1,
+    "sqp_tol": 1e-6,
+    "compile": True,
+    "qp_options": {},
+    "ekf": {},
+}
+_OCP_KEYS = ("N", "Q", "R", "gamma", "input_set", "substeps", "x_max", "T_max", "M_max")
+_EKF_KEYS = ("Q", "R", "p0_velocity")
+ESTIMATORS = ("ekf", "truth")
+
+
+class NMPCController(Controller):
+    """Nonlinear MPC of eq. 65 on the analytic model, RTI with HPIPM, EKF estimator.
+
+    Settings (preset values merged with overrides):
+        N: Horizon. Q: State weight diagonal (8). R: Input weight diagonal (2). gamma: P_T = gamma Q.
+        input_set: ``box`` (|T| <= 35 N, |M| <= 1 N m, eq. 64) or ``motors`` (0..thrust_max each).
+        substeps: RK4 steps per Ts (2). x_max, T_max, M_max: bounds (eq. 64).
+        estimator: ``ekf`` (default) or ``truth`` (the true state: for studies only).
+        budget_fraction: Time budget per step as a fraction of Ts (0.8).
+        sqp_iterations: Gauss-Newton SQP iterations per step (1: real-time iteration).
+        sqp_tol: Stop iterating when max |dw| is below this.
+        compile: Compile the OCP functions to C (cached); False runs them uncompiled.
+        qp_options: HPIPM options (for example ``{"iter_max": 30}``).
+        ekf: EKF tuning, keys Q (8), R (4), p0_velocity (see :mod:`uavrig.nmpc.ekf`).
+    """
+
+    name: ClassVar[str] = "nmpc"
+    presets: ClassVar[Mapping[str, Mapping[str, Any]]] = PRESETS
+    default_preset: ClassVar[str] = "n30"
+    description: ClassVar[str] = "nonlinear MPC (eq. 65), RTI + HPIPM on the analytic model, EKF estimator"
+
+    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
+        super().__init__(design, settings)
+        known = set(_OCP_KEYS) | set(CONTROLLER_DEFAULTS)
+        unknown = sorted(set(self.settings) - known)
+        if unknown:
+            raise ValueError(f"nmpc: unknown setting(s) {unknown}; known: {sorted(known)}")
+        cfg = {**CONTROLLER_DEFAULTS, **self.settings}
+        ocp_kw = {k: cfg[k] for k in _OCP_KEYS if k in cfg}
+        self.ocp_settings = OCPSettings(Ts=design.Ts, **ocp_kw)
+        if cfg["estimator"] not in ESTIMATORS:
+            raise ValueError(f"nmpc: setting 'estimator' must be one of {ESTIMATORS}, got {cfg['estimator']!r}")
+        self.estimator: str = cfg["estimator"]
+        bf = cfg["budget_fraction"]
+        if not (isinstance(bf, int | float) and 0 < bf and math.isfinite(bf)):
+            raise ValueError(f"nmpc: setting 'budget_fraction' must be a positive number, got {bf!r}")
+        self.budget_s = float(bf) * design.Ts
+        it = cfg["sqp_iterations"]
+        if not (isinstance(it, int) and it >= 1):
+            raise ValueError(f"nmpc: setting 'sqp_iterations' must be a positive integer, got {it!r}")
+        self.sqp_iterations = it
+        self.sqp_tol = float(cfg["sqp_tol"])
+        if not isinstance(cfg["qp_options"], Mapping):
+            raise ValueError(f"nmpc: setting 'qp_options' must be a mapping, got {cfg['qp_options']!r}")
+        ekf_cfg = cfg["ekf"]
+        if not isinstance(ekf_cfg, Mapping) or set(ekf_cfg) - set(_EKF_KEYS):
+            raise ValueError(f"nmpc: setting 'ekf' must be a mapping with keys among {_EKF_KEYS}, got {ekf_cfg!r}")
+        p = design.params
+        self.ocp = OCP(p, self.ocp_settings, compile=bool(cfg["compile"]), qp_options=dict(cfg["qp_options"]))
+        self.ekf = EKF(p, EKFSettings(Ts=design.Ts, substeps=self.ocp_settings.substeps, **dict(ekf_cfg)))
+        self.wants_true_state = self.estimator == "truth"
+        self._x_true: np.ndarray | None = None
+        self._x_max = np.array(self.ocp_settings.x_max)
+        self._reference: Reference | None = None
+        self._guess: np.ndarray | None = None
+        self._hover_v = self.ocp.v_from_u(np.array(p.u_hover))
+        self.failures = 0
+        self.overruns = 0
+
+    # ----- interface -----
+    def reset(self, reference: Reference) -> None:
+        """Prepare a run tracking ``reference``: forget the plan and the estimate, zero the counters."""
+        self._reference = reference
+        self._guess = None
+        self._x_true = None
+        self.ekf.reset()
+        self.failures = 0
+        self.overruns = 0
+        self._info = StepInfo()
+
+    def observe_true_state(self, x: np.ndarray) -> None:
+        """The true state (8,) of this sample (called by the loop before :meth:`step` when ``estimator: truth``)."""
+        self._x_true = np.array(x, dtype=float)
+
+    def step(self, t: float, y: np.ndarray) -> np.ndarray:
+        """One sample: outputs y (4,) at time t [s] -> input u = [T, M] (2,)."""
+        if self._reference is None:
+            raise RuntimeError("nmpc: step() called before reset(reference)")
+        t_start = time.perf_counter()
+        if self.estimator == "truth":
+            if self._x_true is None:
+                raise RuntimeError("nmpc: estimator 'truth' needs observe_true_state(x) before each step")
+            x_hat = self._x_true
+            self._x_true = None
+        else:
+            x_hat = self.ekf.update(y)
+        ocp = self.ocp
+        r = ocp.reference_vector(self._reference, t)
+        guess = ocp.initial_guess(x_hat) if self._guess is None else self._guess
+        w = guess
+        iterations = 0
+        qp_iters = 0
+        failed = False
+        message = ""
+        t0 = time.perf_counter()
+        try:
+            for _ in range(self.sqp_iterations):
+                res = self._qp(w, r, x_hat)
+                iterations += 1
+                qp_iters += res.qp_iterations
+                if not res.ok:
+                    failed = True
+                    message = f"QP failed: {res.status or 'non-finite step'}"
+                    break
+                w = w + res.dw
+                if float(np.max(np.abs(res.dw))) < self.sqp_tol:
+                    break
+        except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
+            failed = True
+            message = f"QP raised {type(exc).__name__}: {exc}"
+        solve_time = time.perf_counter() - t0
+        if failed:
+            plan = guess
+        else:
+            plan = w
+        overrun = (time.perf_counter() - t_start) > self.budget_s
+        if failed or overrun:
+            # the next input of the previous plan: the first input of the shifted plan
+            v = guess[coords.NX : coords.NX + 2] if self._guess is not None else self._hover_v
+            status = Status.FALLBACK
+            if overrun and not failed:
+                message = f"step took longer than the budget {1e3 * self.budget_s:.1f} ms"
+            self.failures += int(failed)
+            self.overruns += int(overrun)
+        else:
+            v = plan[coords.NX : coords.NX + 2]
+            status = Status.OK
+        v = np.clip(v, ocp.v_lo, ocp.v_hi)  # removes QP round-off only (the QP honours the bounds)
+        u = ocp.G @ v
+        self._guess = ocp.shift(plan)
+        if self.estimator == "ekf":
+            self.ekf.predict(self._applied(u))
+        step_time = time.perf_counter() - t_start
+        excess = float(np.max(np.abs(x_hat) - self._x_max))
+        self._info = StepInfo(
+            status=status,
+            x_hat=np.array(x_hat, dtype=float),
+            values={
+                "solve_time_ms": 1e3 * solve_time,
+                "step_time_ms": 1e3 * step_time,
+                "iterations": float(iterations),
+                "qp_iterations": float(qp_iters),
+                "solver_failed": float(failed),
+                "budget_overrun": float(overrun),
+                "cost": ocp.cost(plan, r) if not failed else float("nan"),
+                "state_bound_excess": max(excess, 0.0),
+            },
+            message=message,
+        )
+        return u
+
+    # ----- internals -----
+    def _qp(self, w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
+        """One SQP iteration's QP (preparation + feedback); a seam for tests that inject failures."""
+        return self.ocp.feedback(self.ocp.prepare(w, r), w, x0)
+
+    def _applied(self, u: np.ndarray) -> np.ndarray:
+        """The input (2,) the motors give for command u: mixer, clip to 0..thrust_max, mix back."""
+        p = self.design.params
+        m = np.clip(coords.motors_from_input(u, p.a1), 0.0, p.thrust_max)
+        return coords.input_from_motors(m, p.a1)
+
+    def plan(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The current (shifted) plan: predicted states (N + 1, 8) and inputs u (N, 2), or None."""
+        if self._guess is None:
+            return None
+        return self.ocp.states(self._guess), self.ocp.inputs(self._guess)

@@ -1,0 +1,134 @@
+"""Compiled CasADi functions, cached on disk and keyed by a hash of their generated C code.
+
+The NMPC's per-step work is a handful of CasADi function calls; run through CasADi's virtual machine
+they cost several times what the same functions cost compiled. :func:`compiled` generates C for a
+function, hashes the source together with the CasADi version, the compiler and its flags, and looks
+for a shared library of that hash in the cache directory. Only a miss pays the build (tens of seconds
+for a long horizon); a message on stderr says when one is under way. The generated C contains every
+number of the problem (parameters, horizon, integrator, input set), so any change of those gives a
+new key and a stale artifact can never be picked up.
+
+Cache directory: ``$UAVRIG_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/uavrig``, else ``~/.cache/uavrig``.
+Compiler: ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH. With none (or with
+``UAVRIG_NO_COMPILE=1``) the functions run uncompiled in CasADi's virtual machine: everything works,
+about 3-10 times slower, and a note on stderr says so once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+
+#: Flags for the shared library. -O2 builds markedly faster than -O3 for the same speed here.
+DEFAULT_FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
+
+_warned_no_compiler = False
+
+
+def cache_dir() -> Path:
+    """The directory compiled artifacts are kept in (created on first use)."""
+    env = os.environ.get("UAVRIG_CACHE_DIR")
+    if env:
+        path = Path(env).expanduser()
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+        path = base / "uavrig"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def find_compiler() -> str | None:
+    """Path of the C compiler to use, or None when there is none (or compilation is disabled)."""
+    if os.environ.get("UAVRIG_NO_COMPILE", "").strip() not in ("", "0"):
+        return None
+    cc = os.environ.get("CC")
+    if cc:
+        return shutil.which(cc)
+    for name in ("gcc", "cc", "clang"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _note(message: str) -> None:
+    print(f"uavrig: {message}", file=sys.stderr, flush=True)
+
+
+def generated_source(fn: ca.Function) -> str:
+    """The C source CasADi generates for ``fn`` (one file, no main)."""
+    with tempfile.TemporaryDirectory(prefix="uavrig-cg-") as tmp:
+        name = f"{fn.name()}.c"
+        cg = ca.CodeGenerator(name, {"with_header": False, "verbose": False})
+        cg.add(fn)
+        cg.generate(tmp + os.sep)
+        return (Path(tmp) / name).read_text()
+
+
+def artifact_key(source: str, compiler: str, flags: tuple[str, ...]) -> str:
+    """Hash (16 hex digits) of a generated source with everything else that shapes the binary."""
+    h = hashlib.sha256()
+    for part in (source, ca.__version__, compiler, " ".join(flags)):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def compiled(fn: ca.Function, *, label: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> tuple[ca.Function, bool]:
+    """A compiled equivalent of ``fn`` from the cache (building it on a miss), or ``fn`` itself.
+
+    Args:
+        fn: The CasADi function to compile (its name becomes the C symbol).
+        label: What it is for, used in the build message (for example ``"NMPC N=30, box"``).
+        flags: Compiler flags.
+
+    Returns:
+        (function, is_compiled). ``is_compiled`` is False when no C compiler is available or the
+        build failed; the function is then ``fn`` (uncompiled) and a note was printed on stderr.
+
+    """
+    global _warned_no_compiler
+    compiler = find_compiler()
+    if compiler is None:
+        if not _warned_no_compiler:
+            _note(
+                "no C compiler found (set CC, or unset UAVRIG_NO_COMPILE): the NMPC runs uncompiled, "
+                "several times slower"
+            )
+            _warned_no_compiler = True
+        return fn, False
+    source = generated_source(fn)
+    key = artifact_key(source, compiler, flags)
+    lib = cache_dir() / f"{fn.name()}_{key}.so"
+    if not lib.exists():
+        _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
+        t0 = time.perf_counter()
+        try:
+            _build(source, fn.name(), lib, compiler, flags)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = getattr(exc, "stderr", None) or str(exc)
+            _note(f"compiling {label} failed, running uncompiled (slower): {str(detail).strip()[:400]}")
+            return fn, False
+        _note(f"built {lib.name} in {time.perf_counter() - t0:.1f} s")
+    return ca.external(fn.name(), str(lib)), True
+
+
+def _build(source: str, name: str, lib: Path, compiler: str, flags: tuple[str, ...]) -> None:
+    """Compile ``source`` to ``lib`` atomically (concurrent builders never see a half-written file)."""
+    with tempfile.TemporaryDirectory(prefix="uavrig-build-", dir=lib.parent) as tmp:
+        src = Path(tmp) / f"{name}.c"
+        src.write_text(source)
+        out = Path(tmp) / lib.name
+        subprocess.run(
+            [compiler, *flags, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
+        )
+        os.replace(out, lib)
