@@ -162,13 +162,18 @@ class Track:
             label = run_label(meta)
         t_fine = getattr(result, "t_fine", None)
         x_fine = getattr(result, "x_fine", None)
+        ref_fine = getattr(result, "reference_fine", None)
         if t_fine is None or x_fine is None or np.size(t_fine) == 0:
-            t_fine, x_fine = result.t, result.x
+            t_fine, x_fine, ref_fine = result.t, result.x, None
+        if ref_fine is not None and np.shape(ref_fine) == (np.size(t_fine), 2):
+            t_ref, reference = t_fine, ref_fine
+        else:
+            t_ref, reference = result.t, result.reference
         return cls(
             t=t_fine,
             x=x_fine,
-            t_ref=result.t,
-            reference=result.reference,
+            t_ref=t_ref,
+            reference=reference,
             label=label,
             title=str(meta.get("scenario", "")),
             params=dict(meta.get("params") or {}),
@@ -213,11 +218,15 @@ def backend_candidates(env: Mapping[str, str] | None = None) -> list[str]:
     return out + [b for b in BACKENDS if b not in out]
 
 
-def params_from_dict(values: Mapping[str, Any] | None):  # -> Params
-    """``Params`` from a run's saved parameter dict (unknown keys refused; defaults for missing ones)."""
+def params_from_dict(values: Mapping[str, Any] | None):  # noqa: ANN201  (-> Params; lazy import)
+    """``Params`` from a run's saved parameter dict: known keys applied (checked), others ignored."""
+    from dataclasses import fields as dc_fields
+
     from uavrig.params import Params
 
-    return Params().with_overrides(dict(values or {}), source="run meta 'params'")
+    known = {f.name for f in dc_fields(Params)}
+    return Params().with_overrides({k: v for k, v in dict(values or {}).items() if k in known},
+                                   source="run meta 'params'")
 
 
 class RigRenderer:
