@@ -1,0 +1,120 @@
+"""LQR with integral action and a steady-state Kalman filter (thesis sec. 2.9.4 and 2.10).
+
+Design (pure functions in :mod:`controllers._linear`):
+
+* K (2, 10), P (10, 10) by ``control.dlqr(A_aug, B_aug, Q, R)`` on the augmented model (eq. 35),
+  minimising sum xa' Q xa + du' R du (eq. 44) with xa = [dx; x_I]; presets (Q1, R1)..(Q3, R3) of
+  eq. 52-59.
+* L (8, 4) the steady-state Kalman gain of x+ = A_d x + B_d u + G w, y = C_d x + v with
+  Cov(w) = Q_e = 10 I (8 x 8), Cov(v) = R_e = 0.001 I (4 x 4) (eq. 50) and G = I (8 x 8): the thesis
+  gives Q_e as a multiple of the identity on the whole state, i.e. process noise enters every state
+  equally. ``control.dlqe`` returns the predictor-form gain L = A_d P C' (C P C' + R_e)^-1 (P the
+  a-priori covariance). The filter runs like the Luenberger observer (see :mod:`controllers._linear`):
+  the prediction x_pred[k+1] = A_d x_pred[k] + B_d du[k] + L (y[k] - C_d x_pred[k]), and by default
+  the feedback uses the current (filtered) estimate x_pred[k] + M (y[k] - C_d x_pred[k]) with
+  M = A_d^-1 L = P C' (C P C' + R_e)^-1, the Kalman filter's measurement-update gain
+  (``observer_form: predictor`` feeds back x_pred[k] instead).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers._linear import (
+    N_AUG,
+    LinearController,
+    LinearDesign,
+    augment,
+    kalman_gain,
+    linear_design,
+    lqr_gain,
+    parse_weight,
+)
+from uavrig import coords
+from uavrig.controller import DesignModel
+
+Q1 = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]  # eq. 52
+R1 = [0.01, 0.01]  # eq. 53
+Q2 = [20, 20, 10, 10, 1, 1, 1, 1, 50, 50]  # eq. 55
+R2 = [0.001, 0.001]  # eq. 56
+Q3 = [50, 50, 20, 20, 10, 10, 10, 10, 100, 100]  # eq. 58
+R3 = [0.005, 0.005]  # eq. 59
+Q_E = 10.0  # eq. 50, times I (8 x 8)
+R_E = 0.001  # eq. 50, times I (4 x 4)
+
+
+def design_gains(
+    A_d: np.ndarray,
+    B_d: np.ndarray,
+    C_d: np.ndarray,
+    Q: np.ndarray,
+    R: np.ndarray,
+    Q_e: np.ndarray,
+    R_e: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pure design on the augmented model.
+
+    Args:
+        A_d: Discrete state matrix (8, 8).
+        B_d: Discrete input matrix (8, 2).
+        C_d: Output matrix (4, 8).
+        Q: State weight (10, 10) on [dx; x_I].
+        R: Input weight (2, 2).
+        Q_e: Process-noise covariance (8, 8) (noise input G = I).
+        R_e: Measurement-noise covariance (4, 4).
+
+    Returns:
+        K (2, 10), P (10, 10) (LQR Riccati solution), L (8, 4) (predictor Kalman gain),
+        P_e (8, 8) (a-priori error covariance).
+
+    """
+    A_aug, B_aug, _ = augment(A_d, B_d, C_d)
+    K, P = lqr_gain(A_aug, B_aug, Q, R)
+    L, P_e = kalman_gain(A_d, C_d, Q_e, R_e)
+    return K, P, L, P_e
+
+
+class LQRController(LinearController):
+    """LQR with integral action and a steady-state Kalman filter, thesis sec. 2.9.4.
+
+    Settings:
+        Q: State weight on [dx; x_I] (10 diagonal entries, a 10x10 matrix, or a number times I).
+        R: Input weight on du = [dT, dM] (2 entries, 2x2 or a number).
+        Q_e: Process-noise covariance (8 entries, 8x8 or a number; default 10).
+        R_e: Measurement-noise covariance (4 entries, 4x4 or a number; default 0.001).
+        anti_windup: "conditional" (default) or "none".
+        observer_init: "measurement" (default) or "zero".
+        observer_form: "current" (default; feedback on the filtered estimate) or "predictor".
+
+    """
+
+    name: ClassVar[str] = "lqr"
+    description: ClassVar[str] = "LQR with integral action + steady-state Kalman filter"
+    presets: ClassVar[Mapping[str, Mapping[str, Any]]] = {
+        "design1": {"Q": Q1, "R": R1, "Q_e": Q_E, "R_e": R_E},
+        "design2": {"Q": Q2, "R": R2, "Q_e": Q_E, "R_e": R_E},
+        "design3": {"Q": Q3, "R": R3, "Q_e": Q_E, "R_e": R_E},
+    }
+    default_preset: ClassVar[str] = "design2"
+    _keys = ("Q", "R", "Q_e", "R_e")
+
+    def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
+        for key in ("Q", "R"):
+            if key not in settings:
+                raise ValueError(f"{self.name}: missing setting '{key}'")
+        self.Q = parse_weight(settings["Q"], "Q", N_AUG, definite=False)
+        self.R = parse_weight(settings["R"], "R", coords.NU, definite=True)
+        self.Q_e = parse_weight(settings.get("Q_e", Q_E), "Q_e", coords.NX, definite=False)
+        self.R_e = parse_weight(settings.get("R_e", R_E), "R_e", coords.NY, definite=True)
+        lin = design.linear
+        try:
+            K, P, L, P_e = design_gains(lin.A_d, lin.B_d, lin.C_d, self.Q, self.R, self.Q_e, self.R_e)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise ValueError(f"{self.name}: Riccati equation has no stabilising solution for these settings ({exc})") \
+                from exc
+        self.P = P
+        self.P_e = P_e
+        return linear_design(design, K, L)

@@ -1,0 +1,110 @@
+"""Output feedback with integral action by pole placement, and a Luenberger observer (thesis sec. 2.9).
+
+Design (pure functions in :mod:`controllers._linear`):
+
+* K (2, 10) by ``control.place`` on the augmented model (eq. 35) so that eig(A_aug - B_aug K) =
+  ``poles`` (ten poles; presets p_CL1..3 of eq. 38, 40, 42).
+* L (8, 4) by duality, ``control.place(A_d', C_d', p_E)'``, with p_E = ``observer_factor`` x the first
+  eight of ``poles`` (eq. 39, 41, 43), unless ``observer_poles`` lists eight poles explicitly. The
+  observer estimates the 8 plant states only (the integrator state is known exactly), so eight of
+  the ten poles are needed. The thesis lists the integrator's two poles (0, 0) last; the first eight
+  are therefore the eight non-integrator poles, and the two dropped ones would have given observer
+  poles at 0 again (deadbeat modes that take a single sample's measurement at face value).
+  Explicit observer poles at 0 are allowed (a deadbeat observer; fine without noise, noisy with it).
+
+Repeated poles: p_CL2 has 0.9, 0.91 and 0 twice each, so its observer set has 0.18 and 0.182 twice.
+``control.place`` (Tits-Yang) places a pole up to rank(B) times, i.e. twice for K (two inputs) and
+four times for L (four outputs), so the thesis's poles go through unchanged; a pole repeated more
+often than that is split by a relative 1e-3 per extra copy (:func:`controllers._linear.split_repeated`).
+Every design checks that the achieved eigenvalues are within 1e-5 of the requested ones (the thesis
+presets land within about 1e-9).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from controllers._linear import (
+    N_AUG,
+    LinearController,
+    LinearDesign,
+    augment,
+    linear_design,
+    observer_gain_place,
+    parse_complex_list,
+    place_poles,
+)
+from uavrig import coords
+from uavrig.controller import DesignModel
+
+# Thesis eq. 38, 40, 42 (complex poles as strings so that presets stay JSON/YAML friendly).
+P_CL1 = [0.6, 0.61, "0.9+0.15j", "0.9-0.15j", 0.9, 0.91, "0.7+0.2j", "0.7-0.2j", 0.0, 0.0]
+P_CL2 = [0.9, 0.91, "0.95+0.25j", "0.95-0.25j", 0.9, 0.91, "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
+P_CL3 = ["0.7+0.3j", "0.7-0.3j", "0.9+0.25j", "0.9-0.25j", "0.9+0.1j", "0.9-0.1j", "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
+OBSERVER_FACTOR = 0.2  # eq. 39, 41, 43: observer five times faster
+
+
+def design_gains(
+    A_d: np.ndarray,
+    B_d: np.ndarray,
+    C_d: np.ndarray,
+    poles: np.ndarray,
+    observer_poles: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pure design: K (2, 10) placing eig(A_aug - B_aug K) at ``poles`` (10,), L (8, 4) placing
+    eig(A_d - L C_d) at ``observer_poles`` (8,).
+    """
+    A_aug, B_aug, _ = augment(A_d, B_d, C_d)
+    K = place_poles(A_aug, B_aug, poles, what="closed-loop poles")
+    L = observer_gain_place(A_d, C_d, observer_poles)
+    return K, L
+
+
+def observer_poles_from(poles: np.ndarray, factor: float) -> np.ndarray:
+    """Observer poles (8,): ``factor`` times the first eight of the ten closed-loop poles."""
+    return factor * np.asarray(poles, dtype=complex)[: coords.NX]
+
+
+class PolePlacementController(LinearController):
+    """Output feedback with integral action (pole placement) and a Luenberger observer, thesis sec. 2.9.
+
+    Settings:
+        poles: Ten discrete closed-loop poles of the augmented model (numbers, "a+bj" strings or
+            [re, im] pairs).
+        observer_factor: Observer poles = factor x the first eight ``poles`` (default 0.2).
+        observer_poles: Eight explicit observer poles (overrides ``observer_factor``), or null.
+        anti_windup: "conditional" (default) or "none".
+        observer_init: "measurement" (default) or "zero".
+        observer_form: "current" (default; feedback on the filtered estimate) or "predictor".
+
+    """
+
+    name: ClassVar[str] = "pole-placement"
+    description: ClassVar[str] = "Output feedback with integral action by pole placement + Luenberger observer"
+    presets: ClassVar[Mapping[str, Mapping[str, Any]]] = {
+        "poles1": {"poles": P_CL1, "observer_factor": OBSERVER_FACTOR},
+        "poles2": {"poles": P_CL2, "observer_factor": OBSERVER_FACTOR},
+        "poles3": {"poles": P_CL3, "observer_factor": OBSERVER_FACTOR},
+    }
+    default_preset: ClassVar[str] = "poles1"
+    _keys = ("poles", "observer_factor", "observer_poles")
+
+    def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
+        if "poles" not in settings:
+            raise ValueError(f"{self.name}: missing setting 'poles' (a list of {N_AUG} closed-loop poles)")
+        poles = parse_complex_list(settings["poles"], "poles", N_AUG)
+        obs = settings.get("observer_poles")
+        if obs is None:
+            factor = settings.get("observer_factor", OBSERVER_FACTOR)
+            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not 0 < factor:
+                raise ValueError(f"setting 'observer_factor': expected a positive number, got {factor!r}")
+            p_obs = parse_complex_list(list(observer_poles_from(poles, float(factor))), "observer_factor")
+        else:
+            p_obs = parse_complex_list(obs, "observer_poles", coords.NX)
+        lin = design.linear
+        K, L = design_gains(lin.A_d, lin.B_d, lin.C_d, poles, p_obs)
+        self.requested_poles = {"closed loop": poles, "observer": p_obs}
+        return linear_design(design, K, L)
