@@ -483,6 +483,7 @@ class LinearController(Controller):
     """
 
     _keys: tuple[str, ...] = ()
+    _estimator: str = "observer"
     _common_keys: tuple[str, ...] = ("anti_windup", "observer_init", "observer_form")
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
@@ -496,6 +497,8 @@ class LinearController(Controller):
             self.linear_design, anti_windup=anti_windup, observer_init=observer_init, observer_form=observer_form
         )
         self._reference: Reference | None = None
+        #: Shown in a run's meta (``estimator``).
+        self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
 
     def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
         raise NotImplementedError

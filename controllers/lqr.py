@@ -99,6 +99,7 @@ class LQRController(LinearController):
         "design3": {"Q": Q3, "R": R3, "Q_e": Q_E, "R_e": R_E},
     }
     default_preset: ClassVar[str] = "design2"
+    _estimator = "steady-state Kalman filter"
     _keys = ("Q", "R", "Q_e", "R_e")
 
     def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:

@@ -90,6 +90,7 @@ class PolePlacementController(LinearController):
         "poles3": {"poles": P_CL3, "observer_factor": OBSERVER_FACTOR},
     }
     default_preset: ClassVar[str] = "poles1"
+    _estimator = "Luenberger observer"
     _keys = ("poles", "observer_factor", "observer_poles")
 
     def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:

@@ -303,3 +303,45 @@ def test_heavier_load_changes_the_design(params: Params, design: DesignModel, cl
     assert np.abs(b.K - a.K).max() > 0.01 * np.abs(a.K).max()
     assert np.abs(b.L - a.L).max() > 0.01 * np.abs(a.L).max()
 
+
+
+# --- closed loop on the MuJoCo plant -------------------------------------------------------------
+
+CASES = [("pole-placement", p) for p in PP_PRESETS] + [("lqr", p) for p in LQR_PRESETS]
+SETTLE_TOL = 0.005  # [m] the issue's criterion: within 5 mm of the reference
+SETTLED_WINDOW = 2.0  # [s] the error must stay within SETTLE_TOL over the last 2 s of the 20 s run
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return pytest.importorskip("uavrig.sim")
+
+
+@pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3"])
+@pytest.mark.parametrize(("controller", "preset"), CASES)
+def test_every_preset_settles_on_the_mujoco_plant(sim, controller: str, preset: str, scenario: str) -> None:
+    res = sim.run(scenario, controller, preset=preset)
+    m = res.metrics
+    assert not m["diverged"] and m["complete"], m.get("message")
+    assert m["travel_limit_steps"] == 0  # never touched the 1 m travel limits
+    last = res.t >= res.t[-1] - SETTLED_WINDOW
+    err = np.abs(res.x[last, :2] - res.reference[last]).max()
+    assert err < SETTLE_TOL, f"{controller}/{preset} on {scenario}: {err * 1e3:.2f} mm off in the last 2 s"
+    assert np.all(np.isfinite(res.x_hat)) and np.all(np.isfinite(res.x_int))  # estimate and integrator logged
+    assert res.meta["preset"] == preset and "form" in res.meta["estimator"]
+
+
+@pytest.mark.parametrize("controller", ["pole-placement", "lqr"])
+def test_heavier_load_through_the_scenario(sim, controller: str) -> None:
+    """The heavy scenario's params override (m1 = 0.6 kg) reaches the design and the plant."""
+    from uavrig.registry import load_controller_class
+    from uavrig.scenario import load_scenario
+
+    cls = load_controller_class(controller)
+    light, heavy = sim.make_design(load_scenario("scenario3")), sim.make_design(load_scenario("heavy"))
+    a = cls(light, cls.presets[cls.default_preset])
+    b = cls(heavy, cls.presets[cls.default_preset])
+    assert heavy.params.m1 == 0.6 and np.abs(b.K - a.K).max() > 0.01 * np.abs(a.K).max()  # gains move > 1 %
+    res = sim.run("heavy", controller)
+    assert not res.metrics["diverged"]
+    assert np.abs(res.x[-1, :2] - res.reference[-1]).max() < SETTLE_TOL  # settles with the heavy load too
