@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import control
@@ -82,3 +84,17 @@ class FullThrust(Controller):
 
     def step(self, t: float, y: np.ndarray) -> np.ndarray:
         return np.array([100.0, 0.0])
+
+
+DOCS_PLUGINS = Path(__file__).resolve().parent.parent / "docs" / "plugins.md"
+
+
+def plugin_example(folder: Path) -> Path:
+    """Write the complete example controller of docs/plugins.md, verbatim, to folder/my_controller.py."""
+    text = DOCS_PLUGINS.read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    examples = [b for b in blocks if "class PDHover(Controller)" in b]
+    assert len(examples) == 1, "docs/plugins.md must hold exactly one complete PDHover example"
+    path = folder / "my_controller.py"
+    path.write_text(examples[0])
+    return path

@@ -240,6 +240,17 @@ class Plant:
         self.data.ctrl[:] = clipped
         return coords.input_from_motors(clipped, self.params.a1)
 
+    def set_load_force(self, force: np.ndarray | None) -> None:
+        """Push the load: force [Fx, Fz] (2,) [N] (Fz up) at its centre of mass, held until changed.
+
+        ``None`` removes it. Applied through MuJoCo's ``xfrc_applied`` on the pendulum body, whose
+        centre of mass is the load; :meth:`reset` clears it.
+        """
+        f = np.zeros(6)
+        if force is not None:
+            f[0], f[2] = float(force[0]), float(force[1])
+        self.data.xfrc_applied[self.model.body("pendulum").id] = f
+
     @property
     def motors(self) -> np.ndarray:
         """Applied motor thrusts [T_l, T_r] (2,) [N]."""

@@ -1,0 +1,202 @@
+"""A closed-loop run's result: time series, metrics and metadata in one object, saved and loaded again
+without loss.
+
+On disk a result is a folder with
+
+* ``series.npz``: every array (float64 as computed, so a loaded result is bit-for-bit the saved one);
+  the per-step controller values are stored as ``values/<key>``;
+* ``metrics.json``: the metrics (:mod:`uavrig.metrics`); ``null`` where a quantity is undefined;
+* ``meta.json``: scenario, controller, preset, settings, parameters, Ts, physics step, seed,
+  estimator label, whether the run is complete and why not.
+
+Plots, tables and videos are made from a saved result without running again.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SERIES_FILE = "series.npz"
+METRICS_FILE = "metrics.json"
+META_FILE = "meta.json"
+_VALUES_PREFIX = "values/"
+
+#: Array fields of :class:`RunResult`, in the order they are saved.
+ARRAY_FIELDS: tuple[str, ...] = (
+    "t", "x", "y", "x_hat", "x_int", "reference", "u_cmd", "u_applied", "motors", "compute_time",
+    "status", "saturated", "t_fine", "x_fine", "reference_fine",
+)
+
+
+@dataclass
+class RunResult:
+    """Everything a closed-loop run produced. K samples at the controller rate Ts, F fine samples.
+
+    Attributes:
+        t: Sample times (K,) [s], t_k = k Ts.
+        x: True state at the samples (K, 8), thesis order.
+        y: Measurement given to the controller (K, 4) [x, y, theta, phi] (after noise and quantization).
+        x_hat: The controller's state estimate (K, 8); NaN where it reports none.
+        x_int: The controller's integrator state (K, 2); NaN where it reports none.
+        reference: Reference [x_ref, y_ref] at the samples (K, 2) [m].
+        u_cmd: Input the controller asked for (K, 2) [T N, M N m].
+        u_applied: Input the clipped motors gave (K, 2), held for one period.
+        motors: Applied motor thrusts [T_l, T_r] (K, 2) [N].
+        compute_time: Wall time of each ``controller.step`` call (K,) [s].
+        status: Controller status per sample (K,) strings ("ok", "fallback", "failed").
+        saturated: Whether a motor command was clipped at that sample (K,) bool.
+        values: Per-step values the controller logged (StepInfo.values), each (K,), NaN where missing.
+        t_fine: Fine time grid (F,) [s] (every physics step or every 10 ms at most), for rendering.
+        x_fine: True state on the fine grid (F, 8).
+        reference_fine: Reference on the fine grid (F, 2), as the controller saw it (held between samples).
+        metrics: Metrics (see :mod:`uavrig.metrics`), JSON-compatible.
+        meta: Run description: scenario, controller, preset, settings, params, Ts, physics_timestep,
+            integrator, seed, estimator, complete, end_reason, message, events.
+
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    x_hat: np.ndarray
+    x_int: np.ndarray
+    reference: np.ndarray
+    u_cmd: np.ndarray
+    u_applied: np.ndarray
+    motors: np.ndarray
+    compute_time: np.ndarray
+    status: np.ndarray
+    saturated: np.ndarray
+    t_fine: np.ndarray
+    x_fine: np.ndarray
+    reference_fine: np.ndarray
+    values: dict[str, np.ndarray] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ convenience
+    @property
+    def diverged(self) -> bool:
+        """True when the run ended early because the loop diverged."""
+        return bool(self.metrics.get("diverged", self.meta.get("end_reason") == "diverged"))
+
+    @property
+    def complete(self) -> bool:
+        """True when the run reached the scenario's duration."""
+        return bool(self.meta.get("complete", True))
+
+    @property
+    def label(self) -> str:
+        """Short label for legends: ``controller/preset``."""
+        c, p = self.meta.get("controller", "?"), self.meta.get("preset", "")
+        return f"{c}/{p}" if p else str(c)
+
+    # ------------------------------------------------------------------ files
+    def save(self, folder: str | Path) -> Path:
+        """Write series.npz, metrics.json and meta.json into ``folder`` (created if needed); returns it."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        arrays = {name: np.asarray(getattr(self, name)) for name in ARRAY_FIELDS}
+        arrays["status"] = np.asarray(self.status, dtype=str)
+        for key, arr in self.values.items():
+            arrays[_VALUES_PREFIX + key] = np.asarray(arr)
+        np.savez(folder / SERIES_FILE, **arrays)
+        (folder / METRICS_FILE).write_text(json.dumps(to_jsonable(self.metrics), indent=2, allow_nan=False) + "\n")
+        (folder / META_FILE).write_text(json.dumps(to_jsonable(self.meta), indent=2, allow_nan=False) + "\n")
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> RunResult:
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            FileNotFoundError: when ``folder`` lacks one of the three files.
+
+        """
+        folder = Path(folder)
+        for name in (SERIES_FILE, METRICS_FILE, META_FILE):
+            if not (folder / name).is_file():
+                raise FileNotFoundError(f"{folder}: not a saved run ({name} is missing)")
+        with np.load(folder / SERIES_FILE, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+        missing = [n for n in ARRAY_FIELDS if n not in data]
+        if missing:
+            raise ValueError(f"{folder / SERIES_FILE}: arrays {missing} are missing")
+        values = {k[len(_VALUES_PREFIX):]: v for k, v in data.items() if k.startswith(_VALUES_PREFIX)}
+        kwargs: dict[str, Any] = {n: data[n] for n in ARRAY_FIELDS}
+        return cls(
+            **kwargs,
+            values=values,
+            metrics=json.loads((folder / METRICS_FILE).read_text()),
+            meta=json.loads((folder / META_FILE).read_text()),
+        )
+
+    def equals(self, other: RunResult, *, timing: bool = True) -> bool:
+        """True when every array is identical (NaN equal to NaN), and metrics and meta are equal.
+
+        ``timing=False`` leaves out what depends on the wall clock (``compute_time``, the values
+        ``solve_time_ms`` and ``budget_overrun``, and the metrics made from them), so that two runs
+        of the same scenario and seed compare equal.
+        """
+        wall_values = () if timing else WALL_CLOCK_VALUES
+        wall_metrics = () if timing else WALL_CLOCK_METRICS
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "compute_time" and not timing:
+                continue
+            if f.name == "values":
+                keys_a = set(a) - set(wall_values)
+                if keys_a != set(b) - set(wall_values) or not all(_same(a[k], b[k]) for k in keys_a):
+                    return False
+            elif f.name in ("metrics", "meta"):
+                ja = {k: v for k, v in to_jsonable(a).items() if k not in wall_metrics}
+                jb = {k: v for k, v in to_jsonable(b).items() if k not in wall_metrics}
+                if ja != jb:
+                    return False
+            elif not _same(a, b):
+                return False
+        return True
+
+
+#: Per-step values and metrics that depend on the wall clock (left out by ``equals(timing=False)``).
+WALL_CLOCK_VALUES: tuple[str, ...] = ("solve_time_ms", "budget_overrun")
+WALL_CLOCK_METRICS: tuple[str, ...] = ("compute_time_ms", "solve_time_ms", "budget_overruns")
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+        return False
+    if a.dtype.kind == "f":
+        return bool(np.array_equal(a, b, equal_nan=True))
+    return bool(np.array_equal(a, b))
+
+
+def to_jsonable(obj: Any) -> Any:
+    """A JSON-compatible copy: numpy scalars and arrays to Python numbers and lists, NaN/inf to None."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        items = sorted(obj) if isinstance(obj, (set, frozenset)) else obj
+        return [to_jsonable(v) for v in items]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, Path):
+        return str(obj)
+    return str(obj)
