@@ -151,32 +151,14 @@ class NMPCController(Controller):
         ocp = self.ocp
         r = ocp.reference_vector(self._reference, t)
         guess = ocp.initial_guess(x_hat) if self._guess is None else self._guess
-        w = guess
-        iterations = 0
-        qp_iters = 0
-        failed = False
-        message = ""
         t0 = time.perf_counter()
         try:
-            for _ in range(self.sqp_iterations):
-                res = self._qp(w, r, x_hat)
-                iterations += 1
-                qp_iters += res.qp_iterations
-                if not res.ok:
-                    failed = True
-                    message = f"QP failed: {res.status or 'non-finite step'}"
-                    break
-                w = w + res.dw
-                if float(np.max(np.abs(res.dw))) < self.sqp_tol:
-                    break
+            failed, w, iterations, qp_iters, message = self._solve(x_hat, r, guess)
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
-            failed = True
-            message = f"QP raised {type(exc).__name__}: {exc}"
+            failed, w, iterations, qp_iters = True, guess, 0, 0
+            message = f"solver raised {type(exc).__name__}: {exc}"
         solve_time = time.perf_counter() - t0
-        if failed:
-            plan = guess
-        else:
-            plan = w
+        plan = guess if failed else w
         overrun = (time.perf_counter() - t_start) > self.budget_s
         if failed or overrun:
             # the next input of the previous plan: the first input of the shifted plan
@@ -214,6 +196,26 @@ class NMPCController(Controller):
         return u
 
     # ----- internals -----
+    def _solve(self, x_hat: np.ndarray, r: np.ndarray, guess: np.ndarray) -> tuple[bool, np.ndarray, int, int, str]:
+        """The OCP from x_hat (8,), reference r, warm start guess (nw,).
+
+        Returns:
+            (failed, w (nw,), SQP iterations, QP iterations, message).
+
+        """
+        w = guess
+        iterations = qp_iters = 0
+        for _ in range(self.sqp_iterations):
+            res = self._qp(w, r, x_hat)
+            iterations += 1
+            qp_iters += res.qp_iterations
+            if not res.ok:
+                return True, w, iterations, qp_iters, f"QP failed: {res.status or 'non-finite step'}"
+            w = w + res.dw
+            if float(np.max(np.abs(res.dw))) < self.sqp_tol:
+                break
+        return False, w, iterations, qp_iters, ""
+
     def _qp(self, w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
         """One SQP iteration's QP (preparation + feedback); a seam for tests that inject failures."""
         return self.ocp.feedback(self.ocp.prepare(w, r), w, x0)
@@ -229,3 +231,26 @@ class NMPCController(Controller):
         if self._guess is None:
             return None
         return self.ocp.states(self._guess), self.ocp.inputs(self._guess)
+
+
+class IpoptBaselineController(NMPCController):
+    """The baseline of the benchmark: the same OCP solved by IPOPT through ``casadi.Opti``, cold-started.
+
+    Each step solves eq. 65 from scratch (initial guess: the estimate held with the hover input), as
+    the thesis's code did; same model, discretization, bounds, estimator and fallback logic as
+    :class:`NMPCController`. Not registered as a plugin (use ``controllers.nmpc:IpoptBaselineController``).
+    Its default time budget is unlimited (``budget_fraction`` 1e9) so that the pure solve times are
+    measured; IPOPT's iteration count is logged as ``iterations``.
+    """
+
+    name: ClassVar[str] = "nmpc-ipopt-baseline"
+    description: ClassVar[str] = "NMPC baseline: IPOPT via casadi.Opti, cold start each step"
+
+    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
+        settings = {"budget_fraction": 1e9, "compile": False, **dict(settings)}
+        super().__init__(design, settings)
+        self.baseline = self.ocp.ipopt_baseline()
+
+    def _solve(self, x_hat: np.ndarray, r: np.ndarray, guess: np.ndarray) -> tuple[bool, np.ndarray, int, int, str]:
+        ok, w, iters, _ = self.baseline.solve(x_hat, r)
+        return (not ok), w, iters, 0, ("" if ok else "IPOPT failed")

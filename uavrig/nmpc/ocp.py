@@ -292,6 +292,13 @@ class OCP:
         """Planned inputs u = [T, M] (N, 2) in w."""
         return self.decision_inputs(w) @ self.G.T
 
+    def pack(self, X: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """W (nw,) from states X (N + 1, 8) and decision inputs V (N, 2)."""
+        w = np.empty(self.nw)
+        w[self._x_idx] = np.asarray(X, float).ravel()
+        w[self._v_idx] = np.asarray(V, float).ravel()
+        return w
+
     def v_from_u(self, u: np.ndarray) -> np.ndarray:
         """Decision input v (2,) that gives u = [T, M] (2,)."""
         return np.linalg.solve(self.G, np.asarray(u, float))
@@ -447,8 +454,8 @@ class IpoptOCP:
         opti.solver("ipopt", opts)
         self.opti, self.X, self.V, self.x0, self.r = opti, X, V, x0, r
 
-    def solve(self, x0: np.ndarray, r: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray, int, float]:
-        """Cold-started solve: (success, states (N + 1, 8), planned u (N, 2), iterations, seconds)."""
+    def solve(self, x0: np.ndarray, r: np.ndarray) -> tuple[bool, np.ndarray, int, float]:
+        """Cold-started solve from x0 (8,) for reference r: (success, w (nw,), IPOPT iterations, seconds)."""
         ocp = self.ocp
         opti = self.opti
         opti.set_value(self.x0, x0)
@@ -459,10 +466,10 @@ class IpoptOCP:
         try:
             sol = opti.solve()
             ok = True
-            X, V = np.array(sol.value(self.X)), np.array(sol.value(self.V))
+            X, V = sol.value(self.X), sol.value(self.V)
         except RuntimeError:
             ok = False
-            X, V = np.array(opti.debug.value(self.X)), np.array(opti.debug.value(self.V))
+            X, V = opti.debug.value(self.X), opti.debug.value(self.V)
         dt = time.perf_counter() - t0
         iters = int(opti.stats().get("iter_count", 0))
-        return ok, X.T.reshape(ocp.N + 1, NX), (V.T.reshape(ocp.N, NV) @ ocp.G.T), iters, dt
+        return ok, ocp.pack(np.array(X).reshape(NX, ocp.N + 1).T, np.array(V).reshape(NV, ocp.N).T), iters, dt

@@ -1,0 +1,206 @@
+"""NMPC speed benchmark: ours (RTI + HPIPM, compiled) against IPOPT via casadi.Opti cold-started.
+
+Runs the closed loop of a scenario (default scenario 3, the thesis's comparison case) with the NMPC
+presets and with the baseline (the same OCP solved by IPOPT, cold start each step, the thesis's
+way), all in this one process, and prints a table: solve time median / p95 / max, iterations,
+failures and overruns, closed-loop final error, peak commanded thrust, and the speed ratio
+(baseline median / ours median, both n30).
+
+    python benchmarks/nmpc.py                  # the table
+    python benchmarks/nmpc.py --json           # one JSON object (key speedup_vs_ipopt_cold)
+    python benchmarks/nmpc.py --repeat 3 --baseline-steps 100
+
+Compiled artifacts come from the cache (see uavrig/nmpc/cache.py); a preset whose artifact is not
+there yet is built first (the build time is reported, not counted in the solve times).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+PRESETS = ("n30", "n4", "n8", "q1", "q2", "q3")
+BASELINE = "controllers.nmpc:IpoptBaselineController"
+
+
+@dataclass
+class Run:
+    """What the table needs from one closed-loop run."""
+
+    label: str
+    solve_ms: np.ndarray  # (K,)
+    iterations: np.ndarray  # (K,)
+    failures: int
+    overruns: int
+    final_error: float  # [m] |p - r| at the last sample
+    peak_T: float  # [N] largest commanded thrust
+    steps: int
+    complete: bool
+
+
+def closed_loop(scenario: Any, controller: str, preset: str, overrides: dict[str, Any], steps: int | None) -> Any:
+    """One closed-loop run through uavrig.sim.run (the scenario cut to ``steps`` samples if given)."""
+    from uavrig.nmpc import _loop
+
+    return _loop.run(scenario, controller, preset=preset, overrides=overrides, steps=steps)
+
+
+def summarize(label: str, res: Any) -> Run:
+    """Reduce a RunResult to a :class:`Run`."""
+    v = res.values
+    err = float(np.linalg.norm(res.x[-1, :2] - res.reference[-1]))
+    return Run(
+        label=label,
+        solve_ms=np.asarray(v["solve_time_ms"], float),
+        iterations=np.asarray(v["iterations"], float),
+        failures=int(np.nansum(v["solver_failed"])),
+        overruns=int(np.nansum(v["budget_overrun"])),
+        final_error=err,
+        peak_T=float(np.max(res.u_cmd[:, 0])),
+        steps=len(res.t),
+        complete=bool(res.complete),
+    )
+
+
+def stats(runs: list[Run]) -> dict[str, Any]:
+    """Pooled statistics over repeats of one set-up."""
+    s = np.concatenate([r.solve_ms for r in runs])
+    it = np.concatenate([r.iterations for r in runs])
+    return {
+        "median_ms": float(np.median(s)),
+        "p95_ms": float(np.percentile(s, 95)),
+        "max_ms": float(np.max(s)),
+        "run_medians_ms": [float(np.median(r.solve_ms)) for r in runs],
+        "iterations_median": float(np.median(it)),
+        "iterations_max": float(np.max(it)),
+        "failures": sum(r.failures for r in runs),
+        "overruns": sum(r.overruns for r in runs),
+        "final_error_m": runs[0].final_error,
+        "peak_T_N": runs[0].peak_T,
+        "steps": runs[0].steps,
+        "repeats": len(runs),
+        "complete": runs[0].complete,
+    }
+
+
+def prebuild(scenario: str, preset: str, overrides: dict[str, Any]) -> float:
+    """Build (or load from the cache) the compiled functions of a preset; seconds taken."""
+    from controllers.nmpc import NMPCController
+    from uavrig.controller import DesignModel
+    from uavrig.linearize import linearize
+    from uavrig.registry import merge_settings
+    from uavrig.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    t0 = time.perf_counter()
+    design = DesignModel(params=sc.params, linear=linearize(sc.params, Ts=sc.Ts, source="analytic"), Ts=sc.Ts)
+    NMPCController(design, merge_settings(NMPCController.presets[preset], overrides))
+    return time.perf_counter() - t0
+
+
+def machine() -> dict[str, Any]:
+    """The machine the numbers come from."""
+    import casadi
+
+    info: dict[str, Any] = {"nproc": os.cpu_count(), "python": platform.python_version(), "casadi": casadi.__version__}
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return info
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="scenario3")
+    ap.add_argument("--presets", default=",".join(PRESETS), help="comma-separated NMPC presets (n30 first)")
+    ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs of ours for n30 (pooled)")
+    ap.add_argument("--baseline-steps", type=int, default=None, help="run the baseline for this many samples only")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the IPOPT baseline")
+    ap.add_argument("--input-set", default="box", choices=("box", "motors"))
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    args = ap.parse_args(argv)
+
+    presets = [p.strip() for p in args.presets.split(",") if p.strip()]
+    overrides: dict[str, Any] = {"input_set": args.input_set}
+    log = sys.stderr
+    builds = {}
+    for p in presets:
+        builds[p] = prebuild(args.scenario, p, overrides)
+    rows: dict[str, dict[str, Any]] = {}
+    for p in presets:
+        reps = args.repeat if p == "n30" else 1
+        runs = []
+        for i in range(reps):
+            print(f"[nmpc] ours {p} run {i + 1}/{reps} ...", file=log, flush=True)
+            runs.append(summarize(f"ours {p}", closed_loop(args.scenario, "nmpc", p, overrides, None)))
+        rows[f"ours {p}"] = stats(runs)
+    note = ""
+    if not args.no_baseline:
+        print("[nmpc] baseline IPOPT cold n30 ...", file=log, flush=True)
+        b = summarize(
+            "IPOPT cold n30", closed_loop(args.scenario, BASELINE, "n30", overrides, args.baseline_steps)
+        )
+        rows["IPOPT cold n30"] = stats([b])
+        if args.baseline_steps is not None:
+            note = f"baseline ran the first {b.steps} samples only (its final error is not comparable)"
+    out: dict[str, Any] = {
+        "scenario": args.scenario,
+        "input_set": args.input_set,
+        "machine": machine(),
+        "build_or_load_s": builds,
+        "rows": rows,
+        "note": note,
+    }
+    if "ours n30" in rows and "IPOPT cold n30" in rows:
+        out["speedup_vs_ipopt_cold"] = rows["IPOPT cold n30"]["median_ms"] / rows["ours n30"]["median_ms"]
+        ours = rows["ours n30"]
+        out["targets"] = {
+            "median_le_2ms": ours["median_ms"] <= 2.0,
+            "max_le_10ms": ours["max_ms"] <= 10.0,
+            "speedup_ge_30": out["speedup_vs_ipopt_cold"] >= 30.0,
+        }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    m = out["machine"]
+    print(f"NMPC benchmark, {args.scenario}, input set {args.input_set}; {m.get('cpu', '?')}, nproc {m['nproc']}")
+    hdr = (
+        f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'iter med':>8} "
+        f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8}"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for name, r in rows.items():
+        print(
+            f"{name:<16} {r['steps'] * r['repeats']:>5} {r['median_ms']:>9.3f} {r['p95_ms']:>7.3f} "
+            f"{r['max_ms']:>7.3f} {r['iterations_median']:>8.0f} {r['iterations_max']:>8.0f} {r['failures']:>4} "
+            f"{r['overruns']:>7} {r['final_error_m']:>11.2e} {r['peak_T_N']:>8.2f}"
+        )
+    if "speedup_vs_ipopt_cold" in out:
+        print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
+        print("targets: " + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in out["targets"].items()))
+    if "ours n30" in rows:
+        print("ours n30 per-run medians [ms]: " + ", ".join(f"{v:.3f}" for v in rows["ours n30"]["run_medians_ms"]))
+    if note:
+        print("note: " + note)
+    print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

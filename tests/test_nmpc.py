@@ -1,0 +1,268 @@
+"""NMPC: constraints in closed loop, KKT of one OCP against IPOPT, fallback, EKF, cache.
+
+Most tests use the preset n4 (N = 4): its compiled functions build in seconds on a cold cache and
+are then shared through the cache by every test here. The long horizons run in the slow tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.nmpc import PRESETS, NMPCController
+from uavrig import coords
+from uavrig.controller import DesignModel, Status
+from uavrig.linearize import linearize
+from uavrig.nmpc import _loop, cache
+from uavrig.nmpc.ekf import EKF
+from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult
+from uavrig.params import Params
+from uavrig.plant import Plant
+
+FAST = "n4"
+# Slack on bounds: the QP's interior point stops within ~1e-9 of a bound and the controller clips
+# that round-off away; 1e-6 is the issue's tolerance, far above round-off and far below any real
+# violation (a violated bound would be off by a sizeable fraction of a newton).
+BOUND_TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def design(params: Params) -> DesignModel:
+    return DesignModel(params=params, linear=linearize(params, Ts=0.05, source="analytic"), Ts=0.05)
+
+
+def _controller(design: DesignModel, preset: str = FAST, **overrides: object) -> NMPCController:
+    return NMPCController(design, {**PRESETS[preset], **overrides})
+
+
+@pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3"])
+def test_box_inputs_and_states_stay_in_bounds(scenario: str) -> None:
+    res = _loop.run(scenario, "nmpc", preset=FAST)
+    for u in (res.u_cmd, res.u_applied):
+        assert np.all(np.abs(u[:, 0]) <= 35.0 + BOUND_TOL)
+        assert np.all(np.abs(u[:, 1]) <= 1.0 + BOUND_TOL)
+    # The eq. 64 state bounds are hard constraints of the OCP; the true state honours them too.
+    assert np.all(np.abs(res.x) <= np.array(X_MAX) + BOUND_TOL)
+    assert np.all(res.values["state_bound_excess"] <= BOUND_TOL)
+    assert np.nansum(res.values["solver_failed"]) == 0
+    # Tracking: the 0.5 m steps settle well inside 20 s; 5 mm is 1 % of the step (n4 is the
+    # sluggish horizon, its final error is about 1e-4 m).
+    assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3
+
+
+def test_motor_set_keeps_each_motor_in_range(params: Params) -> None:
+    res = _loop.run("scenario3", "nmpc", preset=FAST, overrides={"input_set": "motors"})
+    motors = np.array([coords.motors_from_input(u, params.a1) for u in res.u_cmd])
+    # The commanded motor thrusts themselves lie in 0..thrust_max, so the plant never clips.
+    assert motors.min() >= -BOUND_TOL
+    assert motors.max() <= params.thrust_max + BOUND_TOL
+    assert np.all(res.motors >= 0.0) and np.all(res.motors <= params.thrust_max)
+    np.testing.assert_allclose(res.u_applied, res.u_cmd, atol=1e-9)  # no clipping happened: equal to round-off
+    assert np.all(np.abs(res.x) <= np.array(X_MAX) + BOUND_TOL)
+    assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3  # as in the box test
+
+
+def _kkt_case(ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
+    x0 = np.array([0.1, -0.05, 0.1, -0.15, 0.2, 0.0, 0.3, -0.2])
+    r = ocp.reference_vector(lambda t: np.array([0.5, 0.5]), 0.0)
+    return x0, r
+
+
+@pytest.mark.parametrize("input_set", ["box", "motors"])
+def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set: str) -> None:
+    ocp = OCP(params, OCPSettings(N=4, input_set=input_set))
+    x0, r = _kkt_case(ocp)
+    sol = ocp.solve(x0, r, tol=1e-10)
+    assert sol.ok, sol.status
+    kkt = ocp.kkt_residual(sol.w, r, sol.lam_g, sol.lam_x)
+    # Gradient entries are O(1e3) (weights 100, gamma 20): 1e-6 is ~1e-9 relative, well above the
+    # converged Newton round-off seen (1e-10) and far below a wrong multiplier.
+    assert kkt["stationarity"] < 1e-6
+    assert kkt["feasibility"] < 1e-9  # the gaps close to machine precision at a converged SQP
+    assert kkt["bounds"] == 0.0
+    assert kkt["complementarity"] < 1e-6
+    ipopt = ocp.ipopt_baseline(ipopt_options={"ipopt.tol": 1e-10})
+    ok, w_ip, _, _ = ipopt.solve(x0, r)
+    assert ok
+    # IPOPT's interior point keeps ~1e-7 away from active bounds (the thrust sits at 35 N), so the
+    # two solutions agree to about that: 1e-4 on any variable, 1e-6 relative in the cost.
+    np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)
+    assert abs(ocp.cost(sol.w, r) - ocp.cost(w_ip, r)) <= 1e-6 * ocp.cost(w_ip, r)
+    v = ocp.decision_inputs(sol.w)
+    assert np.any(np.isclose(v, ocp.v_lo) | np.isclose(v, ocp.v_hi)), "the case should have an active bound"
+
+
+def test_compiled_and_uncompiled_functions_agree(params: Params) -> None:
+    a = OCP(params, OCPSettings(N=4), compile=True)
+    b = OCP(params, OCPSettings(N=4), compile=False)
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=a.nw) * 0.1
+    r = rng.normal(size=2 * 5)
+    for ma, mb in zip(a.lin(w, r), b.lin(w, r), strict=True):
+        np.testing.assert_allclose(np.array(ma), np.array(mb), rtol=1e-12, atol=1e-12)  # same C maths
+
+
+def test_reference_is_previewed_over_the_horizon(params: Params) -> None:
+    ocp = OCP(params, OCPSettings(N=4), compile=False)
+
+    def ref(t: float) -> np.ndarray:
+        return np.array([0.0, 0.0]) if t < 1.0 - 1e-9 else np.array([0.5, 0.2])
+
+    r = ocp.reference_vector(ref, 0.9).reshape(5, 2)
+    np.testing.assert_array_equal(r[:2], [[0, 0], [0, 0]])  # t = 0.9, 0.95
+    np.testing.assert_array_equal(r[2:], [[0.5, 0.2]] * 3)  # t = 1.0 .. 1.1: the step is seen ahead
+
+
+def _manual_loop(ctrl: NMPCController, params: Params, steps: int) -> tuple[list[np.ndarray], list]:
+    plant = Plant(params, scene=False)
+    ctrl.reset(lambda t: np.array([0.5, 0.5]))
+    us, infos = [], []
+    for k in range(steps):
+        u = ctrl.step(k * 0.05, plant.measure())
+        us.append(u)
+        infos.append(ctrl.info())
+        plant.apply(u)
+        plant.step(50)
+    return us, infos
+
+
+def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignModel, params: Params) -> None:
+    ctrl = _controller(design)
+    real_qp = ctrl._qp
+    calls = {"n": 0}
+    plans: list[np.ndarray] = []
+
+    def flaky(w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
+        calls["n"] += 1
+        plans.append(ctrl.ocp.inputs(w))  # the warm start = the previous plan shifted
+        if calls["n"] == 10:
+            raise RuntimeError("injected solver crash")
+        if calls["n"] == 11:
+            res = real_qp(w, r, x0)
+            res.ok, res.status = False, "injected failure"
+            return res
+        return real_qp(w, r, x0)
+
+    ctrl._qp = flaky  # type: ignore[method-assign]
+    us, infos = _manual_loop(ctrl, params, 30)
+    failed = [i for i, inf in enumerate(infos) if inf.values["solver_failed"]]
+    assert failed == [9, 10]
+    assert [infos[i].status for i in failed] == [Status.FALLBACK, Status.FALLBACK]
+    assert ctrl.failures == 2
+    # Step 9 applies the first input of the shifted plan, i.e. the previous plan's next input;
+    # step 10 (the plan shifted once more) the one after it. Exact: the same numbers are used.
+    np.testing.assert_array_equal(us[9], plans[9][0])
+    np.testing.assert_array_equal(us[10], plans[10][0])
+    np.testing.assert_array_equal(plans[10][0], plans[9][1])
+    assert all(inf.status is Status.OK for i, inf in enumerate(infos) if i not in failed)
+    assert np.all(np.isfinite(us))
+
+
+def test_budget_overrun_is_counted_and_falls_back(design: DesignModel, params: Params) -> None:
+    ctrl = _controller(design, budget_fraction=1e-9)  # every step is over a 50 ns budget
+    us, infos = _manual_loop(ctrl, params, 5)
+    assert ctrl.overruns == 5
+    assert all(inf.values["budget_overrun"] == 1.0 for inf in infos)
+    assert all(inf.status is Status.FALLBACK for inf in infos)
+    np.testing.assert_allclose(us[0], params.u_hover, atol=1e-12)  # no plan yet: hover, stated fallback
+    assert all(inf.values["solver_failed"] == 0.0 for inf in infos)
+
+
+def test_ekf_converges_to_the_true_state_noise_free(design: DesignModel, params: Params) -> None:
+    # The loop is closed by the NMPC on the true state, so the EKF under test only watches y and u.
+    ctrl = _controller(design, estimator="truth")
+    ctrl.reset(lambda t: np.array([0.3, 0.2]))
+    plant = Plant(params, scene=False)
+    x0 = np.array([0.05, -0.02, 0.1, -0.2, 0.2, -0.2, 0.5, -0.6])  # the filter assumes rest: wrong rates
+    plant.reset(x0)
+    ekf = EKF(params)
+    err = []
+    for k in range(120):
+        ekf.update(plant.measure())
+        err.append(np.abs(ekf.x - plant.state()))
+        ctrl.observe_true_state(plant.state())
+        u = ctrl.step(k * 0.05, plant.measure())
+        ekf.predict(plant.apply(u))
+        plant.step(50)
+    err = np.array(err)
+    assert plant.events.limit_steps == 0  # stayed inside the travel (the model has no end stops)
+    assert err[0, 4:].max() > 0.2  # it starts wrong by the initial rates
+    # The error decays with a time constant of about 1.3 s (the default tuning): after 5.5-6 s it is
+    # about 1e-5; 1e-4 is 1/6000 of the initial error and 100x the model/integration mismatch
+    # (RK4 x2 against MuJoCo's RK4 at 1 ms, ~1e-6 per sample).
+    assert err[-10:].max() < 1e-4
+
+
+def test_truth_estimator_asks_for_the_true_state(design: DesignModel) -> None:
+    ctrl = _controller(design, estimator="truth")
+    assert ctrl.wants_true_state
+    ctrl.reset(lambda t: np.array([0.0, 0.0]))
+    x = np.array([0.01, 0, 0, 0, 0, 0, 0, 0])
+    ctrl.observe_true_state(x)
+    ctrl.step(0.0, np.zeros(4))
+    np.testing.assert_array_equal(ctrl.info().x_hat, x)
+    assert not _controller(design).wants_true_state
+
+
+def test_settings_are_validated(design: DesignModel) -> None:
+    with pytest.raises(ValueError, match="horizon_length"):
+        _controller(design, horizon_length=3)
+    with pytest.raises(ValueError, match="input_set"):
+        _controller(design, input_set="cone")
+    with pytest.raises(ValueError, match="'Q'"):
+        _controller(design, Q=[1, 2, 3])
+    with pytest.raises(ValueError, match="estimator"):
+        _controller(design, estimator="luenberger")
+
+
+def test_presets_match_the_thesis() -> None:
+    assert NMPCController.default_preset == "n30"
+    assert [PRESETS[p]["N"] for p in ("n4", "n8", "n30", "q1", "q2", "q3")] == [4, 8, 30, 12, 12, 12]
+    assert PRESETS["q3"]["Q"] == [80, 80, 200, 200, 20, 20, 20, 20]
+    assert all(PRESETS[p]["gamma"] == 20.0 and PRESETS[p]["input_set"] == "box" for p in PRESETS)
+
+
+def test_cache_builds_once_and_works_without_compiler(
+    tmp_path: object, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import casadi as ca
+
+    monkeypatch.setenv("UAVRIG_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("uavrig_test_fn", [x], [ca.sin(x) * x[0]])
+    f1, ok1 = cache.compiled(fn, label="test")
+    err1 = capsys.readouterr().err
+    f2, ok2 = cache.compiled(fn, label="test")
+    err2 = capsys.readouterr().err
+    if cache.find_compiler() is None:
+        pytest.skip("no C compiler here")
+    assert ok1 and ok2 and "building" in err1 and "building" not in err2
+    np.testing.assert_allclose(np.array(f2([0.3, -1.0])), np.array(fn([0.3, -1.0])), rtol=1e-14)
+    monkeypatch.setattr(cache, "_warned_no_compiler", False)
+    monkeypatch.setenv("UAVRIG_NO_COMPILE", "1")
+    f3, ok3 = cache.compiled(fn, label="test")
+    assert not ok3 and f3 is fn and "no C compiler" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["n30", "n8", "q1", "q2", "q3"])
+def test_presets_closed_loop_scenario3(preset: str) -> None:
+    res = _loop.run("scenario3", "nmpc", preset=preset)
+    assert np.all(np.abs(res.u_cmd[:, 0]) <= 35.0 + BOUND_TOL)
+    assert np.all(np.abs(res.u_cmd[:, 1]) <= 1.0 + BOUND_TOL)
+    assert np.all(np.abs(res.x) <= np.array(X_MAX) + BOUND_TOL)
+    assert np.nansum(res.values["solver_failed"]) == 0
+    assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3  # settled: 1 % of the step
+
+
+@pytest.mark.slow
+def test_n30_ocp_kkt_against_ipopt(params: Params) -> None:
+    ocp = OCP(params, OCPSettings(N=30))
+    x0, r = _kkt_case(ocp)
+    sol = ocp.solve(x0, r, tol=1e-10)
+    assert sol.ok
+    kkt = ocp.kkt_residual(sol.w, r, sol.lam_g, sol.lam_x)
+    assert kkt["stationarity"] < 1e-6 and kkt["feasibility"] < 1e-9  # as in the N = 4 test
+    ok, w_ip, _, _ = ocp.ipopt_baseline(ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
+    assert ok
+    np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)  # as in the N = 4 test
