@@ -6,9 +6,14 @@ Design (pure functions in :mod:`controllers._linear`):
   minimising sum xa' Q xa + du' R du (eq. 44) with xa = [dx; x_I]; presets (Q1, R1)..(Q3, R3) of
   eq. 52-59.
 * L (8, 4) the steady-state Kalman gain of x+ = A_d x + B_d u + G w, y = C_d x + v with
-  Cov(w) = Q_e = 10 I (8 x 8), Cov(v) = R_e = 0.001 I (4 x 4) (eq. 50) and G = I (8 x 8): the thesis
-  gives Q_e as a multiple of the identity on the whole state, i.e. process noise enters every state
-  equally. ``control.dlqe`` returns the predictor-form gain L = A_d P C' (C P C' + R_e)^-1 (P the
+  Cov(w) = Q_e = 10 I, Cov(v) = R_e = 0.001 I (4 x 4) (eq. 50) and, by default, G = I (8 x 8)
+  (``noise_input: all``): the thesis gives Q_e as a multiple of the identity on the whole state and
+  computed the filter with the regulator's function (dlqr(A', C', Q_e, R_e), which is G = I). With
+  noise on the position rows as large as that, position differences carry almost no velocity
+  information: the filter trusts the measured positions (four observer poles at 0) and lets the
+  velocity errors decay nearly at the open-loop rate (poles 0.91-0.95). ``noise_input: velocities``
+  (G = [0; I], Q_e 4 x 4: noise enters as accelerations) gives observer poles around 0.06 +- 0.17i.
+  ``control.dlqe`` returns the predictor-form gain L = A_d P C' (C P C' + R_e)^-1 (P the
   a-priori covariance). The filter runs like the Luenberger observer (see :mod:`controllers._linear`):
   the prediction x_pred[k+1] = A_d x_pred[k] + B_d du[k] + L (y[k] - C_d x_pred[k]), and by default
   the feedback uses the current (filtered) estimate x_pred[k] + M (y[k] - C_d x_pred[k]) with
@@ -28,6 +33,7 @@ from controllers._linear import (
     LinearController,
     LinearDesign,
     augment,
+    check_choice,
     kalman_gain,
     linear_design,
     lqr_gain,
@@ -44,6 +50,14 @@ Q3 = [50, 50, 20, 20, 10, 10, 10, 10, 100, 100]  # eq. 58
 R3 = [0.005, 0.005]  # eq. 59
 Q_E = 10.0  # eq. 50, times I (8 x 8)
 R_E = 0.001  # eq. 50, times I (4 x 4)
+NOISE_INPUTS: tuple[str, ...] = ("all", "velocities")
+
+
+def noise_input_matrix(kind: str) -> np.ndarray:
+    """Process-noise input matrix G: (8, 8) identity for "all", (8, 4) [0; I] for "velocities"."""
+    if kind == "all":
+        return np.eye(coords.NX)
+    return np.vstack([np.zeros((coords.NY, coords.NY)), np.eye(coords.NX - coords.NY)])
 
 
 def design_gains(
@@ -54,6 +68,7 @@ def design_gains(
     R: np.ndarray,
     Q_e: np.ndarray,
     R_e: np.ndarray,
+    G: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pure design on the augmented model.
 
@@ -63,8 +78,9 @@ def design_gains(
         C_d: Output matrix (4, 8).
         Q: State weight (10, 10) on [dx; x_I].
         R: Input weight (2, 2).
-        Q_e: Process-noise covariance (8, 8) (noise input G = I).
+        Q_e: Process-noise covariance (q, q).
         R_e: Measurement-noise covariance (4, 4).
+        G: Noise input matrix (8, q); identity by default.
 
     Returns:
         K (2, 10), P (10, 10) (LQR Riccati solution), L (8, 4) (predictor Kalman gain),
@@ -73,7 +89,7 @@ def design_gains(
     """
     A_aug, B_aug, _ = augment(A_d, B_d, C_d)
     K, P = lqr_gain(A_aug, B_aug, Q, R)
-    L, P_e = kalman_gain(A_d, C_d, Q_e, R_e)
+    L, P_e = kalman_gain(A_d, C_d, Q_e, R_e, G)
     return K, P, L, P_e
 
 
@@ -83,7 +99,9 @@ class LQRController(LinearController):
     Settings:
         Q: State weight on [dx; x_I] (10 diagonal entries, a 10x10 matrix, or a number times I).
         R: Input weight on du = [dT, dM] (2 entries, 2x2 or a number).
-        Q_e: Process-noise covariance (8 entries, 8x8 or a number; default 10).
+        Q_e: Process-noise covariance (8 entries / 8x8, or 4 / 4x4 with ``noise_input: velocities``, or a
+            number; default 10).
+        noise_input: "all" (G = I, default, the thesis's) or "velocities" (G = [0; I]).
         R_e: Measurement-noise covariance (4 entries, 4x4 or a number; default 0.001).
         anti_windup: "conditional" (default) or "none".
         observer_init: "measurement" (default) or "zero".
@@ -100,7 +118,7 @@ class LQRController(LinearController):
     }
     default_preset: ClassVar[str] = "design2"
     _estimator = "steady-state Kalman filter"
-    _keys = ("Q", "R", "Q_e", "R_e")
+    _keys = ("Q", "R", "Q_e", "R_e", "noise_input")
 
     def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
         for key in ("Q", "R"):
@@ -108,11 +126,13 @@ class LQRController(LinearController):
                 raise ValueError(f"{self.name}: missing setting '{key}'")
         self.Q = parse_weight(settings["Q"], "Q", N_AUG, definite=False)
         self.R = parse_weight(settings["R"], "R", coords.NU, definite=True)
-        self.Q_e = parse_weight(settings.get("Q_e", Q_E), "Q_e", coords.NX, definite=False)
+        noise_input = check_choice(settings, "noise_input", NOISE_INPUTS, "all")
+        self.G = noise_input_matrix(noise_input)
+        self.Q_e = parse_weight(settings.get("Q_e", Q_E), "Q_e", self.G.shape[1], definite=False)
         self.R_e = parse_weight(settings.get("R_e", R_E), "R_e", coords.NY, definite=True)
         lin = design.linear
         try:
-            K, P, L, P_e = design_gains(lin.A_d, lin.B_d, lin.C_d, self.Q, self.R, self.Q_e, self.R_e)
+            K, P, L, P_e = design_gains(lin.A_d, lin.B_d, lin.C_d, self.Q, self.R, self.Q_e, self.R_e, self.G)
         except (ValueError, np.linalg.LinAlgError) as exc:
             raise ValueError(f"{self.name}: Riccati equation has no stabilising solution for these settings ({exc})") \
                 from exc

@@ -126,13 +126,15 @@ def test_lqr_cost_equals_riccati_value(design: DesignModel, preset: str, rng: np
     assert np.allclose(K, K46, rtol=1e-8, atol=1e-8 * np.abs(K).max())
 
 
-def test_kalman_gain_solves_its_riccati_equation(design: DesignModel) -> None:
-    ctrl = LQRController(design, LQRController.presets["design2"])
+@pytest.mark.parametrize("noise_input", ["all", "velocities"])
+def test_kalman_gain_solves_its_riccati_equation(design: DesignModel, noise_input: str) -> None:
+    ctrl = LQRController(design, {**LQRController.presets["design2"], "noise_input": noise_input})
     A, C = design.linear.A_d, design.linear.C_d
     P, L = ctrl.P_e, ctrl.L
-    Q_e, R_e = 10.0 * np.eye(8), 0.001 * np.eye(4)  # eq. 50, noise input G = I
+    G = np.eye(8) if noise_input == "all" else np.vstack([np.zeros((4, 4)), np.eye(4)])
+    Q_e, R_e = 10.0 * np.eye(G.shape[1]), 0.001 * np.eye(4)  # eq. 50
     S = C @ P @ C.T + R_e
-    residual = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + Q_e - P
+    residual = A @ P @ A.T - A @ P @ C.T @ np.linalg.solve(S, C @ P @ A.T) + G @ Q_e @ G.T - P
     # Relative 1e-9 of |P|: the DARE solver's accuracy in float64 for this well-conditioned problem.
     assert np.abs(residual).max() < 1e-9 * np.abs(P).max()
     L_pred = A @ P @ C.T @ np.linalg.inv(S)  # predictor-form gain
@@ -258,6 +260,8 @@ def test_law_requires_reset(design: DesignModel) -> None:
         (LQRController, {"R_e": "small"}, "'R_e': expected a number"),
         (LQRController, {"Q_e": True}, "'Q_e': expected a number"),
         (LQRController, {"Qe": 1}, r"unknown setting\(s\) \['Qe'\]"),
+        (LQRController, {"noise_input": "position"}, "'noise_input': expected one of"),
+        (LQRController, {"noise_input": "velocities", "Q_e": [1] * 8}, "'Q_e': expected a number, a list of 4"),
     ],
 )
 def test_bad_settings_name_the_key(design: DesignModel, cls, change: dict, message: str) -> None:
