@@ -329,7 +329,7 @@ class RigRenderer:
         flags[mj.mjtRndFlag.mjRND_SKYBOX] = s.skybox
         img = r.render()
         if s.overlay and text:
-            img = draw_text(img, text, font=self._get_font())
+            draw_text(img, text, font=self._get_font())
         return img
 
     def _get_font(self):  # noqa: ANN202
@@ -374,22 +374,28 @@ def _font(size: int):  # noqa: ANN202
         return ImageFont.load_default()
 
 
-def draw_text(img: np.ndarray, lines: Sequence[str], *, font: Any = None, corner: str = "top-left") -> np.ndarray:
-    """Draw text lines on a frame (H, W, 3) uint8 on a dark translucent box; returns a new frame."""
+def draw_text(img: np.ndarray, lines: Sequence[str], *, font: Any = None) -> np.ndarray:
+    """Draw text lines in the top-left corner of a frame (H, W, 3) uint8, on a dark translucent box.
+
+    Only the box's region goes through PIL (a few hundred microseconds per frame). Returns ``img``,
+    changed in place.
+    """
     from PIL import Image, ImageDraw
 
-    im = Image.fromarray(img)
     font = font or _font(max(11, img.shape[0] // 32))
-    draw = ImageDraw.Draw(im, "RGBA")
     text = "\n".join(lines)
     pad = max(3, img.shape[0] // 120)
-    x0, y0, x1, y1 = draw.multiline_textbbox((0, 0), text, font=font, spacing=pad)
-    w, h = x1 - x0, y1 - y0
-    left = pad if corner.endswith("left") else img.shape[1] - w - 3 * pad
-    top = pad
-    draw.rectangle((left, top, left + w + 2 * pad, top + h + 2 * pad + y0), fill=(0, 0, 0, 140))
-    draw.multiline_text((left + pad, top + pad), text, font=font, fill=(255, 255, 255, 255), spacing=pad)
-    return np.asarray(im)
+    probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    x0, y0, x1, y1 = probe.multiline_textbbox((0, 0), text, font=font, spacing=pad)
+    bw = min(img.shape[1], int(x1) + 3 * pad)
+    bh = min(img.shape[0], int(y1) + 3 * pad)
+    region = np.ascontiguousarray(img[:bh, :bw])
+    # Darken the box (alpha 0.55 over black), then draw the text on it.
+    region = (region.astype(np.uint16) * 115 // 255).astype(np.uint8)
+    im = Image.fromarray(region)
+    ImageDraw.Draw(im).multiline_text((2 * pad, 2 * pad), text, font=font, fill=(255, 255, 255), spacing=pad)
+    img[:bh, :bw] = np.asarray(im)
+    return img
 
 
 def overlay_lines(track: Track, t: float) -> list[str]:

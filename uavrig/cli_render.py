@@ -1,0 +1,214 @@
+"""Commands ``uavrig render``, ``uavrig compare`` and ``uavrig demo``: videos, comparisons, the demo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from uavrig.cli import CLIError
+
+DEMO_SCENARIO = "scenario3"
+DEMO_CONTROLLER = "nmpc"
+DEMO_COMPARE = ("pole-placement", "lqr", "nmpc")
+
+
+def _size(text: str) -> tuple[int, int]:
+    from uavrig.video import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def _fps(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = -1.0
+    if not 0 < v <= 240:
+        raise argparse.ArgumentTypeError(f"fps must be a number in (0, 240], got '{text}'")
+    return v
+
+
+def _video_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=_fps, default=30, help="video frames per second (default 30)")
+    p.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH",
+                   help="video size in pixels, even numbers (default 1280x720)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the render, compare and demo subcommands."""
+    p = sub.add_parser("render", help="render a saved run to an MP4 video",
+                       description="Render a saved run (a folder written by 'uavrig sim --save') to an H.264 "
+                                   "MP4 at real-time speed, offscreen (EGL, else OSMesa).")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="folder of a saved run (series.npz, metrics.json, meta.json)")
+    p.add_argument("--video", required=True, metavar="FILE.mp4", help="output video file")
+    _video_options(p)
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("compare", help="compare controllers on a scenario (figures, metrics table, video)",
+                       description="Run each controller on the scenario (or reuse matching saved runs in "
+                                   "OUT/runs) and write the states and inputs figures with all controllers "
+                                   "overlaid, a metrics table (markdown and JSON) and, with --video, a "
+                                   "side-by-side video.")
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or YAML file")
+    p.add_argument("--ctrl", required=True, metavar="A,B,...",
+                   help="comma-separated controllers, e.g. pole-placement,lqr,nmpc")
+    p.add_argument("--out", metavar="DIR", help="output folder (default out/compare_<scenario>)")
+    p.add_argument("--video", action="store_true", help="also render a side-by-side video")
+    p.add_argument("--rerun", action="store_true", help="run every controller again, even if a saved run matches")
+    _video_options(p)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("demo", help="the main job: scenario 3 with NMPC (metrics, plots, video) and a comparison",
+                       description=f"Run {DEMO_SCENARIO} with {DEMO_CONTROLLER} (metrics printed and saved, "
+                                   f"states and inputs figures, video), then compare {', '.join(DEMO_COMPARE)} "
+                                   f"on {DEMO_SCENARIO} (figures and metrics table), all in one folder.")
+    p.add_argument("--out", metavar="DIR", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--no-video", action="store_true", help="skip the video")
+    p.add_argument("--rerun", action="store_true", help="run again even if matching saved runs exist")
+    _video_options(p)
+    p.set_defaults(func=cmd_demo)
+
+
+def _render_error(exc: Exception) -> CLIError:
+    return CLIError(str(exc))
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """``uavrig render RUN_DIR --video FILE.mp4``."""
+    from uavrig.render import RenderBackendError
+    from uavrig.results import RunResult
+    from uavrig.video import render_run_video
+
+    try:
+        result = RunResult.load(args.run_dir)
+    except (FileNotFoundError, ValueError) as exc:
+        raise CLIError(str(exc)) from exc
+    try:
+        path = render_run_video(result, args.video, fps=args.fps, size=args.size, progress=not args.no_progress)
+    except RenderBackendError as exc:
+        raise _render_error(exc) from exc
+    print(f"video: {path}")
+    return 0
+
+
+def _controllers(text: str) -> list[str]:
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    if not names:
+        raise CLIError("--ctrl needs at least one controller name")
+    if len(set(names)) != len(names):
+        raise CLIError(f"--ctrl lists a controller twice: {text}")
+    return names
+
+
+def _load_scenario(spec: str) -> Any:
+    from uavrig.scenario import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(spec)
+    except (ScenarioError, FileNotFoundError) as exc:
+        raise CLIError(str(exc)) from exc
+
+
+def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
+                 runs_dir: Path | None = None) -> Any:
+    from uavrig.compare import compare
+    from uavrig.registry import RegistryError
+    from uavrig.render import RenderBackendError
+
+    try:
+        return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
+                       rerun=args.rerun, progress=not args.no_progress and sys.stderr.isatty(), log=print)
+    except RegistryError as exc:
+        raise CLIError(str(exc)) from exc
+    except RenderBackendError as exc:
+        raise _render_error(exc) from exc
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``uavrig compare SCENARIO --ctrl A,B,... [--out DIR] [--video]``."""
+    from uavrig.compare import slug
+
+    sc = _load_scenario(args.scenario)
+    ctrls = _controllers(args.ctrl)
+    out = Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}"
+    res = _run_compare(sc, ctrls, out, args, video=args.video)
+    print()
+    print(res.table_md.read_text())
+    print("wrote:")
+    for f in res.files():
+        print(f"  {f}")
+    return 0
+
+
+def _print_metrics(result: Any) -> None:
+    m = result.metrics
+
+    def f(v: Any, unit: str = "", scale: float = 1.0, digits: int = 3) -> str:
+        return "-" if v is None else f"{v * scale:.{digits}f}{unit}"
+
+    print(f"  status            {m.get('end_reason', 'completed')}")
+    for key, label, unit, scale in (
+        ("rise_time", "rise time", " s", 1.0),
+        ("settling_time", "settling time", " s", 1.0),
+        ("overshoot_pct", "overshoot", " %", 1.0),
+        ("final_error", "final error", " mm", 1e3),
+    ):
+        v = m.get(key) or {}
+        print(f"  {label:<17} x {f(v.get('x'), unit, scale):>12}   y {f(v.get('y'), unit, scale):>12}")
+    print(f"  max |phi|         {f(m.get('max_abs_phi'), ' rad')}")
+    print(f"  peak T, |M|       {f(m.get('peak_T'), ' N', digits=2)}, {f(m.get('peak_abs_M'), ' N m', digits=2)}")
+    ct = m.get("compute_time_ms") or {}
+    print(f"  step time         median {f(ct.get('median'), ' ms', digits=2)}, p95 {f(ct.get('p95'), ' ms', digits=2)}")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
+    from uavrig import plots
+    from uavrig.compare import run_or_reuse, slug
+    from uavrig.render import RenderBackendError
+    from uavrig.results import to_jsonable
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs_dir = out / "runs"
+    sc = _load_scenario(DEMO_SCENARIO)
+    stem = f"{slug(sc.name)}_{slug(DEMO_CONTROLLER)}"
+    progress = not args.no_progress and sys.stderr.isatty()
+
+    print(f"[1/2] {sc.name} with {DEMO_CONTROLLER}")
+    result, reused = run_or_reuse(sc, DEMO_CONTROLLER, runs_dir / stem, rerun=args.rerun, progress=progress)
+    print(f"  run {'reused from' if reused else 'saved in'} {runs_dir / stem}")
+    _print_metrics(result)
+    metrics_file = out / f"{stem}_metrics.json"
+    metrics_file.write_text(json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")
+    title = f"{sc.name}: {DEMO_CONTROLLER} / {result.meta.get('preset', '')}"
+    written = [
+        metrics_file,
+        Path(plots.plot_states([result], out / f"{stem}_states.png", title=title)),
+        Path(plots.plot_inputs([result], out / f"{stem}_inputs.png", title=title)),
+    ]
+    if not args.no_video:
+        from uavrig.video import render_run_video
+
+        try:
+            written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
+                                            progress=progress))
+        except RenderBackendError as exc:
+            raise _render_error(exc) from exc
+
+    print(f"[2/2] comparison on {sc.name}: {', '.join(DEMO_COMPARE)}")
+    res = _run_compare(sc, list(DEMO_COMPARE), out, args, video=False, runs_dir=runs_dir)
+    print()
+    print(res.table_md.read_text())
+    print(f"demo output in {out}/:")
+    for f in written + res.files():
+        print(f"  {f}")
+    print(f"  saved runs: {runs_dir}/ (render one again with: uavrig render {runs_dir / stem} --video FILE.mp4)")
+    return 0
