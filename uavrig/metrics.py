@@ -116,7 +116,8 @@ def step_metrics(
         p = (yy - r0) / delta
         t10, t90 = _crossing(tt, p, 0.1), _crossing(tt, p, 0.9)
         out["rise_time"] = t90 - t10 if t10 is not None and t90 is not None else None
-        out["overshoot_pct"] = float(max(0.0, float(np.max(p)) - 1.0) * 100.0)
+        over = max(0.0, float(np.max(p)) - 1.0) * 100.0
+        out["overshoot_pct"] = over if over > 1e-9 else 0.0  # below 1e-9 % is round-off, not overshoot
     if band is None:
         band = SETTLE_FRACTION * abs(delta) if abs(delta) > _STEP_TOL else FALLBACK_BAND
     err = np.abs(yy - r1)

@@ -44,6 +44,10 @@ FAR_TRAVEL = 0.5  # [m] beyond the travel limits by this much: the limits have b
 TRUTH_LABEL = "truth (study only)"
 
 
+class ControllerSetupError(ValueError):
+    """The controller refused its settings (or could not be designed); the message names it and its preset."""
+
+
 class _Progress:
     """A one-line progress display on stderr (only when enabled)."""
 
@@ -133,7 +137,11 @@ def run(
 
     plant = make_plant(sc)
     design = make_design(sc)
-    ctrl = cls(design, settings)
+    try:
+        ctrl = cls(design, settings)
+    except (ValueError, TypeError, KeyError) as exc:
+        label = f"controller '{name}'" + (f" (preset '{preset_name}')" if preset_name else "")
+        raise ControllerSetupError(f"{label}: {exc}") from exc
     ctrl.reset(sc.reference)
     truth = bool(getattr(ctrl, "wants_true_state", False))
     if truth and not callable(getattr(ctrl, "observe_true_state", None)):
