@@ -1,0 +1,108 @@
+"""``uavrig sim`` and ``uavrig list`` as a user runs them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from toy_controller import plugin_example
+
+from uavrig.cli import CLIError, main
+from uavrig.cli_sim import parse_settings
+
+TOY = Path(__file__).with_name("toy_controller.py")
+SHORT = "duration: 2.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n"
+
+
+@pytest.fixture
+def short(tmp_path: Path) -> Path:
+    p = tmp_path / "short.yaml"
+    p.write_text(SHORT)
+    return p
+
+
+def test_plugin_from_the_docs_runs_through_ctrl_file_class(tmp_path: Path) -> None:
+    """The example of docs/plugins.md, extracted verbatim, run as a user would, from another folder."""
+    example = plugin_example(tmp_path)
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "uavrig.cli", "sim", "scenario1", "--ctrl", f"{example.name}:PDHover",
+         "--preset", "brisk", "--json", "--out", str(out)],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads(proc.stdout)
+    for key in ("scenario", "controller", "preset", "final_error", "settling_time", "max_abs_phi", "peak_T",
+                "peak_abs_M", "saturated_fraction", "diverged"):
+        assert key in m
+    assert m["controller"] == "pd-hover" and m["preset"] == "brisk" and m["diverged"] is False
+    assert m["final_error"]["x"] < 5e-3  # the docs promise it settles scenarios 1-3
+    assert {"series.npz", "metrics.json", "meta.json"} <= {p.name for p in out.iterdir()}
+
+
+def test_sim_json_set_and_plot(tmp_path: Path, short: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "o"
+    rc = main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--set", "r=0.5", "--json", "--plot",
+               "--out", str(out)])
+    assert rc == 0
+    m = json.loads(capsys.readouterr().out)
+    assert m["out"] == str(out) and m["iterations"]["max"] == 2.0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["settings"]["r"] == 0.5 and meta["preset"] == "soft"
+    assert (out / "states.png").stat().st_size > 10_000 and (out / "inputs.png").stat().st_size > 10_000
+
+
+def test_sim_human_table_and_default_out(tmp_path: Path, short: Path, capsys: pytest.CaptureFixture[str],
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--preset", "firm"]) == 0
+    text = capsys.readouterr().out
+    assert "settling time (2 %)" in text and "truth-lqr / firm" in text
+    assert (tmp_path / "out" / "short-truth-lqr-firm" / "metrics.json").is_file()
+
+
+def test_divergence_exits_non_zero(tmp_path: Path, short: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["sim", str(short), "--ctrl", f"{TOY}:Broken", "--json", "--out", str(tmp_path / "b")])
+    captured = capsys.readouterr()
+    assert rc == 1 and json.loads(captured.out)["diverged"] is True
+    assert "diverged" in captured.err
+
+
+def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", str(short), "--ctrl", "pid"]) == 2
+    assert "unknown controller 'pid'; registered controllers:" in capsys.readouterr().err
+    assert main(["sim", "nope", "--ctrl", "lqr"]) == 2
+    assert "unknown scenario 'nope'" in capsys.readouterr().err
+    assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--preset", "hard"]) == 2
+    assert "no preset 'hard'; presets: soft, firm" in capsys.readouterr().err
+    assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--set", "gain=3"]) == 2
+    assert "controller 'truth-lqr' (preset 'soft'): unknown setting(s) ['gain']" in capsys.readouterr().err
+
+
+def test_video_without_the_module_is_a_clear_error(tmp_path: Path, short: Path, monkeypatch: pytest.MonkeyPatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setitem(sys.modules, "uavrig.video", None)  # import now fails as for a missing module
+    rc = main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--video", str(tmp_path / "v.mp4"),
+               "--out", str(tmp_path / "v"), "--quiet"])
+    assert rc == 2 and "video rendering is not available" in capsys.readouterr().err
+
+
+def test_parse_settings() -> None:
+    assert parse_settings(["r=0.5", "Q=[1, 2]", "solver.max_iter=3", "solver.name=hpipm"]) == {
+        "r": 0.5, "Q": [1, 2], "solver": {"max_iter": 3, "name": "hpipm"}}
+    with pytest.raises(CLIError, match="expects KEY=VALUE"):
+        parse_settings(["r"])
+
+
+def test_list(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    names = {c["name"]: c for c in data["controllers"]}
+    assert {"lqr", "pole-placement", "nmpc"} <= set(names)
+    assert {s["name"] for s in data["scenarios"]} >= {"scenario1", "scenario2", "scenario3", "swing", "heavy"}
+    assert main(["list"]) == 0
+    text = capsys.readouterr().out
+    assert "scenario3" in text and "presets:" in text
