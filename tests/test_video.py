@@ -1,0 +1,66 @@
+"""Videos: H.264 files that decode with the expected frame count, size and rate; tiles for several runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavrig.render import Track
+from uavrig.results import RunResult
+from uavrig.video import parse_size, read_video, render_run_video, render_tracks_video, tile_layout
+
+
+def _track(duration: float, label: str = "") -> Track:
+    t = np.linspace(0.0, duration, int(duration * 100) + 1)
+    x = np.zeros((t.size, 8))
+    x[:, 0] = 0.5 * np.sin(t)
+    x[:, 3] = 0.3 * np.sin(3 * t)
+    return Track(t=t, x=x, t_ref=np.array([0.0]), reference=np.array([[0.5, 0.0]]), label=label, title="test")
+
+
+def _result(duration: float, Ts: float = 0.05) -> RunResult:
+    """A RunResult with every field filled (K samples at Ts, fine samples every 10 ms)."""
+    t = np.arange(int(round(duration / Ts)) + 1) * Ts
+    tf = np.linspace(0.0, duration, int(round(duration / 0.01)) + 1)
+    xf = np.zeros((tf.size, 8))
+    xf[:, 0] = 0.4 * (1 - np.cos(tf))
+    k = t.size
+    nan8 = np.full((k, 8), np.nan)
+    return RunResult(
+        t=t, x=np.zeros((k, 8)), y=np.zeros((k, 4)), x_hat=nan8, x_int=np.full((k, 2), np.nan),
+        reference=np.tile([0.5, 0.0], (k, 1)), u_cmd=np.zeros((k, 2)), u_applied=np.zeros((k, 2)),
+        motors=np.zeros((k, 2)), compute_time=np.zeros(k), status=np.array(["ok"] * k), saturated=np.zeros(k, bool),
+        t_fine=tf, x_fine=xf, reference_fine=np.tile([0.5, 0.0], (tf.size, 1)),
+        meta={"scenario": "test", "controller": "lqr", "preset": "default", "params": {}},
+    )
+
+
+def test_run_video_decodes_with_expected_frames_and_size(tmp_path):
+    path = render_run_video(_result(1.0), tmp_path / "sub" / "run.mp4", fps=10, size=(160, 120), progress=False)
+    frames, fps = read_video(path)
+    # 1 s at 10 fps: frames at t = 0, 0.1, ..., 1.0 (real-time playback).
+    assert frames.shape == (11, 120, 160, 3)
+    assert fps == pytest.approx(10.0, abs=1e-6)  # the container stores the rate exactly
+    # The trolley moves: first and last frames differ clearly (H.264 noise is a few levels at most).
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).max() > 50
+
+
+def test_tiled_video_runs_in_sync(tmp_path):
+    tracks = [_track(0.5, "a"), _track(0.8, "b")]
+    path = render_tracks_video(tracks, tmp_path / "tiles.mp4", fps=10, size=(320, 120), progress=False)
+    frames, _ = read_video(path)
+    # The longest run sets the length (0.8 s -> 9 frames); the shorter one holds its last state.
+    assert frames.shape == (9, 120, 320, 3)
+
+
+def test_tile_layout_keeps_the_rig_large():
+    assert tile_layout(1, (1280, 720), 0.9) == (1, 1)
+    assert tile_layout(3, (1280, 720), 0.9) == (1, 3)
+    assert tile_layout(4, (800, 800), 0.9) == (2, 2)
+
+
+def test_size_is_checked():
+    assert parse_size("1280x720") == (1280, 720)
+    for bad in ("1280", "1281x720", "axb", "8x8"):
+        with pytest.raises(ValueError, match="1280x720"):
+            parse_size(bad)
