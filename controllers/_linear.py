@@ -281,14 +281,11 @@ class LinearDesign:
         return A_aug, B_aug
 
     def poles(self) -> dict[str, np.ndarray]:
-        """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,),
-        "open loop" eig(A_aug) (10,).
-        """
+        """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
         A_aug, B_aug = self.augmented()
         return {
             "closed loop": np.linalg.eigvals(A_aug - B_aug @ self.K),
             "observer": np.linalg.eigvals(self.A_d - self.L @ self.C_d),
-            "open loop": np.linalg.eigvals(A_aug),
         }
 
 
@@ -514,7 +511,7 @@ class LinearController(Controller):
         return self.linear_design.L
 
     def poles(self) -> dict[str, np.ndarray]:
-        """Discrete eigenvalues: "closed loop" (10,), "observer" (8,), "open loop" (10,)."""
+        """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
         return self.linear_design.poles()
 
     def reset(self, reference: Reference) -> None:
