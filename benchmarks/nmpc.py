@@ -25,9 +25,9 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small matrices, no threads
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np  # noqa: E402
 
 PRESETS = ("n30", "n4", "n8", "q1", "q2", "q3")
 BASELINE = "controllers.nmpc:IpoptBaselineController"
@@ -50,9 +50,15 @@ class Run:
 
 def closed_loop(scenario: Any, controller: str, preset: str, overrides: dict[str, Any], steps: int | None) -> Any:
     """One closed-loop run through uavrig.sim.run (the scenario cut to ``steps`` samples if given)."""
-    from uavrig.nmpc import _loop
+    from dataclasses import replace
 
-    return _loop.run(scenario, controller, preset=preset, overrides=overrides, steps=steps)
+    from uavrig import sim
+    from uavrig.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    if steps is not None and steps < sc.n_steps:
+        sc = replace(sc, duration=steps * sc.Ts)
+    return sim.run(sc, controller, preset=preset, overrides=overrides)
 
 
 def summarize(label: str, res: Any) -> Run:

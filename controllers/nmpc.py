@@ -113,6 +113,7 @@ class NMPCController(Controller):
         self.ocp = OCP(p, self.ocp_settings, compile=bool(cfg["compile"]), qp_options=dict(cfg["qp_options"]))
         self.ekf = EKF(p, EKFSettings(Ts=design.Ts, substeps=self.ocp_settings.substeps, **dict(ekf_cfg)))
         self.wants_true_state = self.estimator == "truth"
+        self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
         self._x_max = np.array(self.ocp_settings.x_max)
         self._reference: Reference | None = None

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from controllers.nmpc import PRESETS, NMPCController
-from uavrig import coords
+from uavrig import coords, sim
 from uavrig.controller import DesignModel, Status
 from uavrig.linearize import linearize
-from uavrig.nmpc import _loop, cache
+from uavrig.nmpc import cache
 from uavrig.nmpc.ekf import EKF
 from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult
 from uavrig.params import Params
@@ -37,7 +37,7 @@ def _controller(design: DesignModel, preset: str = FAST, **overrides: object) ->
 
 @pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3"])
 def test_box_inputs_and_states_stay_in_bounds(scenario: str) -> None:
-    res = _loop.run(scenario, "nmpc", preset=FAST)
+    res = sim.run(scenario, "nmpc", preset=FAST)
     for u in (res.u_cmd, res.u_applied):
         assert np.all(np.abs(u[:, 0]) <= 35.0 + BOUND_TOL)
         assert np.all(np.abs(u[:, 1]) <= 1.0 + BOUND_TOL)
@@ -45,13 +45,16 @@ def test_box_inputs_and_states_stay_in_bounds(scenario: str) -> None:
     assert np.all(np.abs(res.x) <= np.array(X_MAX) + BOUND_TOL)
     assert np.all(res.values["state_bound_excess"] <= BOUND_TOL)
     assert np.nansum(res.values["solver_failed"]) == 0
+    assert res.metrics["outside_bounds_fraction"] == 0.0  # also between samples (fine grid)
+    assert set(res.metrics["solve_time_ms"]) >= {"median", "p95", "max"}
+    assert res.metrics["solver_failures"] == 0 and "budget_overruns" in res.metrics
     # Tracking: the 0.5 m steps settle well inside 20 s; 5 mm is 1 % of the step (n4 is the
     # sluggish horizon, its final error is about 1e-4 m).
     assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3
 
 
 def test_motor_set_keeps_each_motor_in_range(params: Params) -> None:
-    res = _loop.run("scenario3", "nmpc", preset=FAST, overrides={"input_set": "motors"})
+    res = sim.run("scenario3", "nmpc", preset=FAST, overrides={"input_set": "motors"})
     motors = np.array([coords.motors_from_input(u, params.a1) for u in res.u_cmd])
     # The commanded motor thrusts themselves lie in 0..thrust_max, so the plant never clips.
     assert motors.min() >= -BOUND_TOL
@@ -202,6 +205,9 @@ def test_truth_estimator_asks_for_the_true_state(design: DesignModel) -> None:
     ctrl.step(0.0, np.zeros(4))
     np.testing.assert_array_equal(ctrl.info().x_hat, x)
     assert not _controller(design).wants_true_state
+    res = sim.run("scenario3", "nmpc", preset=FAST, overrides={"estimator": "truth"})
+    assert res.meta["estimator"] == "truth (study only)"
+    np.testing.assert_array_equal(res.x_hat, res.x)  # the controller used exactly the true state
 
 
 def test_settings_are_validated(design: DesignModel) -> None:
@@ -247,7 +253,7 @@ def test_cache_builds_once_and_works_without_compiler(
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["n30", "n8", "q1", "q2", "q3"])
 def test_presets_closed_loop_scenario3(preset: str) -> None:
-    res = _loop.run("scenario3", "nmpc", preset=preset)
+    res = sim.run("scenario3", "nmpc", preset=preset)
     assert np.all(np.abs(res.u_cmd[:, 0]) <= 35.0 + BOUND_TOL)
     assert np.all(np.abs(res.u_cmd[:, 1]) <= 1.0 + BOUND_TOL)
     assert np.all(np.abs(res.x) <= np.array(X_MAX) + BOUND_TOL)
