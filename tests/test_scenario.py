@@ -149,3 +149,15 @@ def test_unknown_name_lists_builtins_and_missing_file() -> None:
 def test_empty_and_invalid_yaml(tmp_path: Path) -> None:
     assert "file is empty" in refused(write(tmp_path, ""))
     assert "not valid YAML" in refused(write(tmp_path, "a: [1, 2\n"))
+
+
+def test_the_docs_example_loads(tmp_path: Path) -> None:
+    """The complete example of docs/scenarios.md is a valid scenario, as written."""
+    import re
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
+    blocks = [b for b in re.findall(r"```yaml\n(.*?)```", doc, flags=re.S) if "duration:" in b]
+    assert len(blocks) == 1
+    s = load_scenario(write(tmp_path, blocks[0], "mine.yaml"))
+    assert s.name == "mine" and s.params.m1 == 0.4 and s.sensors.quantized and s.choice("lqr").preset == "design1"
+    np.testing.assert_array_equal(s.reference(np.array([5.0, 12.0])), [[0.4, 0.0], [0.4, 0.3]])

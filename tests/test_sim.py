@@ -132,3 +132,14 @@ def test_scenario_preset_and_overrides_reach_the_controller(tmp_path: Path) -> N
     assert r.meta["preset"] == "firm" and r.meta["settings"] == {"q_pos": 50.0, "r": 0.02}
     r2 = sim.run(sc, TruthLQR, preset="soft", overrides={"r": 0.3})
     assert r2.meta["preset"] == "soft" and r2.meta["settings"] == {"q_pos": 10.0, "r": 0.3}
+
+
+def test_overlay_figures(tmp_path: Path, example: str) -> None:
+    from uavrig import plots
+
+    sc = short(tmp_path, 2.0)
+    runs = [sim.run(sc, example, preset=p) for p in ("gentle", "brisk")] + [sim.run(sc, Broken)]
+    for fn, name in ((plots.plot_states, "s.png"), (plots.plot_inputs, "i.png")):
+        path = fn(runs, tmp_path / name)
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
+    assert plots.plot_states(runs[0], tmp_path / "one.png").is_file()  # a single result works too

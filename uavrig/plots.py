@@ -125,8 +125,7 @@ def plot_inputs(results: Any, path: str | Path, *, title: str | None = None) -> 
         ua, uc, mot = np.asarray(r.u_applied), np.asarray(r.u_cmd), np.asarray(r.motors)
         label = _label(r, many)
         axes[0].step(tt, held(ua[:, 0]), where="post", color=c, lw=1.4, label=label)
-        axes[0].step(tt, held(uc[:, 0]), where="post", color=c, lw=0.9, ls=":",
-                     label="commanded" if i == 0 else None)
+        axes[0].step(tt, held(uc[:, 0]), where="post", color=c, lw=0.9, ls=":")
         axes[1].step(tt, held(ua[:, 1]), where="post", color=c, lw=1.4)
         axes[1].step(tt, held(uc[:, 1]), where="post", color=c, lw=0.9, ls=":")
         axes[2].step(tt, held(mot[:, 0]), where="post", color=c, lw=1.3, label="left motor" if i == 0 else None)
@@ -143,6 +142,7 @@ def plot_inputs(results: Any, path: str | Path, *, title: str | None = None) -> 
     axes[2].axhline(0.0, color="0.4", ls="--", lw=0.8)
     for h in sorted(hovers):
         axes[0].axhline(h, color="0.6", ls=(0, (1, 3)), lw=0.8)
+    axes[0].plot([], [], color="0.3", lw=0.9, ls=":", label="commanded (before clipping)")
     axes[0].set_ylabel("T [N]")
     axes[1].set_ylabel("M [N m]")
     axes[2].set_ylabel("motor thrust [N]")
