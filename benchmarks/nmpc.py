@@ -130,6 +130,48 @@ def machine() -> dict[str, Any]:
     return info
 
 
+def compare(scenario: str) -> list[dict[str, Any]]:
+    """NMPC, LQR and pole placement on ``scenario`` with the scenario's presets: one metrics row each."""
+    from uavrig import sim
+
+    rows = []
+    for ctrl in ("nmpc", "lqr", "pole-placement"):
+        m = sim.run(scenario, ctrl).metrics
+        rows.append(
+            {
+                "controller": f"{ctrl}/{m.get('preset', '')}",
+                "peak_T_cmd": m["peak_T_cmd"],
+                "peak_T": m["peak_T"],
+                "peak_abs_M_cmd": m["peak_abs_M_cmd"],
+                "peak_abs_M": m["peak_abs_M"],
+                "settling_x": m["settling_time"]["x"],
+                "settling_y": m["settling_time"]["y"],
+                "max_abs_phi": m["max_abs_phi"],
+                "saturated_fraction": m["saturated_fraction"],
+            }
+        )
+    return rows
+
+
+def print_compare(rows: list[dict[str, Any]]) -> None:
+    """The comparison as a Markdown table."""
+
+    def f(v: Any, fmt: str) -> str:
+        return "never" if v is None else format(v, fmt)
+
+    print(
+        "| controller | peak T cmd / applied [N] | peak abs M cmd / applied [N m] | settling x / y [s] "
+        "| max abs phi [rad] |"
+    )
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['controller']} | {r['peak_T_cmd']:.1f} / {r['peak_T']:.1f} | {r['peak_abs_M_cmd']:.2f} / "
+            f"{r['peak_abs_M']:.2f} | {f(r['settling_x'], '.2f')} / {f(r['settling_y'], '.2f')} | "
+            f"{r['max_abs_phi']:.3f} |"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="scenario3")
@@ -139,11 +181,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the IPOPT baseline")
     ap.add_argument("--input-set", default="box", choices=("box", "motors"))
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    ap.add_argument("--compare", action="store_true", help="only compare NMPC, LQR and pole placement (no timing)")
     args = ap.parse_args(argv)
+    if args.compare:
+        rows_c = compare(args.scenario)
+        if args.json:
+            print(json.dumps(rows_c, indent=2))
+        else:
+            print_compare(rows_c)
+        return 0
 
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
     overrides: dict[str, Any] = {"input_set": args.input_set}
     log = sys.stderr
+    load_start = os.getloadavg()[0]
     builds = {}
     for p in presets:
         builds[p] = prebuild(args.scenario, p, overrides)
@@ -166,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
             note = f"baseline ran the first {b.steps} samples only (its final error is not comparable)"
     out: dict[str, Any] = {
         "scenario": args.scenario,
+        "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
         "input_set": args.input_set,
         "machine": machine(),
         "build_or_load_s": builds,
@@ -185,6 +237,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     m = out["machine"]
     print(f"NMPC benchmark, {args.scenario}, input set {args.input_set}; {m.get('cpu', '?')}, nproc {m['nproc']}")
+    la = out["load_average_1min"]
+    print(f"load average (1 min) at start {la['start']:.2f}, at end {la['end']:.2f} (other work on the machine)")
     hdr = (
         f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'iter med':>8} "
         f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8}"
