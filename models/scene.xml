@@ -25,11 +25,11 @@
     <light name="key" pos="0 -3 4" dir="0 1 -1" directional="true"/>
     <!-- a finite floor with a coarse render grid: an infinite plane with a fine grid halves the
          frame rate under software GL (see docs/rendering.md) -->
-    <geom name="floor" type="plane" size="3.5 2.5 0.5" pos="0 0 -1.95" material="groundplane"
+    <geom name="floor" type="plane" size="12 8 1" pos="0 0 -1.95" material="groundplane"
           contype="0" conaffinity="0"/>
     <!-- frames the whole travel range (x, y in +-1 m) with the hanging load; uavrig.render moves it
          along its view axis so that the range fits any image aspect -->
-    <camera name="front" pos="0 -4.6 0.1" xyaxes="1 0 0 0 0.1 1" fovy="45"/>
+    <camera name="front" pos="0 -4.6 0.6" xyaxes="1 0 0 0 0.2 1" fovy="45"/>
     <camera name="close" mode="targetbody" target="trolley" pos="0 -2.5 0"/>
     <body name="reference" mocap="true" pos="0 0 0">
       <geom name="reference_marker" type="sphere" size="0.035" rgba="0.1 0.9 0.3 0.35" group="2"/>

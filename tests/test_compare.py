@@ -1,0 +1,95 @@
+"""`uavrig compare` and the comparison module: real short runs, every file written, saved runs reused."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uavrig.cli import main
+from uavrig.compare import TABLE_COLUMNS, metrics_markdown, saved_run_matches
+from uavrig.results import RunResult
+from uavrig.video import read_video
+
+SHORT = {
+    "name": "short3",
+    "description": "scenario 3's diagonal step, 1.5 s (for tests)",
+    "duration": 1.5,
+    "initial_state": [0, 0, 0, 0, 0, 0, 0, 0],
+    "reference": {"steps": [{"t": 0.0, "x": 0.5, "y": 0.5}]},
+    "seed": 0,
+    "controllers": {"pole-placement": {"preset": "poles1"}, "lqr": {"preset": "design2"}},
+}
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory) -> tuple[Path, Path, str]:
+    tmp = tmp_path_factory.mktemp("compare")
+    scenario = tmp / "short3.yaml"
+    scenario.write_text(yaml.safe_dump(SHORT))
+    out = tmp / "out"
+    argv = [
+        "compare", str(scenario), "--ctrl", "pole-placement,lqr", "--out", str(out),
+        "--video", "--fps", "10", "--size", "192x96", "--no-progress",
+    ]
+    assert main(argv) == 0
+    return scenario, out, " ".join(argv)
+
+
+def test_compare_writes_all_files(compared):
+    _, out, _ = compared
+    for name in ("states.png", "inputs.png", "metrics.md", "metrics.json", ".mp4"):
+        sep = "" if name.startswith(".") else "_"
+        f = out / f"compare_short3{sep}{name}"
+        assert f.is_file() and f.stat().st_size > 0, f
+    for ctrl in ("pole-placement", "lqr"):
+        run = RunResult.load(out / "runs" / f"short3_{ctrl}")
+        assert run.meta["controller"] == ctrl and run.meta["scenario"] == "short3"
+    table = json.loads((out / "compare_short3_metrics.json").read_text())
+    assert set(table) == {"pole-placement / poles1", "lqr / design2"}
+    md = (out / "compare_short3_metrics.md").read_text()
+    assert "| pole-placement / poles1 |" in md and "| lqr / design2 |" in md
+
+
+def test_compare_video_has_both_runs_in_sync(compared):
+    _, out, _ = compared
+    frames, _ = read_video(out / "compare_short3.mp4")
+    # 1.5 s at 10 fps: 16 frames; both tiles in one 192x96 frame.
+    assert frames.shape == (16, 96, 192, 3)
+
+
+def test_matching_saved_runs_are_reused(compared, capsys):
+    scenario, out, _ = compared
+    before = (out / "runs" / "short3_lqr" / "series.npz").stat().st_mtime_ns
+    assert main(["compare", str(scenario), "--ctrl", "lqr", "--out", str(out), "--no-progress"]) == 0
+    assert "lqr: reused saved run" in capsys.readouterr().out
+    assert (out / "runs" / "short3_lqr" / "series.npz").stat().st_mtime_ns == before
+
+
+def test_a_changed_scenario_is_not_reused(compared, tmp_path):
+    from uavrig.compare import expected_meta
+
+    scenario, out, _ = compared
+    folder = out / "runs" / "short3_lqr"
+    assert saved_run_matches(folder, expected_meta(str(scenario), "lqr"))
+    changed = tmp_path / "short3.yaml"
+    changed.write_text(yaml.safe_dump({**SHORT, "duration": 1.0}))
+    assert not saved_run_matches(folder, expected_meta(str(changed), "lqr"))
+    assert not saved_run_matches(folder, expected_meta(str(scenario), "lqr", preset="design1"))
+
+
+def test_markdown_table_shape(compared):
+    _, out, _ = compared
+    runs = [RunResult.load(out / "runs" / f"short3_{c}") for c in ("pole-placement", "lqr")]
+    lines = [ln for ln in metrics_markdown(runs).splitlines() if ln.startswith("|")]
+    assert len(lines) == 4  # header, rule, two rows
+    assert all(ln.count("|") == len(TABLE_COLUMNS) + 3 for ln in lines)
+    assert np.isfinite(runs[1].metrics["peak_T"])
+
+
+def test_compare_refuses_unknown_controller(tmp_path, capsys):
+    assert main(["compare", "scenario3", "--ctrl", "no-such-ctrl", "--out", str(tmp_path)]) == 2
+    assert "no-such-ctrl" in capsys.readouterr().err
