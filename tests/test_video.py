@@ -64,3 +64,20 @@ def test_size_is_checked():
     for bad in ("1280", "1281x720", "axb", "8x8"):
         with pytest.raises(ValueError, match="1280x720"):
             parse_size(bad)
+
+
+def test_render_command_renders_a_saved_run(tmp_path, capsys):
+    from uavrig.cli import main
+
+    run_dir = _result(0.5).save(tmp_path / "run")
+    video, png = tmp_path / "v.mp4", tmp_path / "f.png"
+    argv = ["render", str(run_dir), "--video", str(video), "--png", str(png), "--at", "0.3",
+            "--size", "160x120", "--fps", "10", "--no-progress"]
+    assert main(argv) == 0
+    frames, _ = read_video(video)
+    assert frames.shape == (6, 120, 160, 3)  # 0.5 s at 10 fps
+    from PIL import Image
+
+    assert Image.open(png).size == (160, 120)
+    assert main(["render", str(run_dir)]) == 2
+    assert "--video" in capsys.readouterr().err

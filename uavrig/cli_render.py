@@ -36,18 +36,21 @@ def _fps(text: str) -> float:
 
 def _video_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=_fps, default=30, help="video frames per second (default 30)")
-    p.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH",
-                   help="video size in pixels, even numbers (default 1280x720)")
+    p.add_argument("--size", type=_size, default=None, metavar="WxH",
+                   help="video size in pixels, even numbers (default 1280x720; 640x480 for --png)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the render, compare and demo subcommands."""
-    p = sub.add_parser("render", help="render a saved run to an MP4 video",
-                       description="Render a saved run (a folder written by 'uavrig sim --save') to an H.264 "
-                                   "MP4 at real-time speed, offscreen (EGL, else OSMesa).")
+    p = sub.add_parser("render", help="render a saved run to an MP4 video (or one frame to a PNG)",
+                       description="Render a saved run (a folder written by 'uavrig sim', see its --out) to an "
+                                   "H.264 MP4 at real-time speed, offscreen (EGL, else OSMesa); or one frame "
+                                   "of it to an image with --png.")
     p.add_argument("run_dir", metavar="RUN_DIR", help="folder of a saved run (series.npz, metrics.json, meta.json)")
-    p.add_argument("--video", required=True, metavar="FILE.mp4", help="output video file")
+    p.add_argument("--video", metavar="FILE.mp4", help="output video file")
+    p.add_argument("--png", metavar="FILE.png", help="write the frame at time --at to this image instead")
+    p.add_argument("--at", type=float, default=0.0, metavar="T", help="time of the --png frame [s] (default 0)")
     _video_options(p)
     p.set_defaults(func=cmd_render)
 
@@ -80,21 +83,35 @@ def _render_error(exc: Exception) -> CLIError:
     return CLIError(str(exc))
 
 
+def _sizes(args: argparse.Namespace) -> None:
+    args.size_given = args.size is not None
+    if args.size is None:
+        args.size = (1280, 720)
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     """``uavrig render RUN_DIR --video FILE.mp4``."""
-    from uavrig.render import RenderBackendError
+    from uavrig.render import RenderBackendError, render_run_frame
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
 
+    _sizes(args)
+    if not args.video and not args.png:
+        raise CLIError("give --video FILE.mp4 or --png FILE.png")
     try:
         result = RunResult.load(args.run_dir)
     except (FileNotFoundError, ValueError) as exc:
         raise CLIError(str(exc)) from exc
     try:
-        path = render_run_video(result, args.video, fps=args.fps, size=args.size, progress=not args.no_progress)
+        if args.png:
+            size = args.size if args.size_given else (640, 480)
+            print(f"image: {render_run_frame(result, args.png, t=args.at, size=size)}")
+        if args.video:
+            path = render_run_video(result, args.video, fps=args.fps, size=args.size,
+                                    progress=not args.no_progress)
+            print(f"video: {path}")
     except RenderBackendError as exc:
         raise _render_error(exc) from exc
-    print(f"video: {path}")
     return 0
 
 
@@ -135,6 +152,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """``uavrig compare SCENARIO --ctrl A,B,... [--out DIR] [--video]``."""
     from uavrig.compare import slug
 
+    _sizes(args)
     sc = _load_scenario(args.scenario)
     ctrls = _controllers(args.ctrl)
     out = Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}"
@@ -175,6 +193,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from uavrig.render import RenderBackendError
     from uavrig.results import to_jsonable
 
+    _sizes(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs_dir = out / "runs"

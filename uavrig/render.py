@@ -510,3 +510,35 @@ def render_states(
             return f["frames"], f["load_px"]
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def render_run_frame(
+    result: Any, path: str | Path, *, t: float = 0.0, size: tuple[int, int] = (640, 480),
+    settings: RenderSettings | None = None,
+) -> Path:
+    """Write one frame of a run (``RunResult`` or :class:`Track`) at time ``t`` [s] as a PNG (or any
+    format PIL knows from the suffix), with the overlay.
+
+    Args:
+        result: The run.
+        path: Output image file; its folder is created.
+        t: Time of the frame [s] (clipped to the run).
+        size: (width, height) [px].
+        settings: Quality settings (their size is replaced by ``size``).
+
+    """
+    from dataclasses import replace
+
+    from PIL import Image
+
+    track = result if isinstance(result, Track) else Track.from_result(result)
+    t = float(min(max(t, 0.0), track.duration))
+    s = replace(settings or RenderSettings(), width=int(size[0]), height=int(size[1]))
+    frames, _ = render_states(
+        track.state_at(np.array([t])), params=track.params, references=track.reference_at(np.array([t])),
+        texts=[overlay_lines(track, t)], settings=s,
+    )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(frames[0]).save(path, optimize=True)
+    return path
