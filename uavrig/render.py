@@ -517,7 +517,8 @@ def render_run_frame(
     settings: RenderSettings | None = None,
 ) -> Path:
     """Write one frame of a run (``RunResult`` or :class:`Track`) at time ``t`` [s] as a PNG (or any
-    format PIL knows from the suffix), with the overlay.
+    format PIL knows from the suffix), with the overlay. A single frame is cheap, so the default
+    quality is higher than a video's: 4x anti-aliasing.
 
     Args:
         result: The run.
@@ -533,7 +534,7 @@ def render_run_frame(
 
     track = result if isinstance(result, Track) else Track.from_result(result)
     t = float(min(max(t, 0.0), track.duration))
-    s = replace(settings or RenderSettings(), width=int(size[0]), height=int(size[1]))
+    s = replace(settings or RenderSettings(antialias=4), width=int(size[0]), height=int(size[1]))
     frames, _ = render_states(
         track.state_at(np.array([t])), params=track.params, references=track.reference_at(np.array([t])),
         texts=[overlay_lines(track, t)], settings=s,
