@@ -103,6 +103,33 @@ def _estimator_label(ctrl: Controller, truth: bool) -> str:
     return str(label) if label else "controller's own, from the measured outputs"
 
 
+def resolve(
+    scenario: Scenario | str,
+    controller: str | type[Controller],
+    *,
+    preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> tuple[Scenario, type[Controller], str, str, dict[str, Any]]:
+    """What :func:`run` would use, without running: (scenario, controller class, controller name,
+    preset name, merged settings).
+
+    The controller name is the registered name, or the class's ``name`` for a file or a class. The
+    preset is ``preset`` if given, else the scenario's choice for this controller, else the
+    controller's default; the settings are that preset's, with the scenario's settings and then
+    ``overrides`` applied.
+    """
+    sc = load_scenario(scenario)
+    cls = controller if inspect.isclass(controller) else load_controller_class(controller)
+    name = _controller_name(controller, cls)
+    choice = sc.choice(name)
+    if choice.preset is None and not choice.settings and cls.name and cls.name != name:
+        choice = sc.choice(cls.name)
+    preset_name, settings = resolve_settings(
+        cls, preset if preset is not None else choice.preset, merge_settings(choice.settings, overrides)
+    )
+    return sc, cls, name, preset_name, settings
+
+
 def run(
     scenario: Scenario | str,
     controller: str | type[Controller],
@@ -125,16 +152,7 @@ def run(
         The run's result with metrics; check ``result.complete`` / ``result.metrics["diverged"]``.
 
     """
-    sc = load_scenario(scenario)
-    cls = controller if inspect.isclass(controller) else load_controller_class(controller)
-    name = _controller_name(controller, cls)
-    choice = sc.choice(name)
-    if choice.preset is None and cls.name and cls.name != name:
-        choice = sc.choice(cls.name)
-    preset_name, settings = resolve_settings(
-        cls, preset if preset is not None else choice.preset, merge_settings(choice.settings, overrides)
-    )
-
+    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
     plant = make_plant(sc)
     design = make_design(sc)
     try:
@@ -142,11 +160,11 @@ def run(
     except (ValueError, TypeError, KeyError) as exc:
         label = f"controller '{name}'" + (f" (preset '{preset_name}')" if preset_name else "")
         raise ControllerSetupError(f"{label}: {exc}") from exc
-    ctrl.reset(sc.reference)
-    truth = bool(getattr(ctrl, "wants_true_state", False))
-    if truth and not callable(getattr(ctrl, "observe_true_state", None)):
-        raise TypeError(f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
     try:
+        ctrl.reset(sc.reference)
+        truth = bool(getattr(ctrl, "wants_true_state", False))
+        if truth and not callable(getattr(ctrl, "observe_true_state", None)):
+            raise TypeError(f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
         return _loop(sc, plant, design, ctrl, name=name, spec=controller, preset=preset_name, settings=settings,
                      truth=truth, progress=progress)
     finally:
@@ -326,4 +344,4 @@ def _far_outside(x: np.ndarray, travel: float) -> str:
     return ""
 
 
-__all__ = ["run", "make_plant", "make_design"]
+__all__ = ["run", "resolve", "make_plant", "make_design"]
