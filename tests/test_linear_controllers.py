@@ -318,7 +318,9 @@ SETTLED_WINDOW = 2.0  # [s] the error must stay within SETTLE_TOL over the last 
 
 @pytest.fixture(scope="module")
 def sim():
-    return pytest.importorskip("uavrig.sim")
+    from uavrig import sim as sim_module
+
+    return sim_module
 
 
 @pytest.mark.parametrize("scenario", ["scenario1", "scenario2", "scenario3"])
@@ -349,3 +351,12 @@ def test_heavier_load_through_the_scenario(sim, controller: str) -> None:
     res = sim.run("heavy", controller)
     assert not res.metrics["diverged"]
     assert np.abs(res.x[-1, :2] - res.reference[-1]).max() < SETTLE_TOL  # settles with the heavy load too
+
+
+def test_anti_windup_and_current_form_are_what_keep_the_thesis_presets_stable(sim) -> None:
+    """The two loop choices documented in docs/controllers.md, checked on the runs that motivated them."""
+    assert not sim.run("scenario3", "lqr", preset="design2").metrics["diverged"]
+    assert sim.run("scenario3", "lqr", preset="design2", overrides={"anti_windup": "none"}).metrics["diverged"]
+    assert not sim.run("scenario1", "pole-placement", preset="poles3").metrics["diverged"]
+    assert sim.run("scenario1", "pole-placement", preset="poles3",
+                   overrides={"observer_form": "predictor"}).metrics["diverged"]
