@@ -125,7 +125,7 @@ def step_metrics(
     if outside.size == 0:
         out["settling_time"] = 0.0
     elif outside[-1] < tt.size - 1:
-        out["settling_time"] = float(tt[outside[-1] + 1] - t_step)
+        out["settling_time"] = round(float(tt[outside[-1] + 1] - t_step), 9)  # drop subtraction round-off
     out["final_error"] = float(err[-1])
     return out
 

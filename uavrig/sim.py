@@ -208,7 +208,7 @@ def _loop(
     bar = _Progress(progress, f"{sc.name} / {name}{'/' + preset if preset else ''}", K)
 
     for k in range(K):
-        t = k * Ts
+        t = round(k * Ts, 12)  # no round-off tails in logs and metrics (0.15, not 0.15000000000000002)
         x = plant.state()
         y = sc.sensors.measure(plant.measure(), rng)
         r = np.asarray(sc.reference(t), dtype=float)
@@ -256,7 +256,7 @@ def _loop(
                         plant.set_load_force(force_at(a))
                     plant.step(c - a)
                     a = c
-                t_fine.append(b * dt)
+                t_fine.append(round(b * dt, 12))
                 x_fine.append(plant.state())
                 r_fine.append(r)
         except DivergenceError as exc:
