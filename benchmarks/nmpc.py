@@ -38,7 +38,8 @@ class Run:
     """What the table needs from one closed-loop run."""
 
     label: str
-    solve_ms: np.ndarray  # (K,)
+    solve_ms: np.ndarray  # (K,) wall clock
+    cpu_ms: np.ndarray  # (K,) thread CPU time
     iterations: np.ndarray  # (K,)
     failures: int
     overruns: int
@@ -68,6 +69,7 @@ def summarize(label: str, res: Any) -> Run:
     return Run(
         label=label,
         solve_ms=np.asarray(v["solve_time_ms"], float),
+        cpu_ms=np.asarray(v.get("solve_cpu_ms", np.full(len(res.t), np.nan)), float),
         iterations=np.asarray(v["iterations"], float),
         failures=int(np.nansum(v["solver_failed"])),
         overruns=int(np.nansum(v["budget_overrun"])),
@@ -82,7 +84,10 @@ def stats(runs: list[Run]) -> dict[str, Any]:
     """Pooled statistics over repeats of one set-up."""
     s = np.concatenate([r.solve_ms for r in runs])
     it = np.concatenate([r.iterations for r in runs])
+    c = np.concatenate([r.cpu_ms for r in runs])
     return {
+        "cpu_median_ms": float(np.median(c)),
+        "cpu_max_ms": float(np.max(c)),
         "median_ms": float(np.median(s)),
         "p95_ms": float(np.percentile(s, 95)),
         "max_ms": float(np.max(s)),
@@ -241,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average (1 min) at start {la['start']:.2f}, at end {la['end']:.2f} (other work on the machine)")
     hdr = (
         f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'iter med':>8} "
-        f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8}"
+        f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8} {'cpu med':>7} {'cpu max':>7}"
     )
     print(hdr)
     print("-" * len(hdr))
@@ -249,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{name:<16} {r['steps'] * r['repeats']:>5} {r['median_ms']:>9.3f} {r['p95_ms']:>7.3f} "
             f"{r['max_ms']:>7.3f} {r['iterations_median']:>8.0f} {r['iterations_max']:>8.0f} {r['failures']:>4} "
-            f"{r['overruns']:>7} {r['final_error_m']:>11.2e} {r['peak_T_N']:>8.2f}"
+            f"{r['overruns']:>7} {r['final_error_m']:>11.2e} {r['peak_T_N']:>8.2f} {r['cpu_median_ms']:>7.3f} "
+            f"{r['cpu_max_ms']:>7.3f}"
         )
     if "speedup_vs_ipopt_cold" in out:
         print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
@@ -259,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     if note:
         print("note: " + note)
     print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
+    print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock")
     return 0
 
 

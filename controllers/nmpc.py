@@ -15,7 +15,9 @@ the shifted plan; once a plan is exhausted its last input is held) and reports S
 events are logged per step as ``solver_failed`` and ``budget_overrun`` and summed by the metrics.
 A late but successful solution is still used as the next warm start.
 
-Logged per step (StepInfo.values): ``solve_time_ms`` (OCP preparation + feedback), ``step_time_ms``
+Logged per step (StepInfo.values): ``solve_time_ms`` (OCP preparation + feedback, wall clock; the
+budget is on wall time), ``solve_cpu_ms`` (the same on this thread's CPU clock: it leaves out the time
+the process waited for a core on a busy machine), ``step_time_ms``
 (with the estimator), ``iterations`` (SQP iterations), ``qp_iterations`` (HPIPM's), ``solver_failed``,
 ``budget_overrun``, ``cost`` (objective at the new plan), ``state_bound_excess`` (how far the
 estimate lies outside the eq. 64 bounds, 0 inside; the bounds are hard in the OCP).
@@ -153,12 +155,14 @@ class NMPCController(Controller):
         r = ocp.reference_vector(self._reference, t)
         guess = ocp.initial_guess(x_hat) if self._guess is None else self._guess
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         try:
             failed, w, iterations, qp_iters, message = self._solve(x_hat, r, guess)
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
             failed, w, iterations, qp_iters = True, guess, 0, 0
             message = f"solver raised {type(exc).__name__}: {exc}"
         solve_time = time.perf_counter() - t0
+        solve_cpu = time.thread_time() - c0
         plan = guess if failed else w
         overrun = (time.perf_counter() - t_start) > self.budget_s
         if failed or overrun:
@@ -184,6 +188,7 @@ class NMPCController(Controller):
             x_hat=np.array(x_hat, dtype=float),
             values={
                 "solve_time_ms": 1e3 * solve_time,
+                "solve_cpu_ms": 1e3 * solve_cpu,
                 "step_time_ms": 1e3 * step_time,
                 "iterations": float(iterations),
                 "qp_iterations": float(qp_iters),
