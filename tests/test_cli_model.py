@@ -53,3 +53,23 @@ def test_bad_parameter_input_is_refused(tmp_path, capsys):
     assert main(["analyze", "--params", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "unknown key 'mass'" in err
+
+
+def test_analyze_controller_poles(capsys, tmp_path):
+    plot = tmp_path / "cl.png"
+    assert main(["analyze", "--ctrl", "pole-placement", "--preset", "poles1", "--json", "--plot", str(plot)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["controller"] == "pole-placement / poles1"
+    cl = sorted(complex(*z).real for z in out["poles"]["closed loop"])
+    # the thesis's p_CL1 real parts (eq. 38), placed to 1e-6
+    np.testing.assert_allclose(cl, sorted([0.6, 0.61, 0.9, 0.9, 0.9, 0.91, 0.7, 0.7, 0.0, 0.0]), atol=1e-6)
+    assert len(out["poles"]["observer"]) == 8
+    assert plot.stat().st_size > 10_000
+
+
+def test_analyze_controller_errors(capsys):
+    assert main(["analyze", "--ctrl", "nmpc"]) == 2
+    assert "no linear closed loop" in capsys.readouterr().err
+    assert main(["analyze", "--ctrl", "lqr", "--preset", "nope"]) == 2
+    assert "presets: design1" in capsys.readouterr().err
+    assert main(["analyze", "--preset", "poles1"]) == 2

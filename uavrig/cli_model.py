@@ -113,21 +113,18 @@ def _matrix_text(name: str, m: np.ndarray) -> str:
 
 
 def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+    from uavrig.controller import DesignModel
+    from uavrig.registry import RegistryError, build_controller, load_controller_class
+
     try:
-        from uavrig.controller import DesignModel
-        from uavrig.registry import build_controller
-    except ModuleNotFoundError as exc:  # pragma: no cover - the registry is part of every full install
-        raise CLIError(f"controller support is not available ({exc})") from None
-    design = DesignModel(params=p, linear=lm, Ts=lm.Ts)
-    try:
-        ctrl = build_controller(args.ctrl, design, preset=args.preset)
-    except (KeyError, ValueError, LookupError) as exc:
+        cls = load_controller_class(args.ctrl)
+        if not callable(getattr(cls, "poles", None)):
+            raise CLIError(f"controller '{args.ctrl}' has no linear closed loop to analyse (no poles() method)")
+        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
+    except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
-    poles = getattr(ctrl, "poles", None)
-    if poles is None:
-        raise CLIError(f"controller '{args.ctrl}' has no linear closed loop to analyse (no poles() method)")
-    label = f"{args.ctrl} / {getattr(ctrl, 'preset', None) or args.preset or ctrl.default_preset}"
-    return label, {k: np.asarray(v) for k, v in poles().items()}
+    label = f"{args.ctrl} / {getattr(ctrl, 'preset', '') or '-'}"
+    return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
