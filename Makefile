@@ -6,7 +6,7 @@ OUT    ?= out/demo
 export OPENBLAS_NUM_THREADS ?= 1
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test test-all lint venv clean
+.PHONY: demo test test-all lint venv clean controller-table
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,10 @@ test: $(VENV)/.installed
 
 test-all: $(VENV)/.installed
 	$(BIN)/python -m pytest -q -m ''
+
+## controller-table: regenerate the metric tables in docs/controllers.md
+controller-table: $(VENV)/.installed
+	$(BIN)/python tools/controller_table.py
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check .
