@@ -81,14 +81,19 @@ def plot_states(results: Any, path: str | Path, *, title: str | None = None) -> 
         tf, xf = np.asarray(r.t_fine), np.asarray(r.x_fine)
         for ax, (_, j) in zip(axes, panels, strict=True):
             ax.plot(tf, xf[:, j], color=c, lw=1.4, label=_label(r, many))
-        t, ref = np.asarray(r.t), np.asarray(r.reference)
-        if t.size:
-            # the reference as the controller saw it, held over each period
-            tt = np.append(t, tf[-1] if tf.size else t[-1])
-            for j in (0, 1):
-                rr = np.append(ref[:, j], ref[-1, j])
-                axes[j].step(tt, rr, where="post", color=c if len(runs) > 1 else "k", ls="--", lw=1.0,
-                             alpha=0.8, label="reference" if i == 0 else None)
+    # the reference as the controller saw it, held over each period: once in black when all runs share
+    # it (the usual overlay of presets), else dashed in each run's colour
+    refs = [(np.asarray(r.t), np.asarray(r.reference), np.asarray(r.t_fine)) for r in runs]
+    longest = max(refs, key=lambda tr: tr[0].size)
+    shared = all(np.array_equal(tr[1], longest[1][: tr[1].shape[0]]) for tr in refs)
+    for i, (t, ref, tf) in enumerate([longest] if shared else refs):
+        if not t.size:
+            continue
+        tt = np.append(t, tf[-1] if tf.size else t[-1])
+        c = "k" if shared else _COLOURS[i % len(_COLOURS)]
+        for j in (0, 1):
+            axes[j].step(tt, np.append(ref[:, j], ref[-1, j]), where="post", color=c, ls="--", lw=1.0, alpha=0.8,
+                         label="reference" if i == 0 and j == 0 else None)
     for ax, (name, _) in zip(axes, panels, strict=True):
         ax.set_ylabel(name)
     for ax in axes[2:]:
