@@ -161,3 +161,12 @@ def test_the_docs_example_loads(tmp_path: Path) -> None:
     s = load_scenario(write(tmp_path, blocks[0], "mine.yaml"))
     assert s.name == "mine" and s.params.m1 == 0.4 and s.sensors.quantized and s.choice("lqr").preset == "design1"
     np.testing.assert_array_equal(s.reference(np.array([5.0, 12.0])), [[0.4, 0.0], [0.4, 0.3]])
+
+
+def test_from_dict_names_its_source() -> None:
+    from uavrig.scenario import Scenario
+
+    s = Scenario.from_dict({"duration": 1.0, "reference": {"steps": [{"t": 0, "x": 0.1, "y": 0.0}]}}, name="mine")
+    assert s.name == "mine" and s.n_steps == 20 and s.substeps == 50
+    with pytest.raises(ScenarioError, match=r"^in code: duration: expected a finite number > 0"):
+        Scenario.from_dict({"duration": 0, "reference": {"steps": [{"t": 0, "x": 0, "y": 0}]}}, source="in code")
