@@ -1,10 +1,12 @@
 """Rendering speed: 10 s of scenario 3 at 30 fps (301 frames), 640x480, for several settings.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/render.py [--controller lqr] [--seconds 10] [--repeat 2]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/render.py [--controller lqr] [--seconds 10] [--repeat 3] [--stride 3]
 
 Prints frames/s per setting and the ratio to the default (uavrig's fast settings), measured in the
-same process one after another; then the end-to-end time of `render_run_video` (worker start,
-rendering and H.264 encoding) at 640x480 and at the default video size 1280x720.
+same process; the settings take turns in rounds (each round renders every setting once over the same
+frames) and the best round counts, so a busy machine slows all settings alike; then the end-to-end
+time of `render_run_video` (worker start, rendering and H.264 encoding) of all 301 frames at
+640x480 and at the default video size 1280x720.
 """
 
 from __future__ import annotations
@@ -30,22 +32,21 @@ SETTINGS: list[tuple[str, RenderSettings]] = [
 ]
 
 
-def measure(track: Track, settings: RenderSettings, times: np.ndarray) -> float:
+def measure(renderer: RigRenderer, track: Track, times: np.ndarray) -> float:
     """Frames per second of rendering (state interpolation, scene update, GL render, read-back, overlay)."""
-    with RigRenderer(track.params, settings) as r:
-        r.render(track.x[0])  # context warm-up
-        t0 = time.perf_counter()
-        states, refs = track.state_at(times), track.reference_at(times)
-        for k, t in enumerate(times):
-            r.render(states[k], reference=refs[k], text=overlay_lines(track, float(t)))
-        return len(times) / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    states, refs = track.state_at(times), track.reference_at(times)
+    for k, t in enumerate(times):
+        renderer.render(states[k], reference=refs[k], text=overlay_lines(track, float(t)))
+    return len(times) / (time.perf_counter() - t0)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controller", default="lqr")
     ap.add_argument("--seconds", type=float, default=10.0)
-    ap.add_argument("--repeat", type=int, default=2, help="best of N per setting")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds; the best round per setting counts")
+    ap.add_argument("--stride", type=int, default=3, help="per-setting table: every n-th frame of the 301")
     ap.add_argument("--no-video", action="store_true", help="skip the end-to-end video timing")
     args = ap.parse_args()
 
@@ -54,12 +55,20 @@ def main() -> None:
     result = run("scenario3", args.controller)
     track = Track.from_result(result)
     times = frame_times(args.seconds, 30)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"MUJOCO_GL={os.environ['MUJOCO_GL']}; scenario3 with {args.controller}, first {args.seconds:g} s at "
-          f"30 fps = {len(times)} frames; best of {args.repeat}")
-    rows = []
-    for label, s in SETTINGS:
-        fps = max(measure(track, s, times) for _ in range(args.repeat))
-        rows.append((label, s, fps))
+          f"30 fps = {len(times)} frames (table: every {args.stride}. frame); best of {args.repeat} rounds; "
+          f"load average {load:.1f} on {os.cpu_count()} CPUs")
+    renderers = [RigRenderer(track.params, st) for _, st in SETTINGS]
+    for r in renderers:
+        r.render(track.x[0])  # context warm-up
+    best = [0.0] * len(SETTINGS)
+    for _ in range(args.repeat):
+        for i, r in enumerate(renderers):
+            best[i] = max(best[i], measure(r, track, times[:: args.stride]))
+    for r in renderers:
+        r.close()
+    rows = [(label, st, fps) for (label, st), fps in zip(SETTINGS, best, strict=True)]
     base = rows[0][2]
     print(f"| setting | size | frames/s | ratio to default | time for {len(times)} frames [s] |")
     print("|---|---|---|---|---|")

@@ -108,12 +108,12 @@ def test_falls_back_to_the_next_backend(monkeypatch):
 
 _NO_GL_SCRIPT = """
 import json, sys
-import numpy as np
-from uavrig.plant import Plant
+from uavrig.scenario import Scenario
+from uavrig.sim import run
 from uavrig import render, video  # importing the rendering modules loads no GL either
-p = Plant()
-p.apply(np.array(p.params.u_hover))
-p.step(100)
+sc = Scenario.from_dict({"name": "short", "duration": 0.5, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]}})
+result = run(sc, "lqr")
+assert result.complete, result.meta
 gl_mods = sorted(m for m in sys.modules if m.split('.')[0] == 'OpenGL' or m in ('mujoco.egl', 'mujoco.osmesa'))
 libs = sorted({l.split()[-1] for l in open('/proc/self/maps')
                if any(k in l for k in ('libEGL', 'libGL.', 'libGLX', 'libOSMesa', 'libGLESv'))})

@@ -13,6 +13,7 @@ its single track and writes ``frames.npz`` (frames (n, H, W, 3), load_px (n, 2))
 from __future__ import annotations
 
 import json
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -33,7 +34,10 @@ def main(argv: list[str]) -> int:
     try:
         import mujoco  # noqa: F401  (MuJoCo reads MUJOCO_GL and loads its GL backend here)
     except Exception as exc:  # an invalid MUJOCO_GL raises RuntimeError, missing libOSMesa AttributeError
-        return _fail(status, f"importing mujoco failed: {type(exc).__name__}: {exc}", BACKEND_FAILED)
+        why = f"importing mujoco failed: {type(exc).__name__}: {exc}"
+        if os.environ.get("MUJOCO_GL", "").lower() == "osmesa" and "glGetError" in str(exc):
+            why += " (PyOpenGL found no libOSMesa)"
+        return _fail(status, why, BACKEND_FAILED)
 
     from uavrig.render import RenderBackendError, RenderSettings, RigRenderer, Track
 
