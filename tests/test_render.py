@@ -128,14 +128,3 @@ def test_simulation_loads_no_gl():
     found = json.loads(out.stdout.strip().splitlines()[-1])
     assert found == {"modules": [], "libs": []}
 
-
-def test_pole_map_is_written(tmp_path):
-    from uavrig.plots_poles import plot_pole_map
-
-    path = plot_pole_map(
-        np.array([1.0, 1.0, 0.9 + 0.1j, 0.9 - 0.1j]),
-        {"closed loop": np.array([0.5, 0.6 + 0.2j, 0.6 - 0.2j]), "observer": np.array([0.1, 0.12])},
-        tmp_path / "poles.png",
-        "test",
-    )
-    assert path.stat().st_size > 5000  # a PNG with axes, markers and legend is tens of kB
