@@ -274,8 +274,22 @@ class OCP:
         Z = ca.reshape(w[: N * (NX + NV)], NX + NV, N)
         X, V = Z[:NX, :], Z[NX:, :]
         X_next = ca.horzcat(X[:, 1:], w[N * (NX + NV) :])
-        gaps = ca.vec(self.F.map(N)(X, V) - X_next)
-        A = ca.jacobian(gaps, w)
+        # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon (half the cost of
+        # differentiating the mapped MX expression), placed in the block-banded gap Jacobian
+        # [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k and x_{k+1}).
+        x = ca.SX.sym("x", NX)
+        v = ca.SX.sym("v", NV)
+        xn = self.F(x, v)
+        FJ = ca.Function("FJ", [x, v], [xn, ca.jacobian(xn, ca.vertcat(x, v))])
+        Xn, J = FJ.map(N)(X, V)
+        gaps = ca.vec(Xn - X_next)
+        n = NX + NV
+        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
+        minus_I = ca.DM(ca.Sparsity(N * NX, self.nw))
+        for k in range(N):
+            for i in range(NX):
+                minus_I[k * NX + i, (k + 1) * n + i] = -1.0
+        A = ca.horzcat(blocks, ca.MX(N * NX, NX)) + minus_I
         g = ca.mtimes(self.H, w) - ca.mtimes(self._HE, r)
         return ca.Function("uavrig_nmpc_lin", [w, r], [A, g, -gaps], ["w", "r"], ["A", "g", "b"])
 
