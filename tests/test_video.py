@@ -81,3 +81,11 @@ def test_render_command_renders_a_saved_run(tmp_path, capsys):
     assert Image.open(png).size == (160, 120)
     assert main(["render", str(run_dir)]) == 2
     assert "--video" in capsys.readouterr().err
+
+
+def test_a_diverged_run_is_drawn_up_to_its_last_finite_state():
+    r = _result(1.0)
+    r.x_fine[60:] = np.nan
+    tr = Track.from_result(r)
+    assert tr.x.shape == (60, 8) and np.all(np.isfinite(tr.x))
+    assert tr.label == "lqr / default" and tr.title == "test"

@@ -55,13 +55,13 @@ def slug(text: str) -> str:
 
 def expected_meta(scenario: Any, controller: str, preset: str | None = None) -> dict[str, Any]:
     """The meta keys a new run of ``controller`` on ``scenario`` would have that decide reuse."""
-    from uavrig.registry import load_controller_class, merge_settings, resolve_settings
+    from uavrig.registry import is_file_spec, load_controller_class, merge_settings, resolve_settings
     from uavrig.results import to_jsonable
     from uavrig.scenario import load_scenario
 
     sc = load_scenario(scenario)
     cls = load_controller_class(controller)
-    name = cls.name if controller == cls.name or not cls.name else controller
+    name = controller if not is_file_spec(controller) else (cls.name or cls.__name__)  # as uavrig.sim names it
     choice = sc.choice(name)
     if choice.preset is None and cls.name and cls.name != name:
         choice = sc.choice(cls.name)

@@ -169,6 +169,11 @@ class Track:
             t_ref, reference = t_fine, ref_fine
         else:
             t_ref, reference = result.t, result.reference
+        # A diverged run may end in non-finite states: draw it up to its last finite one.
+        finite = np.all(np.isfinite(np.asarray(x_fine, dtype=float)), axis=1)
+        if not np.all(finite):
+            n_ok = max(int(np.argmin(finite)), 1)
+            t_fine, x_fine = np.asarray(t_fine)[:n_ok], np.nan_to_num(np.asarray(x_fine, dtype=float)[:n_ok])
         return cls(
             t=t_fine,
             x=x_fine,
@@ -434,8 +439,18 @@ def run_worker(job: Mapping[str, Any], tracks: Iterable[Track], *, env: Mapping[
         RuntimeError: when the worker failed for another reason (its error output is included).
 
     """
+    import shutil
+
     base_env = dict(os.environ if env is None else env)
     workdir = Path(tempfile.mkdtemp(prefix="uavrig-render-"))
+    try:
+        return _run_worker(job, tracks, base_env, workdir)
+    except BaseException:
+        shutil.rmtree(workdir, ignore_errors=True)
+        raise
+
+
+def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[str, str], workdir: Path) -> Path:
     paths = [str(tr.save(workdir / f"track{i}.npz")) for i, tr in enumerate(tracks)]
     status = workdir / "status.json"
     (workdir / "job.json").write_text(json.dumps({**job, "tracks": paths, "status": str(status)}))
