@@ -340,7 +340,7 @@ class RigRenderer:
     def _get_font(self):  # noqa: ANN202
         if self._font is None:
             s = self.settings
-            self._font = _font(max(11, int(min(s.height, s.width * 0.75)) // 32))
+            self._font = _font(max(12, int(min(s.height, s.width * 0.75)) // 28))
         return self._font
 
     def project(self, point: np.ndarray) -> np.ndarray:

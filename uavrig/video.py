@@ -24,6 +24,7 @@ from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run
 DEFAULT_FPS = 30
 DEFAULT_SIZE = (1280, 720)
 _BACKGROUND = (24, 26, 30)
+_TILE_GAP = 4  # [px] between tiles
 # x264's "veryfast" preset encodes 720p about 1.6x faster than its default here, for files ~10 % larger.
 _X264_ARGS = ["-preset", "veryfast"]
 
@@ -200,7 +201,8 @@ def write_video(
     p0 = params_from_dict(tracks[0].params)
     x0, x1, z0, z1 = view_box(p0)
     rows, cols = tile_layout(len(tracks), (width, height), (x1 - x0) / (z1 - z0))
-    tw, th = width // cols, height // rows
+    gap = _TILE_GAP if len(tracks) > 1 else 0
+    tw, th = (width - gap * (cols - 1)) // cols, (height - gap * (rows - 1)) // rows
     tile = replace(base, width=tw, height=th)
     renderers = [RigRenderer(tr.params, tile) for tr in tracks]
     try:
@@ -209,7 +211,8 @@ def write_video(
         states = [tr.state_at(times) for tr in tracks]
         refs = [tr.reference_at(times) for tr in tracks]
         canvas = np.empty((height, width, 3), dtype=np.uint8)
-        off_x, off_y = (width - cols * tw) // 2, (height - rows * th) // 2
+        off_x = (width - cols * tw - (cols - 1) * gap) // 2
+        off_y = (height - rows * th - (rows - 1) * gap) // 2
         ensure_ffmpeg()
         bar = Progress(len(times), f"rendering {Path(path).name}", enabled=progress)
         with mediapy.VideoWriter(path, shape=(height, width), fps=fps, codec="h264", ffmpeg_args=_X264_ARGS) as writer:
@@ -218,7 +221,7 @@ def write_video(
                 for i, (tr, r) in enumerate(zip(tracks, renderers, strict=True)):
                     img = r.render(states[i][k], reference=refs[i][k], text=overlay_lines(tr, float(t)))
                     row, col = divmod(i, cols)
-                    y, x = off_y + row * th, off_x + col * tw
+                    y, x = off_y + row * (th + gap), off_x + col * (tw + gap)
                     canvas[y : y + th, x : x + tw] = img
                 writer.add_image(canvas)
                 bar.update(k + 1)
