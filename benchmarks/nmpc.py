@@ -86,6 +86,7 @@ def stats(runs: list[Run]) -> dict[str, Any]:
     it = np.concatenate([r.iterations for r in runs])
     c = np.concatenate([r.cpu_ms for r in runs])
     return {
+        "waits": int(np.sum(s - c > 5.0)),
         "cpu_median_ms": float(np.median(c)),
         "cpu_max_ms": float(np.max(c)),
         "median_ms": float(np.median(s)),
@@ -117,6 +118,16 @@ def prebuild(scenario: str, preset: str, overrides: dict[str, Any]) -> float:
     design = DesignModel(params=sc.params, linear=linearize(sc.params, Ts=sc.Ts, source="analytic"), Ts=sc.Ts)
     NMPCController(design, merge_settings(NMPCController.presets[preset], overrides))
     return time.perf_counter() - t0
+
+
+def steal_seconds() -> float | None:
+    """Total CPU time the hypervisor gave to others while this VM wanted it (/proc/stat 'steal') [s]."""
+    try:
+        with open("/proc/stat") as fh:
+            fields = fh.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def machine() -> dict[str, Any]:
@@ -186,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the IPOPT baseline")
     ap.add_argument("--input-set", default="box", choices=("box", "motors"))
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    ap.add_argument("--json-out", metavar="FILE", help="also write the JSON object to FILE")
     ap.add_argument("--compare", action="store_true", help="only compare NMPC, LQR and pole placement (no timing)")
     args = ap.parse_args(argv)
     if args.compare:
@@ -200,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides: dict[str, Any] = {"input_set": args.input_set}
     log = sys.stderr
     load_start = os.getloadavg()[0]
+    steal_start = steal_seconds()
     builds = {}
     for p in presets:
         builds[p] = prebuild(args.scenario, p, overrides)
@@ -223,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, Any] = {
         "scenario": args.scenario,
         "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
+        "steal_s": None if steal_start is None else (steal_seconds() or 0.0) - steal_start,
         "input_set": args.input_set,
         "machine": machine(),
         "build_or_load_s": builds,
@@ -237,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
             "max_le_10ms": ours["max_ms"] <= 10.0,
             "speedup_ge_30": out["speedup_vs_ipopt_cold"] >= 30.0,
         }
+    if args.json_out:
+        with open(args.json_out, "w") as fh:
+            json.dump(out, fh, indent=2)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -244,9 +261,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"NMPC benchmark, {args.scenario}, input set {args.input_set}; {m.get('cpu', '?')}, nproc {m['nproc']}")
     la = out["load_average_1min"]
     print(f"load average (1 min) at start {la['start']:.2f}, at end {la['end']:.2f} (other work on the machine)")
+    if out["steal_s"] is not None:
+        print(f"CPU time stolen by the hypervisor during the benchmark: {out['steal_s']:.1f} s")
     hdr = (
         f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'iter med':>8} "
-        f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8} {'cpu med':>7} {'cpu max':>7}"
+        f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8} {'cpu med':>7} "
+        f"{'cpu max':>7} {'waits':>5}"
     )
     print(hdr)
     print("-" * len(hdr))
@@ -255,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{name:<16} {r['steps'] * r['repeats']:>5} {r['median_ms']:>9.3f} {r['p95_ms']:>7.3f} "
             f"{r['max_ms']:>7.3f} {r['iterations_median']:>8.0f} {r['iterations_max']:>8.0f} {r['failures']:>4} "
             f"{r['overruns']:>7} {r['final_error_m']:>11.2e} {r['peak_T_N']:>8.2f} {r['cpu_median_ms']:>7.3f} "
-            f"{r['cpu_max_ms']:>7.3f}"
+            f"{r['cpu_max_ms']:>7.3f} {r['waits']:>5}"
         )
     if "speedup_vs_ipopt_cold" in out:
         print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
@@ -265,7 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     if note:
         print("note: " + note)
     print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
-    print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock")
+    print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock;")
+    print("'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running)")
     return 0
 
 
