@@ -38,6 +38,8 @@ def _video_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=_fps, default=30, help="video frames per second (default 30)")
     p.add_argument("--size", type=_size, default=None, metavar="WxH",
                    help="video size in pixels, even numbers (default 1280x720; 640x480 for --png)")
+    p.add_argument("--antialias", type=int, choices=(0, 2, 4, 8), default=0, metavar="N",
+                   help="multisampling of the video frames: 0 (default, fastest), 2, 4 or 8 (4: about 3x slower)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -84,9 +86,12 @@ def _render_error(exc: Exception) -> CLIError:
 
 
 def _sizes(args: argparse.Namespace) -> None:
+    from uavrig.render import RenderSettings
+
     args.size_given = args.size is not None
     if args.size is None:
         args.size = (1280, 720)
+    args.render_settings = RenderSettings(antialias=args.antialias)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
@@ -108,7 +113,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             print(f"image: {render_run_frame(result, args.png, t=args.at, size=size)}")
         if args.video:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
-                                    progress=not args.no_progress)
+                                    progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
     except RenderBackendError as exc:
         raise _render_error(exc) from exc
@@ -141,7 +146,8 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
-                       rerun=args.rerun, progress=not args.no_progress and sys.stderr.isatty(), log=print)
+                       rerun=args.rerun, progress=not args.no_progress and sys.stderr.isatty(), log=print,
+                       render_settings=args.render_settings)
     except RegistryError as exc:
         raise CLIError(str(exc)) from exc
     except RenderBackendError as exc:
@@ -218,7 +224,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         try:
             written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
-                                            progress=progress))
+                                            progress=progress, settings=args.render_settings))
         except RenderBackendError as exc:
             raise _render_error(exc) from exc
 

@@ -189,6 +189,7 @@ def compare(
     rerun: bool = False,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
+    render_settings: Any = None,
 ) -> CompareOutputs:
     """Run (or reuse) each controller on ``scenario`` and write the comparison into ``out``.
 
@@ -207,6 +208,7 @@ def compare(
         rerun: Run every controller again even if a matching saved run exists.
         progress: Progress output of the simulations and the video on the terminal.
         log: Called with a line of text per step (e.g. ``print``).
+        render_settings: Video quality (``uavrig.render.RenderSettings``); the fast defaults when None.
 
     """
     from uavrig import plots
@@ -240,6 +242,7 @@ def compare(
     if video:
         from uavrig.video import render_compare_video
 
-        vid = render_compare_video(results, out / f"{stem}.mp4", fps=fps, size=size, progress=progress)
+        vid = render_compare_video(results, out / f"{stem}.mp4", fps=fps, size=size, progress=progress,
+                                   settings=render_settings)
     return CompareOutputs(runs=runs, reused=tuple(reused), states_figure=Path(states), inputs_figure=Path(inputs),
                           table_md=md, table_json=js, video=vid, results=results)

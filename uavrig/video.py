@@ -31,7 +31,7 @@ _X264_ARGS = ["-preset", "veryfast"]
 
 def render_run_video(
     result: Any, path: str | Path, *, fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
-    progress: bool = True,
+    progress: bool = True, settings: RenderSettings | None = None,
 ) -> Path:
     """Render a run (``uavrig.results.RunResult``) to an H.264 MP4 at real-time speed.
 
@@ -41,6 +41,7 @@ def render_run_video(
         fps: Frames per second.
         size: (width, height) [px], both even.
         progress: Show a progress bar when stderr is a terminal.
+        settings: Render quality (anti-aliasing, shadows, ...); the fast defaults when None.
 
     Returns:
         The path written.
@@ -49,12 +50,13 @@ def render_run_video(
         uavrig.render.RenderBackendError: no GL backend could start (the message says what to install).
 
     """
-    return render_tracks_video([Track.from_result(result)], path, fps=fps, size=size, progress=progress)
+    return render_tracks_video([Track.from_result(result)], path, fps=fps, size=size, progress=progress,
+                               settings=settings)
 
 
 def render_compare_video(
     results: Sequence[Any], path: str | Path, *, labels: Sequence[str] | None = None, fps: float = DEFAULT_FPS,
-    size: tuple[int, int] = DEFAULT_SIZE, progress: bool = True,
+    size: tuple[int, int] = DEFAULT_SIZE, progress: bool = True, settings: RenderSettings | None = None,
 ) -> Path:
     """Render several runs side by side (one labelled tile each, in sync) to one MP4.
 
@@ -65,6 +67,7 @@ def render_compare_video(
         fps: Frames per second.
         size: (width, height) of the whole video [px], both even.
         progress: Show a progress bar when stderr is a terminal.
+        settings: Render quality; the fast defaults when None.
 
     Returns:
         The path written.
@@ -73,7 +76,7 @@ def render_compare_video(
     if labels is not None and len(labels) != len(results):
         raise ValueError(f"got {len(labels)} labels for {len(results)} runs")
     tracks = [Track.from_result(r, label=None if labels is None else labels[i]) for i, r in enumerate(results)]
-    return render_tracks_video(tracks, path, fps=fps, size=size, progress=progress)
+    return render_tracks_video(tracks, path, fps=fps, size=size, progress=progress, settings=settings)
 
 
 def render_tracks_video(
