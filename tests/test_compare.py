@@ -93,3 +93,18 @@ def test_markdown_table_shape(compared):
 def test_compare_refuses_unknown_controller(tmp_path, capsys):
     assert main(["compare", "scenario3", "--ctrl", "no-such-ctrl", "--out", str(tmp_path)]) == 2
     assert "no-such-ctrl" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_demo_writes_everything(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--size", "320x240", "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("scenario3_nmpc.mp4", "scenario3_nmpc_states.png", "scenario3_nmpc_inputs.png",
+                 "scenario3_nmpc_metrics.json", "compare_scenario3_states.png", "compare_scenario3_inputs.png",
+                 "compare_scenario3_metrics.md", "compare_scenario3_metrics.json"):
+        assert (out / name).is_file(), name
+        assert str(out / name) in printed
+    frames, _ = read_video(out / "scenario3_nmpc.mp4")
+    assert frames.shape == (601, 240, 320, 3)  # 20 s at 30 fps
+    assert "nmpc: reused saved run" in printed  # the comparison reuses the demo's NMPC run
