@@ -76,6 +76,8 @@ def main(argv: list[str]) -> int:
             status.write_text(json.dumps({"frames": len(frames)}))
         else:
             return _fail(status, f"unknown job kind {job['kind']!r}", 1)
+    except ValueError as exc:  # a bad setting or input (camera name, size, track): the message says which
+        return _fail(status, str(exc), 1)
     except Exception as exc:  # reported to the parent, which raises it with this text
         return _fail(status, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", 1)
     return 0

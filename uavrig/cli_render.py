@@ -40,6 +40,8 @@ def _video_options(p: argparse.ArgumentParser) -> None:
                    help="video size in pixels, even numbers (default 1280x720; 640x480 for --png)")
     p.add_argument("--antialias", type=int, choices=(0, 2, 4, 8), default=0, metavar="N",
                    help="multisampling of the video frames: 0 (default, fastest), 2, 4 or 8 (4: about 3x slower)")
+    p.add_argument("--camera", default="front", choices=("front", "close"),
+                   help="front: the whole travel range (default); close: follows the trolley")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -82,7 +84,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _render_error(exc: Exception) -> CLIError:
-    return CLIError(str(exc))
+    from uavrig.render import RenderBackendError
+
+    return CLIError(str(exc) if isinstance(exc, RenderBackendError) else f"video rendering failed: {exc}")
 
 
 def _sizes(args: argparse.Namespace) -> None:
@@ -91,12 +95,12 @@ def _sizes(args: argparse.Namespace) -> None:
     args.size_given = args.size is not None
     if args.size is None:
         args.size = (1280, 720)
-    args.render_settings = RenderSettings(antialias=args.antialias)
+    args.render_settings = RenderSettings(antialias=args.antialias, camera=args.camera)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
     """``uavrig render RUN_DIR --video FILE.mp4``."""
-    from uavrig.render import RenderBackendError, render_run_frame
+    from uavrig.render import RenderError, RenderSettings, render_run_frame
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
 
@@ -110,12 +114,13 @@ def cmd_render(args: argparse.Namespace) -> int:
     try:
         if args.png:
             size = args.size if args.size_given else (640, 480)
-            print(f"image: {render_run_frame(result, args.png, t=args.at, size=size)}")
+            frame_settings = RenderSettings(antialias=max(args.antialias, 4), camera=args.camera)
+            print(f"image: {render_run_frame(result, args.png, t=args.at, size=size, settings=frame_settings)}")
         if args.video:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
                                     progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
-    except RenderBackendError as exc:
+    except RenderError as exc:  # RenderBackendError (what to install) or a failed render
         raise _render_error(exc) from exc
     return 0
 
@@ -142,7 +147,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
                  runs_dir: Path | None = None) -> Any:
     from uavrig.compare import compare
     from uavrig.registry import RegistryError
-    from uavrig.render import RenderBackendError
+    from uavrig.render import RenderError
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
@@ -150,7 +155,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
                        render_settings=args.render_settings)
     except RegistryError as exc:
         raise CLIError(str(exc)) from exc
-    except RenderBackendError as exc:
+    except RenderError as exc:  # RenderBackendError (what to install) or a failed render
         raise _render_error(exc) from exc
 
 
@@ -196,7 +201,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
     from uavrig import plots
     from uavrig.compare import run_or_reuse, slug
-    from uavrig.render import RenderBackendError
+    from uavrig.render import RenderError
     from uavrig.results import to_jsonable
 
     _sizes(args)
@@ -225,7 +230,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         try:
             written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
                                             progress=progress, settings=args.render_settings))
-        except RenderBackendError as exc:
+        except RenderError as exc:
             raise _render_error(exc) from exc
 
     print(f"[2/2] comparison on {sc.name}: {', '.join(DEMO_COMPARE)}")

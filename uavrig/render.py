@@ -53,7 +53,11 @@ _LOAD_RADIUS = 0.05
 _MAX_SWING = 0.6  # [rad] largest pendulum swing kept in the picture
 
 
-class RenderBackendError(RuntimeError):
+class RenderError(RuntimeError):
+    """Rendering failed (the message says why)."""
+
+
+class RenderBackendError(RenderError):
     """No OpenGL backend could start for offscreen rendering (the message says what to install)."""
 
 
@@ -296,8 +300,8 @@ class RigRenderer:
         mat = np.zeros(9)
         mj.mju_quat2Mat(mat, m.cam_quat[cam])
         rot = mat.reshape(3, 3)  # columns: camera x (right), y (up), z (backwards) in its parent frame
-        if m.cam_bodyid[cam] != 0:
-            return  # only world-fixed cameras are refitted
+        if m.cam_bodyid[cam] != 0 or m.cam_mode[cam] != mj.mjtCamLight.mjCAMLIGHT_FIXED:
+            return  # only fixed cameras on the world body are refitted
         x0, x1, z0, z1 = self.view_box()
         center = np.array([(x0 + x1) / 2, 0.0, (z0 + z1) / 2])
         tan_half = math.tan(math.radians(float(m.cam_fovy[cam])) / 2)
@@ -436,7 +440,7 @@ def run_worker(job: Mapping[str, Any], tracks: Iterable[Track], *, env: Mapping[
 
     Raises:
         RenderBackendError: when no backend could start, naming each one tried and its error.
-        RuntimeError: when the worker failed for another reason (its error output is included).
+        RenderError: when the worker failed for another reason (its error output is included).
 
     """
     import shutil
@@ -477,7 +481,7 @@ def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[
             tried.append(f"  MUJOCO_GL={backend}: {info.get('error', 'failed to start')}")
             continue
         detail = info.get("error") or (proc.stderr or proc.stdout or "").strip()[-3000:]
-        raise RuntimeError(f"rendering failed (MUJOCO_GL={backend}, exit code {proc.returncode}): {detail}")
+        raise RenderError(f"rendering failed (MUJOCO_GL={backend}, exit code {proc.returncode}): {detail}")
     raise RenderBackendError(
         "no OpenGL backend could start for offscreen rendering:\n" + "\n".join(tried) + "\n" + INSTALL_HINT
     )
