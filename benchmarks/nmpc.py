@@ -160,6 +160,9 @@ def compare(scenario: str) -> list[dict[str, Any]]:
                 "peak_T": m["peak_T"],
                 "peak_abs_M_cmd": m["peak_abs_M_cmd"],
                 "peak_abs_M": m["peak_abs_M"],
+                "rise_x": m["rise_time"]["x"],
+                "rise_y": m["rise_time"]["y"],
+                "overshoot_x": m["overshoot_pct"]["x"],
                 "settling_x": m["settling_time"]["x"],
                 "settling_y": m["settling_time"]["y"],
                 "max_abs_phi": m["max_abs_phi"],
@@ -176,14 +179,15 @@ def print_compare(rows: list[dict[str, Any]]) -> None:
         return "never" if v is None else format(v, fmt)
 
     print(
-        "| controller | peak T cmd / applied [N] | peak abs M cmd / applied [N m] | settling x / y [s] "
-        "| max abs phi [rad] |"
+        "| controller | peak T cmd / applied [N] | peak abs M cmd / applied [N m] | rise x / y [s] "
+        "| overshoot x [%] | settling x / y [s] | max abs phi [rad] |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(
             f"| {r['controller']} | {r['peak_T_cmd']:.1f} / {r['peak_T']:.1f} | {r['peak_abs_M_cmd']:.2f} / "
-            f"{r['peak_abs_M']:.2f} | {f(r['settling_x'], '.2f')} / {f(r['settling_y'], '.2f')} | "
+            f"{r['peak_abs_M']:.2f} | {f(r['rise_x'], '.2f')} / {f(r['rise_y'], '.2f')} | {r['overshoot_x']:.1f} | "
+            f"{f(r['settling_x'], '.2f')} / {f(r['settling_y'], '.2f')} | "
             f"{r['max_abs_phi']:.3f} |"
         )
 
