@@ -459,11 +459,15 @@ def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[
     status = workdir / "status.json"
     (workdir / "job.json").write_text(json.dumps({**job, "tracks": paths, "status": str(status)}))
     tried: list[str] = []
-    # The worker imports this very uavrig, also when it is importable only through this process's sys.path.
-    pkg_root = str(Path(__file__).resolve().parent.parent)
-    pythonpath = os.pathsep.join(p for p in (pkg_root, base_env.get("PYTHONPATH", "")) if p)
+    # From a source checkout, the worker imports this very uavrig, also when it is importable only
+    # through this process's sys.path (an installed uavrig is found by the same interpreter anyway).
+    root = Path(__file__).resolve().parent.parent
+    extra = str(root) if (root / "pyproject.toml").is_file() else ""
+    pythonpath = os.pathsep.join(p for p in (extra, base_env.get("PYTHONPATH", "")) if p)
     for backend in backend_candidates(base_env):
-        child_env = {**base_env, "MUJOCO_GL": backend, "PYTHONPATH": pythonpath}
+        child_env = {**base_env, "MUJOCO_GL": backend}
+        if pythonpath:
+            child_env["PYTHONPATH"] = pythonpath
         if backend in ("egl", "osmesa"):
             child_env["PYOPENGL_PLATFORM"] = backend
         else:
