@@ -29,9 +29,12 @@ import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from uavrig.params import Params
 
 BACKENDS: tuple[str, ...] = ("egl", "osmesa")
 """Headless OpenGL backends tried in this order (after a ``MUJOCO_GL`` set by the user)."""
@@ -227,7 +230,7 @@ def backend_candidates(env: Mapping[str, str] | None = None) -> list[str]:
     return out + [b for b in BACKENDS if b not in out]
 
 
-def params_from_dict(values: Mapping[str, Any] | None):  # noqa: ANN201  (-> Params; lazy import)
+def params_from_dict(values: Mapping[str, Any] | None) -> Params:
     """``Params`` from a run's saved parameter dict: known keys applied (checked), others ignored."""
     from dataclasses import fields as dc_fields
 
@@ -341,7 +344,7 @@ class RigRenderer:
             draw_text(img, text, font=self._get_font())
         return img
 
-    def _get_font(self):  # noqa: ANN202
+    def _get_font(self) -> Any:
         if self._font is None:
             s = self.settings
             self._font = _font(max(12, int(min(s.height, s.width * 0.75)) // 28))
@@ -374,7 +377,7 @@ class RigRenderer:
         self.close()
 
 
-def _font(size: int):  # noqa: ANN202
+def _font(size: int) -> Any:
     from PIL import ImageFont
 
     try:
