@@ -4,7 +4,6 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= out/demo
 export OPENBLAS_NUM_THREADS ?= 1
-export MUJOCO_GL ?= egl
 
 .PHONY: demo test test-all lint venv clean controller-table
 

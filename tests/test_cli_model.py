@@ -73,3 +73,18 @@ def test_analyze_controller_errors(capsys):
     assert main(["analyze", "--ctrl", "lqr", "--preset", "nope"]) == 2
     assert "presets: design1" in capsys.readouterr().err
     assert main(["analyze", "--preset", "poles1"]) == 2
+
+
+def test_bad_physics_options(capsys):
+    assert main(["check", "--integrator", "Verlet"]) == 2
+    assert "RK4" in capsys.readouterr().err
+    assert main(["sim-free", "--timestep", "0"]) == 2
+
+
+def test_building_the_parser_imports_no_mujoco():
+    import subprocess
+    import sys
+
+    code = "import sys; from uavrig.cli import build_parser; build_parser(); print('mujoco' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

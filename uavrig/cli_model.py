@@ -43,12 +43,19 @@ def params_from_args(args: argparse.Namespace) -> Params:
 
 
 def _physics_args(p: argparse.ArgumentParser) -> None:
-    from uavrig.plant import DEFAULT_INTEGRATOR, DEFAULT_TIMESTEP, INTEGRATORS
+    # Literal defaults: building the parser must not import mujoco (uavrig.plant checks the values).
+    p.add_argument("--timestep", type=float, default=0.001, help="MuJoCo physics step [s] (default %(default)s)")
+    p.add_argument("--integrator", default="RK4",
+                   help="MuJoCo integrator: RK4 (default), Euler, implicit or implicitfast")
 
-    p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP,
-                   help="MuJoCo physics step [s] (default %(default)s)")
-    p.add_argument("--integrator", choices=sorted(INTEGRATORS), default=DEFAULT_INTEGRATOR,
-                   help="MuJoCo integrator (default %(default)s)")
+
+def _check_physics(args: argparse.Namespace) -> None:
+    from uavrig.plant import INTEGRATORS
+
+    if args.integrator not in INTEGRATORS:
+        raise CLIError(f"--integrator: expected one of {sorted(INTEGRATORS)}, got '{args.integrator}'")
+    if not args.timestep > 0:
+        raise CLIError(f"--timestep must be positive, got {args.timestep}")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -97,6 +104,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from uavrig.check import run_check
 
     p = params_from_args(args)
+    _check_physics(args)
     if not args.json:
         print("running the cross-check (about 5 s) ...", file=sys.stderr)
     report = run_check(p, timestep=args.timestep, integrator=args.integrator)
@@ -188,6 +196,7 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
     from uavrig.coords import STATE_NAMES, STATE_UNITS
 
     p = params_from_args(args)
+    _check_physics(args)
     if not args.duration > 0:
         raise CLIError(f"--duration must be positive, got {args.duration}")
     x0 = np.zeros(8)
