@@ -146,13 +146,13 @@ def machine() -> dict[str, Any]:
     return info
 
 
-def compare(scenario: str) -> list[dict[str, Any]]:
-    """NMPC, LQR and pole placement on ``scenario`` with the scenario's presets: one metrics row each."""
+def compare(scenario: str, runs: list[tuple[str, str | None]] | None = None) -> list[dict[str, Any]]:
+    """Controllers on ``scenario``: one metrics row per (controller, preset); preset None = the scenario's."""
     from uavrig import sim
 
     rows = []
-    for ctrl in ("nmpc", "lqr", "pole-placement"):
-        m = sim.run(scenario, ctrl).metrics
+    for ctrl, preset in runs or [("nmpc", None), ("lqr", None), ("pole-placement", None)]:
+        m = sim.run(scenario, ctrl, preset=preset).metrics
         rows.append(
             {
                 "controller": f"{ctrl}/{m.get('preset', '')}",
@@ -206,10 +206,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.compare:
         rows_c = compare(args.scenario)
+        rows_p = compare(args.scenario, [("nmpc", p) for p in PRESETS])
         if args.json:
-            print(json.dumps(rows_c, indent=2))
+            print(json.dumps({"controllers": rows_c, "nmpc_presets": rows_p}, indent=2))
         else:
             print_compare(rows_c)
+            print()
+            print_compare(rows_p)
         return 0
 
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
