@@ -272,3 +272,22 @@ def test_n30_ocp_kkt_against_ipopt(params: Params) -> None:
     ok, w_ip, _, _ = ocp.ipopt_baseline(ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
     assert ok
     np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)  # as in the N = 4 test
+
+
+def test_cache_rebuilds_a_corrupt_artifact(
+    tmp_path: object, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import casadi as ca
+
+    if cache.find_compiler() is None:
+        pytest.skip("no C compiler here")
+    monkeypatch.setenv("UAVRIG_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 1)
+    fn = ca.Function("uavrig_test_corrupt", [x], [2 * x])
+    cache.compiled(fn, label="test")
+    (lib,) = cache.cache_dir().glob("uavrig_test_corrupt_*.so")
+    lib.write_bytes(b"not a library")
+    capsys.readouterr()
+    f2, ok = cache.compiled(fn, label="test")
+    assert ok and "rebuilding" in capsys.readouterr().err
+    assert float(f2(3.0)) == 6.0  # exact: 2 * 3 in floating point

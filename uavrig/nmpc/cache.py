@@ -108,18 +108,27 @@ def compiled(fn: ca.Function, *, label: str, flags: tuple[str, ...] = DEFAULT_FL
         return fn, False
     source = generated_source(fn)
     key = artifact_key(source, compiler, flags)
-    lib = cache_dir() / f"{fn.name()}_{key}.so"
-    if not lib.exists():
-        _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
-        t0 = time.perf_counter()
+    try:
+        lib = cache_dir() / f"{fn.name()}_{key}.so"
+    except OSError as exc:
+        _note(f"cannot create the cache directory ({exc}); set UAVRIG_CACHE_DIR. Running uncompiled (slower)")
+        return fn, False
+    if lib.exists():
         try:
-            _build(source, fn.name(), lib, compiler, flags)
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", None) or str(exc)
-            _note(f"compiling {label} failed, running uncompiled (slower): {str(detail).strip()[:400]}")
-            return fn, False
-        _note(f"built {lib.name} in {time.perf_counter() - t0:.1f} s")
-    return ca.external(fn.name(), str(lib)), True
+            return ca.external(fn.name(), str(lib)), True
+        except RuntimeError as exc:  # unreadable or foreign library: build it again
+            _note(f"cached {lib.name} could not be loaded ({str(exc).strip()[:200]}); rebuilding")
+    _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
+    t0 = time.perf_counter()
+    try:
+        _build(source, fn.name(), lib, compiler, flags)
+        loaded = ca.external(fn.name(), str(lib))
+    except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
+        detail = getattr(exc, "stderr", None) or str(exc)
+        _note(f"compiling {label} failed, running uncompiled (slower): {str(detail).strip()[:400]}")
+        return fn, False
+    _note(f"built {lib.name} in {time.perf_counter() - t0:.1f} s")
+    return loaded, True
 
 
 def _build(source: str, name: str, lib: Path, compiler: str, flags: tuple[str, ...]) -> None:
