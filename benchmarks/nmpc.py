@@ -9,6 +9,7 @@ failures and overruns, closed-loop final error, peak commanded thrust, and the s
     python benchmarks/nmpc.py                  # the table
     python benchmarks/nmpc.py --json           # one JSON object (key speedup_vs_ipopt_cold)
     python benchmarks/nmpc.py --repeat 3 --baseline-steps 100
+    python benchmarks/nmpc.py --compare        # NMPC / LQR / pole placement and the NMPC presets (no timing)
 
 Compiled artifacts come from the cache (see uavrig/nmpc/cache.py); a preset whose artifact is not
 there yet is built first (the build time is reported, not counted in the solve times).
@@ -287,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     if "speedup_vs_ipopt_cold" in out:
         print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
         print("targets: " + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in out["targets"].items()))
+    print("build or load of the compiled functions [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in builds.items()))
     if "ours n30" in rows:
         print("ours n30 per-run medians [ms]: " + ", ".join(f"{v:.3f}" for v in rows["ours n30"]["run_medians_ms"]))
     if note:
