@@ -108,3 +108,17 @@ def test_demo_writes_everything(tmp_path, capsys):
     frames, _ = read_video(out / "scenario3_nmpc.mp4")
     assert frames.shape == (601, 240, 320, 3)  # 20 s at 30 fps
     assert "nmpc: reused saved run" in printed  # the comparison reuses the demo's NMPC run
+
+
+def test_saved_run_of_a_file_controller_is_reused(tmp_path):
+    """A ``file.py:Class`` run is saved under the class's name; the reuse check must name it the same."""
+    from uavrig.compare import run_or_reuse
+
+    spec = f"{Path(__file__).with_name('toy_controller.py')}:TruthLQR"
+    scenario = tmp_path / "short3.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
+    folder = tmp_path / "runs" / "toy"
+    first, reused = run_or_reuse(str(scenario), spec, folder)
+    assert not reused and first.meta["controller"] == "truth-lqr"
+    _, reused = run_or_reuse(str(scenario), spec, folder)
+    assert reused

@@ -54,19 +54,15 @@ def slug(text: str) -> str:
 
 
 def expected_meta(scenario: Any, controller: str, preset: str | None = None) -> dict[str, Any]:
-    """The meta keys a new run of ``controller`` on ``scenario`` would have that decide reuse."""
-    from uavrig.registry import is_file_spec, load_controller_class, merge_settings, resolve_settings
-    from uavrig.results import to_jsonable
-    from uavrig.scenario import load_scenario
+    """The meta keys a new run of ``controller`` on ``scenario`` would have that decide reuse.
 
-    sc = load_scenario(scenario)
-    cls = load_controller_class(controller)
-    name = controller if not is_file_spec(controller) else (cls.name or cls.__name__)  # as uavrig.sim names it
-    choice = sc.choice(name)
-    if choice.preset is None and cls.name and cls.name != name:
-        choice = sc.choice(cls.name)
-    preset_name, settings = resolve_settings(cls, preset if preset is not None else choice.preset,
-                                             merge_settings(choice.settings, None))
+    Scenario, controller name, preset and settings come from :func:`uavrig.sim.resolve`, the same
+    resolution :func:`uavrig.sim.run` applies (a ``file.py:Class`` controller is named by its class).
+    """
+    from uavrig.results import to_jsonable
+    from uavrig.sim import resolve
+
+    sc, _cls, name, preset_name, settings = resolve(scenario, controller, preset=preset)
     return {
         "scenario": sc.name,
         "scenario_data": to_jsonable(sc.raw),
