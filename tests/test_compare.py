@@ -122,3 +122,17 @@ def test_saved_run_of_a_file_controller_is_reused(tmp_path):
     assert not reused and first.meta["controller"] == "truth-lqr"
     _, reused = run_or_reuse(str(scenario), spec, folder)
     assert reused
+
+
+def test_compare_checks_every_controller_before_running(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["compare", "scenario3", "--ctrl", "lqr,no-such-ctrl", "--out", str(out)]) == 2
+    assert "no-such-ctrl" in capsys.readouterr().err
+    assert not (out / "runs").exists()  # lqr did not run first
+
+
+def test_compare_unusable_output_folder(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["compare", "scenario3", "--ctrl", "lqr", "--out", str(blocker / "out")]) == 2
+    assert "cannot create the output folder" in capsys.readouterr().err

@@ -89,3 +89,27 @@ def test_a_diverged_run_is_drawn_up_to_its_last_finite_state():
     tr = Track.from_result(r)
     assert tr.x.shape == (60, 8) and np.all(np.isfinite(tr.x))
     assert tr.label == "lqr / default" and tr.title == "test"
+
+
+def test_render_command_errors_are_one_line(tmp_path, capsys):
+    """Missing, corrupt and unwritable paths end in one 'uavrig: error:' line and exit code 2."""
+    from uavrig.cli import main
+
+    run_dir = _result(0.2).save(tmp_path / "run")
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    for name in ("series.npz", "metrics.json", "meta.json"):
+        (corrupt / name).write_bytes((run_dir / name).read_bytes()[:40])  # truncated files
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    cases = [
+        ([str(tmp_path / "missing"), "--video", str(tmp_path / "v.mp4")], "no such folder"),
+        ([str(corrupt), "--video", str(tmp_path / "v.mp4")], "not a readable saved run"),
+        ([str(run_dir), "--video", str(blocker / "v.mp4")], "cannot write the video"),
+        ([str(run_dir), "--video", str(tmp_path)], "it is a folder"),
+        ([str(run_dir), "--png", str(blocker / "f.png")], "cannot write the image"),
+    ]
+    for argv, expected in cases:
+        assert main(["render", *argv, "--no-progress"]) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("uavrig: error: ") and expected in err and "\n" not in err, (argv, err)

@@ -84,9 +84,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _render_error(exc: Exception) -> CLIError:
-    from uavrig.render import RenderBackendError
+    from uavrig.render import OutputPathError, RenderBackendError
 
-    return CLIError(str(exc) if isinstance(exc, RenderBackendError) else f"video rendering failed: {exc}")
+    plain = isinstance(exc, RenderBackendError | OutputPathError)
+    return CLIError(str(exc) if plain else f"video rendering failed: {exc}")
 
 
 def _sizes(args: argparse.Namespace) -> None:
@@ -107,10 +108,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     _sizes(args)
     if not args.video and not args.png:
         raise CLIError("give --video FILE.mp4 or --png FILE.png")
-    try:
-        result = RunResult.load(args.run_dir)
-    except (FileNotFoundError, ValueError) as exc:
-        raise CLIError(str(exc)) from exc
+    result = _load_run(RunResult, args.run_dir)
     try:
         if args.png:
             size = args.size if args.size_given else (640, 480)
@@ -125,6 +123,21 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_run(run_cls: Any, run_dir: str) -> Any:
+    """The saved run in ``run_dir``, or a CLIError naming the folder and what is wrong with it."""
+    import zipfile
+
+    if not Path(run_dir).is_dir():
+        raise CLIError(f"{run_dir}: no such folder (give a folder written by 'uavrig sim', see its --out)")
+    try:
+        return run_cls.load(run_dir)
+    except FileNotFoundError as exc:
+        raise CLIError(str(exc)) from exc
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        # json.JSONDecodeError is a ValueError; a truncated series.npz raises BadZipFile or EOFError
+        raise CLIError(f"{run_dir}: not a readable saved run ({type(exc).__name__}: {exc})") from exc
+
+
 def _controllers(text: str) -> list[str]:
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
@@ -132,6 +145,17 @@ def _controllers(text: str) -> list[str]:
     if len(set(names)) != len(names):
         raise CLIError(f"--ctrl lists a controller twice: {text}")
     return names
+
+
+def _out_dir(path: Path) -> Path:
+    """Create the output folder ``path`` (CLIError naming it when that fails)."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CLIError(f"cannot create the output folder {path}: {exc.strerror or exc}") from exc
+    if not path.is_dir():
+        raise CLIError(f"cannot use {path} as the output folder: it is not a folder")
+    return path
 
 
 def _load_scenario(spec: str) -> Any:
@@ -166,7 +190,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _sizes(args)
     sc = _load_scenario(args.scenario)
     ctrls = _controllers(args.ctrl)
-    out = Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}"
+    out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
     res = _run_compare(sc, ctrls, out, args, video=args.video)
     print()
     print(res.table_md.read_text())
@@ -205,8 +229,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from uavrig.results import to_jsonable
 
     _sizes(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_dir(Path(args.out))
     runs_dir = out / "runs"
     sc = _load_scenario(DEMO_SCENARIO)
     stem = f"{slug(sc.name)}_{slug(DEMO_CONTROLLER)}"

@@ -208,11 +208,14 @@ def compare(
 
     """
     from uavrig import plots
+    from uavrig.registry import load_controller_class
     from uavrig.scenario import load_scenario
 
     if not controllers:
         raise ValueError("no controllers to compare")
     sc = load_scenario(scenario)
+    for ctrl in controllers:  # an unknown name fails before anything runs
+        load_controller_class(ctrl)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs_root = Path(runs_dir) if runs_dir is not None else out / "runs"

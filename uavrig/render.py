@@ -60,6 +60,10 @@ class RenderError(RuntimeError):
     """Rendering failed (the message says why)."""
 
 
+class OutputPathError(RenderError):
+    """The output file cannot be written (the message names the path and why)."""
+
+
 class RenderBackendError(RenderError):
     """No OpenGL backend could start for offscreen rendering (the message says what to install)."""
 
@@ -561,6 +565,9 @@ def render_run_frame(
 
     from PIL import Image
 
+    from uavrig.video import writable_output
+
+    path = writable_output(path, "image")
     track = result if isinstance(result, Track) else Track.from_result(result)
     t = float(min(max(t, 0.0), track.duration))
     s = replace(settings or RenderSettings(antialias=4), width=int(size[0]), height=int(size[1]))
@@ -568,7 +575,5 @@ def render_run_frame(
         track.state_at(np.array([t])), params=track.params, references=track.reference_at(np.array([t])),
         texts=[overlay_lines(track, t)], settings=s,
     )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(frames[0]).save(path, optimize=True)
     return path
