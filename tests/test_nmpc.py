@@ -152,6 +152,8 @@ def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignM
     assert failed == [9, 10]
     assert [infos[i].status for i in failed] == [Status.FALLBACK, Status.FALLBACK]
     assert ctrl.failures == 2
+    # The status says what failed.
+    assert "injected solver crash" in infos[9].message and "injected failure" in infos[10].message
     # Step 9 applies the first input of the shifted plan, i.e. the previous plan's next input;
     # step 10 (the plan shifted once more) the one after it. Exact: the same numbers are used.
     np.testing.assert_array_equal(us[9], plans[9][0])
@@ -247,7 +249,25 @@ def test_cache_builds_once_and_works_without_compiler(
     monkeypatch.setattr(cache, "_warned_no_compiler", False)
     monkeypatch.setenv("UAVRIG_NO_COMPILE", "1")
     f3, ok3 = cache.compiled(fn, label="test")
-    assert not ok3 and f3 is fn and "no C compiler" in capsys.readouterr().err
+    assert not ok3 and f3 is fn and "UAVRIG_NO_COMPILE" in capsys.readouterr().err
+    monkeypatch.setattr(cache, "_warned_no_compiler", False)
+    monkeypatch.delenv("UAVRIG_NO_COMPILE")
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    f4, ok4 = cache.compiled(fn, label="test")
+    err4 = capsys.readouterr().err
+    assert not ok4 and f4 is fn and "no-such-cc" in err4 and "was not found" in err4
+
+
+def test_cache_key_follows_the_problem(params: Params) -> None:
+    """Equal problems share an artifact; a changed number (a weight) or horizon gives a new key."""
+    src = {
+        name: cache.generated_source(OCP(params, OCPSettings(N=n, Q=q), compile=False).lin)
+        for name, n, q in (("a", 4, (1.0,) * 8), ("a2", 4, (1.0,) * 8), ("q", 4, (2.0,) * 8), ("n", 5, (1.0,) * 8))
+    }
+    key = {name: cache.artifact_key(s, "gcc", cache.DEFAULT_FLAGS) for name, s in src.items()}
+    assert key["a"] == key["a2"]
+    assert len({key["a"], key["q"], key["n"]}) == 3
+    assert cache.artifact_key(src["a"], "clang", cache.DEFAULT_FLAGS) != key["a"]
 
 
 @pytest.mark.slow

@@ -48,16 +48,22 @@ def cache_dir() -> Path:
 
 def find_compiler() -> str | None:
     """Path of the C compiler to use, or None when there is none (or compilation is disabled)."""
+    return _compiler()[0]
+
+
+def _compiler() -> tuple[str | None, str]:
+    """(compiler path or None, why there is none: the text of the note printed then)."""
     if os.environ.get("UAVRIG_NO_COMPILE", "").strip() not in ("", "0"):
-        return None
+        return None, "compilation is off (UAVRIG_NO_COMPILE is set)"
     cc = os.environ.get("CC")
     if cc:
-        return shutil.which(cc)
+        found = shutil.which(cc)
+        return found, "" if found else f"the C compiler CC={cc!r} was not found (fix or unset CC)"
     for name in ("gcc", "cc", "clang"):
         found = shutil.which(name)
         if found:
-            return found
-    return None
+            return found, ""
+    return None, "no C compiler found (none of gcc, cc, clang on PATH; or set CC)"
 
 
 def _note(message: str) -> None:
@@ -97,13 +103,10 @@ def compiled(fn: ca.Function, *, label: str, flags: tuple[str, ...] = DEFAULT_FL
 
     """
     global _warned_no_compiler
-    compiler = find_compiler()
+    compiler, why = _compiler()
     if compiler is None:
         if not _warned_no_compiler:
-            _note(
-                "no C compiler found (set CC, or unset UAVRIG_NO_COMPILE): the NMPC runs uncompiled, "
-                "several times slower"
-            )
+            _note(f"{why}: the NMPC runs uncompiled, several times slower")
             _warned_no_compiler = True
         return fn, False
     source = generated_source(fn)
