@@ -25,13 +25,12 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _fps(text: str) -> float:
+    from uavrig.video import parse_fps
+
     try:
-        v = float(text)
-    except ValueError:
-        v = -1.0
-    if not 0 < v <= 240:
-        raise argparse.ArgumentTypeError(f"fps must be a number in (0, 240], got '{text}'")
-    return v
+        return parse_fps(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def _video_options(p: argparse.ArgumentParser) -> None:

@@ -145,10 +145,26 @@ def _check_size(size: Sequence[int]) -> tuple[int, int]:
 def parse_size(text: str) -> tuple[int, int]:
     """'1280x720' -> (1280, 720), checked like the video size (even, at least 16 px)."""
     try:
-        w, h = text.lower().split("x")
+        w, h = text.strip().lower().split("x")
         return _check_size((int(w), int(h)))
     except ValueError as exc:
-        raise ValueError(f"size must look like 1280x720 (even width and height), got '{text}'") from exc
+        raise ValueError(f"size must look like 1280x720 (even width and height, at least 16 px), got '{text}'") from exc
+
+
+#: Accepted video frame rates (inclusive).
+FPS_RANGE: tuple[float, float] = (1.0, 240.0)
+
+
+def parse_fps(text: str) -> float:
+    """'30' -> 30.0, a frame rate in :data:`FPS_RANGE` (ValueError naming the range otherwise)."""
+    lo, hi = FPS_RANGE
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not lo <= v <= hi:
+        raise ValueError(f"fps must be a number from {lo:g} to {hi:g}, got '{text}'")
+    return v
 
 
 def tile_layout(n: int, size: tuple[int, int], box_aspect: float) -> tuple[int, int]:
