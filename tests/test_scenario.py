@@ -122,6 +122,7 @@ def test_sensor_model_quantizes_and_adds_noise() -> None:
         (GOOD + "disturbances: [{t: 7, duration: 0.1, force: [1, 0]}]\n", "x.yaml: disturbances[0].t: expected"),
         (GOOD + "params: {m1: -0.6}\n", "x.yaml: params: key 'm1' expected a positive value"),
         (GOOD + "params: {mass: 1}\n", "x.yaml: params: unknown key 'mass'"),
+        (GOOD + "params: {thrust_max: 5}\n", "x.yaml: params.thrust_max: expected more than the hover thrust"),
         (GOOD + "controllers: {lqr: {preset: design2, Q: 1}}\n", "x.yaml: controllers.lqr.Q: unknown key"),
         (GOOD + "Ts: 0.0505\n", "x.yaml: Ts: expected a whole multiple of physics.timestep"),
         (GOOD.replace("steps", "stairs"), "x.yaml: reference.stairs: unknown key (expected one of: steps, waypoints)"),
@@ -148,7 +149,9 @@ def test_unknown_name_lists_builtins_and_missing_file() -> None:
 
 def test_empty_and_invalid_yaml(tmp_path: Path) -> None:
     assert "file is empty" in refused(write(tmp_path, ""))
-    assert "not valid YAML" in refused(write(tmp_path, "a: [1, 2\n"))
+    msg = refused(write(tmp_path, "a: [1, 2\n"))
+    # one line, with where PyYAML stopped (its own text spans five lines)
+    assert "x.yaml: not valid YAML (line 2, column 1: expected ',' or ']'" in msg and "\n" not in msg
 
 
 def test_the_docs_example_loads(tmp_path: Path) -> None:

@@ -314,8 +314,16 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read scenario file ({exc.strerror})") from exc
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: not valid YAML ({exc})") from exc
+        raise ScenarioError(f"{source}: not valid YAML ({yaml_problem(exc)})") from exc
     return _parse(data, source, default_name=path.stem)
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML parse error on one line: "line L, column C: <problem>" (PyYAML's own text spans several lines)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    return f"{where}{problem}"
 
 
 # --- checking ----------------------------------------------------------------------------------------
@@ -468,6 +476,11 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
             overrides = dict(raw)
         except ParamsError as exc:
             c.errors.extend(str(exc).splitlines())
+        else:
+            hover = 0.5 * (params.m1 + params.m2 + params.m3) * params.g
+            if not params.thrust_max > hover:
+                c.fail("params.thrust_max", f"expected more than the hover thrust per motor, (m1 + m2 + m3) g / 2 "
+                                            f"= {hover:.2f} N (else the rig cannot hover), got {params.thrust_max:g}")
     travel = params.travel
 
     Ts = c.number(top, "Ts", "", default=TS_DEFAULT, lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s")
