@@ -133,9 +133,10 @@ class LQRController(LinearController):
         lin = design.linear
         try:
             K, P, L, P_e = design_gains(lin.A_d, lin.B_d, lin.C_d, self.Q, self.R, self.Q_e, self.R_e, self.G)
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise ValueError(f"{self.name}: Riccati equation has no stabilising solution for these settings ({exc})") \
-                from exc
+        except (ValueError, ArithmeticError) as exc:  # LinAlgError is a ValueError; slycot's an ArithmeticError
+            problem = " ".join(str(exc).split())  # slycot's messages span several lines
+            raise ValueError(f"{self.name}: Riccati equation has no stabilising solution for these settings "
+                             f"({problem})") from exc
         self.P = P
         self.P_e = P_e
         return linear_design(design, K, L)

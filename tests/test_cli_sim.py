@@ -80,6 +80,21 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert "no preset 'hard'; presets: soft, firm" in capsys.readouterr().err
     assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--set", "gain=3"]) == 2
     assert "controller 'truth-lqr' (preset 'soft'): unknown setting(s) ['gain']" in capsys.readouterr().err
+    assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=[1, 2"]) == 2
+    err = capsys.readouterr().err
+    assert "--set Q: the value '[1, 2' is not valid YAML (line 1" in err and err.count("\n") == 1  # one line
+    # a design that fails inside the library (slycot's multi-line error) is one line too, naming the controller
+    assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=0"]) == 2
+    err = capsys.readouterr().err
+    assert "controller 'lqr' (preset 'design2'): lqr: Riccati equation has no stabilising solution" in err
+    assert err.count("\n") == 1
+
+
+def test_unknown_preset_from_the_scenario_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    p = tmp_path / "pre.yaml"
+    p.write_text(SHORT + "controllers: {lqr: {preset: design9}}\n")
+    assert main(["sim", str(p), "--ctrl", "lqr"]) == 2
+    assert "pre.yaml: controllers.lqr.preset: controller 'lqr' has no preset 'design9'" in capsys.readouterr().err
 
 
 def test_video_without_the_module_is_a_clear_error(tmp_path: Path, short: Path, monkeypatch: pytest.MonkeyPatch,

@@ -78,6 +78,8 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     """
     import yaml
 
+    from uavrig.scenario import yaml_problem
+
     out: dict[str, Any] = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -87,7 +89,7 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError as exc:
-            raise CLIError(f"--set {key}: the value {text!r} is not valid YAML ({exc})") from exc
+            raise CLIError(f"--set {key}: the value {text!r} is not valid YAML ({yaml_problem(exc)})") from exc
         node = out
         parts = key.split(".")
         for part in parts[:-1]:

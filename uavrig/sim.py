@@ -33,7 +33,7 @@ from uavrig import __version__, coords, metrics
 from uavrig.controller import Controller, DesignModel, StepInfo
 from uavrig.linearize import linearize
 from uavrig.plant import DivergenceError, Plant
-from uavrig.registry import is_file_spec, load_controller_class, merge_settings, resolve_settings
+from uavrig.registry import RegistryError, is_file_spec, load_controller_class, merge_settings, resolve_settings
 from uavrig.results import RunResult, to_jsonable
 from uavrig.scenario import Scenario, load_scenario
 
@@ -121,12 +121,18 @@ def resolve(
     sc = load_scenario(scenario)
     cls = controller if inspect.isclass(controller) else load_controller_class(controller)
     name = _controller_name(controller, cls)
+    key = name
     choice = sc.choice(name)
     if choice.preset is None and not choice.settings and cls.name and cls.name != name:
-        choice = sc.choice(cls.name)
-    preset_name, settings = resolve_settings(
-        cls, preset if preset is not None else choice.preset, merge_settings(choice.settings, overrides)
-    )
+        key, choice = cls.name, sc.choice(cls.name)
+    try:
+        preset_name, settings = resolve_settings(
+            cls, preset if preset is not None else choice.preset, merge_settings(choice.settings, overrides)
+        )
+    except RegistryError as exc:
+        if preset is None and choice.preset is not None:  # the preset came from the scenario file
+            raise RegistryError(f"{sc.source}: controllers.{key}.preset: {exc}") from exc
+        raise
     return sc, cls, name, preset_name, settings
 
 
@@ -157,7 +163,7 @@ def run(
     design = make_design(sc)
     try:
         ctrl = cls(design, settings)
-    except (ValueError, TypeError, KeyError) as exc:
+    except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # bad settings, or a failed design
         label = f"controller '{name}'" + (f" (preset '{preset_name}')" if preset_name else "")
         raise ControllerSetupError(f"{label}: {exc}") from exc
     try:
