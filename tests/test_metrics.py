@@ -113,4 +113,8 @@ def test_compute_on_a_synthetic_run() -> None:
     assert m["control_effort"]["T"] == pytest.approx(0.05 * 10 * (35.3 - T_e) ** 2, rel=1e-9)
     assert m["max_abs_phi"] < 0.1 and m["residual_swing"] is not None and m["residual_swing"] <= m["max_abs_phi"]
     assert m["outside_bounds_fraction"] == 0.0 and m["diverged"] is False
-    assert metrics.compute(synthetic_result(diverge=True))["diverged"] is True
+    d = metrics.compute(synthetic_result(diverge=True))
+    assert d["diverged"] is True
+    # a partial run is never reported as settled, even where it ended inside the band (y above)
+    assert d["settling_time"] == {"x": None, "y": None} and d["settled"] == {"x": False, "y": False}
+    assert d["residual_swing"] is None

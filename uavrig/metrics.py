@@ -13,13 +13,14 @@ Definitions (all on the TRUE state; ``null`` in JSON where a quantity is undefin
   the band |position - final reference| <= 2 % of |step size| up to the end of the run. An axis
   without a step uses the same absolute band as the largest step of the run (or 10 mm, 2 % of the
   thesis's 0.5 m step, when no axis has a step) and is timed from t = 0. ``0`` when it never left the
-  band; ``null`` when it is outside the band at the end of the run (never settled).
+  band; ``null`` when it is outside the band at the end of the run (never settled), and always
+  ``null`` on a run that diverged (a partial run has not shown that it stays in the band).
 * **Overshoot** [%]: largest excursion beyond the final reference, in per cent of the step size (0 if
   none); ``null`` without a step.
 * **Final error**: |position - reference| at the last fine sample [m] (the steady-state error of a
-  run long enough to settle).
+  run long enough to settle; on a diverged run, the error where it ended).
 * **Residual swing**: max |phi| after the later of the two axes' settling instants; ``null`` if an
-  axis never settled.
+  axis never settled (so also on a diverged run).
 * **Peaks**: ``peak_T`` = max |T| and ``peak_abs_M`` = max |M| as applied by the clipped motors;
   ``peak_T_cmd``, ``peak_abs_M_cmd`` as commanded by the controller.
 * **Control effort**: Ts * sum_k (T_k - T_e)^2 [N^2 s] and Ts * sum_k M_k^2 [N^2 m^2 s] of the applied
@@ -196,6 +197,8 @@ def compute(result: RunResult) -> dict[str, Any]:
             sm = step_metrics(tf, xf[:, i], t_step=t0, r0=r0, r1=r1) if tf.size else {}
         if rf.size and tf.size:
             sm["final_error"] = float(abs(xf[-1, i] - rf[-1, i]))
+        if m["diverged"]:
+            sm["settling_time"] = None
         per_axis[ax] = sm
         st = sm.get("settling_time")
         settle_end.append(None if st is None else t0 + st)
