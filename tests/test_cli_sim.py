@@ -90,6 +90,13 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert err.count("\n") == 1
 
 
+def test_out_that_is_a_file_is_refused_before_the_run(tmp_path: Path, short: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "taken").write_text("")
+    assert main(["sim", str(short), "--ctrl", "lqr", "--out", str(tmp_path / "taken"), "--quiet"]) == 2
+    assert "taken: exists and is not a folder" in capsys.readouterr().err
+
+
 def test_unknown_preset_from_the_scenario_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     p = tmp_path / "pre.yaml"
     p.write_text(SHORT + "controllers: {lqr: {preset: design9}}\n")

@@ -57,8 +57,17 @@ def test_file_spec_errors(tmp_path: Path) -> None:
     with pytest.raises(RegistryError, match="not found"):
         load_controller_class(f"{tmp_path / 'missing.py'}:X")
     (tmp_path / "plain.py").write_text("class NotAController:\n    pass\n")
-    with pytest.raises(RegistryError, match="not a subclass of uavrig.controller.Controller"):
+    with pytest.raises(RegistryError, match="'NotAController' in '.*plain.py' is not a subclass of uavrig.controller"):
         load_controller_class(f"{tmp_path / 'plain.py'}:NotAController")
+    with pytest.raises(RegistryError, match="a controller file needs its class, as .*plain.py:ClassName"):
+        load_controller_class(str(tmp_path / "plain.py"))
+    # errors in the user's file: one message naming the file and the line, not a traceback
+    (tmp_path / "syntax.py").write_text("x = 1\ny = (\n")
+    with pytest.raises(RegistryError, match=r"syntax.py', line 2: syntax error \('\(' was never closed\)"):
+        load_controller_class(f"{tmp_path / 'syntax.py'}:X")
+    (tmp_path / "fails.py").write_text("def f():\n    return 1 / 0\n\n\nf()\n")
+    with pytest.raises(RegistryError, match="fails.py' failed to import, line 2: ZeroDivisionError: division by zero"):
+        load_controller_class(f"{tmp_path / 'fails.py'}:X")
 
 
 def test_presets_and_overrides(design: DesignModel) -> None:

@@ -123,6 +123,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from uavrig.sim import ControllerSetupError, run
 
     overrides = parse_settings(args.settings)
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise CLIError(f"--out {args.out}: exists and is not a folder")
     tty = sys.stderr.isatty()
     try:
         result = run(args.scenario, args.ctrl, preset=args.preset, overrides=overrides or None,
@@ -131,7 +133,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
         raise CLIError(str(exc)) from exc
 
     out = args.out or default_out(result)
-    result.save(out)
+    try:
+        result.save(out)
+    except OSError as exc:
+        raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
     files = [out / "series.npz", out / "metrics.json", out / "meta.json"]
     if args.plot:
         from uavrig import plots

@@ -112,10 +112,25 @@ def _load_file(path_text: str, class_name: str) -> type[Controller]:
         sys.modules[mod_name] = module  # dataclasses and pickling look the module up here
         try:
             spec.loader.exec_module(module)
-        except Exception:
+        except SyntaxError as exc:
             del sys.modules[mod_name]
-            raise
+            raise RegistryError(f"controller file '{path_text}', line {exc.lineno}: syntax error ({exc.msg})") from exc
+        except Exception as exc:
+            del sys.modules[mod_name]
+            raise RegistryError(f"controller file '{path_text}' failed to import, {_where_in(exc, path)}: "
+                                f"{type(exc).__name__}: {exc}") from exc
     return _get_class(module, class_name, f"'{path_text}'")
+
+
+def _where_in(exc: BaseException, path: Path) -> str:
+    """'line N' of the deepest traceback frame of ``exc`` inside the file ``path`` ('at import' if none)."""
+    line = None
+    tb = exc.__traceback__
+    while tb is not None:
+        if Path(tb.tb_frame.f_code.co_filename) == path:
+            line = tb.tb_lineno
+        tb = tb.tb_next
+    return f"line {line}" if line is not None else "at import"
 
 
 def _get_class(module: Any, class_name: str, where: str) -> type[Controller]:
@@ -126,7 +141,7 @@ def _get_class(module: Any, class_name: str, where: str) -> type[Controller]:
         )
         hint = f"; controller classes there: {', '.join(candidates)}" if candidates else "; it defines no Controller"
         raise RegistryError(f"{where} has no class '{class_name}'{hint}")
-    return _check_class(getattr(module, class_name), f"{where}:{class_name}")
+    return _check_class(getattr(module, class_name), f"'{class_name}' in {where}")
 
 
 def load_controller_class(spec: str) -> type[Controller]:
@@ -151,6 +166,8 @@ def load_controller_class(spec: str) -> type[Controller]:
             raise RegistryError(f"'{spec}': module '{where}' not found ({exc})") from exc
         return _get_class(module, class_name, f"module '{where}'")
     entries = registered()
+    if spec not in entries and spec.endswith(".py"):
+        raise RegistryError(f"'{spec}': a controller file needs its class, as {spec}:ClassName")
     if spec not in entries:
         names = ", ".join(entries) or "none"
         raise RegistryError(
