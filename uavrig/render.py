@@ -268,6 +268,7 @@ class RigRenderer:
         p = params if isinstance(params, Params) else params_from_dict(params)
         self.params = p
         spec = build_spec(p, scene=True)
+        _style(spec)
         spec.visual.global_.offwidth = max(s.width, 16)
         spec.visual.global_.offheight = max(s.height, 16)
         spec.visual.quality.offsamples = s.antialias
@@ -379,6 +380,29 @@ class RigRenderer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+#: Render-only looks of rig geoms (models/rig.xml is shared with the simulation, which draws nothing):
+#: a thicker, brighter rope that stands out from the vertical guide bar it hangs in front of at rest,
+#: and a darker guide bar and rail so that the moving parts read first.
+_GEOM_STYLE: dict[str, dict[str, Any]] = {
+    "rope": {"radius": 0.008, "rgba": (1.0, 0.78, 0.2, 1.0)},
+    "guide_bar": {"rgba": (0.36, 0.38, 0.42, 1.0)},
+}
+
+
+def _style(spec: Any) -> None:
+    """Apply :data:`_GEOM_STYLE` to a scene spec (visual only: the rig's geoms carry no mass or contacts)."""
+    for name, style in _GEOM_STYLE.items():
+        geom = spec.geom(name)
+        if geom is None:
+            continue
+        if "rgba" in style:
+            geom.rgba = list(style["rgba"])
+        if "radius" in style:
+            size = list(geom.size)
+            size[0] = style["radius"]
+            geom.size = size
 
 
 def _font(size: int) -> Any:
