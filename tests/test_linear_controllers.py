@@ -360,3 +360,26 @@ def test_anti_windup_and_current_form_are_what_keep_the_thesis_presets_stable(si
     assert not sim.run("scenario1", "pole-placement", preset="poles3").metrics["diverged"]
     assert sim.run("scenario1", "pole-placement", preset="poles3",
                    overrides={"observer_form": "predictor"}).metrics["diverged"]
+
+
+def test_poles3_on_swing_is_limited_by_the_motors(sim) -> None:
+    """docs/controllers.md: poles3 loses the 0.3 rad swing because the motors cannot give the moment it asks for.
+
+    With the real 17.65 N motors it diverges; the same design on motors that never saturate holds the
+    origin. So the loss is the preset's demand against the motor limits, not the observer or the design.
+    """
+    from uavrig.scenario import Scenario, load_scenario
+
+    limited = sim.run("swing", "pole-placement", preset="poles3")
+    assert limited.metrics["diverged"] and limited.metrics["saturated_fraction"] > 0.5
+    raw = dict(load_scenario("swing").raw)
+    unlimited = sim.run(Scenario.from_dict({**raw, "params": {"thrust_max": 500.0}}, source="swing, big motors"),
+                        "pole-placement", preset="poles3")
+    m = unlimited.metrics
+    # the total thrust stays below the real motors' 2 x 17.65 N: it is the moment they could not give
+    assert not m["diverged"] and m["peak_T"] < 2 * 17.65
+    # a single sample touches the lower limit (0 N: a propeller does not pull); exact count of 300 samples
+    assert m["saturated_fraction"] <= 1 / 300
+    # it asks for more moment than the real motors give at hover, a1 (2 thrust_max - (m1+m2+m3) g) = 3.48 N m
+    assert m["peak_abs_M_cmd"] > 3.48
+    assert max(m["final_error"].values()) < SETTLE_TOL  # and then holds the origin (the issue's 5 mm)
