@@ -141,9 +141,9 @@ class RunResult:
     def equals(self, other: RunResult, *, timing: bool = True) -> bool:
         """True when every array is identical (NaN equal to NaN), and metrics and meta are equal.
 
-        ``timing=False`` leaves out what depends on the wall clock (``compute_time``, the values
-        ``solve_time_ms`` and ``budget_overrun``, and the metrics made from them), so that two runs
-        of the same scenario and seed compare equal.
+        ``timing=False`` leaves out what depends on the clocks (``compute_time``, the values
+        ``solve_time_ms``, ``solve_cpu_ms`` and ``budget_overrun``, and the metrics made from them), so
+        that two runs of the same scenario and seed compare equal.
         """
         wall_values = () if timing else WALL_CLOCK_VALUES
         wall_metrics = () if timing else WALL_CLOCK_METRICS
@@ -165,8 +165,8 @@ class RunResult:
         return True
 
 
-#: Per-step values and metrics that depend on the wall clock (left out by ``equals(timing=False)``).
-WALL_CLOCK_VALUES: tuple[str, ...] = ("solve_time_ms", "budget_overrun")
+#: Per-step values and metrics that depend on the wall or CPU clock (left out by ``equals(timing=False)``).
+WALL_CLOCK_VALUES: tuple[str, ...] = ("solve_time_ms", "solve_cpu_ms", "budget_overrun")
 WALL_CLOCK_METRICS: tuple[str, ...] = ("compute_time_ms", "solve_time_ms", "budget_overruns")
 
 
