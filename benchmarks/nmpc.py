@@ -295,7 +295,8 @@ def main(argv: list[str] | None = None) -> int:
         print("note: " + note)
     print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
     print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock;")
-    print("'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running)")
+    print("'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running);")
+    print("time stolen by the hypervisor counts as CPU time in a virtual machine, so it shows in both")
     return 0
 
 

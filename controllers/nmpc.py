@@ -17,7 +17,8 @@ A late but successful solution is still used as the next warm start.
 
 Logged per step (StepInfo.values): ``solve_time_ms`` (OCP preparation + feedback, wall clock; the
 budget is on wall time), ``solve_cpu_ms`` (the same on this thread's CPU clock: it leaves out the time
-the process waited for a core on a busy machine), ``step_time_ms``
+the process waited for a core on a busy machine, but not time the hypervisor took from a virtual
+CPU, which a guest counts as the thread's), ``step_time_ms``
 (with the estimator), ``iterations`` (SQP iterations), ``qp_iterations`` (HPIPM's), ``solver_failed``,
 ``budget_overrun``, ``cost`` (objective at the new plan), ``state_bound_excess`` (how far the
 estimate lies outside the eq. 64 bounds, 0 inside; the bounds are hard in the OCP).
