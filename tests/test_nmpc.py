@@ -161,6 +161,8 @@ def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignM
     np.testing.assert_array_equal(plans[10][0], plans[9][1])
     assert all(inf.status is Status.OK for i, inf in enumerate(infos) if i not in failed)
     assert np.all(np.isfinite(us))
+    X, U = ctrl.plan()  # the shifted plan the next step starts from: N + 1 states, N inputs (n4)
+    assert X.shape == (5, 8) and U.shape == (4, 2)
 
 
 def test_budget_overrun_is_counted_and_falls_back(design: DesignModel, params: Params) -> None:

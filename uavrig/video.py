@@ -12,7 +12,7 @@ import math
 import shutil
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import IO, Any
@@ -286,7 +286,3 @@ def read_video(path: str | Path) -> tuple[np.ndarray, float]:
     frames = [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3) for b in gen]
     return np.stack(frames) if frames else np.zeros((0, h, w, 3), np.uint8), float(meta.get("fps", 0.0))
 
-
-def tracks_from_results(results: Iterable[Any]) -> list[Track]:
-    """Tracks of several ``RunResult`` (labels from their meta)."""
-    return [Track.from_result(r) for r in results]
