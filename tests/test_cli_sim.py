@@ -90,6 +90,30 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert err.count("\n") == 1
 
 
+WRONG_SHAPE = """\
+import numpy as np
+from uavrig.controller import Controller
+
+
+class ThreeInputs(Controller):
+    name = "three"
+
+    def reset(self, reference):
+        pass
+
+    def step(self, t, y):
+        return np.zeros(3)
+"""
+
+
+def test_a_controller_breaking_the_interface_is_a_one_line_error(tmp_path: Path, short: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "three.py").write_text(WRONG_SHAPE)
+    assert main(["sim", str(short), "--ctrl", f"{tmp_path / 'three.py'}:ThreeInputs", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err == "uavrig: error: controller 'three': step() returned an input of shape (3,), expected (2,) [T, M]\n"
+
+
 def test_out_that_is_a_file_is_refused_before_the_run(tmp_path: Path, short: Path,
                                                       capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "taken").write_text("")

@@ -1,7 +1,8 @@
 """``uavrig sim`` (one closed-loop run: metrics, saved run, figures, video) and ``uavrig list``.
 
 Exit codes of ``sim``: 0 when the run completed, 1 when it diverged (the partial run is still saved
-and reported), 2 for a usage error (unknown scenario, controller or preset, bad settings).
+and reported), 2 for a usage error (unknown scenario, controller or preset, bad settings, a controller
+that cannot be designed or that breaks the plugin interface).
 """
 
 from __future__ import annotations
@@ -120,7 +121,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from uavrig.registry import RegistryError
     from uavrig.results import to_jsonable
     from uavrig.scenario import ScenarioError
-    from uavrig.sim import ControllerSetupError, run
+    from uavrig.sim import ControllerContractError, ControllerSetupError, run
 
     overrides = parse_settings(args.settings)
     if args.out is not None and args.out.exists() and not args.out.is_dir():
@@ -129,7 +130,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     try:
         result = run(args.scenario, args.ctrl, preset=args.preset, overrides=overrides or None,
                      progress=tty and not args.quiet)
-    except (ScenarioError, RegistryError, ParamsError, ControllerSetupError) as exc:
+    except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
         raise CLIError(str(exc)) from exc
 
     out = args.out or default_out(result)

@@ -48,6 +48,10 @@ class ControllerSetupError(ValueError):
     """The controller refused its settings (or could not be designed); the message names it and its preset."""
 
 
+class ControllerContractError(TypeError):
+    """The controller broke the plugin interface (docs/plugins.md), e.g. step() returned the wrong shape."""
+
+
 class _Progress:
     """A one-line progress display on stderr (only when enabled)."""
 
@@ -170,7 +174,8 @@ def run(
         ctrl.reset(sc.reference)
         truth = bool(getattr(ctrl, "wants_true_state", False))
         if truth and not callable(getattr(ctrl, "observe_true_state", None)):
-            raise TypeError(f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
+            raise ControllerContractError(
+                f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
         return _loop(sc, plant, design, ctrl, name=name, spec=controller, preset=preset_name, settings=settings,
                      truth=truth, progress=progress)
     finally:
@@ -228,12 +233,10 @@ def _loop(
         info: StepInfo = ctrl.info()
         u = np.asarray(u_raw, dtype=float)
         if u.shape != (coords.NU,):
-            raise ValueError(f"controller '{name}': step() returned an input of shape {u.shape}, expected (2,) [T, M]")
+            raise ControllerContractError(
+                f"controller '{name}': step() returned an input of shape {u.shape}, expected (2,) [T, M]")
         clips_before = plant.events.motor_clips
-        try:
-            u_app = plant.apply(u) if np.all(np.isfinite(u)) else None
-        except DivergenceError:  # pragma: no cover - apply() only raises on non-finite input
-            u_app = None
+        u_app = plant.apply(u) if np.all(np.isfinite(u)) else None  # a non-finite input ends the run below
         log["t"].append(t)
         log["x"].append(x)
         log["y"].append(y)
