@@ -51,6 +51,14 @@ def test_tiled_video_runs_in_sync(tmp_path):
     frames, _ = read_video(path)
     # The longest run sets the length (0.8 s -> 9 frames); the shorter one holds its last state.
     assert frames.shape == (9, 120, 320, 3)
+    # Below the overlay (whose clock runs in both tiles): from t = 0.5 s the left tile ("a", 0.5 s
+    # long) stands still while the right one ("b") still moves. Static H.264 blocks decode to the
+    # same pixels (0 seen), so a mean change under 0.5 levels; the moving load and trolley change
+    # some pixels by far more than 50 levels.
+    f = frames.astype(int)
+    for k in (6, 7, 8):
+        assert np.abs(f[k, 40:, :156] - f[5, 40:, :156]).mean() < 0.5
+        assert np.abs(f[k, 40:, 164:] - f[5, 40:, 164:]).max() > 50
 
 
 def test_tile_layout_keeps_the_rig_large():
