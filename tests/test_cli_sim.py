@@ -79,14 +79,15 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--preset", "hard"]) == 2
     assert "no preset 'hard'; presets: soft, firm" in capsys.readouterr().err
     assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--set", "gain=3"]) == 2
-    assert "controller 'truth-lqr' (preset 'soft'): unknown setting(s) ['gain']" in capsys.readouterr().err
+    assert "controller 'truth-lqr' (preset 'soft', --set / overrides): unknown setting(s) ['gain']" \
+        in capsys.readouterr().err
     assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=[1, 2"]) == 2
     err = capsys.readouterr().err
     assert "--set Q: the value '[1, 2' is not valid YAML (line 1" in err and err.count("\n") == 1  # one line
     # a design that fails inside the library (slycot's multi-line error) is one line too, naming the controller
     assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=0"]) == 2
     err = capsys.readouterr().err
-    assert "controller 'lqr' (preset 'design2'): lqr: Riccati equation has no stabilising solution" in err
+    assert "controller 'lqr' (preset 'design2', --set / overrides): lqr: Riccati equation has no stabilising" in err
     assert err.count("\n") == 1
 
 
@@ -112,6 +113,15 @@ def test_a_controller_breaking_the_interface_is_a_one_line_error(tmp_path: Path,
     assert main(["sim", str(short), "--ctrl", f"{tmp_path / 'three.py'}:ThreeInputs", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err == "uavrig: error: controller 'three': step() returned an input of shape (3,), expected (2,) [T, M]\n"
+
+
+def test_bad_settings_from_the_scenario_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    p = tmp_path / "set.yaml"
+    p.write_text(SHORT + "controllers: {lqr: {settings: {Qx: 1}}}\n")
+    assert main(["sim", str(p), "--ctrl", "lqr"]) == 2
+    err = capsys.readouterr().err
+    assert "controller 'lqr' (preset 'design2', " in err
+    assert "set.yaml: controllers.lqr.settings): lqr: unknown setting(s) ['Qx']" in err
 
 
 def test_out_that_is_a_file_is_refused_before_the_run(tmp_path: Path, short: Path,

@@ -168,7 +168,13 @@ def run(
     try:
         ctrl = cls(design, settings)
     except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # bad settings, or a failed design
-        label = f"controller '{name}'" + (f" (preset '{preset_name}')" if preset_name else "")
+        sources = [f"preset '{preset_name}'"] if preset_name else []
+        key = next((k for k in (name, cls.name) if k and sc.choice(k).settings), None)
+        if key is not None:
+            sources.append(f"{sc.source}: controllers.{key}.settings")
+        if overrides:
+            sources.append("--set / overrides")
+        label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
         raise ControllerSetupError(f"{label}: {exc}") from exc
     try:
         ctrl.reset(sc.reference)
