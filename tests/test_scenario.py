@@ -120,6 +120,8 @@ def test_sensor_model_quantizes_and_adds_noise() -> None:
         (GOOD + "sensors: {quantization: maybe}\n", "x.yaml: sensors.quantization: expected true/'encoders'"),
         (GOOD + "disturbances: [{t: 1, duration: 0.1}]\n", "x.yaml: disturbances[0].force: missing required value"),
         (GOOD + "disturbances: [{t: 7, duration: 0.1, force: [1, 0]}]\n", "x.yaml: disturbances[0].t: expected"),
+        (GOOD + "disturbances: [{t: 1, duration: 0.0004, force: [1, 0]}]\n",
+         "x.yaml: disturbances[0].duration: expected a push lasting at least one physics step (0.001 s)"),
         (GOOD + "params: {m1: -0.6}\n", "x.yaml: params: key 'm1' expected a positive value"),
         (GOOD + "params: {mass: 1}\n", "x.yaml: params: unknown key 'mass'"),
         (GOOD + "params: {thrust_max: 5}\n", "x.yaml: params.thrust_max: expected more than the hover thrust"),

@@ -505,7 +505,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     reference = _parse_reference(c, top.get("reference", _MISSING), start, travel, duration) if "reference" in top \
         else None
     sensors = _parse_sensors(c, top["sensors"]) if "sensors" in top else SensorModel()
-    disturbances = _parse_disturbances(c, top["disturbances"], duration) if "disturbances" in top else ()
+    disturbances = _parse_disturbances(c, top["disturbances"], duration, timestep) if "disturbances" in top else ()
 
     seed = 0
     if "seed" in top:
@@ -672,7 +672,9 @@ def _parse_sensors(c: _Checker, value: Any) -> SensorModel:
     return SensorModel(tuple(noise), tuple(res))  # type: ignore[arg-type]
 
 
-def _parse_disturbances(c: _Checker, value: Any, duration: float | None) -> tuple[LoadImpulse, ...]:
+def _parse_disturbances(
+    c: _Checker, value: Any, duration: float | None, timestep: float | None
+) -> tuple[LoadImpulse, ...]:
     seq = c.sequence(value, "disturbances", "{type: load_impulse, t, duration, force: [Fx, Fz]} entries")
     if seq is None:
         return ()
@@ -687,6 +689,12 @@ def _parse_disturbances(c: _Checker, value: Any, duration: float | None) -> tupl
             c.fail(_join(p, "type"), f"expected 'load_impulse' (the only disturbance kind), got {kind!r}")
         t = c.number(d, "t", p, lo=0.0, hi=duration, hi_open=True, what="s, within the run")
         dur = c.number(d, "duration", p, lo=0.0, lo_open=True, what="s")
+        if t is not None and dur is not None and timestep is not None and \
+                round((t + dur) / timestep) - round(t / timestep) < 1:
+            # the loop rounds start and end to the physics step grid (uavrig.sim): this push would vanish
+            c.fail(_join(p, "duration"), f"expected a push lasting at least one physics step ({timestep:g} s) "
+                                         f"once its start and end are rounded to that step, got {dur:g}")
+            dur = None
         force = None
         if "force" in d:
             f = c.sequence(d["force"], _join(p, "force"), "2 numbers [Fx, Fz] in N")
