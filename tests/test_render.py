@@ -128,3 +128,18 @@ def test_simulation_loads_no_gl():
     found = json.loads(out.stdout.strip().splitlines()[-1])
     assert found == {"modules": [], "libs": []}
 
+
+
+@pytest.mark.parametrize("size", [(320, 180), (128, 240)])
+def test_camera_frames_the_whole_travel_range(size):
+    """The trolley at each corner of the travel range (|x|, |y| = 1 m) with the load swung 0.6 rad
+    outwards: the load stays inside the picture, for a wide frame and for a tall tile."""
+    corners = np.array([[sx, sy] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)])
+    states = np.zeros((4, 8))
+    states[:, :2] = corners
+    states[:, 3] = 0.6 * corners[:, 0]  # phi > 0 swings the load towards +x
+    w, h = size
+    _, load_px = render_states(states, settings=RenderSettings(width=w, height=h, overlay=False))
+    # Inside by at least 1 px (the projection is exact; the margin only absorbs pixel-centre rounding).
+    assert np.all((load_px[:, 0] > 1) & (load_px[:, 0] < w - 1)), load_px
+    assert np.all((load_px[:, 1] > 1) & (load_px[:, 1] < h - 1)), load_px
