@@ -143,9 +143,10 @@ TABLE_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
 
 
 def _label(result: Any) -> str:
-    meta = result.meta
-    c, p = meta.get("controller", "?"), meta.get("preset", "")
-    return f"{c} / {p}" if p else str(c)
+    """"controller / preset" of a run, as its video tile shows it."""
+    from uavrig.render import run_label
+
+    return run_label(result.meta) or "?"
 
 
 def metrics_markdown(results: Sequence[Any], *, title: str = "") -> str:
