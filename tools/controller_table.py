@@ -14,6 +14,7 @@ the tables change only when the model, the controllers or the loop change.
 from __future__ import annotations
 
 import argparse
+import functools
 import re
 import sys
 from pathlib import Path
@@ -37,6 +38,12 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
 )
 
 
+@functools.cache
+def _metrics(scenario: str, ctrl: str, preset: str, overrides: tuple[tuple[str, Any], ...] = ()) -> dict[str, Any]:
+    """The metrics of one run (memoized: the default loop appears in both tables; the runs are deterministic)."""
+    return run(scenario, ctrl, preset=preset, overrides=dict(overrides) or None).metrics
+
+
 def _f(v: Any, fmt: str = ".2f", scale: float = 1.0) -> str:
     return "-" if v is None else format(v * scale, fmt)
 
@@ -57,7 +64,7 @@ def metrics_table(progress: bool = True) -> str:
     rows = []
     for ctrl, preset in CASES:
         for sc in SCENARIOS:
-            m = run(sc, ctrl, preset=preset).metrics
+            m = _metrics(sc, ctrl, preset)
             if progress:
                 print(f"{ctrl} {preset} {sc}", file=sys.stderr)
             rows.append(
@@ -80,7 +87,7 @@ def variants_table(progress: bool = True) -> str:
         for sc in SCENARIOS:
             cells = []
             for _, overrides in VARIANTS:
-                m = run(sc, ctrl, preset=preset, overrides=overrides).metrics
+                m = _metrics(sc, ctrl, preset, tuple(sorted(overrides.items())))
                 if m["diverged"]:
                     cells.append(f"**diverged** at {m['simulated_time']:.2f} s (T cmd {m['peak_T_cmd']:.0f} N)")
                 else:
