@@ -199,30 +199,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_metrics(result: Any) -> None:
-    m = result.metrics
-
-    def f(v: Any, unit: str = "", scale: float = 1.0, digits: int = 3) -> str:
-        return "-" if v is None else f"{v * scale:.{digits}f}{unit}"
-
-    print(f"  status            {m.get('end_reason', 'completed')}")
-    for key, label, unit, scale in (
-        ("rise_time", "rise time", " s", 1.0),
-        ("settling_time", "settling time", " s", 1.0),
-        ("overshoot_pct", "overshoot", " %", 1.0),
-        ("final_error", "final error", " mm", 1e3),
-    ):
-        v = m.get(key) or {}
-        print(f"  {label:<17} x {f(v.get('x'), unit, scale):>12}   y {f(v.get('y'), unit, scale):>12}")
-    print(f"  max |phi|         {f(m.get('max_abs_phi'), ' rad')}")
-    print(f"  peak T, |M|       {f(m.get('peak_T'), ' N', digits=2)}, {f(m.get('peak_abs_M'), ' N m', digits=2)}")
-    ct = m.get("compute_time_ms") or {}
-    print(f"  step time         median {f(ct.get('median'), ' ms', digits=2)}, p95 {f(ct.get('p95'), ' ms', digits=2)}")
-
-
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
     from uavrig import plots
+    from uavrig.cli_sim import metrics_table
     from uavrig.compare import run_or_reuse, slug
     from uavrig.render import RenderError
     from uavrig.results import to_jsonable
@@ -237,7 +217,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"[1/2] {sc.name} with {DEMO_CONTROLLER}")
     result, reused = run_or_reuse(sc, DEMO_CONTROLLER, runs_dir / stem, rerun=args.rerun, progress=progress)
     print(f"  run {'reused from' if reused else 'saved in'} {runs_dir / stem}")
-    _print_metrics(result)
+    print(metrics_table(result))
     metrics_file = out / f"{stem}_metrics.json"
     metrics_file.write_text(json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")
     title = f"{sc.name}: {DEMO_CONTROLLER} / {result.meta.get('preset', '')}"
