@@ -130,7 +130,9 @@ def _manual_loop(ctrl: NMPCController, params: Params, steps: int) -> tuple[list
 
 
 def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignModel, params: Params) -> None:
-    ctrl = _controller(design)
+    # No time budget: on a busy machine a slow first step (the QP plugin loads) would otherwise take
+    # the overrun fallback and make this test depend on the wall clock.
+    ctrl = _controller(design, budget_fraction=1e9)
     real_qp = ctrl._qp
     calls = {"n": 0}
     plans: list[np.ndarray] = []
@@ -313,3 +315,16 @@ def test_cache_rebuilds_a_corrupt_artifact(
     f2, ok = cache.compiled(fn, label="test")
     assert ok and "rebuilding" in capsys.readouterr().err
     assert float(f2(3.0)) == 6.0  # exact: 2 * 3 in floating point
+
+
+def test_an_infeasible_step_falls_back_with_a_clear_status(design: DesignModel) -> None:
+    """A real infeasible OCP, no injection: x = 0.99 m moving at 1.99 m/s must leave the 1 m bound at x_1."""
+    ctrl = _controller(design, estimator="truth")
+    ctrl.reset(lambda t: np.array([0.5, 0.5]))
+    for k, x in enumerate([np.zeros(8), np.array([0.99, 0, 0, 0, 1.99, 0, 0, 0])]):
+        ctrl.observe_true_state(x)
+        u = ctrl.step(0.05 * k, x[:4])
+        info = ctrl.info()
+    assert info.status is Status.FALLBACK and info.values["solver_failed"] == 1.0 and ctrl.failures == 1
+    assert "QP failed" in info.message and "HPIPM status" in info.message, info.message
+    assert np.all(np.isfinite(u))

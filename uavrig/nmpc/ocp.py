@@ -142,6 +142,26 @@ class SolveResult:
     history: list[float] = field(default_factory=list)
 
 
+#: HPIPM's return codes (hpipm_common.h), as CasADi's hpipm interface reports them.
+HPIPM_STATUS: dict[int, str] = {
+    0: "success",
+    1: "maximum number of iterations reached (infeasible, e.g. a state bound that cannot be met?)",
+    2: "minimum step length reached",
+    3: "NaN in the computation",
+    4: "inconsistent equality constraints",
+}
+
+
+def qp_status_text(status: Any) -> str:
+    """Readable text of a QP solver status (HPIPM's integer codes, or the solver's own text)."""
+    try:
+        code = int(status)
+    except (TypeError, ValueError):
+        return str(status)
+    text = HPIPM_STATUS.get(code)
+    return f"HPIPM status {code}: {text}" if text else f"HPIPM status {code}"
+
+
 def discrete_model(params: Params, Ts: float, substeps: int, G: np.ndarray | None = None) -> ca.Function:
     """``F(x[8], v[2]) -> x_next[8]``: ``substeps`` explicit RK4 steps over Ts of the analytic model, u = G v.
 
@@ -376,7 +396,7 @@ class OCP:
             dw=dw,
             lam_g=np.asarray(sol["lam_a"]).ravel(),
             lam_x=np.asarray(sol["lam_x"]).ravel(),
-            status=str(st.get("return_status", "")),
+            status=qp_status_text(st.get("return_status", "")),
             qp_iterations=int(st.get("iter_count", 0) or 0),
         )
 
