@@ -45,6 +45,28 @@ P_CL1 = [0.6, 0.61, "0.9+0.15j", "0.9-0.15j", 0.9, 0.91, "0.7+0.2j", "0.7-0.2j",
 P_CL2 = [0.9, 0.91, "0.95+0.25j", "0.95-0.25j", 0.9, 0.91, "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
 P_CL3 = ["0.7+0.3j", "0.7-0.3j", "0.9+0.25j", "0.9-0.25j", "0.9+0.1j", "0.9-0.1j", "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
 OBSERVER_FACTOR = 0.2  # eq. 39, 41, 43: observer five times faster
+POLES_TS = 0.05  # [s] the sample period the thesis chose its poles for
+
+
+def map_poles(poles: np.ndarray, ratio: float, key: str = "poles") -> np.ndarray:
+    """Discrete poles (n,) chosen for a period Ts0, moved to a period Ts = ratio Ts0: z -> z**ratio.
+
+    This keeps each pole's continuous-time equivalent s = ln(z) / Ts0 (a pole at 0, deadbeat, stays at
+    0). ``ratio == 1`` returns the poles unchanged. The principal branch maps a conjugate pair to a
+    conjugate pair.
+
+    Raises:
+        ValueError: for a negative real pole, which has no continuous-time equivalent to keep.
+
+    """
+    p = np.asarray(poles, dtype=complex)
+    if ratio == 1.0:
+        return p
+    bad = [str(z) for z in p if z.imag == 0 and z.real < 0]
+    if bad:
+        raise ValueError(f"setting '{key}': negative real poles {bad} cannot be moved to another sample period "
+                         "(no continuous-time equivalent); give poles for this Ts and set poles_Ts to it")
+    return np.array([0j if z == 0 else z**ratio for z in p], dtype=complex)
 
 
 def design_gains(
@@ -76,6 +98,9 @@ class PolePlacementController(LinearController):
             [re, im] pairs).
         observer_factor: Observer poles = factor x the first eight ``poles`` (default 0.2).
         observer_poles: Eight explicit observer poles (overrides ``observer_factor``), or null.
+        poles_Ts: The sample period [s] the poles (and observer poles) are given for (default 0.05,
+            the thesis's). When the run's Ts differs, each pole z is placed at z**(Ts / poles_Ts), which
+            keeps its continuous-time equivalent: the presets give the same dynamics at any Ts.
         anti_windup: "conditional" (default) or "none".
         observer_init: "measurement" (default) or "zero".
         observer_form: "current" (default; feedback on the filtered estimate) or "predictor".
@@ -91,7 +116,7 @@ class PolePlacementController(LinearController):
     }
     default_preset: ClassVar[str] = "poles1"
     _estimator = "Luenberger observer"
-    _keys = ("poles", "observer_factor", "observer_poles")
+    _keys = ("poles", "observer_factor", "observer_poles", "poles_Ts")
 
     def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
         if "poles" not in settings:
@@ -105,6 +130,12 @@ class PolePlacementController(LinearController):
             p_obs = parse_complex_list(list(observer_poles_from(poles, float(factor))), "observer_factor")
         else:
             p_obs = parse_complex_list(obs, "observer_poles", coords.NX)
+        poles_Ts = settings.get("poles_Ts", POLES_TS)
+        if isinstance(poles_Ts, bool) or not isinstance(poles_Ts, (int, float)) or not 0 < poles_Ts < float("inf"):
+            raise ValueError(f"setting 'poles_Ts': expected a positive number of seconds, got {poles_Ts!r}")
+        ratio = design.Ts / float(poles_Ts)
+        poles = map_poles(poles, ratio, "poles")
+        p_obs = map_poles(p_obs, ratio, "observer_poles" if obs is not None else "poles")
         lin = design.linear
         K, L = design_gains(lin.A_d, lin.B_d, lin.C_d, poles, p_obs)
         self.requested_poles = {"closed loop": poles, "observer": p_obs}

@@ -383,3 +383,42 @@ def test_poles3_on_swing_is_limited_by_the_motors(sim) -> None:
     # it asks for more moment than the real motors give at hover, a1 (2 thrust_max - (m1+m2+m3) g) = 3.48 N m
     assert m["peak_abs_M_cmd"] > 3.48
     assert max(m["final_error"].values()) < SETTLE_TOL  # and then holds the origin (the issue's 5 mm)
+
+
+def test_poles_move_with_the_sample_period(params: Params) -> None:
+    """poles_Ts: poles given for 0.05 s are placed at z**(Ts / 0.05), the same continuous-time dynamics."""
+    from controllers.pole_placement import map_poles
+
+    fast = DesignModel(params=params, linear=linearize(params, Ts=0.025), Ts=0.025)
+    preset = PolePlacementController.presets["poles3"]
+    ctrl = PolePlacementController(fast, preset)
+    p = _linear.parse_complex_list(preset["poles"], "poles", 10)
+    want = np.sqrt(p)  # ratio 0.5, principal branch: conjugate pairs stay pairs
+    assert match_poles(ctrl.poles()["closed loop"], want) < POLE_TOL  # tolerance: see POLE_TOL above
+    assert match_poles(ctrl.poles()["observer"], np.sqrt(0.2 * p[:8])) < POLE_TOL
+    # the same continuous-time poles: ln(z) / Ts agrees (1e-9 rad/s: float64 round-off of log and sqrt)
+    nonzero = p != 0
+    s0 = np.sort_complex(np.log(p[nonzero]) / 0.05)
+    s1 = np.sort_complex(np.log(want[nonzero]) / 0.025)
+    assert np.abs(s0 - s1).max() < 1e-9
+    # poles given for the run's own Ts are placed as given
+    same = PolePlacementController(fast, {**preset, "poles_Ts": 0.025})
+    assert match_poles(same.poles()["closed loop"], p) < POLE_TOL
+    assert np.array_equal(map_poles(p, 1.0), p)
+    with pytest.raises(ValueError, match="negative real poles"):
+        map_poles(np.array([-0.5, 0.5]), 0.5)
+    with pytest.raises(ValueError, match="'poles_Ts': expected a positive number"):
+        PolePlacementController(fast, {**preset, "poles_Ts": 0})
+
+
+def test_thesis_poles_at_a_faster_sample_period_on_the_mujoco_plant(sim) -> None:
+    """At Ts = 0.02 s the mapped poles1 settles scenario 3 as at 0.05 s; the unmapped z-plane poles diverge."""
+    from uavrig.scenario import Scenario, load_scenario
+
+    sc = Scenario.from_dict({**load_scenario("scenario3").raw, "Ts": 0.02}, source="scenario3 at 50 Hz")
+    m = sim.run(sc, "pole-placement", preset="poles1").metrics
+    assert not m["diverged"] and max(m["final_error"].values()) < SETTLE_TOL
+    # the same continuous dynamics: settling in x within 0.2 s of the 2.41 s at Ts = 0.05 (docs table;
+    # 0.2 s leaves room for the different sampling of the same response)
+    assert abs(m["settling_time"]["x"] - 2.41) < 0.2
+    assert sim.run(sc, "pole-placement", preset="poles1", overrides={"poles_Ts": 0.02}).metrics["diverged"]
