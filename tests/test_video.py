@@ -121,3 +121,16 @@ def test_render_command_errors_are_one_line(tmp_path, capsys):
         assert main(["render", *argv, "--no-progress"]) == 2, argv
         err = capsys.readouterr().err.strip()
         assert err.startswith("uavrig: error: ") and expected in err and "\n" not in err, (argv, err)
+
+
+def test_render_command_without_gl_says_what_to_install(tmp_path, capsys, monkeypatch):
+    from uavrig import render
+    from uavrig.cli import main
+
+    monkeypatch.setattr(render, "BACKENDS", ("nogl-a",))  # a backend MuJoCo refuses: none can start
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    run_dir = _result(0.2).save(tmp_path / "run")
+    assert main(["render", str(run_dir), "--video", str(tmp_path / "v.mp4"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uavrig: error: no OpenGL backend could start") and "apt-get install libegl1" in err
+    assert "Traceback" not in err and not (tmp_path / "v.mp4").exists()
