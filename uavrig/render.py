@@ -352,7 +352,7 @@ class RigRenderer:
     def _get_font(self) -> Any:
         if self._font is None:
             s = self.settings
-            self._font = _font(max(12, int(min(s.height, s.width * 0.75)) // 28))
+            self._font = _font(max(14, int(min(s.height, s.width * 0.75)) // 28))  # 14 px at least: narrow tiles
         return self._font
 
     def project(self, point: np.ndarray) -> np.ndarray:
