@@ -108,16 +108,11 @@ def stats(runs: list[Run]) -> dict[str, Any]:
 
 def prebuild(scenario: str, preset: str, overrides: dict[str, Any]) -> float:
     """Build (or load from the cache) the compiled functions of a preset; seconds taken."""
-    from controllers.nmpc import NMPCController
-    from uavrig.controller import DesignModel
-    from uavrig.linearize import linearize
-    from uavrig.registry import merge_settings
-    from uavrig.scenario import load_scenario
+    from uavrig.sim import make_design, resolve
 
-    sc = load_scenario(scenario)
+    sc, cls, _, _, settings = resolve(scenario, "nmpc", preset=preset, overrides=overrides)
     t0 = time.perf_counter()
-    design = DesignModel(params=sc.params, linear=linearize(sc.params, Ts=sc.Ts, source="analytic"), Ts=sc.Ts)
-    NMPCController(design, merge_settings(NMPCController.presets[preset], overrides))
+    cls(make_design(sc), settings)  # the same controller set-up the closed loop does
     return time.perf_counter() - t0
 
 
