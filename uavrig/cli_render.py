@@ -15,7 +15,8 @@ DEMO_CONTROLLER = "nmpc"
 DEMO_COMPARE = ("pole-placement", "lqr", "nmpc")
 
 
-def _size(text: str) -> tuple[int, int]:
+def size_arg(text: str) -> tuple[int, int]:
+    """Parse a WxH video size for argparse video sizes (checked by :func:`uavrig.video.parse_size`)."""
     from uavrig.video import parse_size
 
     try:
@@ -24,7 +25,8 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
-def _fps(text: str) -> float:
+def fps_arg(text: str) -> float:
+    """Parse a frame rate for argparse (checked by :func:`uavrig.video.parse_fps`)."""
     from uavrig.video import parse_fps
 
     try:
@@ -34,8 +36,8 @@ def _fps(text: str) -> float:
 
 
 def _video_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fps", type=_fps, default=30, help="video frames per second (default 30)")
-    p.add_argument("--size", type=_size, default=None, metavar="WxH",
+    p.add_argument("--fps", type=fps_arg, default=30, help="video frames per second (default 30)")
+    p.add_argument("--size", type=size_arg, default=None, metavar="WxH",
                    help="video size in pixels, even numbers (default 1280x720; 640x480 for --png)")
     p.add_argument("--antialias", type=int, choices=(0, 2, 4, 8), default=0, metavar="N",
                    help="multisampling of the video frames: 0 (default, fastest), 2, 4 or 8 (4: about 3x slower)")
@@ -82,7 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_demo)
 
 
-def _render_error(exc: Exception) -> CLIError:
+def render_error(exc: Exception) -> CLIError:
+    """A rendering failure as a one-line CLI error (backend and path errors keep their own message)."""
     from uavrig.render import OutputPathError, RenderBackendError
 
     plain = isinstance(exc, RenderBackendError | OutputPathError)
@@ -118,7 +121,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                                     progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
     except RenderError as exc:  # RenderBackendError (what to install) or a failed render
-        raise _render_error(exc) from exc
+        raise render_error(exc) from exc
     return 0
 
 
@@ -179,7 +182,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
     except RegistryError as exc:
         raise CLIError(str(exc)) from exc
     except RenderError as exc:  # RenderBackendError (what to install) or a failed render
-        raise _render_error(exc) from exc
+        raise render_error(exc) from exc
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -233,7 +236,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
                                             progress=progress, settings=args.render_settings))
         except RenderError as exc:
-            raise _render_error(exc) from exc
+            raise render_error(exc) from exc
 
     print(f"[2/2] comparison on {sc.name}: {', '.join(DEMO_COMPARE)}")
     res = _run_compare(sc, list(DEMO_COMPARE), out, args, video=False, runs_dir=runs_dir)

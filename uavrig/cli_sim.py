@@ -15,28 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.cli import CLIError
+from uavrig.cli_render import fps_arg, size_arg
 
 DEFAULT_OUT = Path("out")
-
-
-def _size(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-    if not m:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 1280x720, got {text!r}")
-    w, h = int(m.group(1)), int(m.group(2))
-    if w < 16 or h < 16 or w % 2 or h % 2:
-        raise argparse.ArgumentTypeError(f"expected even width and height of at least 16 px, got {w}x{h}")
-    return w, h
-
-
-def _fps(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected a number of frames per second, got {text!r}") from exc
-    if not 1 <= v <= 240:
-        raise argparse.ArgumentTypeError(f"expected 1 <= fps <= 240, got {v:g}")
-    return v
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -59,8 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override a controller setting (value read as YAML; dotted keys for nested settings); "
                         "repeatable")
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video")
-    p.add_argument("--fps", type=_fps, default=30.0, help="video frames per second (default 30)")
-    p.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH", help="video size (default 1280x720)")
+    p.add_argument("--fps", type=fps_arg, default=30.0, help="video frames per second (default 30)")
+    p.add_argument("--size", type=size_arg, default=(1280, 720), metavar="WxH", help="video size (default 1280x720)")
     p.add_argument("--quiet", action="store_true", help="no progress line and no metrics table")
     p.set_defaults(func=cmd_sim)
 
@@ -126,6 +107,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     overrides = parse_settings(args.settings)
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise CLIError(f"--out {args.out}: exists and is not a folder")
+    if args.video:
+        _check_video_path(args.video)
     tty = sys.stderr.isatty()
     try:
         result = run(args.scenario, args.ctrl, preset=args.preset, overrides=overrides or None,
@@ -168,10 +151,23 @@ def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
             raise CLIError("video rendering is not available in this installation (module uavrig.video is "
                            "missing); run without --video") from exc
         raise CLIError(f"video rendering needs the module '{exc.name}', which is not installed") from exc
+    from uavrig.cli_render import render_error
+
     try:
         return Path(render_run_video(result, args.video, fps=args.fps, size=args.size, progress=progress))
     except RuntimeError as exc:  # e.g. no GL backend: the renderer's message says what to install
-        raise CLIError(f"video rendering failed: {exc}") from exc
+        raise render_error(exc) from exc
+
+
+def _check_video_path(path: Path) -> None:
+    """Fail before the run when the video file cannot be written."""
+    from uavrig.cli_render import render_error
+    from uavrig.video import writable_output
+
+    try:
+        writable_output(path, "video")
+    except RuntimeError as exc:
+        raise render_error(exc) from exc
 
 
 def _f(v: Any, fmt: str = ".3f", unit: str = "", scale: float = 1.0) -> str:

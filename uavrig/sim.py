@@ -24,6 +24,7 @@ import inspect
 import math
 import sys
 import time
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -33,7 +34,14 @@ from uavrig import __version__, coords, metrics
 from uavrig.controller import Controller, DesignModel, StepInfo
 from uavrig.linearize import linearize
 from uavrig.plant import DivergenceError, Plant
-from uavrig.registry import RegistryError, is_file_spec, load_controller_class, merge_settings, resolve_settings
+from uavrig.registry import (
+    RegistryError,
+    is_file_spec,
+    load_controller_class,
+    merge_settings,
+    registered,
+    resolve_settings,
+)
 from uavrig.results import RunResult, to_jsonable
 from uavrig.scenario import Scenario, load_scenario
 
@@ -107,6 +115,19 @@ def _estimator_label(ctrl: Controller, truth: bool) -> str:
     return str(label) if label else "controller's own, from the measured outputs"
 
 
+def _warn_unknown_choices(sc: Scenario, running: set[str]) -> None:
+    """Warn about ``controllers:`` keys that name no registered controller (a typo is otherwise silent)."""
+    known = set(registered()) | {n for n in running if n}
+    for key in sc.controllers:
+        if key not in known:
+            warnings.warn(
+                f"{sc.source}: controllers.{key}: no controller of that name is registered "
+                f"(registered: {', '.join(sorted(registered()))}); its choices apply to no run",
+                UserWarning,
+                stacklevel=3,
+            )
+
+
 def resolve(
     scenario: Scenario | str,
     controller: str | type[Controller],
@@ -125,6 +146,7 @@ def resolve(
     sc = load_scenario(scenario)
     cls = controller if inspect.isclass(controller) else load_controller_class(controller)
     name = _controller_name(controller, cls)
+    _warn_unknown_choices(sc, {name, cls.name})
     key = name
     choice = sc.choice(name)
     if choice.preset is None and not choice.settings and cls.name and cls.name != name:

@@ -1,0 +1,49 @@
+"""CLI behaviour on bad input that spans several commands."""
+
+import os
+import sys
+
+from uavrig.cli import main
+
+TYPO_SCENARIO = """\
+name: typo
+duration: 1
+reference:
+  steps:
+    - {t: 0, x: 0.1, y: 0.0}
+controllers:
+  lqrr: {preset: design1}
+"""
+
+
+def test_unknown_controller_key_in_a_scenario_is_warned_about(tmp_path, capsys):
+    f = tmp_path / "typo.yaml"
+    f.write_text(TYPO_SCENARIO)
+    assert main(["sim", str(f), "--ctrl", "lqr", "--quiet", "--out", str(tmp_path / "run")]) == 0
+    err = capsys.readouterr().err
+    assert f"{f}: controllers.lqrr: no controller of that name is registered" in err
+
+
+def test_unwritable_video_path_fails_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    out = tmp_path / "run"
+    assert main(["sim", "scenario1", "--ctrl", "lqr", "--out", str(out), "--video", str(blocker / "v.mp4")]) == 2
+    assert "cannot write the video" in capsys.readouterr().err
+    assert not out.exists()  # nothing was simulated or saved
+
+
+def test_closed_stdout_pipe_is_not_a_traceback(monkeypatch):
+    """`uavrig analyze --json | head -c 10`: the reader leaves, the command stops quietly with 141."""
+    r, w = os.pipe()
+    os.close(r)  # nobody reads: the first write fails with EPIPE
+    broken = os.fdopen(w, "w", buffering=1)
+    monkeypatch.setattr(sys, "stdout", broken)
+    try:
+        assert main(["analyze", "--json"]) == 141
+    finally:
+        monkeypatch.undo()
+        try:
+            broken.close()
+        except BrokenPipeError:
+            pass
