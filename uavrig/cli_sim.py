@@ -143,18 +143,24 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
+def _video_module() -> Any:
+    """uavrig.video, or a clear CLIError when this installation cannot render."""
     try:
-        from uavrig.video import render_run_video
+        import uavrig.video as video
     except ModuleNotFoundError as exc:
         if exc.name in ("uavrig.video", "uavrig.render"):
             raise CLIError("video rendering is not available in this installation (module uavrig.video is "
                            "missing); run without --video") from exc
         raise CLIError(f"video rendering needs the module '{exc.name}', which is not installed") from exc
+    return video
+
+
+def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
     from uavrig.cli_render import render_error
 
+    video = _video_module()
     try:
-        return Path(render_run_video(result, args.video, fps=args.fps, size=args.size, progress=progress))
+        return Path(video.render_run_video(result, args.video, fps=args.fps, size=args.size, progress=progress))
     except RuntimeError as exc:  # e.g. no GL backend: the renderer's message says what to install
         raise render_error(exc) from exc
 
@@ -162,10 +168,10 @@ def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
 def _check_video_path(path: Path) -> None:
     """Fail before the run when the video file cannot be written."""
     from uavrig.cli_render import render_error
-    from uavrig.video import writable_output
 
+    video = _video_module()
     try:
-        writable_output(path, "video")
+        video.writable_output(path, "video")
     except RuntimeError as exc:
         raise render_error(exc) from exc
 
