@@ -315,7 +315,7 @@ class LinearLaw:
         self.observer_form = observer_form
         self._y_e = design.C_d @ design.x_e
         # Current-estimate gain M = A_d^-1 L (A_d = expm(A_c Ts) is always invertible).
-        self._M = np.linalg.solve(design.A_d, design.L)
+        self.current_gain = np.linalg.solve(design.A_d, design.L)
         self.reset()
 
     def reset(self) -> None:
@@ -347,7 +347,7 @@ class LinearLaw:
             self._started = True
         x_pred, x_int = self.x_pred, self.x_int
         innovation = dy - d.C_d @ x_pred
-        x_hat = x_pred + self._M @ innovation if self.observer_form == "current" else x_pred
+        x_hat = x_pred + self.current_gain @ innovation if self.observer_form == "current" else x_pred
         du = -d.K @ np.concatenate([x_hat, x_int])
         u = d.u_e + du
         u_app, saturated = applied_input(u, d.a1, d.thrust_max)
@@ -471,6 +471,19 @@ def check_keys(settings: Mapping[str, Any], known: Sequence[str], controller: st
         raise ValueError(f"{controller}: unknown setting(s) {unknown}; known: {sorted(known)}")
 
 
+#: The loop law of every linear design, per sample k with measurement y (4,) and reference r (2,), as
+#: exported for a real-time implementation (:meth:`LinearController.export`).
+EXPORTED_LAW: tuple[str, ...] = (
+    "start: x_pred = 0, x_I = 0; with observer_init 'measurement' the first x_pred[:4] = y - C_d x_e",
+    "e = (y - C_d x_e) - C_d x_pred  (innovation)",
+    "xh = x_pred + M_current e if observer_form is 'current', else xh = x_pred",
+    "u = u_e - K [xh; x_I]  (command [T, M], sent to the motors through the mixer)",
+    "m = clip([(T - M/a1)/2, (T + M/a1)/2], 0, thrust_max); ua = [m_l + m_r, a1 (m_r - m_l)]",
+    "x_pred <- A_d x_pred + B_d (ua - u_e) + L e",
+    "x_I <- x_I + (r - x_e[:2]) - (y[:2] - x_e[:2]), except when anti_windup is 'conditional' and m was clipped",
+)
+
+
 class LinearController(Controller):
     """Common part of the linear controllers: the loop law, logging, poles. Subclasses design the gains.
 
@@ -513,6 +526,37 @@ class LinearController(Controller):
     def poles(self) -> dict[str, np.ndarray]:
         """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
         return self.linear_design.poles()
+
+    def export(self) -> dict[str, Any]:
+        """Everything a real-time loop needs to run this design without uavrig, as JSON-friendly data.
+
+        The law is :data:`EXPORTED_LAW` (the same as :class:`LinearLaw`), listed in the export's
+        ``law`` entry with the matrices, operating point, motor data and options it uses.
+        """
+        d = self.linear_design
+        law = self.law
+        return {
+            "controller": self.name,
+            "preset": getattr(self, "preset", ""),
+            "Ts": float(self.design.Ts),
+            "state_order": list(coords.STATE_NAMES),
+            "input_order": list(coords.INPUT_NAMES),
+            "output_order": list(coords.OUTPUT_NAMES),
+            "x_e": d.x_e.tolist(),
+            "u_e": d.u_e.tolist(),
+            "A_d": d.A_d.tolist(),
+            "B_d": d.B_d.tolist(),
+            "C_d": d.C_d.tolist(),
+            "K": d.K.tolist(),
+            "L": d.L.tolist(),
+            "M_current": law.current_gain.tolist(),
+            "a1": d.a1,
+            "thrust_max": d.thrust_max,
+            "anti_windup": law.anti_windup,
+            "observer_init": law.observer_init,
+            "observer_form": law.observer_form,
+            "law": list(EXPORTED_LAW),
+        }
 
     def reset(self, reference: Reference) -> None:
         """Store the reference; zero the integrator; the estimate is initialised at the first step."""

@@ -92,6 +92,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the final state and the limit events as JSON")
     p.set_defaults(func=cmd_sim_free)
 
+    p = sub.add_parser("export-controller", help="write a linear design's gains and loop law as JSON (for hardware)",
+                       description="Write everything a real-time loop needs to run a linear design without "
+                                   "uavrig: the discrete model, K, the observer gains, hover input, motor data "
+                                   "and the loop law, as one JSON file.")
+    add_params_args(p)
+    p.add_argument("file", help="output .json file")
+    p.add_argument("--ctrl", metavar="NAME", required=True, help="a linear controller (pole-placement, lqr, ...)")
+    p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
+    p.add_argument("--Ts", type=float, default=0.05, help="sample period [s] (default %(default)s)")
+    p.set_defaults(func=cmd_export_controller)
+
     p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)")
     add_params_args(p)
     p.add_argument("file", help="output .xml file")
@@ -242,6 +253,34 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
         print(msg, file=sys.stderr)
     else:
         print(msg)
+    return 0
+
+
+def cmd_export_controller(args: argparse.Namespace) -> int:
+    """``uavrig export-controller FILE --ctrl NAME``."""
+    from uavrig.controller import DesignModel
+    from uavrig.linearize import linearize
+    from uavrig.registry import RegistryError, build_controller, load_controller_class
+
+    p = params_from_args(args)
+    if not args.Ts > 0:
+        raise CLIError(f"--Ts must be positive, got {args.Ts}")
+    try:
+        cls = load_controller_class(args.ctrl)
+        if not callable(getattr(cls, "export", None)):
+            raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export (no export() method)")
+        lm = linearize(p, Ts=args.Ts)
+        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset)
+    except (RegistryError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    data = {**ctrl.export(), "params": p.to_dict()}
+    out = Path(args.file)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(data, indent=1))
+    except OSError as exc:
+        raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
+    print(f"wrote {out} ({data['controller']} / {data['preset']}, Ts = {data['Ts']} s)")
     return 0
 
 
