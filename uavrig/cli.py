@@ -19,7 +19,7 @@ from uavrig import __version__
 
 # Modules that contribute subcommands (each has register(subparsers)).
 COMMAND_MODULES: tuple[str, ...] = (
-    "uavrig.cli_model",  # check, analyze, sim-free, export-model
+    "uavrig.cli_model",  # check, analyze, sim-free, export-model, export-controller
     "uavrig.cli_sim",  # sim, list
     "uavrig.cli_render",  # render, compare, demo
 )

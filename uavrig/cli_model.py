@@ -1,4 +1,4 @@
-"""Model subcommands: ``check``, ``analyze``, ``sim-free``, ``export-model``."""
+"""Model subcommands: ``check``, ``analyze``, ``sim-free``, ``export-model``, ``export-controller``."""
 
 from __future__ import annotations
 
