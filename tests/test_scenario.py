@@ -175,3 +175,13 @@ def test_from_dict_names_its_source() -> None:
     assert s.name == "mine" and s.n_steps == 20 and s.substeps == 50
     with pytest.raises(ScenarioError, match=r"^in code: duration: expected a finite number > 0"):
         Scenario.from_dict({"duration": 0, "reference": {"steps": [{"t": 0, "x": 0, "y": 0}]}}, source="in code")
+
+
+def test_physics_defaults_and_choices_agree_with_the_plant() -> None:
+    """scenario.py repeats these (it must not import MuJoCo); they must not drift apart."""
+    from uavrig import linearize, plant, scenario
+
+    assert set(scenario.INTEGRATORS) == set(plant.INTEGRATORS)
+    assert scenario.INTEGRATOR_DEFAULT == plant.DEFAULT_INTEGRATOR
+    assert scenario.PHYSICS_TIMESTEP_DEFAULT == plant.DEFAULT_TIMESTEP
+    assert scenario.TS_DEFAULT == linearize.TS_DEFAULT

@@ -4,7 +4,7 @@ parameter changes, seed, controller presets), loaded from YAML into frozen datac
 Every value is checked when the file is read. A bad file is refused with one line per problem,
 each naming the file, the key path and what was expected, for example::
 
-    scenarios/x.yaml: reference.steps[1].t: expected a number >= the previous step's t (2.0), got 1.0
+    scenarios/x.yaml: reference.steps[1].t: expected a time > the previous entry's t (2.0), got 1.0
 
 The schema, with units and defaults, is documented in ``docs/scenarios.md``.
 """
@@ -25,6 +25,8 @@ from uavrig import coords
 from uavrig.params import Params, ParamsError
 from uavrig.resources import scenarios_dir
 
+# The plant's and the linearization's defaults and choices, written again here so that reading a
+# scenario (``uavrig list``) does not import MuJoCo; tests/test_scenario.py checks that they agree.
 TS_DEFAULT = 0.05
 PHYSICS_TIMESTEP_DEFAULT = 0.001
 INTEGRATOR_DEFAULT = "RK4"
@@ -477,7 +479,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
         except ParamsError as exc:
             c.errors.extend(str(exc).splitlines())
         else:
-            hover = 0.5 * (params.m1 + params.m2 + params.m3) * params.g
+            hover = 0.5 * params.hover_thrust
             if not params.thrust_max > hover:
                 c.fail("params.thrust_max", f"expected more than the hover thrust per motor, (m1 + m2 + m3) g / 2 "
                                             f"= {hover:.2f} N (else the rig cannot hover), got {params.thrust_max:g}")
@@ -502,8 +504,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
 
     x0 = _parse_initial_state(c, top.get("initial_state", _MISSING), travel)
     start = (x0[0], x0[1]) if x0 is not None else (0.0, 0.0)
-    reference = _parse_reference(c, top.get("reference", _MISSING), start, travel, duration) if "reference" in top \
-        else None
+    reference = _parse_reference(c, top["reference"], start, travel, duration) if "reference" in top else None
     sensors = _parse_sensors(c, top["sensors"]) if "sensors" in top else SensorModel()
     disturbances = _parse_disturbances(c, top["disturbances"], duration, timestep) if "disturbances" in top else ()
 
@@ -568,9 +569,8 @@ def _has_unknown(value: Mapping[str, Any], known: Sequence[str]) -> bool:
     return any(k not in known for k in value)
 
 
-def _parse_points(
-    c: _Checker, value: Any, path: str, travel: float, duration: float | None, *, strict: bool
-) -> list[Waypoint] | None:
+def _parse_points(c: _Checker, value: Any, path: str, travel: float, duration: float | None) -> list[Waypoint] | None:
+    """Entries {t, x, y} with strictly increasing t within the duration and x, y inside the travel."""
     seq = c.sequence(value, path, "{t, x, y} entries")
     if seq is None:
         return None
@@ -586,15 +586,13 @@ def _parse_points(
         if not isinstance(item, Mapping) or any(k not in entry for k in ("t", "x", "y")):
             ok = False
             continue
-        hi = duration if duration is not None else None
-        t = c.number(entry, "t", p, lo=0.0, hi=hi, what="s, within the duration")
+        t = c.number(entry, "t", p, lo=0.0, hi=duration, what="s, within the duration")
         x = c.number(entry, "x", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
                      what=f"m, inside the travel of +-{travel:g} m")
         y = c.number(entry, "y", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
                      what=f"m, inside the travel of +-{travel:g} m")
-        if t is not None and prev_t is not None and (t <= prev_t if strict else t < prev_t):
-            rel = ">" if strict else ">="
-            c.fail(_join(p, "t"), f"expected a time {rel} the previous entry's t ({prev_t:g}), got {t:g}")
+        if t is not None and prev_t is not None and t <= prev_t:
+            c.fail(_join(p, "t"), f"expected a time > the previous entry's t ({prev_t:g}), got {t:g}")
             t = None
         if t is None or x is None or y is None:
             ok = False
@@ -616,9 +614,9 @@ def _parse_reference(
                                 f"(a list of {{t, x, y}}), got {'both' if ref else 'neither'}")
         return None
     if "steps" in ref:
-        steps = _parse_points(c, ref["steps"], "reference.steps", travel, duration, strict=True)
+        steps = _parse_points(c, ref["steps"], "reference.steps", travel, duration)
         return StepReference(tuple(steps), start) if steps else None
-    pts = _parse_points(c, ref["waypoints"], "reference.waypoints", travel, duration, strict=True)
+    pts = _parse_points(c, ref["waypoints"], "reference.waypoints", travel, duration)
     return WaypointReference(tuple(pts), start) if pts else None
 
 
