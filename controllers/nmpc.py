@@ -33,6 +33,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from controllers._linear import applied_input, check_keys
 from uavrig import coords
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.ekf import EKF, EKFSettings
@@ -88,10 +89,7 @@ class NMPCController(Controller):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        known = set(_OCP_KEYS) | set(CONTROLLER_DEFAULTS)
-        unknown = sorted(set(self.settings) - known)
-        if unknown:
-            raise ValueError(f"nmpc: unknown setting(s) {unknown}; known: {sorted(known)}")
+        check_keys(self.settings, (*_OCP_KEYS, *CONTROLLER_DEFAULTS), self.name)
         cfg = {**CONTROLLER_DEFAULTS, **self.settings}
         ocp_kw = {k: cfg[k] for k in _OCP_KEYS if k in cfg}
         self.ocp_settings = OCPSettings(Ts=design.Ts, **ocp_kw)
@@ -181,7 +179,8 @@ class NMPCController(Controller):
         u = ocp.G @ v
         self._guess = ocp.shift(plan)
         if self.estimator == "ekf":
-            self.ekf.predict(self._applied(u))
+            p = self.design.params
+            self.ekf.predict(applied_input(u, p.a1, p.thrust_max)[0])
         step_time = time.perf_counter() - t_start
         excess = float(np.max(np.abs(x_hat) - self._x_max))
         self._info = StepInfo(
@@ -226,12 +225,6 @@ class NMPCController(Controller):
     def _qp(self, w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
         """One SQP iteration's QP (preparation + feedback); a seam for tests that inject failures."""
         return self.ocp.feedback(self.ocp.prepare(w, r), w, x0)
-
-    def _applied(self, u: np.ndarray) -> np.ndarray:
-        """The input (2,) the motors give for command u: mixer, clip to 0..thrust_max, mix back."""
-        p = self.design.params
-        m = np.clip(coords.motors_from_input(u, p.a1), 0.0, p.thrust_max)
-        return coords.input_from_motors(m, p.a1)
 
     def plan(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The current (shifted) plan: predicted states (N + 1, 8) and inputs u (N, 2), or None."""
