@@ -180,9 +180,8 @@ class Plant:
         self.data = mujoco.MjData(self.model)
         self.events = PlantEvents()
         self._motors = np.zeros(2)
-        self._limit_jnt = {
-            self.model.joint(n).id: n for n in ("x", "y")
-        }
+        self._limit_jnt = {self.model.joint(n).id: n for n in ("x", "y")}
+        self._load_body = self.model.body("pendulum").id
         self.reset()
 
     @property
@@ -249,7 +248,7 @@ class Plant:
         f = np.zeros(6)
         if force is not None:
             f[0], f[2] = float(force[0]), float(force[1])
-        self.data.xfrc_applied[self.model.body("pendulum").id] = f
+        self.data.xfrc_applied[self._load_body] = f
 
     @property
     def motors(self) -> np.ndarray:

@@ -13,7 +13,8 @@ Each sample k (t_k = k Ts):
    ``xfrc_applied`` and the true state is logged on a fine grid (every 10 ms at most).
 
 A run ends early when it diverges: the plant's DivergenceError, a non-finite input, or a state far
-outside the rig (|theta| or |phi| beyond half a turn, a rate beyond 50 m/s or rad/s). The result then
+outside the rig (|theta| or |phi| beyond half a turn, a rate beyond 50 m/s or rad/s, a position
+0.5 m beyond the travel limits), checked once per sample. The result then
 holds the samples up to that point and says so: ``meta["complete"] = False``, ``end_reason =
 "diverged"``, ``message`` saying what happened, and ``metrics["diverged"] = True``.
 """
@@ -227,9 +228,9 @@ def _loop(
     Ts, dt, n_sub, K = sc.Ts, plant.timestep, sc.substeps, sc.n_steps
     stride = max(d for d in range(1, n_sub + 1) if n_sub % d == 0 and d * dt <= FINE_INTERVAL + 1e-12)
     travel = sc.params.travel
-    edges = sorted({int(round(d.t / dt)) for d in sc.disturbances}
-                   | {int(round((d.t + d.duration) / dt)) for d in sc.disturbances})
+    # load pushes on the physics-step grid: [first step, end step) and the force
     spans = [(int(round(d.t / dt)), int(round((d.t + d.duration) / dt)), np.array(d.force)) for d in sc.disturbances]
+    edges = sorted({n for s in spans for n in s[:2]})
 
     def force_at(n: int) -> np.ndarray | None:
         f = sum((s[2] for s in spans if s[0] <= n < s[1]), np.zeros(2))
