@@ -100,7 +100,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     """Run ``uavrig sim``."""
     from uavrig.params import ParamsError
     from uavrig.registry import RegistryError
-    from uavrig.results import to_jsonable
+    from uavrig.results import META_FILE, METRICS_FILE, SERIES_FILE, to_jsonable
     from uavrig.scenario import ScenarioError
     from uavrig.sim import ControllerContractError, ControllerSetupError, run
 
@@ -121,7 +121,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         result.save(out)
     except OSError as exc:
         raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
-    files = [out / "series.npz", out / "metrics.json", out / "meta.json"]
+    files = [out / name for name in (SERIES_FILE, METRICS_FILE, META_FILE)]
     if args.plot:
         from uavrig import plots
 
@@ -182,10 +182,11 @@ def _f(v: Any, fmt: str = ".3f", unit: str = "", scale: float = 1.0) -> str:
 
 def metrics_table(result: Any) -> str:
     """A compact human-readable table of a run's metrics."""
+    from uavrig.render import run_label
+
     m, meta = result.metrics, result.meta
     lines = []
-    preset = f" / {meta['preset']}" if meta.get("preset") else ""
-    head = (f"{meta.get('scenario')}  |  {meta.get('controller')}{preset}  |  "
+    head = (f"{meta.get('scenario')}  |  {run_label(meta)}  |  "
             f"{m.get('simulated_time', 0):.2f} of {meta.get('duration', 0):g} s, Ts {meta.get('Ts'):g} s  |  "
             f"estimator: {meta.get('estimator')}")
     lines.append(head)

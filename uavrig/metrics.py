@@ -41,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uavrig.coords import STATE_NAMES
+
 if TYPE_CHECKING:
     from uavrig.results import RunResult
 
@@ -165,7 +167,6 @@ def value_metrics(values: dict[str, np.ndarray]) -> dict[str, Any]:
 def compute(result: RunResult) -> dict[str, Any]:
     """All metrics of a run (see the module docstring); JSON-compatible (None where undefined)."""
     meta = result.meta
-    params = meta.get("params", {})
     Ts = float(meta.get("Ts", 0.05))
     t, ref = np.asarray(result.t), np.asarray(result.reference)
     tf, xf = np.asarray(result.t_fine), np.asarray(result.x_fine)
@@ -221,7 +222,7 @@ def compute(result: RunResult) -> dict[str, Any]:
     m["peak_abs_M"] = _max_abs(ua[:, 1]) if ua.size else None
     m["peak_T_cmd"] = _max_abs(uc[:, 0]) if uc.size else None
     m["peak_abs_M_cmd"] = _max_abs(uc[:, 1]) if uc.size else None
-    T_e = (params.get("m1", 0.3) + params.get("m2", 0.72) + params.get("m3", 1.0)) * params.get("g", 9.81)
+    T_e = result.params.hover_thrust
     m["control_effort"] = {
         "T": float(Ts * np.sum((ua[:, 0] - T_e) ** 2)) if ua.size else None,
         "M": float(Ts * np.sum(ua[:, 1] ** 2)) if ua.size else None,
@@ -231,7 +232,7 @@ def compute(result: RunResult) -> dict[str, Any]:
     if xf.size:
         outside = np.abs(xf) > X_MAX
         m["outside_bounds_fraction"] = float(np.mean(np.any(outside, axis=1)))
-        m["outside_bounds_states"] = [n for n, o in zip(_STATE_NAMES, np.any(outside, axis=0), strict=True) if o]
+        m["outside_bounds_states"] = [n for n, o in zip(STATE_NAMES, np.any(outside, axis=0), strict=True) if o]
     else:
         m["outside_bounds_fraction"], m["outside_bounds_states"] = None, []
     m["compute_time_ms"] = _stats(result.compute_time, 1e3)
@@ -243,6 +244,3 @@ def compute(result: RunResult) -> dict[str, Any]:
     m["first_limit_time"] = ev.get("first_limit_time")
     m.update(value_metrics(result.values))
     return m
-
-
-_STATE_NAMES = ("x", "y", "theta", "phi", "xd", "yd", "thetad", "phid")

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.render import run_label
+
 _COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 DPI = 120
 
@@ -30,7 +32,7 @@ def _as_list(results: Any) -> list[Any]:
 
 def _label(r: Any, many_scenarios: bool) -> str:
     meta = r.meta
-    text = f"{meta.get('controller', '?')}" + (f" / {meta['preset']}" if meta.get("preset") else "")
+    text = run_label(meta) or "?"
     if many_scenarios:
         text = f"{meta.get('scenario', '?')}: {text}"
     if not meta.get("complete", True):
@@ -136,11 +138,9 @@ def plot_inputs(results: Any, path: str | Path, *, title: str | None = None) -> 
         axes[2].step(tt, held(mot[:, 0]), where="post", color=c, lw=1.3, label="left motor" if i == 0 else None)
         axes[2].step(tt, held(mot[:, 1]), where="post", color=c, lw=1.3, ls="-.",
                      label="right motor" if i == 0 else None)
-        p = r.meta.get("params", {})
-        if "thrust_max" in p:
-            limits.add(float(p["thrust_max"]))
-        if {"m1", "m2", "m3", "g"} <= set(p):
-            hovers.add((p["m1"] + p["m2"] + p["m3"]) * p["g"])
+        p = r.params
+        limits.add(p.thrust_max)
+        hovers.add(p.hover_thrust)
     for lim in sorted(limits):
         axes[0].axhline(2 * lim, color="0.4", ls="--", lw=0.8)
         axes[2].axhline(lim, color="0.4", ls="--", lw=0.8, label="motor limits" if lim == min(limits) else None)

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.params import Params
+
 SERIES_FILE = "series.npz"
 METRICS_FILE = "metrics.json"
 META_FILE = "meta.json"
@@ -93,10 +95,9 @@ class RunResult:
         return bool(self.meta.get("complete", True))
 
     @property
-    def label(self) -> str:
-        """Short label for legends: ``controller/preset``."""
-        c, p = self.meta.get("controller", "?"), self.meta.get("preset", "")
-        return f"{c}/{p}" if p else str(c)
+    def params(self) -> Params:
+        """The rig parameters of the run (``meta["params"]``; Table 1 values for any key it lacks)."""
+        return Params().with_overrides(self.meta.get("params", {}), source="meta.json: params")
 
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
