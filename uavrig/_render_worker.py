@@ -44,13 +44,6 @@ def main(argv: list[str]) -> int:
     try:
         settings = RenderSettings(**job.get("settings", {}))
         tracks = [Track.load(p) for p in job["tracks"]]
-        # Probe: create a context and render one small frame before the real work.
-        try:
-            with RigRenderer(tracks[0].params, RenderSettings(width=64, height=48, overlay=False)) as probe:
-                probe.render(tracks[0].x[0])
-        except RenderBackendError as exc:
-            return _fail(status, str(exc), BACKEND_FAILED)
-
         if job["kind"] == "video":
             from uavrig.video import write_video
 
@@ -76,6 +69,8 @@ def main(argv: list[str]) -> int:
             status.write_text(json.dumps({"frames": len(frames)}))
         else:
             return _fail(status, f"unknown job kind {job['kind']!r}", 1)
+    except RenderBackendError as exc:  # no GL context: raised by the first RigRenderer, before any output
+        return _fail(status, str(exc), BACKEND_FAILED)
     except ValueError as exc:  # a bad setting or input (camera name, size, track): the message says which
         return _fail(status, str(exc), 1)
     except Exception as exc:  # reported to the parent, which raises it with this text
