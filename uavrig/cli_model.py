@@ -131,17 +131,26 @@ def _matrix_text(name: str, m: np.ndarray) -> str:
     return f"{name} =\n" + "\n".join(rows)
 
 
-def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+def _linear_design(args: argparse.Namespace, p: Params, lm: Any, method: str, lacks: str) -> Any:
+    """The controller ``--ctrl`` / ``--preset`` designed on ``lm``; a CLIError when it has no ``method``.
+
+    ``lacks`` says what such a controller does not have (the message reads "controller 'X' has no
+    <lacks> (no <method>() method)").
+    """
     from uavrig.controller import DesignModel
     from uavrig.registry import RegistryError, build_controller, load_controller_class
 
     try:
         cls = load_controller_class(args.ctrl)
-        if not callable(getattr(cls, "poles", None)):
-            raise CLIError(f"controller '{args.ctrl}' has no linear closed loop to analyse (no poles() method)")
-        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
+        if not callable(getattr(cls, method, None)):
+            raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
+        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
     except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
+
+
+def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+    ctrl = _linear_design(args, p, lm, "poles", "linear closed loop to analyse")
     label = f"{args.ctrl} / {getattr(ctrl, 'preset', '') or '-'}"
     return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
 
@@ -258,21 +267,12 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
 
 def cmd_export_controller(args: argparse.Namespace) -> int:
     """``uavrig export-controller FILE --ctrl NAME``."""
-    from uavrig.controller import DesignModel
     from uavrig.linearize import linearize
-    from uavrig.registry import RegistryError, build_controller, load_controller_class
 
     p = params_from_args(args)
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
-    try:
-        cls = load_controller_class(args.ctrl)
-        if not callable(getattr(cls, "export", None)):
-            raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export (no export() method)")
-        lm = linearize(p, Ts=args.Ts)
-        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset)
-    except (RegistryError, ValueError) as exc:
-        raise CLIError(str(exc)) from None
+    ctrl = _linear_design(args, p, linearize(p, Ts=args.Ts), "export", "fixed-gain law to export")
     data = {**ctrl.export(), "params": p.to_dict()}
     out = Path(args.file)
     try:
