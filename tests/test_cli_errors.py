@@ -47,3 +47,13 @@ def test_closed_stdout_pipe_is_not_a_traceback(monkeypatch):
             broken.close()
         except BrokenPipeError:
             pass
+
+
+def test_python_m_uavrig_cli_reports_user_errors_like_the_command():
+    """`python -m uavrig.cli` (used by the tests and scripts): a user error is one line and exit 2, no traceback."""
+    import subprocess
+
+    proc = subprocess.run([sys.executable, "-m", "uavrig.cli", "sim", "nope", "--ctrl", "lqr"],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 2 and proc.stderr.startswith("uavrig: error: unknown scenario 'nope'"), proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -73,4 +73,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m uavrig.cli`: run the imported module's main, whose CLIError is the class that the
+    # command modules raise (this file, run as __main__, defines a second, different CLIError)
+    from uavrig.cli import main as _main
+
+    sys.exit(_main())
