@@ -207,7 +207,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from uavrig import plots
     from uavrig.cli_sim import metrics_table
     from uavrig.compare import run_or_reuse, slug
-    from uavrig.render import RenderError
+    from uavrig.render import RenderError, run_label
     from uavrig.results import to_jsonable
 
     _sizes(args)
@@ -223,7 +223,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(metrics_table(result))
     metrics_file = out / f"{stem}_metrics.json"
     metrics_file.write_text(json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")
-    title = f"{sc.name}: {DEMO_CONTROLLER} / {result.meta.get('preset', '')}"
+    title = f"{sc.name}: {run_label(result.meta)}"  # as the comparison's figures and the video tiles
     written = [
         metrics_file,
         Path(plots.plot_states([result], out / f"{stem}_states.png", title=title)),
