@@ -39,7 +39,7 @@ def test_yaml_override(tmp_path: Path):
         ("m1: true\n", ["'m1'", "expected a number", "boolean"]),
         ("phi_damping: sideways\n", ["'phi_damping'", "relative", "absolute"]),
         ("- 1\n- 2\n", ["expected a mapping", "a list"]),
-        ("m1: [0.3\n", ["not valid YAML"]),
+        ("m1: [0.3\n", ["not valid YAML (line 2, column 1: expected ',' or ']'"]),
     ],
 )
 def test_bad_yaml_names_file_key_and_expectation(tmp_path: Path, text: str, fragments: list[str]):
@@ -48,7 +48,7 @@ def test_bad_yaml_names_file_key_and_expectation(tmp_path: Path, text: str, frag
     with pytest.raises(ParamsError) as exc:
         Params.from_yaml(f)
     msg = str(exc.value)
-    assert str(f) in msg
+    assert str(f) in msg and "\n" not in msg  # one line, like the scenario's messages
     for frag in fragments:
         assert frag in msg
 

@@ -60,7 +60,7 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     """
     import yaml
 
-    from uavrig.scenario import yaml_problem
+    from uavrig.params import yaml_problem
 
     out: dict[str, Any] = {}
     for item in items:

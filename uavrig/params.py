@@ -117,7 +117,7 @@ class Params:
         except OSError as exc:
             raise ParamsError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
         except yaml.YAMLError as exc:
-            raise ParamsError(f"{path}: not valid YAML ({exc})") from exc
+            raise ParamsError(f"{path}: not valid YAML ({yaml_problem(exc)})") from exc
         if data is None:
             data = {}
         return (base or cls()).with_overrides(data, source=str(path))
@@ -150,6 +150,14 @@ class Params:
         if errors:
             raise ParamsError("\n".join(errors))
         return dataclasses.replace(self, **values)
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML parse error on one line: "line L, column C: <problem>" (PyYAML's own text spans several lines)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    return f"{where}{problem}"
 
 
 def param_names() -> list[str]:

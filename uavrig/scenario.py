@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from uavrig import coords
-from uavrig.params import Params, ParamsError
+from uavrig.params import Params, ParamsError, yaml_problem
 from uavrig.resources import scenarios_dir
 
 # The plant's and the linearization's defaults and choices, written again here so that reading a
@@ -318,14 +318,6 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{source}: not valid YAML ({yaml_problem(exc)})") from exc
     return _parse(data, source, default_name=path.stem)
-
-
-def yaml_problem(exc: yaml.YAMLError) -> str:
-    """A YAML parse error on one line: "line L, column C: <problem>" (PyYAML's own text spans several lines)."""
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
-    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-    return f"{where}{problem}"
 
 
 # --- checking ----------------------------------------------------------------------------------------
