@@ -26,10 +26,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from uavrig.nmpc.ocp import NX, discrete_model
+from uavrig.coords import NX, NY
+from uavrig.nmpc.ocp import discrete_model
 from uavrig.params import Params
 
-NY = 4
 C_OUT = np.hstack([np.eye(NY), np.zeros((NY, NX - NY))])
 
 

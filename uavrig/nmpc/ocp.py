@@ -40,13 +40,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uavrig import model
-from uavrig.coords import mixer_matrix
+from uavrig import coords, model
 from uavrig.nmpc import cache
 from uavrig.params import Params
 
-NX = 8
-NV = 2
+NX = coords.NX
+NV = coords.NU  # decision inputs per stage: u = [T, M] (box) or the motor thrusts [T_l, T_r] (motors)
 INPUT_SETS: tuple[str, ...] = ("box", "motors")
 #: Eq. 64 state bounds, x_max = -x_min.
 X_MAX: tuple[float, ...] = (1.0, 1.0, math.pi / 4, math.pi / 4, 2.0, 2.0, math.pi / 2, math.pi / 2)
@@ -211,7 +210,7 @@ class OCP:
         N = settings.N
         self.N = N
         self.nw = N * (NX + NV) + NX
-        self.G = mixer_matrix(params.a1) if settings.input_set == "motors" else np.eye(2)
+        self.G = coords.mixer_matrix(params.a1) if settings.input_set == "motors" else np.eye(2)
         self.F = self._discrete_dynamics()
         self._x_idx = np.array([k * (NX + NV) + i for k in range(N + 1) for i in range(NX)])
         self._v_idx = np.array([k * (NX + NV) + NX + i for k in range(N) for i in range(NV)])
@@ -494,8 +493,9 @@ class IpoptOCP:
         opti = self.opti
         opti.set_value(self.x0, x0)
         opti.set_value(self.r, np.asarray(r, float).reshape(ocp.N + 1, 2).T)
-        opti.set_initial(self.X, np.tile(np.asarray(x0, float)[:, None], (1, ocp.N + 1)))
-        opti.set_initial(self.V, np.tile(ocp.v_from_u(np.array(ocp.params.u_hover))[:, None], (1, ocp.N)))
+        w0 = ocp.initial_guess(x0)  # x0 held over the horizon with the hover input
+        opti.set_initial(self.X, ocp.states(w0).T)
+        opti.set_initial(self.V, ocp.decision_inputs(w0).T)
         t0 = time.perf_counter()
         try:
             sol = opti.solve()
