@@ -298,10 +298,6 @@ class RigRenderer:
         self._font = None
 
     # -- camera -----------------------------------------------------------------------------------
-    def view_box(self) -> tuple[float, float, float, float]:
-        """World box (x_min, x_max, z_min, z_max) [m] the camera keeps in view (see :func:`view_box`)."""
-        return view_box(self.params)
-
     def _fit_camera(self) -> None:
         mj, m = self._mj, self.model
         cam = self.camera_id
@@ -310,7 +306,7 @@ class RigRenderer:
         rot = mat.reshape(3, 3)  # columns: camera x (right), y (up), z (backwards) in its parent frame
         if m.cam_bodyid[cam] != 0 or m.cam_mode[cam] != mj.mjtCamLight.mjCAMLIGHT_FIXED:
             return  # only fixed cameras on the world body are refitted
-        x0, x1, z0, z1 = self.view_box()
+        x0, x1, z0, z1 = view_box(self.params)
         center = np.array([(x0 + x1) / 2, 0.0, (z0 + z1) / 2])
         tan_half = math.tan(math.radians(float(m.cam_fovy[cam])) / 2)
         aspect = self.settings.width / self.settings.height
@@ -351,8 +347,7 @@ class RigRenderer:
 
     def _get_font(self) -> Any:
         if self._font is None:
-            s = self.settings
-            self._font = _font(max(14, int(min(s.height, s.width * 0.75)) // 28))  # 14 px at least: narrow tiles
+            self._font = _font(overlay_font_size(self.settings.height, self.settings.width))
         return self._font
 
     def project(self, point: np.ndarray) -> np.ndarray:
@@ -405,6 +400,11 @@ def _style(spec: Any) -> None:
             geom.size = size
 
 
+def overlay_font_size(height: int, width: int) -> int:
+    """Overlay text size [px] for a frame of ``height`` x ``width``: 14 px at least (narrow tiles)."""
+    return max(14, int(min(height, width * 0.75)) // 28)
+
+
 def _font(size: int) -> Any:
     from PIL import ImageFont
 
@@ -422,7 +422,7 @@ def draw_text(img: np.ndarray, lines: Sequence[str], *, font: Any = None) -> np.
     """
     from PIL import Image, ImageDraw
 
-    font = font or _font(max(11, img.shape[0] // 32))
+    font = font or _font(overlay_font_size(img.shape[0], img.shape[1]))
     text = "\n".join(lines)
     pad = max(3, img.shape[0] // 120)
     probe = ImageDraw.Draw(Image.new("RGB", (1, 1)))
