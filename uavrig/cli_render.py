@@ -94,10 +94,11 @@ def render_error(exc: Exception) -> CLIError:
 
 def _sizes(args: argparse.Namespace) -> None:
     from uavrig.render import RenderSettings
+    from uavrig.video import DEFAULT_SIZE
 
     args.size_given = args.size is not None
     if args.size is None:
-        args.size = (1280, 720)
+        args.size = DEFAULT_SIZE
     args.render_settings = RenderSettings(antialias=args.antialias, camera=args.camera)
 
 
