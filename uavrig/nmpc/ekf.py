@@ -30,8 +30,6 @@ from uavrig.coords import NX, NY
 from uavrig.nmpc.ocp import discrete_model
 from uavrig.params import Params
 
-C_OUT = np.hstack([np.eye(NY), np.zeros((NY, NX - NY))])
-
 
 def default_process_noise(Ts: float, sigma_lin: float = 0.5, sigma_ang: float = 2.0) -> np.ndarray:
     """Diagonal of Q_e (8,) from acceleration standard deviations [m/s^2, rad/s^2] over one sample Ts."""
@@ -95,6 +93,7 @@ class EKF:
         self.R = np.diag(np.array(s.R))
         self.x: np.ndarray | None = None
         self.P = np.zeros((NX, NX))
+        self._eye = np.eye(NX)
 
     def reset(self, x0: Sequence[float] | None = None) -> None:
         """Forget the estimate; the next :meth:`update` initialises from its measurement (or from x0)."""
@@ -114,11 +113,13 @@ class EKF:
             self.x = np.concatenate([y, np.zeros(NX - NY)])
             self.P = self._initial_covariance()
             return self.x.copy()
-        P, C = self.P, C_OUT
-        S = C @ P @ C.T + self.R
-        K = np.linalg.solve(S, C @ P).T
-        self.x = self.x + K @ (y - C @ self.x)
-        IKC = np.eye(NX) - K @ C
+        # C = [I 0] (NY x NX) picks the first NY entries, so C P = P[:NY], C P C' = P[:NY, :NY],
+        # C x = x[:NY] and K C = [K 0]: the same numbers without the products by C.
+        P = self.P
+        K = np.linalg.solve(P[:NY, :NY] + self.R, P[:NY]).T
+        self.x = self.x + K @ (y - self.x[:NY])
+        IKC = self._eye.copy()
+        IKC[:, :NY] -= K
         self.P = IKC @ P @ IKC.T + K @ self.R @ K.T
         return self.x.copy()
 
