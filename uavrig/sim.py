@@ -230,7 +230,8 @@ def _loop(
     travel = sc.params.travel
     # load pushes on the physics-step grid: [first step, end step) and the force
     spans = [(int(round(d.t / dt)), int(round((d.t + d.duration) / dt)), np.array(d.force)) for d in sc.disturbances]
-    edges = sorted({n for s in spans for n in s[:2]})
+    edge_set = {n for s in spans for n in s[:2]}
+    edges = sorted(edge_set)
 
     def force_at(n: int) -> np.ndarray | None:
         f = sum((s[2] for s in spans if s[0] <= n < s[1]), np.zeros(2))
@@ -290,7 +291,7 @@ def _loop(
                 a, b = n0 + j * stride, n0 + (j + 1) * stride
                 cuts = [e for e in edges if a < e < b] + [b]
                 for c in cuts:
-                    if spans:
+                    if a in edge_set:  # the force changes only at an edge and is held by the plant
                         plant.set_load_force(force_at(a))
                     plant.step(c - a)
                     a = c
