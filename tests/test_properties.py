@@ -15,12 +15,14 @@ P = Params()
 @given(T=st.floats(0, 40), M=st.floats(-2, 2), a1=st.floats(0.05, 0.5))
 def test_mixer_inverts(T, M, a1):
     m = coords.motors_from_input(np.array([T, M]), a1)
+    # M / a1 and back: round-off of values up to ~40 N, far below 1e-9
     np.testing.assert_allclose(coords.input_from_motors(m, a1), [T, M], atol=1e-9)
 
 
 @given(st.lists(finite, min_size=8, max_size=8))
 def test_state_mapping_inverts(values):
     x = np.array(values)
+    # a product with a 0/1 matrix and its inverse: round-off of values up to 50, far below 1e-9
     np.testing.assert_allclose(coords.state_from_mujoco(*coords.mujoco_from_state(x)), x, atol=1e-9)
 
 
@@ -28,7 +30,7 @@ def test_state_mapping_inverts(values):
 @given(th=angles, ph=angles)
 def test_mass_matrix_is_symmetric_positive_definite(th, ph):
     M, _, _, _ = model.terms(np.array([0.0, 0.0, th, ph]), np.zeros(4), P)
-    np.testing.assert_allclose(M, M.T, atol=0)
+    np.testing.assert_allclose(M, M.T, atol=0)  # exact: each symmetric pair is written as the same expression
     assert np.all(np.linalg.eigvalsh(M) > 0)
 
 
