@@ -139,13 +139,8 @@ class Params:
             if key not in known:
                 errors.append(f"{source}: unknown key '{key}' (known: {', '.join(known)})")
                 continue
-            if key == "phi_damping":
-                values[key] = value
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                errors.append(f"{source}: key '{key}' expected a number, got {_kind(value)} {value!r}")
-                continue
-            values[key] = float(value)
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            values[key] = float(value) if number and key != "phi_damping" else value  # the rest: checked below
         errors += [f"{source}: {e}" for e in validate_values({**self.to_dict(), **values}, only=values)]
         if errors:
             raise ParamsError("\n".join(errors))
