@@ -522,39 +522,46 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
 
 
 def _parse_initial_state(c: _Checker, value: Any, travel: float) -> list[float] | None:
-    x0 = [0.0] * coords.NX
     if value is _MISSING:
-        return x0
-    path = "initial_state"
+        return [0.0] * coords.NX
     limits = [travel, travel, _ANGLE_LIMIT, _ANGLE_LIMIT] + [_RATE_LIMIT] * 4
     whats = ["m, inside the travel", "m, inside the travel", "rad", "rad", "m/s", "m/s", "rad/s", "rad/s"]
-    ok = True
+    return _named_numbers(
+        c, value, "initial_state", coords.STATE_NAMES, example="{phi: 0.3}",
+        bounds=lambda i: {"lo": -limits[i], "hi": limits[i], "lo_open": True, "hi_open": True,
+                          "what": f"{coords.STATE_NAMES[i]}, {whats[i]}"},
+    )
+
+
+def _named_numbers(
+    c: _Checker, value: Any, path: str, names: Sequence[str], *, example: str, bounds: Any, note: str = ""
+) -> list[float] | None:
+    """One number per name, given as a list in the order of ``names`` or as a mapping by name (missing
+    names are 0); ``bounds(i)`` gives the :meth:`_Checker.value_number` limits of entry i. None after a
+    reported problem.
+    """
+    listed = f"{len(names)} numbers [{', '.join(names)}]"
+    out = [0.0] * len(names)
     if isinstance(value, Mapping):
-        entries = c.mapping(value, path, optional=coords.STATE_NAMES)
-        ok = not _has_unknown(value, coords.STATE_NAMES)
-        for key, v in entries.items():
-            i = coords.STATE_NAMES.index(key)
-            r = c.value_number(v, _join(path, key), lo=-limits[i], hi=limits[i], lo_open=True, hi_open=True,
-                               what=whats[i])
-            if r is None:
-                ok = False
-            else:
-                x0[i] = r
-        return x0 if ok else None
-    seq = c.sequence(value, path, "8 numbers [x, y, theta, phi, xd, yd, thetad, phid] or a mapping like {phi: 0.3}")
-    if seq is None:
-        return None
-    if len(seq) != coords.NX:
-        c.fail(path, f"expected 8 numbers [x, y, theta, phi, xd, yd, thetad, phid], got {len(seq)}")
-        return None
-    for i, v in enumerate(seq):
-        r = c.value_number(v, _join(path, i), lo=-limits[i], hi=limits[i], lo_open=True, hi_open=True,
-                           what=f"{coords.STATE_NAMES[i]}, {whats[i]}")
+        entries = c.mapping(value, path, optional=names)
+        ok = not _has_unknown(value, names)
+        items = [(names.index(k), _join(path, k), v) for k, v in entries.items()]
+    else:
+        seq = c.sequence(value, path, f"{listed}{f' ({note})' if note else ''} or a mapping like {example}")
+        if seq is None:
+            return None
+        if len(seq) != len(names):
+            c.fail(path, f"expected {listed}, got {len(seq)}")
+            return None
+        ok = True
+        items = [(i, _join(path, i), v) for i, v in enumerate(seq)]
+    for i, p, v in items:
+        r = c.value_number(v, p, **bounds(i))
         if r is None:
             ok = False
         else:
-            x0[i] = r
-    return x0 if ok else None
+            out[i] = r
+    return out if ok else None
 
 
 def _has_unknown(value: Mapping[str, Any], known: Sequence[str]) -> bool:
@@ -614,32 +621,8 @@ def _parse_reference(
 
 def _per_output(c: _Checker, value: Any, path: str, what: str) -> list[float] | None:
     """Four non-negative numbers, as a list [x, y, theta, phi] or a mapping (missing names = 0)."""
-    out = [0.0] * 4
-    names = coords.OUTPUT_NAMES
-    if isinstance(value, Mapping):
-        entries = c.mapping(value, path, optional=names)
-        ok = not _has_unknown(value, names)
-        for key, v in entries.items():
-            r = c.value_number(v, _join(path, key), lo=0.0, what=what)
-            if r is None:
-                ok = False
-            else:
-                out[names.index(key)] = r
-        return out if ok else None
-    seq = c.sequence(value, path, f"4 numbers [x, y, theta, phi] ({what}) or a mapping like {{x: 0.001}}")
-    if seq is None:
-        return None
-    if len(seq) != 4:
-        c.fail(path, f"expected 4 numbers [x, y, theta, phi], got {len(seq)}")
-        return None
-    ok = True
-    for i, v in enumerate(seq):
-        r = c.value_number(v, _join(path, i), lo=0.0, what=what)
-        if r is None:
-            ok = False
-        else:
-            out[i] = r
-    return out if ok else None
+    return _named_numbers(c, value, path, coords.OUTPUT_NAMES, example="{x: 0.001}", note=what,
+                          bounds=lambda _i: {"lo": 0.0, "what": what})
 
 
 def _parse_sensors(c: _Checker, value: Any) -> SensorModel:
