@@ -17,7 +17,7 @@ Three rows, each with a threshold:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -62,7 +62,6 @@ class CheckReport:
     linear_vs_nonlinear_per_axis: dict[str, float]
     timestep: float
     integrator: str
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -83,7 +82,6 @@ class CheckReport:
                 {"name": r.name, "value": r.value, "threshold": r.threshold, "passed": r.passed, "detail": r.detail}
                 for r in self.rows
             ],
-            **self.extra,
         }
 
     def table(self) -> str:
