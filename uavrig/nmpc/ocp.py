@@ -111,19 +111,32 @@ class QPResult:
     Attributes:
         ok: The QP solver reported success and the step is finite.
         dw: Step in w (nw,).
-        lam_g: Multipliers of the gap constraints (N * 8,).
-        lam_x: Multipliers of the variable bounds (nw,).
         status: The QP solver's status text.
         qp_iterations: Interior-point iterations of the QP solver.
+        lam_a: The solver's multipliers of the gap constraints, as it returned them (casadi DM);
+            read them as numpy through :attr:`lam_g`.
+        lam_bounds: The solver's multipliers of the variable bounds (casadi DM); see :attr:`lam_x`.
 
+    The multipliers stay casadi matrices until asked for: converting a vector to numpy costs about
+    20 us here, and the real-time iteration never reads them (only :meth:`OCP.solve` does).
     """
 
     ok: bool
     dw: np.ndarray
-    lam_g: np.ndarray
-    lam_x: np.ndarray
     status: str
     qp_iterations: int = 0
+    lam_a: Any = field(default=None, repr=False)
+    lam_bounds: Any = field(default=None, repr=False)
+
+    @property
+    def lam_g(self) -> np.ndarray:
+        """Multipliers of the gap constraints (N * 8,)."""
+        return np.asarray(self.lam_a, dtype=float).ravel()
+
+    @property
+    def lam_x(self) -> np.ndarray:
+        """Multipliers of the variable bounds (nw,)."""
+        return np.asarray(self.lam_bounds, dtype=float).ravel()
 
 
 @dataclass
@@ -393,10 +406,10 @@ class OCP:
         return QPResult(
             ok=ok,
             dw=dw,
-            lam_g=np.asarray(sol["lam_a"]).ravel(),
-            lam_x=np.asarray(sol["lam_x"]).ravel(),
             status=qp_status_text(st.get("return_status", "")),
             qp_iterations=int(st.get("iter_count", 0) or 0),
+            lam_a=sol["lam_a"],
+            lam_bounds=sol["lam_x"],
         )
 
     def solve(
