@@ -97,7 +97,10 @@ def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set:
 
 def test_compiled_and_uncompiled_functions_agree(params: Params) -> None:
     a = OCP(params, OCPSettings(N=4), compile=True)
+    if not a.compiled:  # no C compiler: both would run in CasADi's VM and the comparison could not fail
+        pytest.skip("no C compiler here")
     b = OCP(params, OCPSettings(N=4), compile=False)
+    assert not b.compiled
     rng = np.random.default_rng(0)
     w = rng.normal(size=a.nw) * 0.1
     r = rng.normal(size=2 * 5)
