@@ -239,11 +239,10 @@ def kalman_gain(
 def applied_input(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarray, bool]:
     """What the motors give for the command u = [T, M] (2,), and whether a motor saturates.
 
-    Mixes with :func:`uavrig.coords.motors_from_input`, clips each motor to 0..thrust_max, mixes back.
+    The plant's own rule (:func:`uavrig.coords.clip_motors`): mix, clip each motor to 0..thrust_max, mix back.
     """
-    motors = coords.motors_from_input(u, a1)
-    clipped = np.clip(motors, 0.0, thrust_max)
-    return coords.input_from_motors(clipped, a1), bool(np.any(clipped != motors))
+    _, applied, saturated = coords.clip_motors(u, a1, thrust_max)
+    return applied, saturated
 
 
 # --------------------------------------------------------------------------------------------------

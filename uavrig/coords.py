@@ -57,3 +57,15 @@ def motors_from_input(u: np.ndarray, a1: float) -> np.ndarray:
 def input_from_motors(motors: np.ndarray, a1: float) -> np.ndarray:
     """U = [T, M] (2,) given by motor thrusts [T_l, T_r]."""
     return mixer_matrix(a1) @ np.asarray(motors, dtype=float)
+
+
+def clip_motors(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """What the motors do with the command u = [T, M] (2,): the one mixer-and-clip rule.
+
+    Returns:
+        (motor thrusts clipped to 0..thrust_max (2,), the input [T, M] they give (2,), whether a motor
+        command was outside its range).
+    """
+    motors = motors_from_input(u, a1)
+    clipped = np.clip(motors, 0.0, thrust_max)
+    return clipped, input_from_motors(clipped, a1), bool(np.any(clipped != motors))

@@ -229,15 +229,14 @@ class Plant:
             The input [T, M] (2,) that the clipped motors actually give.
 
         """
-        motors = coords.motors_from_input(u, self.params.a1)
-        clipped = np.clip(motors, 0.0, self.params.thrust_max)
-        if not np.all(np.isfinite(motors)):
+        if not np.all(np.isfinite(u)):
             raise DivergenceError(f"non-finite input command u = {np.asarray(u).tolist()}")
-        if np.any(clipped != motors):
+        clipped, applied, was_clipped = coords.clip_motors(u, self.params.a1, self.params.thrust_max)
+        if was_clipped:
             self.events.motor_clips += 1
         self._motors = clipped
         self.data.ctrl[:] = clipped
-        return coords.input_from_motors(clipped, self.params.a1)
+        return applied
 
     def set_load_force(self, force: np.ndarray | None) -> None:
         """Push the load: force [Fx, Fz] (2,) [N] (Fz up) at its centre of mass, held until changed.
