@@ -97,14 +97,17 @@ class NMPCController(Controller):
             raise ValueError(f"nmpc: setting 'estimator' must be one of {ESTIMATORS}, got {cfg['estimator']!r}")
         self.estimator: str = cfg["estimator"]
         bf = cfg["budget_fraction"]
-        if not (isinstance(bf, int | float) and 0 < bf and math.isfinite(bf)):
+        if isinstance(bf, bool) or not (isinstance(bf, int | float) and 0 < bf and math.isfinite(bf)):
             raise ValueError(f"nmpc: setting 'budget_fraction' must be a positive number, got {bf!r}")
         self.budget_s = float(bf) * design.Ts
         it = cfg["sqp_iterations"]
-        if not (isinstance(it, int) and it >= 1):
+        if isinstance(it, bool) or not (isinstance(it, int) and it >= 1):
             raise ValueError(f"nmpc: setting 'sqp_iterations' must be a positive integer, got {it!r}")
         self.sqp_iterations = it
-        self.sqp_tol = float(cfg["sqp_tol"])
+        tol = cfg["sqp_tol"]
+        if isinstance(tol, bool) or not (isinstance(tol, int | float) and 0 < tol and math.isfinite(tol)):
+            raise ValueError(f"nmpc: setting 'sqp_tol' must be a positive number, got {tol!r}")
+        self.sqp_tol = float(tol)
         if not isinstance(cfg["qp_options"], Mapping):
             raise ValueError(f"nmpc: setting 'qp_options' must be a mapping, got {cfg['qp_options']!r}")
         ekf_cfg = cfg["ekf"]

@@ -228,6 +228,12 @@ def test_settings_are_validated(design: DesignModel) -> None:
         _controller(design, Q=[1, 2, 3])
     with pytest.raises(ValueError, match="estimator"):
         _controller(design, estimator="luenberger")
+    with pytest.raises(ValueError, match="'budget_fraction'"):
+        _controller(design, budget_fraction=True)
+    with pytest.raises(ValueError, match="'sqp_tol'"):
+        _controller(design, sqp_tol="abc")
+    with pytest.raises(ValueError, match="'sqp_iterations'"):
+        _controller(design, sqp_iterations=True)
 
 
 def test_presets_match_the_thesis() -> None:
