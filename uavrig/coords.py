@@ -20,6 +20,9 @@ INPUT_NAMES: tuple[str, ...] = ("T", "M")
 OUTPUT_NAMES: tuple[str, ...] = STATE_NAMES[:4]
 STATE_UNITS: tuple[str, ...] = ("m", "m", "rad", "rad", "m/s", "m/s", "rad/s", "rad/s")
 
+#: The rig's state bounds of thesis eq. 64: |x_i| <= STATE_BOUNDS[i] (the NMPC's constraints, the metrics' check).
+STATE_BOUNDS: tuple[float, ...] = (1.0, 1.0, np.pi / 4, np.pi / 4, 2.0, 2.0, np.pi / 2, np.pi / 2)
+
 # z = [qpos; qvel] (MuJoCo) -> x (thesis) is linear: x = S z, z = S^-1 x.
 _S4 = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]], dtype=float)
 MJ_TO_STATE: np.ndarray = np.block([[_S4, np.zeros((4, 4))], [np.zeros((4, 4)), _S4]])

@@ -36,17 +36,16 @@ Definitions (all on the TRUE state; ``null`` in JSON where a quantity is undefin
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uavrig.coords import STATE_NAMES
+from uavrig.coords import STATE_BOUNDS, STATE_NAMES
 
 if TYPE_CHECKING:
     from uavrig.results import RunResult
 
-X_MAX: np.ndarray = np.array([1.0, 1.0, math.pi / 4, math.pi / 4, 2.0, 2.0, math.pi / 2, math.pi / 2])
+X_MAX: np.ndarray = np.array(STATE_BOUNDS)
 SETTLE_FRACTION = 0.02
 FALLBACK_BAND = 0.01  # [m] 2 % of the thesis's 0.5 m step, for runs without any step
 _STEP_TOL = 1e-12

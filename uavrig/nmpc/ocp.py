@@ -48,7 +48,7 @@ NX = coords.NX
 NV = coords.NU  # decision inputs per stage: u = [T, M] (box) or the motor thrusts [T_l, T_r] (motors)
 INPUT_SETS: tuple[str, ...] = ("box", "motors")
 #: Eq. 64 state bounds, x_max = -x_min.
-X_MAX: tuple[float, ...] = (1.0, 1.0, math.pi / 4, math.pi / 4, 2.0, 2.0, math.pi / 2, math.pi / 2)
+X_MAX: tuple[float, ...] = coords.STATE_BOUNDS
 Q_THESIS: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0)
 R_THESIS: tuple[float, float] = (0.001, 0.001)
 
