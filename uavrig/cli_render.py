@@ -86,7 +86,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def render_error(exc: Exception) -> CLIError:
     """A rendering failure as a one-line CLI error (backend and path errors keep their own message)."""
-    from uavrig.render import OutputPathError, RenderBackendError
+    from uavrig.outputs import OutputPathError
+    from uavrig.render import RenderBackendError
 
     plain = isinstance(exc, RenderBackendError | OutputPathError)
     return CLIError(str(exc) if plain else f"video rendering failed: {exc}")
@@ -104,6 +105,7 @@ def _sizes(args: argparse.Namespace) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """``uavrig render RUN_DIR --video FILE.mp4``."""
+    from uavrig.outputs import OutputPathError
     from uavrig.render import RenderError, RenderSettings, render_run_frame
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
@@ -121,7 +123,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
                                     progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
-    except RenderError as exc:  # RenderBackendError (what to install) or a failed render
+    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
         raise render_error(exc) from exc
     return 0
 
@@ -173,6 +175,7 @@ def _load_scenario(spec: str) -> Any:
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None) -> Any:
     from uavrig.compare import compare
+    from uavrig.outputs import OutputPathError
     from uavrig.registry import RegistryError
     from uavrig.render import RenderError
 
@@ -182,7 +185,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
                        render_settings=args.render_settings)
     except RegistryError as exc:
         raise CLIError(str(exc)) from exc
-    except RenderError as exc:  # RenderBackendError (what to install) or a failed render
+    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
         raise render_error(exc) from exc
 
 
@@ -208,6 +211,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from uavrig import plots
     from uavrig.cli_sim import metrics_table
     from uavrig.compare import run_or_reuse, slug
+    from uavrig.outputs import OutputPathError
     from uavrig.render import RenderError, run_label
     from uavrig.results import to_jsonable
 
@@ -236,7 +240,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         try:
             written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
                                             progress=progress, settings=args.render_settings))
-        except RenderError as exc:
+        except (RenderError, OutputPathError) as exc:
             raise render_error(exc) from exc
 
     print(f"[2/2] comparison on {sc.name}: {', '.join(DEMO_COMPARE)}")

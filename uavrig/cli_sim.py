@@ -168,10 +168,11 @@ def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
 def _check_video_path(path: Path) -> None:
     """Fail before the run when the video file cannot be written."""
     from uavrig.cli_render import render_error
+    from uavrig.outputs import check_writable
 
-    video = _video_module()
+    _video_module()
     try:
-        video.writable_output(path, "video")
+        check_writable(path, kinds="video")
     except RuntimeError as exc:
         raise render_error(exc) from exc
 

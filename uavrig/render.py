@@ -33,6 +33,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uavrig.outputs import OutputPathError as OutputPathError  # re-exported: raised for output paths
+
 if TYPE_CHECKING:
     from uavrig.params import Params
 
@@ -58,10 +60,6 @@ _MAX_SWING = 0.6  # [rad] largest pendulum swing kept in the picture
 
 class RenderError(RuntimeError):
     """Rendering failed (the message says why)."""
-
-
-class OutputPathError(RenderError):
-    """The output file cannot be written (the message names the path and why)."""
 
 
 class RenderBackendError(RenderError):
@@ -589,9 +587,9 @@ def render_run_frame(
 
     from PIL import Image
 
-    from uavrig.video import writable_output
+    from uavrig.outputs import check_writable
 
-    path = writable_output(path, "image")
+    path = check_writable(path, kinds="image")
     track = result if isinstance(result, Track) else Track.from_result(result)
     t = float(min(max(t, 0.0), track.duration))
     s = replace(settings or RenderSettings(antialias=4), width=int(size[0]), height=int(size[1]))

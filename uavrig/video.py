@@ -19,6 +19,8 @@ from typing import IO, Any
 
 import numpy as np
 
+from uavrig.outputs import check_writable
+from uavrig.outputs import writable_output as writable_output  # kept importable from here
 from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run_worker, view_box
 
 DEFAULT_FPS = 30
@@ -92,7 +94,7 @@ def render_tracks_video(
     width, height = _check_size(size)
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    path = writable_output(path, "video")
+    path = check_writable(path, kinds="video")
     job = {
         "kind": "video",
         "out": str(path.resolve()),
@@ -103,32 +105,6 @@ def render_tracks_video(
     }
     workdir = run_worker(job, tracks)
     shutil.rmtree(workdir, ignore_errors=True)
-    return path
-
-
-def writable_output(path: str | Path, what: str) -> Path:
-    """``path`` as a Path after creating its folder and checking that a file can be written there.
-
-    Checked before any frame is rendered, so a bad path fails at once and with a one-line message.
-
-    Raises:
-        OutputPathError: the folder cannot be created or the file cannot be written (names the path and why).
-
-    """
-    from uavrig.render import OutputPathError
-
-    path = Path(path)
-    if path.is_dir():
-        raise OutputPathError(f"cannot write the {what} {path}: it is a folder (give a file name)")
-    existed = path.exists()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
-    except OSError as exc:
-        raise OutputPathError(f"cannot write the {what} {path}: {exc.strerror or exc}") from exc
-    if not existed:
-        path.unlink(missing_ok=True)
     return path
 
 
