@@ -17,6 +17,7 @@ from uavrig.actuators import (
     ThrustMapError,
     eq18,
 )
+from uavrig.params import Params
 
 A, B, D = EQ18_COEFFICIENTS
 
@@ -158,3 +159,70 @@ def test_hover_needs_most_of_eq18():
     assert m.peak_thrust / KGF < 1.8
     assert 0.75 < hover_per_motor / m.peak_thrust < 0.80  # 9.91 N of 12.66 N: 78 % of the map's peak
     assert math.isclose(m.command(hover_per_motor), 92.42, abs_tol=0.01)
+
+
+# --- the motor lag (MuJoCo actuator dynamics) and the ESC chain -----------------------------------------
+
+@pytest.mark.parametrize("integrator, tol", [("RK4", 1e-6), ("Euler", 1e-10), ("implicitfast", 1e-10)])
+def test_motor_lag_is_the_first_order_step_response(integrator, tol):
+    """The propeller thrust after a step of the control follows T + (T0 - T) exp(-t / tau).
+
+    Tolerances: Euler/implicitfast step the filter exactly (round-off only); RK4 integrates it with
+    the state, a fourth-order error of about 5e-9 N on this 10 N step at dt/tau = 0.02.
+    """
+    from uavrig import coords
+    from uavrig.actuators import lag_step_response
+    from uavrig.plant import Plant
+
+    p = Params()
+    plant = Plant(p, integrator=integrator, scene=False, motor_tau=0.05)
+    hover = np.array(plant.motor_thrusts)
+    np.testing.assert_allclose(hover, 0.5 * p.hover_thrust)  # starts settled at hover
+    target = np.array([14.0, 6.0])
+    plant.apply(coords.input_from_motors(target, p.a1))
+    got = []
+    for _ in range(200):
+        plant.step(1)
+        got.append(plant.motor_thrusts)
+    t = plant.timestep * np.arange(1, 201)
+    exact = np.stack([lag_step_response(t, 0.05, hover[i], target[i]) for i in range(2)], axis=1)
+    np.testing.assert_allclose(np.array(got), exact, atol=tol)
+
+
+def test_no_lag_leaves_the_model_without_activations():
+    from uavrig.plant import Plant
+
+    plant = Plant(Params(), scene=False)
+    assert plant.model.na == 0
+    with pytest.raises(ValueError, match="motor time constant"):
+        Plant(Params(), scene=False, motor_tau=-1.0)
+
+
+def test_esc_chain_rate_limit_quantization_dead_band():
+    from uavrig.actuators import EscChain, EscChainSettings, LinearThrustMap
+
+    m = LinearThrustMap(18.0)  # 0..18 N over 0..180 raw: 0.1 N per raw unit, 0.018 N per us
+    chain = EscChain(m, EscChainSettings(rate_limit=1.0), Ts=0.05)  # 5 % of the range = 9 raw per sample
+    chain.reset([9.0, 9.0])
+    out = [chain.step([18.0, 0.0]) for _ in range(3)]
+    np.testing.assert_allclose(out, [[9.9, 8.1], [10.8, 7.2], [11.7, 6.3]], atol=1e-12)  # a ramp, not a jump
+    assert chain.clips == 0
+    chain.step([30.0, 0.0])
+    assert chain.clips == 1  # a demand above the map's range is clipped and counted
+    q = EscChain(m, EscChainSettings(quantization_us=1.0), Ts=0.05)  # 0.18 raw = 0.018 N per step
+    np.testing.assert_allclose(q.step([9.005, 9.02]), [0.018 * 500, 0.018 * 501], atol=1e-12)
+    db = EscChain(m, EscChainSettings(dead_band_us=5.0), Ts=0.05)  # 5 us = 0.9 raw = 0.09 N
+    db.reset([9.0, 9.0])
+    np.testing.assert_allclose(db.step([9.05, 9.2]), [9.0, 9.2], atol=1e-12)  # the small change is ignored
+
+
+def test_esc_chain_map_error():
+    from uavrig.actuators import EscChain, EscChainSettings
+
+    m = eq18()
+    c = EscChain(m, EscChainSettings(thrust_scale=0.9), Ts=0.05)
+    np.testing.assert_allclose(c.step([9.0, 10.0]), [8.1, 9.0], rtol=1e-12)
+    off = EscChain(m, EscChainSettings(command_offset=2.0), Ts=0.05)
+    got = off.step([9.0, 9.0])
+    np.testing.assert_allclose(got, m.thrust(m.command(9.0) - 2.0), rtol=1e-12)
+    assert got[0] < 9.0

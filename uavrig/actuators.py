@@ -460,7 +460,132 @@ class TableThrustMap(_MapBase):
                 f"interpolation={self.interpolation!r}, source={self.source!r})")
 
 
+
+class LinearThrustMap(_MapBase):
+    """T = thrust_max * normalized command: the ideal motor, whose command is its thrust.
+
+    Used where no measured map is given but the ESC's command steps (rate limit, pulse quantization,
+    dead band) are still to be modelled: 0..thrust_max over the ESC's raw range.
+    """
+
+    def __init__(self, thrust_max: float, *, esc: EscCommand | None = None) -> None:
+        if not (math.isfinite(thrust_max) and thrust_max > 0):
+            raise ThrustMapError(f"linear thrust map: thrust_max must be a positive number, got {thrust_max!r}")
+        self.esc = esc or EscCommand()
+        self.thrust_max = float(thrust_max)
+
+    @property
+    def command_range(self) -> tuple[float, float]:
+        """The ESC's whole raw range."""
+        return self.esc.raw_min, self.esc.raw_max
+
+    @property
+    def thrust_range(self) -> tuple[float, float]:
+        """(0, thrust_max) [N]."""
+        return 0.0, self.thrust_max
+
+    def thrust(self, command: ArrayLike) -> np.ndarray:
+        """thrust_max times the normalized command, clipped to 0..1."""
+        return self.thrust_max * np.clip(self.esc.normalized(command), 0.0, 1.0)
+
+    def command(self, thrust: ArrayLike) -> np.ndarray:
+        """The raw commands for these thrusts [N] (clipped to 0..thrust_max)."""
+        return self.esc.raw(np.clip(np.asarray(thrust, dtype=float), 0.0, self.thrust_max) / self.thrust_max)
+
+
+@dataclass(frozen=True)
+class EscChainSettings:
+    """What happens to one motor's thrust demand on its way to the propeller, sample by sample.
+
+    Attributes:
+        rate_limit: Largest change of the normalized ESC command per second [1/s] (1/s: the whole
+            range in one second); 0 = no limit.
+        quantization_us: The PWM pulse width's step [us] (1 on a timer counting microseconds); 0 = none.
+        dead_band_us: The ESC ignores a new command closer than this to the one it holds [us] (a
+            servo's dead-band width); 0 = none.
+        thrust_scale: The plant's motors give this times what the map says (battery sag, another
+            propeller: a map error the controller does not know); 1 = the map is right.
+        command_offset: The plant's map is shifted by this many raw units (its zero-thrust point is
+            higher by this much: another ESC calibration); 0 = the map is right.
+
+    """
+
+    rate_limit: float = 0.0
+    quantization_us: float = 0.0
+    dead_band_us: float = 0.0
+    thrust_scale: float = 1.0
+    command_offset: float = 0.0
+
+
+class EscChain:
+    """One sample's way from the two motors' thrust demands [N] to their static thrusts [N].
+
+    demand -> ESC command by the believed map's inverse (clipped to its range: counted) -> rate
+    limit -> dead band -> pulse quantization -> the plant's map (believed map, shifted by
+    ``command_offset``, times ``thrust_scale``) -> static thrust. A first-order motor lag from the
+    static thrust to the propeller's thrust is the plant's (MuJoCo's actuator dynamics).
+
+    Args:
+        thrust_map: The map the controller believes (its inverse turns demands into commands).
+        settings: Rate limit, quantization, dead band and the plant's map error.
+        Ts: The controller's sample period [s] (the rate limit's step).
+
+    """
+
+    def __init__(self, thrust_map: ThrustMap, settings: EscChainSettings, Ts: float) -> None:
+        self.map = thrust_map
+        self.settings = settings
+        self.Ts = float(Ts)
+        esc = thrust_map.esc
+        self._span = esc.raw_max - esc.raw_min
+        self._max_step = settings.rate_limit * self.Ts * self._span if settings.rate_limit > 0 else math.inf
+        self._dead = settings.dead_band_us * esc.raw_per_us
+        self.clips = 0
+        self.reset(np.zeros(2))
+
+    def reset(self, thrusts: ArrayLike) -> None:
+        """Start holding the commands that give these static thrusts (2,) [N]; clip count zeroed."""
+        self.command_held = np.asarray(self.map.command(np.asarray(thrusts, dtype=float)), dtype=float).copy()
+        self.clips = 0
+
+    def plant_thrust(self, command: ArrayLike) -> np.ndarray:
+        """The plant's static thrust [N] of raw command(s): the believed map with the map error applied."""
+        s = self.settings
+        return s.thrust_scale * self.map.thrust(np.asarray(command, dtype=float) - s.command_offset)
+
+    def step(self, demand: ArrayLike) -> np.ndarray:
+        """The ESC commands for this sample's thrust demands (2,) [N]; returns the plant's static thrusts (2,).
+
+        The raw commands sent are :attr:`command_held` afterwards. A demand outside the believed map's
+        thrust range is clipped and counted in :attr:`clips` (once per sample).
+        """
+        s, m = self.settings, self.map
+        d = np.asarray(demand, dtype=float)
+        lo, hi = m.thrust_range
+        if np.any((d < lo - 1e-9) | (d > hi + 1e-9)):
+            self.clips += 1
+        c = np.asarray(m.command(d), dtype=float)
+        prev = self.command_held
+        if self._max_step < math.inf:
+            c = prev + np.clip(c - prev, -self._max_step, self._max_step)
+        if self._dead > 0:
+            c = np.where(np.abs(c - prev) <= self._dead, prev, c)
+        if s.quantization_us > 0:
+            c = m.esc.quantize(c, s.quantization_us)
+        c = np.clip(c, m.esc.raw_min, m.esc.raw_max)
+        self.command_held = c
+        return self.plant_thrust(c)
+
+
+def lag_step_response(t: ArrayLike, tau: float, start: float, target: float) -> np.ndarray:
+    """Closed form of a first-order lag T' = (target - T) / tau from T(0) = start: the thrust at times t [s]."""
+    tt = np.asarray(t, dtype=float)
+    if tau <= 0:
+        return np.full_like(tt, float(target))
+    return target + (start - target) * np.exp(-tt / tau)
+
+
 __all__ = [
-    "EQ18_COEFFICIENTS", "KGF", "EscCommand", "QuadraticThrustMap", "TableThrustMap", "ThrustMap",
-    "ThrustMapError", "eq18",
+    "EQ18_COEFFICIENTS", "KGF", "EscChain", "EscChainSettings", "EscCommand", "LinearThrustMap",
+    "QuadraticThrustMap", "TableThrustMap", "ThrustMap", "ThrustMapError", "eq18", "lag_step_response",
 ]

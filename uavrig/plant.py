@@ -8,6 +8,7 @@ fine physics step, and reports travel-limit hits and MuJoCo warnings instead of 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -118,19 +119,33 @@ def build_model(
     timestep: float = DEFAULT_TIMESTEP,
     integrator: str = DEFAULT_INTEGRATOR,
     eulerdamp: bool = True,
+    motor_tau: float = 0.0,
 ) -> mujoco.MjModel:
     """Compile the rig for parameters ``p`` with the given physics step [s] and integrator.
 
     ``eulerdamp=False`` disables MuJoCo's implicit damping in the Euler integrator (used by the
     linearization, so that finite differences of one Euler step give the continuous Jacobians).
+    ``motor_tau`` > 0 [s] gives each motor a first-order lag from its control to its thrust, as MuJoCo
+    actuator dynamics integrated at the physics step (one activation per motor); 0 = thrust follows
+    the control at once (no activation state).
     """
     if integrator not in INTEGRATORS:
         raise ValueError(f"unknown integrator '{integrator}'; expected one of {sorted(INTEGRATORS)}")
     if not timestep > 0:
         raise ValueError(f"physics timestep must be positive, got {timestep}")
+    if not (math.isfinite(motor_tau) and motor_tau >= 0):
+        raise ValueError(f"motor time constant must be >= 0, got {motor_tau}")
     spec = build_spec(p, scene=scene)
     spec.option.timestep = timestep
     spec.option.integrator = INTEGRATORS[integrator]
+    if motor_tau > 0:
+        # RK4 integrates the activation with the state ("filter"); the other integrators step it
+        # exactly ("filterexact"); either way the step response is 1 - exp(-t / tau) to round-off / 5e-9
+        dyn = mujoco.mjtDyn.mjDYN_FILTER if integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+        for name in ("motor_left", "motor_right"):
+            act = spec.actuator(name)
+            act.dyntype = dyn
+            act.dynprm = [motor_tau] + [0.0] * (len(act.dynprm) - 1)
     if not eulerdamp:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
     return spec.compile()
@@ -164,6 +179,8 @@ class Plant:
         timestep: MuJoCo physics step [s].
         integrator: One of :data:`INTEGRATORS`.
         scene: Compile the full scene (needed for rendering); the rig alone otherwise.
+        motor_tau: Time constant of a first-order lag from each motor's control to its thrust [s]
+            (0: none; see :func:`build_model`).
 
     """
 
@@ -174,9 +191,11 @@ class Plant:
         timestep: float = DEFAULT_TIMESTEP,
         integrator: str = DEFAULT_INTEGRATOR,
         scene: bool = True,
+        motor_tau: float = 0.0,
     ) -> None:
         self.params = params or Params()
-        self.model = build_model(self.params, scene=scene, timestep=timestep, integrator=integrator)
+        self.model = build_model(self.params, scene=scene, timestep=timestep, integrator=integrator,
+                                 motor_tau=motor_tau)
         self.data = mujoco.MjData(self.model)
         self.events = PlantEvents()
         self._motors = np.zeros(2)
@@ -201,6 +220,8 @@ class Plant:
             self.set_state(x0)
         self.events = PlantEvents()
         self.apply(np.array(self.params.u_hover))
+        if self.model.na:  # lagging motors start at the thrust they are commanded (hover)
+            self.data.act[:] = self.data.ctrl
         self.events.motor_clips = 0
         mujoco.mj_forward(self.model, self.data)
 
@@ -251,8 +272,13 @@ class Plant:
 
     @property
     def motors(self) -> np.ndarray:
-        """Applied motor thrusts [T_l, T_r] (2,) [N]."""
+        """Applied motor thrusts [T_l, T_r] (2,) [N] (the controls; a lagging motor is approaching them)."""
         return self._motors.copy()
+
+    @property
+    def motor_thrusts(self) -> np.ndarray:
+        """The thrusts the propellers give now [T_l, T_r] (2,) [N]: the lag's state, or the controls without one."""
+        return self.data.act.copy() if self.model.na else self._motors.copy()
 
     def step(self, nsteps: int = 1) -> None:
         """Advance ``nsteps`` physics steps, recording travel-limit hits and MuJoCo warnings.
