@@ -1,0 +1,88 @@
+"""Pinned run hashes: the closed loop gives the same numbers, bit for bit, through any rewrite of its
+internals (the rig, batched physics steps, preallocated logs).
+
+The hashes were computed once with the loop as it was before those rewrites (one ``mj_step`` per
+physics step, lists of per-sample arrays) and written here. A change of any array element, metric or
+event count in these runs changes the hash. If a change of the physics or of a controller is
+intended, recompute them (``python tests/test_run_hash.py`` prints them) and say why in the commit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from toy_controller import FullThrust  # noqa: E402
+
+from uavrig import sim  # noqa: E402
+from uavrig.results import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, RunResult, to_jsonable  # noqa: E402
+from uavrig.scenario import Scenario, load_scenario  # noqa: E402
+
+
+def run_hash(r: RunResult) -> str:
+    """SHA-256 of everything a run computed except what depends on the wall clock.
+
+    Every array (name, dtype, shape, bytes), every per-step value, the metrics (JSON, exact float
+    repr), the plant's events and how the run ended.
+    """
+    h = hashlib.sha256()
+    for name in ARRAY_FIELDS:
+        if name == "compute_time":
+            continue
+        a = np.ascontiguousarray(getattr(r, name))
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    for key in sorted(set(r.values) - set(WALL_CLOCK_VALUES)):
+        a = np.ascontiguousarray(r.values[key], dtype=float)
+        h.update(f"values/{key}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS}
+    h.update(json.dumps(m, sort_keys=True).encode())
+    h.update(json.dumps(to_jsonable(r.meta["events"]), sort_keys=True).encode())
+    h.update(f"{r.meta['complete']}|{r.meta['end_reason']}|{r.meta['message']}".encode())
+    return h.hexdigest()
+
+
+def scenario3_noisy() -> Scenario:
+    """Scenario 3 with Gaussian noise on all four outputs and the encoders' quantization."""
+    raw = dict(load_scenario("scenario3").raw)
+    raw["sensors"] = {"noise_std": {"x": 5e-4, "y": 5e-4, "theta": 2e-3, "phi": 2e-3}, "quantization": "encoders"}
+    raw["seed"] = 7
+    return Scenario.from_dict(raw, source="scenario3-noisy", name="scenario3-noisy")
+
+
+def full_thrust() -> Scenario:
+    """3 s of full thrust: the rig runs into the top of its travel (limit events counted)."""
+    return Scenario.from_dict({"duration": 3.0, "reference": {"steps": [{"t": 0.0, "x": 0.3, "y": 0.2}]}},
+                              source="full-thrust", name="full-thrust")
+
+
+CASES = {
+    "scenario3-lqr-noise": (scenario3_noisy, "lqr"),
+    "disturbance-lqr": (lambda: load_scenario("disturbance"), "lqr"),
+    "full-thrust-limits": (full_thrust, FullThrust),
+}
+
+PINNED = {
+    "scenario3-lqr-noise": "a4706119d0ad8131972c992b6d644acfe77e93a05509d4eb6aa65cadd2647a61",
+    "disturbance-lqr": "58a17cb859e6abdeebdac4f159d7c0bb1b01f072a468d52348002a497e7db8d1",
+    "full-thrust-limits": "aea34f38ce4aab6e9f432b004199d41caed5a122a397ace2dfd3332a7e175651",
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_run_hash_is_pinned(case: str) -> None:
+    make, ctrl = CASES[case]
+    r = sim.run(make(), ctrl)
+    assert run_hash(r) == PINNED[case]
+
+
+if __name__ == "__main__":
+    for case, (make, ctrl) in sorted(CASES.items()):
+        print(f'    "{case}": "{run_hash(sim.run(make(), ctrl))}",')
