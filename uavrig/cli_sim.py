@@ -2,7 +2,8 @@
 
 Exit codes of ``sim``: 0 when the run completed, 1 when it diverged (the partial run is still saved
 and reported), 2 for a usage error (unknown scenario, controller or preset, bad settings, a controller
-that cannot be designed or that breaks the plugin interface).
+that cannot be designed), 3 when the controller raised or broke the plugin interface during the run
+(its traceback and one error line on stderr; the partial run is saved).
 """
 
 from __future__ import annotations
@@ -136,6 +137,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(metrics_table(result))
         print("wrote " + ", ".join(str(f) for f in files))
+    if result.meta.get("end_reason") == "controller_error":
+        print(result.meta.get("exception", {}).get("traceback", ""), end="", file=sys.stderr)
+        print(f"uavrig: error: {result.meta.get('message', '')} (saved the partial run in {out})", file=sys.stderr)
+        return 3
     if result.diverged:
         print(f"uavrig: the run diverged: {result.meta.get('message', '')} (saved the partial run in {out})",
               file=sys.stderr)

@@ -197,7 +197,7 @@ def compute(result: RunResult) -> dict[str, Any]:
             sm = step_metrics(tf, xf[:, i], t_step=t0, r0=r0, r1=r1) if tf.size else {}
         if rf.size and tf.size:
             sm["final_error"] = float(abs(xf[-1, i] - rf[-1, i]))
-        if m["diverged"]:
+        if m["diverged"] or not m["complete"]:  # a partial run has not shown that it stays in the band
             sm["settling_time"] = None
         per_axis[ax] = sm
         st = sm.get("settling_time")

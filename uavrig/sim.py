@@ -1,40 +1,46 @@
-"""The closed loop: the MuJoCo plant at its fine physics step, the controller at Ts with a zero-order
-hold in between.
+"""The closed loop: a controller at Ts driving the rig (:class:`uavrig.rig.Rig`: the MuJoCo plant at its
+fine physics step, sensors, disturbances, logs), with a zero-order hold in between.
 
-Each sample k (t_k = k Ts):
+This module is the controller side; the plant side is the rig. Each sample k (t_k = k Ts):
 
-1. read the true state and outputs; the sensor model (noise from the run's one seeded
-   ``np.random.Generator``, then quantization) gives the measurement y_k;
+1. the rig gives the measurement y_k (the sensor model, noise from the run's one seeded
+   ``np.random.Generator``, then quantization);
 2. a controller that asks for it (``wants_true_state = True``, a study set-up) gets
    ``observe_true_state(x_k)`` first; then ``u_k = controller.step(t_k, y_k)``, timed with
-   ``time.perf_counter``, and ``controller.info()`` is logged;
-3. ``Plant.apply(u_k)`` mixes to the motors and clips each to 0..thrust_max (counted); the applied input
-   is held for Ts = n physics steps, during which load disturbances act through MuJoCo's
-   ``xfrc_applied`` and the true state is logged on a fine grid (every 10 ms at most).
+   ``time.perf_counter``, and ``controller.info()`` is logged; the input must be two numbers;
+3. ``rig.advance(u_k)``: the mixer and motor clip (counted), the input held for Ts = n physics steps
+   while load disturbances act and the true state is logged on a fine grid (every 10 ms at most).
 
 A run ends early when it diverges: the plant's DivergenceError, a non-finite input, or a state far
 outside the rig (|theta| or |phi| beyond half a turn, a rate beyond 50 m/s or rad/s, a position
 0.5 m beyond the travel limits), checked once per sample. The result then
 holds the samples up to that point and says so: ``meta["complete"] = False``, ``end_reason =
 "diverged"``, ``message`` saying what happened, and ``metrics["diverged"] = True``.
+
+A controller that raises in ``__init__`` (other than refusing its settings, which raises
+:class:`ControllerSetupError`), ``reset``, ``observe_true_state``, ``step`` or ``info``, or whose
+``step`` returns something that is not two numbers, ends the run the same way with ``end_reason =
+"controller_error"``: the samples before it, ``message`` one line naming the controller, the method,
+the time and the exception, and ``meta["exception"]`` = {``type``, ``message``, ``phase``, ``t``,
+``traceback``}.
 """
 
 from __future__ import annotations
 
 import inspect
-import math
 import sys
 import time
+import traceback
 import warnings
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from uavrig import __version__, coords, metrics
+from uavrig import coords
 from uavrig.controller import Controller, DesignModel, StepInfo
 from uavrig.linearize import linearize
-from uavrig.plant import DivergenceError, Plant
+from uavrig.plant import Plant
 from uavrig.registry import (
     RegistryError,
     is_file_spec,
@@ -44,12 +50,9 @@ from uavrig.registry import (
     resolve_settings,
 )
 from uavrig.results import RunResult, to_jsonable
+from uavrig.rig import Rig
 from uavrig.scenario import Scenario, load_scenario
 
-FINE_INTERVAL = 0.01  # [s] the fine log is at least this dense
-FAR_ANGLE = math.pi  # [rad] |theta| or |phi| beyond half a turn: the rig has toppled
-FAR_RATE = 50.0  # [m/s, rad/s] no physical motion of this rig is that fast
-FAR_TRAVEL = 0.5  # [m] beyond the travel limits by this much: the limits have been broken through
 TRUTH_LABEL = "truth (study only)"
 
 
@@ -109,7 +112,7 @@ def _controller_name(spec: str | type[Controller], cls: type[Controller]) -> str
     return cls.name or cls.__name__
 
 
-def _estimator_label(ctrl: Controller, truth: bool) -> str:
+def _estimator_label(ctrl: Controller | None, truth: bool) -> str:
     if truth:
         return TRUTH_LABEL
     label = getattr(ctrl, "estimator_label", None)
@@ -182,12 +185,28 @@ def run(
         progress: Show a progress line on stderr.
 
     Returns:
-        The run's result with metrics; check ``result.complete`` / ``result.metrics["diverged"]``.
+        The run's result with metrics; check ``result.complete`` / ``result.metrics["diverged"]``; a
+        controller that raised or broke the plugin contract gives the partial run with
+        ``meta["end_reason"] = "controller_error"`` and ``meta["exception"]``.
+
+    Raises:
+        ControllerSetupError: when the controller refused its settings (ValueError, TypeError,
+            KeyError or ArithmeticError from its constructor).
 
     """
     sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
-    plant = make_plant(sc)
+    rig = Rig(sc, make_plant(sc))
     design = make_design(sc)
+    meta: dict[str, Any] = {
+        "controller": name,
+        "controller_spec": controller if isinstance(controller, str)
+        else f"{controller.__module__}:{controller.__qualname__}",
+        "controller_class": f"{cls.__module__}:{cls.__qualname__}",
+        "preset": preset_name,
+        "settings": to_jsonable(settings),
+        "estimator": _estimator_label(None, False),
+        "linearization": design.linear.source,
+    }
     try:
         ctrl = cls(design, settings)
     except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # bad settings, or a failed design
@@ -199,188 +218,75 @@ def run(
             sources.append("--set / overrides")
         label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
         raise ControllerSetupError(f"{label}: {exc}") from exc
+    except Exception as exc:  # noqa: BLE001 - any other failure of a plugin is reported, not propagated
+        _controller_error(rig, meta, name, "__init__()", exc)
+        return rig.result(meta)
+    meta["controller_class"] = f"{type(ctrl).__module__}:{type(ctrl).__qualname__}"
     try:
-        ctrl.reset(sc.reference)
-        truth = bool(getattr(ctrl, "wants_true_state", False))
-        if truth and not callable(getattr(ctrl, "observe_true_state", None)):
-            raise ControllerContractError(
-                f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
-        return _loop(sc, plant, design, ctrl, name=name, spec=controller, preset=preset_name, settings=settings,
-                     truth=truth, progress=progress)
+        try:
+            ctrl.reset(sc.reference)
+            truth = bool(getattr(ctrl, "wants_true_state", False))
+            if truth and not callable(getattr(ctrl, "observe_true_state", None)):
+                raise ControllerContractError(
+                    f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
+        except Exception as exc:  # noqa: BLE001
+            _controller_error(rig, meta, name, "reset()", exc)
+            return rig.result(meta)
+        meta["estimator"] = _estimator_label(ctrl, truth)
+        _drive(rig, ctrl, meta, name=name, label=f"{sc.name} / {name}{'/' + preset_name if preset_name else ''}",
+               truth=truth, progress=progress)
+        return rig.result(meta)
     finally:
         ctrl.close()
 
 
-def _loop(
-    sc: Scenario,
-    plant: Plant,
-    design: DesignModel,
-    ctrl: Controller,
-    *,
-    name: str,
-    spec: Any,
-    preset: str,
-    settings: Mapping[str, Any],
-    truth: bool,
-    progress: bool,
-) -> RunResult:
-    rng = np.random.default_rng(sc.seed)
-    Ts, dt, n_sub, K = sc.Ts, plant.timestep, sc.substeps, sc.n_steps
-    stride = max(d for d in range(1, n_sub + 1) if n_sub % d == 0 and d * dt <= FINE_INTERVAL + 1e-12)
-    travel = sc.params.travel
-    # load pushes on the physics-step grid: [first step, end step) and the force
-    spans = [(int(round(d.t / dt)), int(round((d.t + d.duration) / dt)), np.array(d.force)) for d in sc.disturbances]
-    edge_set = {n for s in spans for n in s[:2]}
-    edges = sorted(edge_set)
-
-    def force_at(n: int) -> np.ndarray | None:
-        f = sum((s[2] for s in spans if s[0] <= n < s[1]), np.zeros(2))
-        return f if np.any(f) else None
-
-    plant.reset(np.array(sc.x0))
-    log: dict[str, list[Any]] = {k: [] for k in ("t", "x", "y", "x_hat", "x_int", "reference", "u_cmd",
-                                                  "u_applied", "motors", "compute_time", "status", "saturated")}
-    infos: list[dict[str, float]] = []
-    t_fine: list[float] = [0.0]
-    x_fine: list[np.ndarray] = [plant.state()]
-    r_fine: list[np.ndarray] = []
-    end_reason, message = "completed", ""
-    nan8, nan2 = np.full(coords.NX, np.nan), np.full(2, np.nan)
-    bar = _Progress(progress, f"{sc.name} / {name}{'/' + preset if preset else ''}", K)
-
-    for k in range(K):
-        t = round(k * Ts, 12)  # no round-off tails in logs and metrics (0.15, not 0.15000000000000002)
-        x = plant.state()
-        y = sc.sensors.measure(plant.measure(), rng)
-        r = np.asarray(sc.reference(t), dtype=float)
-        if k == 0:
-            r_fine.append(r)
-        if truth:
-            ctrl.observe_true_state(x.copy())  # type: ignore[attr-defined]
-        t0 = time.perf_counter()
-        u_raw = ctrl.step(t, y.copy())
-        elapsed = time.perf_counter() - t0
-        info: StepInfo = ctrl.info()
-        u = np.asarray(u_raw, dtype=float)
-        if u.shape != (coords.NU,):
-            raise ControllerContractError(
-                f"controller '{name}': step() returned an input of shape {u.shape}, expected (2,) [T, M]")
-        clips_before = plant.events.motor_clips
-        u_app = plant.apply(u) if np.all(np.isfinite(u)) else None  # a non-finite input ends the run below
-        log["t"].append(t)
-        log["x"].append(x)
-        log["y"].append(y)
-        log["x_hat"].append(nan8 if info.x_hat is None else np.asarray(info.x_hat, float).reshape(coords.NX))
-        log["x_int"].append(nan2 if info.x_int is None else np.asarray(info.x_int, float).reshape(2))
-        log["reference"].append(r)
-        log["u_cmd"].append(u)
-        log["u_applied"].append(nan2 if u_app is None else u_app)
-        log["motors"].append(nan2 if u_app is None else plant.motors)
-        log["compute_time"].append(elapsed)
-        log["status"].append(getattr(info.status, "value", str(info.status)))
-        log["saturated"].append(plant.events.motor_clips > clips_before)
-        infos.append({str(key): float(v) for key, v in info.values.items()})
-        if u_app is None:
-            end_reason = "diverged"
-            message = f"controller returned a non-finite input u = {u.tolist()} at t = {t:.3f} s"
-            break
-
+def _drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label: str, truth: bool,
+           progress: bool) -> None:
+    """The controller side of the loop: one timed ``step`` per sample, its contract checked."""
+    bar = _Progress(progress, label, rig.n_steps)
+    perf = time.perf_counter
+    y = rig.measurement
+    while True:
+        t = rig.t
+        phase = "step()"
         try:
-            n0 = k * n_sub
-            for j in range(n_sub // stride):
-                a, b = n0 + j * stride, n0 + (j + 1) * stride
-                cuts = [e for e in edges if a < e < b] + [b]
-                for c in cuts:
-                    if a in edge_set:  # the force changes only at an edge and is held by the plant
-                        plant.set_load_force(force_at(a))
-                    plant.step(c - a)
-                    a = c
-                t_fine.append(round(b * dt, 12))
-                x_fine.append(plant.state())
-                r_fine.append(r)
-        except DivergenceError as exc:
-            end_reason, message = "diverged", str(exc)
+            if truth:
+                phase = "observe_true_state()"
+                ctrl.observe_true_state(rig.true_state)  # type: ignore[attr-defined]
+                phase = "step()"
+            t0 = perf()
+            u_raw = ctrl.step(t, y)
+            elapsed = perf() - t0
+            phase = "info()"
+            info: StepInfo = ctrl.info()
+            phase = "step()"
+            u = np.asarray(u_raw, dtype=float)
+            if u.shape != (coords.NU,):
+                raise ControllerContractError(
+                    f"controller '{name}': step() returned an input of shape {u.shape}, expected (2,) [T, M]")
+        except Exception as exc:  # noqa: BLE001 - the partial run is the result
+            _controller_error(rig, meta, name, phase, exc)
             break
-        xs = x_fine[-1]
-        far = _far_outside(xs, travel)
-        if far:
-            end_reason = "diverged"
-            message = f"state far outside the rig at t = {t_fine[-1]:.3f} s: {far}"
+        out = rig.advance(u, info=info, compute_time=elapsed)
+        if out.done:
             break
-        bar.update(k + 1, t_fine[-1])
-    bar.done("" if end_reason == "completed" else f" ({end_reason}: {message})")
+        y = rig.measurement
+        bar.update(rig.k, rig.t)
+    bar.done("" if rig.end_reason == "completed" else f" ({rig.end_reason}: {rig.message})")
 
-    n = len(log["t"])
-    keys = sorted({key for d in infos for key in d})
-    values = {key: np.array([d.get(key, np.nan) for d in infos], dtype=float) for key in keys}
 
-    def arr(key: str, width: int) -> np.ndarray:
-        return np.array(log[key], dtype=float).reshape(n, width)
-
-    ev = plant.events
-    meta = {
-        "scenario": sc.name,
-        "scenario_source": sc.source,
-        "scenario_data": to_jsonable(sc.raw),
-        "controller": name,
-        "controller_spec": spec if isinstance(spec, str) else f"{spec.__module__}:{spec.__qualname__}",
-        "controller_class": f"{type(ctrl).__module__}:{type(ctrl).__qualname__}",
-        "preset": preset,
-        "settings": to_jsonable(settings),
-        "params": sc.params.to_dict(),
-        "Ts": Ts,
-        "physics_timestep": dt,
-        "integrator": sc.integrator,
-        "seed": sc.seed,
-        "estimator": _estimator_label(ctrl, truth),
-        "linearization": design.linear.source,
-        "complete": end_reason == "completed",
-        "end_reason": end_reason,
-        "message": message,
-        "duration": sc.duration,
-        "events": {
-            "motor_clips": ev.motor_clips,
-            "limit_steps": ev.limit_steps,
-            "limit_joints": sorted(ev.limit_joints),
-            "first_limit_time": ev.first_limit_time,
-            "warnings": dict(ev.warnings),
-        },
-        "uavrig_version": __version__,
+def _controller_error(rig: Rig, meta: dict[str, Any], name: str, phase: str, exc: BaseException) -> None:
+    """End the run as ``controller_error``: what was raised, where, and its traceback, in meta."""
+    when = f" at t = {rig.t:.3f} s" if phase not in ("__init__()", "reset()") else ""
+    text = str(exc).strip() or "(no message)"
+    rig.stop("controller_error", f"controller '{name}' raised {type(exc).__name__} in {phase}{when}: {text}")
+    meta["exception"] = {
+        "type": type(exc).__name__,
+        "message": str(exc),
+        "phase": phase,
+        "t": None if when == "" else rig.t,
+        "traceback": "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
     }
-    result = RunResult(
-        t=np.array(log["t"], dtype=float),
-        x=arr("x", coords.NX),
-        y=arr("y", coords.NY),
-        x_hat=arr("x_hat", coords.NX),
-        x_int=arr("x_int", 2),
-        reference=arr("reference", 2),
-        u_cmd=arr("u_cmd", coords.NU),
-        u_applied=arr("u_applied", coords.NU),
-        motors=arr("motors", 2),
-        compute_time=np.array(log["compute_time"], dtype=float),
-        status=np.array(log["status"], dtype=str),
-        saturated=np.array(log["saturated"], dtype=bool),
-        t_fine=np.array(t_fine, dtype=float),
-        x_fine=np.array(x_fine, dtype=float).reshape(len(x_fine), coords.NX),
-        reference_fine=np.array(r_fine, dtype=float).reshape(len(r_fine), 2),
-        values=values,
-        meta=meta,
-    )
-    result.metrics = metrics.compute(result)
-    return result
-
-
-def _far_outside(x: np.ndarray, travel: float) -> str:
-    """'' when the state is plausible, otherwise what is wrong with it."""
-    if not np.all(np.isfinite(x)):
-        return "non-finite state"
-    if abs(x[2]) > FAR_ANGLE or abs(x[3]) > FAR_ANGLE:
-        return f"theta = {x[2]:.2f} rad, phi = {x[3]:.2f} rad (beyond half a turn)"
-    if np.any(np.abs(x[4:]) > FAR_RATE):
-        return f"rates {np.round(x[4:], 1).tolist()} beyond {FAR_RATE:g}"
-    if abs(x[0]) > travel + FAR_TRAVEL or abs(x[1]) > travel + FAR_TRAVEL:
-        return f"position ({x[0]:.2f}, {x[1]:.2f}) m far beyond the travel of +-{travel:g} m"
-    return ""
 
 
 __all__ = ["run", "resolve", "make_plant", "make_design"]
