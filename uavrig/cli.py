@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "uavrig.cli_model",  # check, analyze, sim-free, export-model, export-controller
     "uavrig.cli_sim",  # sim, list
     "uavrig.cli_render",  # render, compare, demo
+    "uavrig.cli_identify",  # experiment, identify
 )
 
 

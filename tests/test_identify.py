@@ -1,0 +1,107 @@
+"""Identification: the fitting model equals the plant, and the fits recover what the virtual lab was given."""
+
+import json
+
+import numpy as np
+import pytest
+
+from uavrig.cli import main
+from uavrig.identify import closed_forms, lab, simulate
+from uavrig.identify.fit import fit
+from uavrig.params import Params
+
+QUIET = {"quantization": False, "noise_x": 0, "noise_y": 0, "noise_theta": 0, "noise_phi": 0}
+
+
+@pytest.mark.parametrize("name", lab.experiment_names())
+def test_locked_analytic_model_equals_the_locked_mujoco_plant(name):
+    """The fit's model (analytic, joints locked, RK4 at 5 ms) against MuJoCo (joints removed, RK4 at 1 ms).
+
+    Tolerance 1e-6 m or rad over 2 s: both integrators are 4th order at these steps (their own errors are
+    below 1e-8 here), so anything larger is a modelling difference, not integration error.
+    """
+    run, doc = lab.run_experiment(name, {**QUIET, "duration": 2.0})
+    p = Params()
+    lm = simulate.LockedModel(p, (), tuple(sorted(run.locked.items())))
+    idx = [("x", "y", "theta", "phi").index(n) for n in lm.free_names]
+    x0 = lab.EXPERIMENTS[name].start(doc["settings"], p)
+    x0f = np.concatenate([x0[idx], x0[[4 + i for i in idx]]])
+    Y = simulate.simulate(p, run.locked, x0f, run.t, run.u)
+    assert np.ptp(run.y_true[:, idx], axis=0).min() > 1e-3  # it moved
+    assert np.abs(Y - run.y_true[:, idx]).max() < 1e-6
+
+
+def test_pendulum_decay_round_trip_recovers_c_phi_within_2_percent(tmp_path, capsys):
+    """The command pair of the docs: the lab with c_phi = 0.03 (noise and quantization on), then the fit."""
+    d = tmp_path / "d.csv"
+    assert main(["experiment", "pendulum-decay", "--set", "c_phi=0.03", "--out", str(d)]) == 0
+    assert (tmp_path / "d.yaml").exists()
+    capsys.readouterr()
+    out = tmp_path / "fitted.yaml"
+    assert main(["identify", str(d), "--locked", "x,y,theta", "--fit", "c_phi", "--json", "--out", str(out)]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert set(r) >= {"estimates", "std", "ci95", "fit_percent", "correlation", "converged", "warnings", "cost"}
+    est = r["estimates"]["c_phi"]
+    assert abs(est / 0.03 - 1) < 0.02
+    lo, hi = r["ci95"]["c_phi"]
+    assert lo < 0.03 < hi and r["converged"] and r["warnings"] == []
+    assert r["fit_percent"]["phi"] > 90  # quantization + 2 mrad noise on a 0.4 rad swing
+    fitted = Params.from_yaml(out)  # the file is a --params file
+    assert fitted.c_phi == pytest.approx(est, rel=1e-12) and fitted.l == Params().l
+    assert "95 % CI" in out.read_text()
+    # the experiment YAML gives the same answer without --locked
+    assert main(["identify", str(tmp_path / "d.yaml"), "--fit", "c_phi", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["estimates"]["c_phi"] == pytest.approx(est, rel=1e-6)
+
+
+def test_two_parameters_the_experiment_cannot_separate_are_named_both():
+    """drag-y moves m1 + m2 + m3 as one mass: m2 and m3 enter only as their sum."""
+    run, doc = lab.run_experiment("drag-y", {"duration": 3.0})
+    r = fit([lab.to_dataset(run, doc)], ["m2", "m3"])
+    text = " ".join(r.warnings)
+    assert "cannot tell apart" in text and "m2" in text and "m3" in text
+    assert r.std["m2"] is None and r.std["m3"] is None
+    assert r.correlation["m2"]["m3"] == pytest.approx(-1.0)
+    # the sum is still right (1 % on a 3 s record: the sum is what the data fixes)
+    assert r.estimates["m2"] + r.estimates["m3"] == pytest.approx(1.72, rel=0.01)
+
+
+def test_a_parameter_without_effect_is_reported():
+    run, doc = lab.run_experiment("pendulum-decay", {"duration": 4.0})
+    r = fit([lab.to_dataset(run, doc)], ["c_phi", "c_theta"])
+    assert any("c_theta does not change the simulated outputs" in w for w in r.warnings)
+    assert r.std["c_theta"] is None and r.std["c_phi"] is not None
+
+
+def test_closed_form_decay_reads_c_phi_from_the_envelope():
+    """Damped-cosine fit of a 20 s decay: c_phi = 2 (I_S1 + m1 l^2) sigma within 1 % (noise 2 mrad, 12-bit steps)."""
+    run, _ = lab.run_experiment("pendulum-decay", {"c_phi": 0.03}, seed=3)
+    d = closed_forms.decay_fit(run.t, run.y[:, 3])
+    reading = closed_forms.pendulum_from_decay(d.sigma, d.omega, Params())
+    assert reading.c_phi.value == pytest.approx(0.03, rel=0.01)
+    assert reading.omega_point_mass == pytest.approx(3.7436, abs=1e-3)  # sqrt(9.81 / 0.7), thesis eq. 16
+    assert reading.omega_model == pytest.approx(3.146, abs=2e-3)  # the compound pendulum of Table 1
+
+
+def test_thesis_decay_numbers_through_the_closed_forms():
+    """Eq. 17 (omega = 3.23 rad/s, envelope e^(-0.01 t)) read as the compound pendulum of Table 1."""
+    r = closed_forms.pendulum_from_decay(0.01, 3.23, Params())
+    assert r.c_phi.value == pytest.approx(2 * 0.208 * 0.01, rel=1e-9)  # 0.00416 N m s, not Table 1's 0.013
+    assert r.I_S1_from_omega.value == pytest.approx(0.3 * 9.81 * 0.7 / (3.23**2 + 1e-4) - 0.147, rel=1e-12)
+
+
+def test_force_balance_and_quadratic_fit():
+    c = closed_forms.force_balance(closed_forms.Estimate(0.06, 0.006), closed_forms.Estimate(0.2, 0.01))
+    assert c.value == pytest.approx(0.3) and c.std == pytest.approx(0.3 * np.hypot(0.1, 0.05))
+    x = np.linspace(100, 200, 11)
+    coef, cov = closed_forms.quadratic_fit(x, -9.876e-5 * x**2 + 0.02879 * x - 0.8069)
+    assert coef == pytest.approx([-9.876e-5, 0.02879, -0.8069], rel=1e-9) and cov.shape == (3, 3)
+
+
+def test_experiment_refuses_unknown_settings_before_running(tmp_path, capsys):
+    assert main(["experiment", "pendulum-decay", "--set", "phi_0=0.3", "--out", str(tmp_path / "d.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uavrig: error: --set phi_0: not a setting of 'pendulum-decay'") and err.count("\n") == 1
+    assert main(["experiment", "nope", "--out", str(tmp_path / "d.csv")]) == 2
+    assert "unknown experiment 'nope'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())

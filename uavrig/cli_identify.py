@@ -1,0 +1,168 @@
+"""``uavrig experiment`` (the virtual lab: a built-in identification experiment on the MuJoCo plant)
+and ``uavrig identify`` (output-error fitting of the rig's parameters to measured data).
+
+Exit codes: 0 done, 2 for a usage error or bad data (one line naming the file, line and column).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from uavrig.cli import CLIError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``experiment`` and ``identify`` subcommands."""
+    e = sub.add_parser(
+        "experiment", help="run a built-in identification experiment in the virtual lab (writes CSV + YAML)",
+        description="Run a built-in identification experiment on the MuJoCo plant with joints locked and the "
+                    "rig's sensor model (noise, encoder quantization); write the data CSV and, beside it, its "
+                    "experiment YAML. Experiments: pendulum-decay, quad-decay, drag-x, drag-y.",
+    )
+    e.add_argument("name", metavar="NAME", nargs="?", help="experiment name (see --list)")
+    e.add_argument("--set", action="append", default=[], metavar="P=V", dest="settings",
+                   help="an experiment setting (duration, dt, phi0, ...; noise_x.., quantization) or a rig "
+                        "parameter (c_phi=0.03, l=0.735, ...); repeatable")
+    e.add_argument("--params", type=Path, metavar="FILE.yaml", help="rig parameters to start from (default Table 1)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    e.add_argument("--out", type=Path, metavar="DATA.csv", help="the data file to write (its YAML goes beside it)")
+    e.add_argument("--list", action="store_true", help="list the experiments and their settings")
+    e.add_argument("--json", action="store_true", help="with --list: as JSON")
+    e.set_defaults(func=cmd_experiment)
+
+    i = sub.add_parser(
+        "identify", help="fit rig parameters to measured data (output error, with intervals)",
+        description="Fit physical parameters of the rig to one or several experiments by simulation error "
+                    "through the analytic model with the experiments' joints locked; report estimates, "
+                    "standard errors, 95 %% intervals, correlations, fit %% per output.",
+    )
+    i.add_argument("files", nargs="+", metavar="EXP.yaml|DATA.csv",
+                   help="experiment files (YAML) or data files (CSV; --locked says which joints were fixed)")
+    i.add_argument("--fit", required=True, metavar="P1,P2,...", help="parameters to fit (names as in params)")
+    i.add_argument("--locked", metavar="J1,J2|J=V,...",
+                   help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given")
+    i.add_argument("--offsets", metavar="O1,O2", help="outputs with an unknown constant offset to fit as well")
+    i.add_argument("--params", type=Path, metavar="base.yaml",
+                   help="starting values and the fixed parameters (default Table 1)")
+    i.add_argument("--out", type=Path, metavar="fitted.yaml", help="write the fitted parameters (a --params file)")
+    i.add_argument("--plot", type=Path, metavar="fig.png", help="figure of measured vs simulated outputs")
+    i.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    i.set_defaults(func=cmd_identify)
+
+
+def _base_params(path: Path | None) -> Any:
+    from uavrig.params import Params, ParamsError
+
+    if path is None:
+        return Params()
+    try:
+        return Params.from_yaml(path)
+    except ParamsError as exc:
+        raise CLIError(str(exc).replace("\n", "; ")) from exc
+
+
+def _check_writable(path: Path, what: str) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise CLIError(f"{what} {path}: is a folder")
+    if not parent.is_dir():
+        raise CLIError(f"{what} {path}: the folder {parent} does not exist")
+    import os
+
+    if not os.access(parent, os.W_OK):
+        raise CLIError(f"{what} {path}: the folder {parent} is not writable")
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    """Run ``uavrig experiment``."""
+    from uavrig.cli_sim import parse_settings
+    from uavrig.identify import lab
+
+    if args.list:
+        rows = {n: {"description": e.description, "settings": dict(e.settings), "identifies": list(e.fit_hint),
+                    "locked": sorted(e.locked(e.settings))} for n, e in lab.EXPERIMENTS.items()}
+        if args.json:
+            print(json.dumps(rows, indent=2))
+        else:
+            for n, r in rows.items():
+                sets = ", ".join(f"{k}={v:g}" for k, v in r["settings"].items())
+                print(f"{n:16s} {r['description']}\n{'':16s} settings: {sets}")
+        return 0
+    if not args.name:
+        raise CLIError("experiment: name an experiment (uavrig experiment --list shows them)")
+    if args.out is None:
+        raise CLIError("experiment: --out DATA.csv is required")
+    if args.out.suffix.lower() != ".csv":
+        raise CLIError(f"--out {args.out}: expected a .csv file name (the experiment YAML is written beside it)")
+    _check_writable(args.out, "--out")
+    values = parse_settings(args.settings)
+    base = _base_params(args.params)
+    try:
+        lab.split_settings(args.name, values, base)  # everything checked before the run
+        run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
+    except lab.LabError as exc:
+        raise CLIError(str(exc)) from exc
+    csv_path, yml = lab.write_run(args.out, run, doc)
+    print(f"wrote {csv_path} ({len(run.t)} samples) and {yml}", file=sys.stderr)
+    return 0
+
+
+def _split_list(text: str | None) -> list[str]:
+    return [s.strip() for s in (text or "").split(",") if s.strip()]
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """Run ``uavrig identify``."""
+    from uavrig.identify import fit as fitmod
+    from uavrig.identify.data import DataError, load_experiment, parse_locked, read_csv
+
+    for path, what in ((args.out, "--out"), (args.plot, "--plot")):
+        if path is not None:
+            _check_writable(path, what)
+    base = _base_params(args.params)
+    names = _split_list(args.fit)
+    try:
+        locked = parse_locked(args.locked, "--locked") if args.locked is not None else None
+        datasets = []
+        for f in args.files:
+            path = Path(f)
+            if path.suffix.lower() in (".yaml", ".yml"):
+                if locked is not None:
+                    raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
+                datasets += [fitmod.apply_locked(d, None) for d in load_experiment(path)]
+            elif path.suffix.lower() == ".csv":
+                datasets.append(fitmod.apply_locked(read_csv(path), locked or {}))
+            else:
+                raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
+        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets))
+    except (DataError, fitmod.FitError) as exc:
+        raise CLIError(str(exc)) from exc
+    if args.out is not None:
+        fitmod.write_params_yaml(args.out, result, sources=[str(f) for f in args.files])
+    if args.plot is not None:
+        from uavrig.identify.plots import plot_fit
+
+        plot_fit(args.plot, datasets, result)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        print(report_text(result))
+    for w in result.warnings:
+        print(f"uavrig: warning: {w}", file=sys.stderr)
+    return 0
+
+
+def report_text(result: Any) -> str:
+    """A short table of the estimates and the fit per output."""
+    lines = [f"{'parameter':10s} {'estimate':>12s} {'std':>10s}  95 % interval"]
+    for n, v in result.estimates.items():
+        s, ci = result.std[n], result.ci95[n]
+        lines.append(f"{n:10s} {v:12.6g} {s:10.3g}  [{ci[0]:.6g}, {ci[1]:.6g}]" if s is not None and ci
+                     else f"{n:10s} {v:12.6g} {'-':>10s}  not determined by the data")
+    lines.append("fit (NRMSE): " + ", ".join(f"{k} {v:.1f} %" for k, v in result.fit_percent.items()))
+    lines.append(f"converged: {'yes' if result.converged else 'no'}, cost {result.cost:.6g}")
+    return "\n".join(lines)

@@ -1,0 +1,328 @@
+"""The virtual lab: the identification experiments of the rig, run on the MuJoCo plant.
+
+Locked joints are removed from a spec built by :func:`uavrig.plant.build_spec` (the body is welded to
+its parent at the held value), so a locked joint is exactly still, as on a rig with the joint pinned.
+The outputs go through the rig's sensor model (noise, the encoders' quantization), and each run
+writes the data CSV and its experiment YAML (:mod:`uavrig.identify.data`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from uavrig import coords
+from uavrig.coords import OUTPUT_NAMES
+from uavrig.identify.data import Dataset, write_csv, write_experiment
+from uavrig.params import Params, param_names
+from uavrig.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
+from uavrig.scenario import ENCODER_RESOLUTIONS, SensorModel
+
+#: Sensor noise of the virtual lab (the standard deviation per output, m or rad), beside the encoders'
+#: quantization: half a millimetre on x and y, 2 mrad on the angles (the noisy built-in scenario's values).
+LAB_NOISE: dict[str, float] = {"x": 5e-4, "y": 5e-4, "theta": 2e-3, "phi": 2e-3}
+
+
+class LabError(ValueError):
+    """An experiment name or setting is not valid (the message names it)."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A built-in experiment.
+
+    Attributes:
+        name: Its name on the command line.
+        description: One line on what it does and what it identifies.
+        locked: Joint -> held value (settings may change the values; see ``locked_from``).
+        settings: Default settings (numbers), each changeable with ``--set``.
+        fit_hint: Parameters this experiment identifies (used in the docs and ``uavrig experiment --list``).
+
+    """
+
+    name: str
+    description: str
+    settings: Mapping[str, float]
+    fit_hint: tuple[str, ...]
+    locked: Callable[[Mapping[str, float]], dict[str, float]]
+    start: Callable[[Mapping[str, float], Params], np.ndarray]
+    input: Callable[[Mapping[str, float], Params], Callable[[float], np.ndarray]]
+
+
+def _const(u: np.ndarray) -> Callable[[float], np.ndarray]:
+    return lambda t: u
+
+
+def _drag_x_input(s: Mapping[str, float], p: Params) -> Callable[[float], np.ndarray]:
+    return _const(np.array([s["thrust"], 0.0]))
+
+
+def _drag_y_input(s: Mapping[str, float], p: Params) -> Callable[[float], np.ndarray]:
+    return _const(np.array([p.hover_thrust + s["excess_thrust"], 0.0]))
+
+
+def _x0(**q: float) -> np.ndarray:
+    x = np.zeros(8)
+    for k, v in q.items():
+        x[OUTPUT_NAMES.index(k)] = v
+    return x
+
+
+_COMMON = {"duration": 20.0, "dt": 0.01}
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment(
+            "pendulum-decay",
+            "x, y, theta locked; the pendulum released from phi0 and left to swing (c_phi, l, I_S1)",
+            {**_COMMON, "phi0": 0.4},
+            ("c_phi",),
+            lambda s: {"x": 0.0, "y": 0.0, "theta": 0.0},
+            lambda s, p: _x0(phi=s["phi0"]),
+            lambda s, p: _const(np.zeros(2)),
+        ),
+        Experiment(
+            "quad-decay",
+            "x, y locked; the quadrotor (motors off) released from theta0 with the pendulum hanging "
+            "(c_theta, I_S2, a2)",
+            {**_COMMON, "duration": 15.0, "theta0": 0.3, "phi0": 0.0},
+            ("c_theta", "I_S2"),
+            lambda s: {"x": 0.0, "y": 0.0},
+            lambda s, p: _x0(theta=s["theta0"], phi=s["phi0"]),
+            lambda s, p: _const(np.zeros(2)),
+        ),
+        Experiment(
+            "drag-x",
+            "y, theta (tilted by 'tilt' degrees) and phi (the load hanging straight) locked; a constant "
+            "thrust pulls the trolley along the rail from x0 towards -x (c_x)",
+            {**_COMMON, "duration": 8.0, "tilt": 18.5, "thrust": 0.4, "x0": 0.9},
+            ("c_x",),
+            lambda s: {"y": 0.0, "theta": math.radians(s["tilt"]), "phi": 0.0},
+            lambda s, p: _x0(x=s["x0"], theta=math.radians(s["tilt"])),
+            _drag_x_input,
+        ),
+        Experiment(
+            "drag-y",
+            "x, theta, phi locked; a constant thrust 'excess_thrust' above hover lifts the trolley from y0 "
+            "(c_y; the masses only as m1 + m2 + m3)",
+            {**_COMMON, "duration": 8.0, "excess_thrust": 0.06, "y0": -0.9},
+            ("c_y",),
+            lambda s: {"x": 0.0, "theta": 0.0, "phi": 0.0},
+            lambda s, p: _x0(y=s["y0"]),
+            _drag_y_input,
+        ),
+    )
+}
+SENSOR_SETTINGS = ("noise_x", "noise_y", "noise_theta", "noise_phi", "quantization")
+
+
+def experiment_names() -> list[str]:
+    """Names of the built-in experiments."""
+    return list(EXPERIMENTS)
+
+
+def split_settings(name: str, values: Mapping[str, Any], base: Params | None = None
+                   ) -> tuple[dict[str, float], dict[str, float], Params]:
+    """Check ``--set`` values: (experiment settings, sensor settings, parameters of the rig).
+
+    Raises:
+        LabError: an unknown experiment or key, or a value that is not a finite number.
+
+    """
+    if name not in EXPERIMENTS:
+        raise LabError(f"unknown experiment '{name}' (built in: {', '.join(EXPERIMENTS)})")
+    exp = EXPERIMENTS[name]
+    settings = dict(exp.settings)
+    sensors: dict[str, float] = {f"noise_{k}": v for k, v in LAB_NOISE.items()} | {"quantization": 1.0}
+    overrides: dict[str, float] = {}
+    pnames = set(param_names()) - {"phi_damping"}
+    for key, value in values.items():
+        if key == "phi_damping":
+            overrides[key] = value
+            continue
+        if key == "quantization" and isinstance(value, bool):
+            sensors[key] = float(value)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+            raise LabError(f"--set {key}: expected a finite number, got {value!r}")
+        if key in settings:
+            settings[key] = float(value)
+        elif key in sensors:
+            if value < 0:
+                raise LabError(f"--set {key}: expected a value >= 0, got {value!r}")
+            sensors[key] = float(value)
+        elif key in pnames:
+            overrides[key] = float(value)
+        else:
+            known = ", ".join([*settings, *SENSOR_SETTINGS])
+            raise LabError(f"--set {key}: not a setting of '{name}' ({known}) nor a rig parameter")
+    if not settings["duration"] > 0 or not 0 < settings["dt"] <= settings["duration"]:
+        raise LabError(f"--set duration/dt: expected 0 < dt <= duration, got dt={settings['dt']}, "
+                       f"duration={settings['duration']}")
+    if settings["duration"] / settings["dt"] > 1e6:
+        raise LabError("--set duration/dt: more than a million samples")
+    try:
+        params = (base or Params()).with_overrides(overrides, source="--set")
+    except ValueError as exc:
+        raise LabError(str(exc)) from exc
+    return settings, sensors, params
+
+
+def locked_spec(p: Params, locked: Mapping[str, float]) -> mujoco.MjSpec:
+    """The rig's spec with the locked joints removed, their bodies welded at the held values.
+
+    The pendulum's absolute-angle tendon is rebuilt over the joints that are left (its damping is the
+    same rate then, the locked joint's rate being zero); the position sensors are dropped (the state is
+    read from qpos).
+    """
+    spec = build_spec(p, scene=False)
+    held = dict(locked)
+    theta0 = held.get("theta", 0.0)
+    if "x" in held:
+        spec.body("guide").pos = [held["x"], 0.0, 0.0]
+    if "y" in held:
+        spec.body("trolley").pos = [0.0, 0.0, held["y"]]
+    if "theta" in held:
+        spec.body("quadrotor").quat = _quat_about_minus_y(theta0)
+    if "phi" in held:
+        # the pendulum's own hinge is relative to the quadrotor: welded at phi - theta; with theta free
+        # the pendulum would turn with the quadrotor, so phi is held absolute only when theta is too
+        if "theta" not in held:
+            raise LabError("phi can be locked only together with theta (its hinge is on the quadrotor)")
+        pend = spec.body("pendulum")
+        pend.quat = _quat_about_minus_y(held["phi"] - theta0)
+    tendon = spec.tendon("phi_absolute")
+    t_damp = list(tendon.damping)
+    spec.delete(tendon)
+    for s in list(spec.sensors):
+        spec.delete(s)
+    for name in held:
+        spec.delete(spec.joint(name))
+    remaining = [n for n in ("theta", "phi") if n not in held]
+    if remaining and t_damp[0] != 0.0:
+        td = spec.add_tendon(name="phi_absolute")
+        for n in remaining:
+            td.wrap_joint(n, 1.0)
+        td.damping = t_damp
+    return spec
+
+
+def _quat_about_minus_y(angle: float) -> list[float]:
+    return [math.cos(angle / 2), 0.0, -math.sin(angle / 2), 0.0]
+
+
+@dataclass
+class LabRun:
+    """What one experiment produced: sample times, true and measured outputs, the applied input."""
+
+    t: np.ndarray
+    y_true: np.ndarray  # (K, 4)
+    y: np.ndarray  # (K, 4) measured
+    u: np.ndarray  # (K, 2) applied [T, M], held from each sample to the next
+    motors: np.ndarray  # (K, 2) [T_l, T_r]
+    locked: dict[str, float]
+
+
+def run_locked(p: Params, locked: Mapping[str, float], x0: np.ndarray, u_of_t: Callable[[float], np.ndarray],
+               duration: float, dt: float, sensors: SensorModel, rng: np.random.Generator,
+               timestep: float = DEFAULT_TIMESTEP) -> LabRun:
+    """Simulate the MuJoCo rig with joints locked; the input is sampled and held every ``dt``."""
+    spec = locked_spec(p, locked)
+    spec.option.timestep = timestep
+    spec.option.integrator = INTEGRATORS["RK4"]
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    held = dict(locked)
+    adr = {n: (int(m.joint(jn).qposadr[0]), int(m.joint(jn).dofadr[0]))
+           for n, jn in (("x", "x"), ("y", "y"), ("theta", "theta"), ("phi", "phi")) if n not in held}
+    x0 = np.asarray(x0, float)
+    for n, (qa, va) in adr.items():
+        i = OUTPUT_NAMES.index(n)
+        rel = x0[3] - x0[2] if n == "phi" else x0[i]  # the pendulum hinge is relative to the quadrotor
+        relv = x0[7] - x0[6] if n == "phi" else x0[4 + i]
+        d.qpos[qa], d.qvel[va] = rel, relv
+    mujoco.mj_forward(m, d)
+    n_samples = int(round(duration / dt)) + 1
+    sub = max(1, int(round(dt / timestep)))
+    if abs(sub * timestep - dt) > 1e-9 * dt:
+        raise LabError(f"--set dt: {dt} s is not a whole number of physics steps of {timestep} s")
+
+    def read() -> np.ndarray:
+        q = np.array([held.get(n, np.nan) for n in OUTPUT_NAMES])
+        for n, (qa, _) in adr.items():
+            q[OUTPUT_NAMES.index(n)] = d.qpos[qa]
+        if "phi" in adr:
+            q[3] = q[2] + d.qpos[adr["phi"][0]]
+        return q
+
+    t = np.arange(n_samples) * dt
+    y_true = np.empty((n_samples, 4))
+    y = np.empty((n_samples, 4))
+    u_app = np.empty((n_samples, 2))
+    motors = np.empty((n_samples, 2))
+    for k in range(n_samples):
+        y_true[k] = read()
+        y[k] = sensors.measure(y_true[k], rng)
+        clipped, applied, _ = coords.clip_motors(u_of_t(t[k]), p.a1, p.thrust_max)
+        d.ctrl[:] = clipped
+        u_app[k], motors[k] = applied, clipped
+        if k < n_samples - 1:
+            for _ in range(sub):
+                mujoco.mj_step(m, d)
+            if not np.all(np.isfinite(d.qpos)):
+                raise LabError(f"the experiment diverged at t = {d.time:.3f} s")
+    return LabRun(t, y_true, y, u_app, motors, held)
+
+
+def sensor_model(sensors: Mapping[str, float]) -> SensorModel:
+    """The rig's sensor model with the lab's noise settings and (unless switched off) the encoders' steps."""
+    noise = tuple(float(sensors[f"noise_{n}"]) for n in OUTPUT_NAMES)
+    res = tuple(ENCODER_RESOLUTIONS[n] if sensors["quantization"] else 0.0 for n in OUTPUT_NAMES)
+    return SensorModel(noise, res)  # type: ignore[arg-type]
+
+
+def run_experiment(name: str, values: Mapping[str, Any] | None = None, seed: int = 0,
+                   base: Params | None = None) -> tuple[LabRun, dict]:
+    """Run a built-in experiment on the rig ``base`` (Table 1 by default) with ``values`` (settings and
+    parameters) changed; returns the run and its experiment description (for the YAML).
+    """
+    settings, sensors, p = split_settings(name, values or {}, base)
+    exp = EXPERIMENTS[name]
+    locked = exp.locked(settings)
+    run = run_locked(p, locked, exp.start(settings, p), exp.input(settings, p), settings["duration"],
+                     settings["dt"], sensor_model(sensors), np.random.default_rng(seed))
+    truth = {k: v for k, v in p.to_dict().items() if k in (values or {})}
+    doc = {
+        "name": name,
+        "description": exp.description,
+        "locked": {k: float(v) for k, v in locked.items()},
+        "settings": settings,
+        "sensors": {k: (bool(v) if k == "quantization" else v) for k, v in sensors.items()},
+        "truth": truth,
+        "seed": int(seed),
+    }
+    return run, doc
+
+
+def to_dataset(run: LabRun, doc: Mapping[str, Any]) -> Dataset:
+    """The run as the data format has it: the free outputs measured, the input as T, M."""
+    cols = {n: run.y[:, i] for i, n in enumerate(OUTPUT_NAMES) if n not in run.locked}
+    cols["T"], cols["M"] = run.u[:, 0], run.u[:, 1]
+    return Dataset(t=run.t, columns=cols, locked=dict(run.locked), name=str(doc["name"]), meta=dict(doc))
+
+
+def write_run(out_csv: str | Path, run: LabRun, doc: Mapping[str, Any]) -> tuple[Path, Path]:
+    """Write the CSV and, beside it with the same stem, the experiment YAML; returns both paths."""
+    out_csv = Path(out_csv)
+    ds = to_dataset(run, doc)
+    write_csv(out_csv, ds.t, ds.columns, comments=[f"uavrig experiment {doc['name']} (seed {doc['seed']})"])
+    yml = out_csv.with_suffix(".yaml")
+    write_experiment(yml, {**doc, "data": [out_csv.name]})
+    return out_csv, yml
