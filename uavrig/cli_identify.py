@@ -65,16 +65,13 @@ def _base_params(path: Path | None) -> Any:
         raise CLIError(str(exc).replace("\n", "; ")) from exc
 
 
-def _check_writable(path: Path, what: str) -> None:
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise CLIError(f"{what} {path}: is a folder")
-    if not parent.is_dir():
-        raise CLIError(f"{what} {path}: the folder {parent} does not exist")
-    import os
+def _check_writable(path: Path, kind: str, what: str) -> None:
+    from uavrig.outputs import OutputPathError, check_writable
 
-    if not os.access(parent, os.W_OK):
-        raise CLIError(f"{what} {path}: the folder {parent} is not writable")
+    try:
+        check_writable(path, kinds=kind, what=what)
+    except OutputPathError as exc:
+        raise CLIError(str(exc)) from exc
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -98,7 +95,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise CLIError("experiment: --out DATA.csv is required")
     if args.out.suffix.lower() != ".csv":
         raise CLIError(f"--out {args.out}: expected a .csv file name (the experiment YAML is written beside it)")
-    _check_writable(args.out, "--out")
+    _check_writable(args.out, "file", "data file")
     values = parse_settings(args.settings)
     base = _base_params(args.params)
     try:
@@ -120,9 +117,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from uavrig.identify import fit as fitmod
     from uavrig.identify.data import DataError, load_experiment, parse_locked, read_csv
 
-    for path, what in ((args.out, "--out"), (args.plot, "--plot")):
+    for path, kind, what in ((args.out, "file", "parameter file"), (args.plot, "figure", "figure")):
         if path is not None:
-            _check_writable(path, what)
+            _check_writable(path, kind, what)
     base = _base_params(args.params)
     names = _split_list(args.fit)
     try:

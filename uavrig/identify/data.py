@@ -169,13 +169,9 @@ def write_csv(path: str | Path, t: np.ndarray, columns: Mapping[str, np.ndarray]
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(text)
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    from uavrig.outputs import atomic_write_text
+
+    atomic_write_text(path, text)
 
 
 def parse_locked(value: Any, source: str) -> dict[str, float]:

@@ -385,14 +385,9 @@ def params_yaml(result: FitResult, *, sources: Sequence[str] = ()) -> str:
 
 def write_params_yaml(path: str | Path, result: FitResult, *, sources: Sequence[str] = ()) -> None:
     """Write :func:`params_yaml` atomically."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(params_yaml(result, sources=sources))
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    from uavrig.outputs import atomic_write_text
+
+    atomic_write_text(Path(path), params_yaml(result, sources=sources))
 
 
 def check_locked_columns(ds: Dataset) -> None:

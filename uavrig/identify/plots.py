@@ -33,12 +33,10 @@ def plot_fit(path: str | Path, datasets: Sequence[Dataset], result: object) -> N
     est = ", ".join(f"{k} = {v:.4g}" for k, v in result.estimates.items())  # type: ignore[attr-defined]
     fig.suptitle(f"output-error fit: {est}", fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    from uavrig.outputs import atomic_file
+
     try:
-        fig.savefig(tmp, dpi=110)
-        tmp.replace(path)
+        with atomic_file(Path(path)) as tmp:
+            fig.savefig(tmp, dpi=110)
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
