@@ -31,9 +31,10 @@ import time
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+import casadi as ca
 import numpy as np
 
-from controllers._linear import applied_input, check_keys
+from controllers._linear import check_keys
 from uavrig import coords
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.ekf import EKF, EKFSettings
@@ -85,6 +86,8 @@ class NMPCController(Controller):
     name: ClassVar[str] = "nmpc"
     presets: ClassVar[Mapping[str, Mapping[str, Any]]] = PRESETS
     default_preset: ClassVar[str] = "n30"
+    #: Prepare the next sample's QP after each step (the real-time iteration); off for the baseline.
+    _prepares: ClassVar[bool] = True
     description: ClassVar[str] = "nonlinear MPC (eq. 65), RTI + HPIPM on the analytic model, EKF estimator"
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
@@ -121,7 +124,10 @@ class NMPCController(Controller):
         self._x_true: np.ndarray | None = None
         self._x_max = np.array(self.ocp_settings.x_max)
         self._reference: Reference | None = None
-        self._guess: np.ndarray | None = None
+        self._guess: Any = None  # the shifted plan (casadi DM (nw, 1)): the next QP's warm start
+        # (time, reference vector, warm start, QP data) prepared for the next sample
+        self._prepared: tuple[float, np.ndarray, Any, tuple[Any, ...]] | None = None
+        self._a1, self._thrust_max = p.a1, p.thrust_max
         self._hover_v = self.ocp.v_from_u(np.array(p.u_hover))
         self.failures = 0
         self.overruns = 0
@@ -131,6 +137,7 @@ class NMPCController(Controller):
         """Prepare a run tracking ``reference``: forget the plan and the estimate, zero the counters."""
         self._reference = reference
         self._guess = None
+        self._prepared = None
         self._x_true = None
         self.ekf.reset()
         self.failures = 0
@@ -142,62 +149,82 @@ class NMPCController(Controller):
         self._x_true = np.array(x, dtype=float)
 
     def step(self, t: float, y: np.ndarray) -> np.ndarray:
-        """One sample: outputs y (4,) at time t [s] -> input u = [T, M] (2,)."""
+        """One sample: outputs y (4,) at time t [s] -> input u = [T, M] (2,).
+
+        Feedback first (estimate, one QP on the data prepared during the previous sample, the input),
+        then the preparation of the next sample's QP (EKF prediction, shift, linearization).
+        """
         if self._reference is None:
             raise RuntimeError("nmpc: step() called before reset(reference)")
         t_start = time.perf_counter()
+        ocp = self.ocp
         if self.estimator == "truth":
             if self._x_true is None:
                 raise RuntimeError("nmpc: estimator 'truth' needs observe_true_state(x) before each step")
             x_hat = self._x_true
+            x0: Any = x_hat
             self._x_true = None
         else:
-            x_hat = self.ekf.update(y)
-        ocp = self.ocp
-        r = ocp.reference_vector(self._reference, t)
-        guess = ocp.initial_guess(x_hat) if self._guess is None else self._guess
+            x0 = self.ekf.update_dm(y)
+            x_hat = x0.full().ravel()
+        prepared = self._prepared
+        if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
+            _, r, guess, data = prepared
+        else:  # first sample, or not at the time the preparation was made for: prepare now
+            r = ocp.reference_vector(self._reference, t)
+            guess = ca.DM(ocp.initial_guess(x_hat)) if self._guess is None else self._guess
+            data = ocp.prepare(guess, r)
+        self._prepared = None
         t0 = time.perf_counter()
         c0 = time.thread_time()
         try:
-            failed, w, iterations, qp_iters, message = self._solve(x_hat, r, guess)
+            failed, w, iterations, qp_iters, message, qp_time = self._solve(x0, r, guess, data)
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
-            failed, w, iterations, qp_iters = True, guess, 0, 0
+            failed, w, iterations, qp_iters, qp_time = True, guess, 0, 0, math.nan
             message = f"solver raised {type(exc).__name__}: {exc}"
-        solve_time = time.perf_counter() - t0
-        solve_cpu = time.thread_time() - c0
-        plan = guess if failed else w
-        overrun = (time.perf_counter() - t_start) > self.budget_s
+        feedback_time = time.perf_counter() - t_start
+        overrun = feedback_time > self.budget_s
         if failed or overrun:
-            # the next input of the previous plan: the first input of the shifted plan
-            v = guess[coords.NX : coords.NX + 2] if self._guess is not None else self._hover_v
+            # the next input of the previous plan: the first input of the shifted plan (with no plan
+            # yet, the initial guess's hover input)
+            plan = guess
             status = Status.FALLBACK
             if overrun and not failed:
                 message = f"step took longer than the budget {1e3 * self.budget_s:.1f} ms"
             self.failures += int(failed)
             self.overruns += int(overrun)
         else:
-            v = plan[coords.NX : coords.NX + 2]
+            plan = w
             status = Status.OK
-        v = np.clip(v, ocp.v_lo, ocp.v_hi)  # removes QP round-off only (the QP honours the bounds)
+        v = np.clip(plan[coords.NX : coords.NX + 2].full().ravel(), ocp.v_lo, ocp.v_hi)  # QP round-off only
         u = ocp.G @ v
-        self._guess = ocp.shift(plan)
+        t1 = time.perf_counter()
         if self.estimator == "ekf":
-            p = self.design.params
-            self.ekf.predict(applied_input(u, p.a1, p.thrust_max)[0])
-        step_time = time.perf_counter() - t_start
+            self.ekf.predict_dm(coords.clip_motors(u, self._a1, self._thrust_max)[1])
+        t2 = time.perf_counter()
+        if self._prepares:  # preparation phase for the next sample (before its measurement)
+            t_next = t + self.design.Ts
+            r_next = ocp.reference_vector(self._reference, t_next)
+            cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
+            self._prepared = (t_next, r_next, self._guess, data_next)
+        else:
+            cost, self._guess = ocp.cost(plan, r), ca.DM(ocp.shift(plan))
+        t_end = time.perf_counter()
         excess = float(np.max(np.abs(x_hat) - self._x_max))
         self._info = StepInfo(
             status=status,
             x_hat=np.array(x_hat, dtype=float),
             values={
-                "solve_time_ms": 1e3 * solve_time,
-                "solve_cpu_ms": 1e3 * solve_cpu,
-                "step_time_ms": 1e3 * step_time,
+                "solve_time_ms": 1e3 * (t1 - t0 + (t_end - t2 if self._prepares else 0.0)),
+                "solve_cpu_ms": 1e3 * (time.thread_time() - c0),
+                "step_time_ms": 1e3 * (t_end - t_start),
+                "feedback_time_ms": 1e3 * feedback_time,
+                "qp_time_ms": 1e3 * qp_time,
                 "iterations": float(iterations),
                 "qp_iterations": float(qp_iters),
                 "solver_failed": float(failed),
                 "budget_overrun": float(overrun),
-                "cost": ocp.cost(plan, r) if not failed else float("nan"),
+                "cost": cost if not failed else float("nan"),
                 "state_bound_excess": max(excess, 0.0),
             },
             message=message,
@@ -205,29 +232,35 @@ class NMPCController(Controller):
         return u
 
     # ----- internals -----
-    def _solve(self, x_hat: np.ndarray, r: np.ndarray, guess: np.ndarray) -> tuple[bool, np.ndarray, int, int, str]:
-        """The OCP from x_hat (8,), reference r, warm start guess (nw,).
+    def _solve(
+        self, x0: Any, r: np.ndarray, guess: Any, data: tuple[Any, ...]
+    ) -> tuple[bool, Any, int, int, str, float]:
+        """The OCP from x0 (8,), reference r, warm start guess (nw,) with its prepared QP data.
 
         Returns:
-            (failed, w (nw,), SQP iterations, QP iterations, message).
+            (failed, w (nw,), SQP iterations, QP iterations, message, seconds in the QP solver).
 
         """
         w = guess
         iterations = qp_iters = 0
-        for _ in range(self.sqp_iterations):
-            res = self._qp(w, r, x_hat)
+        qp_time = 0.0
+        for i in range(self.sqp_iterations):
+            if i:
+                data = self.ocp.prepare(w, r)
+            res = self._qp(data, w, x0)
             iterations += 1
             qp_iters += res.qp_iterations
+            qp_time += res.qp_time_s
             if not res.ok:
-                return True, w, iterations, qp_iters, f"QP failed: {res.status or 'non-finite step'}"
-            w = w + res.dw
-            if float(np.max(np.abs(res.dw))) < self.sqp_tol:
+                return True, w, iterations, qp_iters, f"QP failed: {res.status or 'non-finite step'}", qp_time
+            w = w + res.step
+            if self.sqp_iterations > 1 and float(ca.norm_inf(res.step)) < self.sqp_tol:
                 break
-        return False, w, iterations, qp_iters, ""
+        return False, w, iterations, qp_iters, "", qp_time
 
-    def _qp(self, w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
-        """One SQP iteration's QP (preparation + feedback); a seam for tests that inject failures."""
-        return self.ocp.feedback(self.ocp.prepare(w, r), w, x0)
+    def _qp(self, data: tuple[Any, ...], w: Any, x0: Any) -> QPResult:
+        """One SQP iteration's QP (the feedback on prepared data); a seam for tests that inject failures."""
+        return self.ocp.feedback(data, w, x0)
 
     def plan(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The current (shifted) plan: predicted states (N + 1, 8) and inputs u (N, 2), or None."""
@@ -248,12 +281,15 @@ class IpoptBaselineController(NMPCController):
 
     name: ClassVar[str] = "nmpc-ipopt-baseline"
     description: ClassVar[str] = "NMPC baseline: IPOPT via casadi.Opti, cold start each step"
+    _prepares: ClassVar[bool] = False
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         settings = {"budget_fraction": 1e9, "compile": False, **dict(settings)}
         super().__init__(design, settings)
         self.baseline = self.ocp.ipopt_baseline()
 
-    def _solve(self, x_hat: np.ndarray, r: np.ndarray, guess: np.ndarray) -> tuple[bool, np.ndarray, int, int, str]:
-        ok, w, iters, _ = self.baseline.solve(x_hat, r)
-        return (not ok), w, iters, 0, ("" if ok else "IPOPT failed")
+    def _solve(
+        self, x0: Any, r: np.ndarray, guess: Any, data: tuple[Any, ...]
+    ) -> tuple[bool, Any, int, int, str, float]:
+        ok, w, iters, dt = self.baseline.solve(np.asarray(x0, dtype=float).ravel(), r)
+        return (not ok), ca.DM(w), iters, 0, ("" if ok else "IPOPT failed"), dt

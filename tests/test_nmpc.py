@@ -140,16 +140,16 @@ def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignM
     calls = {"n": 0}
     plans: list[np.ndarray] = []
 
-    def flaky(w: np.ndarray, r: np.ndarray, x0: np.ndarray) -> QPResult:
+    def flaky(data: tuple, w: object, x0: object) -> QPResult:
         calls["n"] += 1
         plans.append(ctrl.ocp.inputs(w))  # the warm start = the previous plan shifted
         if calls["n"] == 10:
             raise RuntimeError("injected solver crash")
         if calls["n"] == 11:
-            res = real_qp(w, r, x0)
+            res = real_qp(data, w, x0)
             res.ok, res.status = False, "injected failure"
             return res
-        return real_qp(w, r, x0)
+        return real_qp(data, w, x0)
 
     ctrl._qp = flaky  # type: ignore[method-assign]
     us, infos = _manual_loop(ctrl, params, 30)

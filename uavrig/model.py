@@ -165,3 +165,24 @@ def energy(x: np.ndarray, p: Params) -> float:
     _, y, th, ph = q
     V = p.g * (p.m3 * y + p.m2 * (y - p.a2 * np.cos(th)) + p.m1 * (y - p.a3 * np.cos(th) - p.l * np.cos(ph)))
     return float(0.5 * qd @ M @ qd + V)
+
+
+def discrete_model(p: Params, Ts: float, substeps: int, G: np.ndarray | None = None) -> ca.Function:
+    """``F(x[8], v[2]) -> x_next[8]``: ``substeps`` explicit RK4 steps over Ts of the analytic model, u = G v.
+
+    The input is held over the interval (zero-order hold, as the plant applies it). ``G`` defaults to
+    the identity (v = u = [T, M]); the mixer matrix makes v the motor thrusts [T_l, T_r].
+    """
+    fc = casadi_f(p)
+    x = ca.SX.sym("x", 8)
+    v = ca.SX.sym("v", 2)
+    u = v if G is None else ca.mtimes(ca.DM(G), v)
+    h = Ts / substeps
+    xk = x
+    for _ in range(substeps):
+        k1 = fc(xk, u)
+        k2 = fc(xk + h / 2 * k1, u)
+        k3 = fc(xk + h / 2 * k2, u)
+        k4 = fc(xk + h * k3, u)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("F", [x, v], [xk], ["x", "v"], ["x_next"])

@@ -9,7 +9,10 @@ number of the problem (parameters, horizon, integrator, input set), so any chang
 new key and a stale artifact can never be picked up.
 
 Cache directory: ``$UAVRIG_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/uavrig``, else ``~/.cache/uavrig``.
-Compiler: ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH. With none (or with
+Compiler: ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH; flags ``-O3
+-march=native`` when the compiler accepts them (checked once per process by compiling an empty
+file), else ``-O2``. The key then also holds the CPU's identity (``-march=native`` code may not run on
+another CPU sharing the cache directory). With none (or with
 ``UAVRIG_NO_COMPILE=1``) the functions run uncompiled in CasADi's virtual machine: everything works,
 about 3-10 times slower, and a note on stderr says so once.
 """
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -27,10 +31,13 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Flags for the shared library. -O2 builds markedly faster than -O3 for the same speed here.
-DEFAULT_FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
+#: Flags for the shared library: optimised for this CPU (checked with :func:`build_flags`).
+DEFAULT_FLAGS: tuple[str, ...] = ("-O3", "-march=native", "-fPIC", "-shared")
+#: Flags used when the compiler refuses :data:`DEFAULT_FLAGS`.
+PORTABLE_FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
 
 _warned_no_compiler = False
+_accepted_flags: dict[tuple[str, tuple[str, ...]], bool] = {}
 
 
 def cache_dir() -> Path:
@@ -70,20 +77,59 @@ def _note(message: str) -> None:
     print(f"uavrig: {message}", file=sys.stderr, flush=True)
 
 
-def generated_source(fn: ca.Function) -> str:
-    """The C source CasADi generates for ``fn`` (one file, no main)."""
+def generated_source(fn: ca.Function | list[ca.Function]) -> str:
+    """The C source CasADi generates for ``fn`` (one file, no main; several functions share one file)."""
+    fns = fn if isinstance(fn, list) else [fn]
     with tempfile.TemporaryDirectory(prefix="uavrig-cg-") as tmp:
-        name = f"{fn.name()}.c"
+        name = f"{fns[0].name()}.c"
         cg = ca.CodeGenerator(name, {"with_header": False, "verbose": False})
-        cg.add(fn)
+        for f in fns:
+            cg.add(f)
         cg.generate(tmp + os.sep)
         return (Path(tmp) / name).read_text()
 
 
+def cpu_identity() -> str:
+    """What ``-march=native`` compiles for: the machine, the CPU model and its feature flags."""
+    parts = [platform.machine()]
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith(("model name", "flags")):
+                    parts.append(line.split(":", 1)[1].strip())
+                if len(parts) == 3:
+                    break
+    except OSError:
+        parts.append(platform.processor())
+    return "|".join(parts)
+
+
+def build_flags(compiler: str, flags: tuple[str, ...] = DEFAULT_FLAGS) -> tuple[str, ...]:
+    """``flags`` if ``compiler`` accepts them (one test compile per process), else :data:`PORTABLE_FLAGS`."""
+    key = (compiler, flags)
+    if key not in _accepted_flags:
+        with tempfile.TemporaryDirectory(prefix="uavrig-flags-") as tmp:
+            src = Path(tmp) / "t.c"
+            src.write_text("double uavrig_flags_probe(double x) { return 2 * x; }\n")
+            try:
+                proc = subprocess.run(
+                    [compiler, *flags, str(src), "-o", str(Path(tmp) / "t.so")], capture_output=True, timeout=60
+                )
+                _accepted_flags[key] = proc.returncode == 0
+            except (OSError, subprocess.SubprocessError):
+                _accepted_flags[key] = False
+    return flags if _accepted_flags[key] else PORTABLE_FLAGS
+
+
 def artifact_key(source: str, compiler: str, flags: tuple[str, ...]) -> str:
-    """Hash (16 hex digits) of a generated source with everything else that shapes the binary."""
+    """Hash (16 hex digits) of a generated source with everything else that shapes the binary.
+
+    That is the CasADi version, the compiler, its flags and, for ``-march=native``, the CPU.
+    """
     h = hashlib.sha256()
-    for part in (source, ca.__version__, compiler, " ".join(flags)):
+    native = any(f in ("-march=native", "-mtune=native", "-mcpu=native") for f in flags)
+    target = cpu_identity() if native else ""
+    for part in (source, ca.__version__, compiler, " ".join(flags), target):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()[:16]
@@ -95,12 +141,24 @@ def compiled(fn: ca.Function, *, label: str, flags: tuple[str, ...] = DEFAULT_FL
     Args:
         fn: The CasADi function to compile (its name becomes the C symbol).
         label: What it is for, used in the build message (for example ``"NMPC N=30, box"``).
-        flags: Compiler flags.
+        flags: Compiler flags (replaced by :data:`PORTABLE_FLAGS` when the compiler refuses them).
 
     Returns:
         (function, is_compiled). ``is_compiled`` is False when no C compiler is available or the
         build failed; the function is then ``fn`` (uncompiled) and a note was printed on stderr.
 
+    """
+    fns, ok = compiled_many([fn], label=label, flags=flags)
+    return fns[0], ok
+
+
+def compiled_many(
+    fns: list[ca.Function], *, label: str, flags: tuple[str, ...] = DEFAULT_FLAGS
+) -> tuple[list[ca.Function], bool]:
+    """Compiled equivalents of several functions, built into one shared library (see :func:`compiled`).
+
+    The library is named after the first function; a function called by another is generated once.
+    Returns (functions in the order given, is_compiled); uncompiled ``fns`` when nothing could be built.
     """
     global _warned_no_compiler
     compiler, why = _compiler()
@@ -108,28 +166,30 @@ def compiled(fn: ca.Function, *, label: str, flags: tuple[str, ...] = DEFAULT_FL
         if not _warned_no_compiler:
             _note(f"{why}: the NMPC runs uncompiled, several times slower")
             _warned_no_compiler = True
-        return fn, False
-    source = generated_source(fn)
+        return fns, False
+    flags = build_flags(compiler, flags)
+    source = generated_source(fns)
     key = artifact_key(source, compiler, flags)
+    name = fns[0].name()
     try:
-        lib = cache_dir() / f"{fn.name()}_{key}.so"
+        lib = cache_dir() / f"{name}_{key}.so"
     except OSError as exc:
         _note(f"cannot create the cache directory ({exc}); set UAVRIG_CACHE_DIR. Running uncompiled (slower)")
-        return fn, False
+        return fns, False
     if lib.exists():
         try:
-            return ca.external(fn.name(), str(lib)), True
+            return [ca.external(f.name(), str(lib)) for f in fns], True
         except RuntimeError as exc:  # unreadable or foreign library: build it again
             _note(f"cached {lib.name} could not be loaded ({str(exc).strip()[:200]}); rebuilding")
     _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
     t0 = time.perf_counter()
     try:
-        _build(source, fn.name(), lib, compiler, flags)
-        loaded = ca.external(fn.name(), str(lib))
+        _build(source, name, lib, compiler, flags)
+        loaded = [ca.external(f.name(), str(lib)) for f in fns]
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
         detail = getattr(exc, "stderr", None) or str(exc)
         _note(f"compiling {label} failed, running uncompiled (slower): {str(detail).strip()[:400]}")
-        return fn, False
+        return fns, False
     _note(f"built {lib.name} in {time.perf_counter() - t0:.1f} s")
     return loaded, True
 

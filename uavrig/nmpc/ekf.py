@@ -1,21 +1,8 @@
 """Extended Kalman filter on the analytic model: the NMPC's default state estimator.
 
-Model: x_{k+1} = F(x_k, u_k) + w_k, y_k = C x_k + v_k, with F the same RK4 discretization the OCP
-uses (:func:`uavrig.nmpc.ocp.discrete_model`), A_k = dF/dx by CasADi AD at (x_k|k, u_k),
-C = [I 0] (positions and angles measured), w ~ N(0, Q_e), v ~ N(0, R_e).
-
-Per sample (filter form, the estimate used for control includes the newest measurement):
-``update(y_k)`` corrects the prediction x_k|k-1 with y_k (Joseph form, so P stays symmetric positive
-definite) and returns x_k|k; after the input u_k is chosen, ``predict(u_k)`` forms x_k+1|k and P_k+1|k.
-The first ``update`` initialises the filter from y_0 with zero velocities (the runs start at rest),
-P_0 = diag(R_e diagonal, p0_velocity^2 for the rates).
-
-Default tuning (documented in docs/nmpc.md):
-- R_e = diag(1e-6, 1e-6, 1e-6, 1e-6): 1 mm and 1 mrad standard deviations, above the sensors'
-  quantization (x about 6 um, 12-bit angles 1.5 mrad / sqrt(12) = 0.44 mrad) to leave room for noise.
-- Q_e: unmodelled accelerations (friction, thrust-curve error, the rope) of standard deviation
-  sigma_a = 0.5 m/s^2 on x and y and 2 rad/s^2 on theta and phi, entering over one sample:
-  velocity variance (sigma_a Ts)^2, position variance (sigma_a Ts^2 / 2)^2 (off-diagonal terms dropped).
+x_{k+1} = F(x_k, u_k) + w_k, y_k = C x_k + v_k with F the OCP's RK4 discretization, C = [I 0]:
+``update(y_k)`` (Joseph form) gives x_k|k, ``predict(u_k)`` then x_k+1|k. Both steps are compiled
+CasADi functions (cached like the OCP's). Tuning and its reasons are in docs/nmpc.md.
 """
 
 from __future__ import annotations
@@ -27,7 +14,8 @@ import casadi as ca
 import numpy as np
 
 from uavrig.coords import NX, NY
-from uavrig.nmpc.ocp import discrete_model
+from uavrig.nmpc import cache
+from uavrig.nmpc.ocp import stage_function
 from uavrig.params import Params
 
 
@@ -78,57 +66,99 @@ class EKF:
     Args:
         params: Rig parameters.
         settings: Tuning.
+        compile: Compile the filter's two steps to C (cached); False runs them in CasADi's VM.
 
+    The estimate and its covariance are kept as CasADi matrices between the steps (no conversion
+    per sample); :attr:`x` and :attr:`P` give them as numpy arrays.
     """
 
-    def __init__(self, params: Params, settings: EKFSettings | None = None) -> None:
+    def __init__(self, params: Params, settings: EKFSettings | None = None, *, compile: bool = True) -> None:
         self.settings = settings or EKFSettings()
         s = self.settings
-        F = discrete_model(params, s.Ts, s.substeps)
-        x = ca.SX.sym("x", NX)
-        u = ca.SX.sym("u", 2)
-        xn = F(x, u)
-        self._FA = ca.Function("ekf_FA", [x, u], [xn, ca.jacobian(xn, x)])
         self.Q = np.diag(default_process_noise(s.Ts) if s.Q is None else np.array(s.Q))
         self.R = np.diag(np.array(s.R))
-        self.x: np.ndarray | None = None
-        self.P = np.zeros((NX, NX))
-        self._eye = np.eye(NX)
+        fns = self._functions(params)
+        self.compiled = False
+        if compile:
+            fns, self.compiled = cache.compiled_many(fns, label=f"EKF RK4x{s.substeps}")
+        self._update_fn, self._predict_fn = fns
+        self._x: ca.DM | None = None
+        self._P = ca.DM(NX, NX)
+
+    def _functions(self, params: Params) -> list[ca.Function]:
+        """``update(x, P, y) -> (x, P)`` and ``predict(x, P, u) -> (x, P)`` as CasADi functions."""
+        x, y, u = ca.SX.sym("x", NX), ca.SX.sym("y", NY), ca.SX.sym("u", 2)
+        P = ca.SX.sym("P", NX, NX)
+        R = ca.DM(self.R)
+        # C = [I 0] picks the first NY entries, so C P = P[:NY, :], C P C' = P[:NY, :NY] and
+        # K C = [K 0]: the same numbers without the products by C.
+        K = ca.solve(P[:NY, :NY] + R, P[:NY, :]).T
+        IKC = ca.SX.eye(NX)
+        IKC[:, :NY] -= K
+        update = ca.Function(
+            "uavrig_ekf_update",
+            [x, P, y],
+            [x + ca.mtimes(K, y - x[:NY]), ca.mtimes([IKC, P, IKC.T]) + ca.mtimes([K, R, K.T])],
+            ["x", "P", "y"],
+            ["x_u", "P_u"],
+        )
+        s = self.settings
+        xn, J = stage_function(params, s.Ts, s.substeps)(x, u)
+        A = J[:, :NX]
+        P_p = ca.mtimes([A, P, A.T]) + ca.DM(self.Q)
+        predict = ca.Function("uavrig_ekf_predict", [x, P, u], [xn, P_p], ["x", "P", "u"], ["x_p", "P_p"])
+        return [update, predict]
+
+    @property
+    def x(self) -> np.ndarray | None:
+        """The current estimate (8,) (after :meth:`update`: x_k|k; after :meth:`predict`: x_k+1|k), or None."""
+        return None if self._x is None else self._x.full().ravel()
+
+    @x.setter
+    def x(self, value: Sequence[float] | None) -> None:
+        self._x = None if value is None else ca.DM(np.asarray(value, dtype=float).ravel())
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance (8, 8) of the current estimate."""
+        return self._P.full()
+
+    @P.setter
+    def P(self, value: np.ndarray) -> None:
+        self._P = ca.DM(np.asarray(value, dtype=float))
 
     def reset(self, x0: Sequence[float] | None = None) -> None:
         """Forget the estimate; the next :meth:`update` initialises from its measurement (or from x0)."""
         if x0 is None:
-            self.x = None
+            self._x = None
         else:
-            self.x = np.array(x0, dtype=float)
+            self.x = x0
             self.P = self._initial_covariance()
 
     def _initial_covariance(self) -> np.ndarray:
         return np.diag(np.concatenate([np.diag(self.R), np.full(NX - NY, self.settings.p0_velocity**2)]))
 
+    def update_dm(self, y: np.ndarray) -> ca.DM:
+        """:meth:`update` returning the estimate as a CasADi matrix (8, 1) (what the OCP takes)."""
+        if self._x is None:  # the runs start at rest: positions from y, zero rates
+            self.x = np.concatenate([np.asarray(y, dtype=float).ravel(), np.zeros(NX - NY)])
+            self.P = self._initial_covariance()
+        else:
+            self._x, self._P = self._update_fn(self._x, self._P, y)
+        return self._x
+
     def update(self, y: np.ndarray) -> np.ndarray:
         """Correct with the measurement y (4,); returns the filtered estimate x_k|k (8,)."""
-        y = np.asarray(y, dtype=float)
-        if self.x is None:
-            self.x = np.concatenate([y, np.zeros(NX - NY)])
-            self.P = self._initial_covariance()
-            return self.x.copy()
-        # C = [I 0] (NY x NX) picks the first NY entries, so C P = P[:NY], C P C' = P[:NY, :NY],
-        # C x = x[:NY] and K C = [K 0]: the same numbers without the products by C.
-        P = self.P
-        K = np.linalg.solve(P[:NY, :NY] + self.R, P[:NY]).T
-        self.x = self.x + K @ (y - self.x[:NY])
-        IKC = self._eye.copy()
-        IKC[:, :NY] -= K
-        self.P = IKC @ P @ IKC.T + K @ self.R @ K.T
-        return self.x.copy()
+        return self.update_dm(y).full().ravel()
 
     def predict(self, u: np.ndarray) -> np.ndarray:
         """Propagate with the input u (2,) applied over the coming sample; returns x_k+1|k (8,)."""
-        if self.x is None:
+        self.predict_dm(u)
+        assert self._x is not None
+        return self._x.full().ravel()
+
+    def predict_dm(self, u: np.ndarray) -> None:
+        """:meth:`predict` without converting the result (the controller's path)."""
+        if self._x is None:
             raise RuntimeError("EKF.predict called before the first update")
-        xn, A = self._FA(self.x, np.asarray(u, dtype=float))
-        A = np.asarray(A)
-        self.x = np.asarray(xn).ravel()
-        self.P = A @ self.P @ A.T + self.Q
-        return self.x.copy()
+        self._x, self._P = self._predict_fn(self._x, self._P, u)

@@ -1,33 +1,10 @@
-"""The NMPC's optimal control problem (thesis eq. 65) by direct multiple shooting, and its solvers.
+"""The NMPC's optimal control problem (thesis eq. 65) by direct multiple shooting, and its QP steps.
 
-Problem, for a measured (estimated) state x0 and the reference r(t + k Ts), k = 0..N::
-
-    min   sum_{k<N} e_k' Q e_k + u_k' R u_k  +  gamma e_N' Q e_N,   e_k = x_k - [r_x, r_y, 0, ..., 0]
-    s.t.  x_{k+1} = F(x_k, u_k)          (RK4 on the analytic model, ``substeps`` steps per Ts)
-          x_min <= x_k <= x_max, k = 1..N (eq. 64, hard bounds)
-          u_k in U                        (``box`` or ``motors``)
-          x_0 = x0
-
-Discretization: explicit RK4 with ``substeps`` (default 2) steps per sample. Collocation would add
-4-8 times the variables and make every QP bigger for no gain here: the dynamics are smooth and
-non-stiff (fastest mode about 6 rad/s): over 50 random states and inputs across the bounds, one
-sample of RK4 x2 was off a tight ODE solution by 5e-7 (median) and 3.5e-6 (worst) in any state entry
-(RK4 x1: 9e-6 and 1e-4; x4: 3e-8 and 3e-7), while x2 keeps the compiled Jacobians small; and the
-multiple-shooting form keeps the stage-wise structure the Riccati QP solver needs.
-
-Input sets: ``box`` is the thesis's |T| <= T_max (35 N), |M| <= M_max (1 N m), kept exactly as eq. 64
-states it (so T >= -35 N, which no propeller can give; the plant clips); ``motors`` is the feasible
-polytope 0 <= T_l, T_r <= thrust_max with T = T_l + T_r, M = a1 (T_r - T_l). In the ``motors`` set the
-decision variables are the motor thrusts v = [T_l, T_r] and u = G v (G the mixer), so the polytope is a
-plain box in v and the cost is v' (G' R G) v: the same problem, without general constraints.
-
-Solver: a Gauss-Newton SQP (the cost is a linear least-squares term, so Gauss-Newton is the exact
-Hessian of the cost and drops only the constraint curvature), each QP solved by HPIPM's Riccati
-interior point method on the stage-wise variable order w = [x0, v0, x1, v1, ..., x_N]. The linear
-algebra of the QP data (gap constraints, their Jacobians, the gradient) is one CasADi function
-built from ``F.map(N)`` and compiled to C (cached by :mod:`uavrig.nmpc.cache`). The controller
-uses it as a real-time iteration (one QP per sample from the shifted previous solution);
-:meth:`OCP.solve` iterates to convergence.
+Variables w = [x_0, v_0, ..., x_{N-1}, v_{N-1}, x_N] (stage-wise, as HPIPM's Riccati solver wants
+them); v = u = [T, M] for the ``box`` input set, the motor thrusts for ``motors``. Dynamics: RK4 with
+``substeps`` steps per sample (:func:`uavrig.model.discrete_model`); state and input bounds hard.
+The QP data (gap Jacobian, gradient, bounds) comes from compiled CasADi functions, each QP is solved
+by HPIPM. The formulation and every choice, with measurements, are in docs/nmpc.md.
 """
 
 from __future__ import annotations
@@ -40,7 +17,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uavrig import coords, model
+from uavrig import coords
+from uavrig.model import casadi_f as model_f
+from uavrig.model import discrete_model
 from uavrig.nmpc import cache
 from uavrig.params import Params
 
@@ -110,23 +89,29 @@ class QPResult:
 
     Attributes:
         ok: The QP solver reported success and the step is finite.
-        dw: Step in w (nw,).
+        step: The step in w as the solver returned it (casadi DM (nw, 1)); numpy through :attr:`dw`.
         status: The QP solver's status text.
         qp_iterations: Interior-point iterations of the QP solver.
-        lam_a: The solver's multipliers of the gap constraints, as it returned them (casadi DM);
-            read them as numpy through :attr:`lam_g`.
+        lam_a: The solver's multipliers of the gap constraints (casadi DM); numpy through :attr:`lam_g`.
         lam_bounds: The solver's multipliers of the variable bounds (casadi DM); see :attr:`lam_x`.
+        qp_time_s: Wall time of the QP solver call alone [s].
 
-    The multipliers stay casadi matrices until asked for: converting a vector to numpy costs about
-    20 us here, and the real-time iteration never reads them (only :meth:`OCP.solve` does).
+    The vectors stay casadi matrices until asked for: converting one of this size to numpy costs
+    10-20 us here, and the real-time iteration passes them on to the next compiled function instead.
     """
 
     ok: bool
-    dw: np.ndarray
+    step: Any
     status: str
     qp_iterations: int = 0
     lam_a: Any = field(default=None, repr=False)
     lam_bounds: Any = field(default=None, repr=False)
+    qp_time_s: float = 0.0
+
+    @property
+    def dw(self) -> np.ndarray:
+        """Step in w (nw,)."""
+        return np.asarray(self.step, dtype=float).ravel()
 
     @property
     def lam_g(self) -> np.ndarray:
@@ -151,7 +136,6 @@ class SolveResult:
     step_norm: float
     time_s: float
     status: str
-    history: list[float] = field(default_factory=list)
 
 
 #: HPIPM's return codes (hpipm_common.h), as CasADi's hpipm interface reports them.
@@ -164,6 +148,10 @@ HPIPM_STATUS: dict[int, str] = {
 }
 
 
+#: HPIPM options of the real-time iteration (see docs/nmpc.md for the measurements behind them).
+HPIPM_DEFAULTS: dict[str, Any] = {"mode": "speed"}
+
+
 def qp_status_text(status: Any) -> str:
     """Readable text of a QP solver status (HPIPM's integer codes, or the solver's own text)."""
     try:
@@ -174,25 +162,36 @@ def qp_status_text(status: Any) -> str:
     return f"HPIPM status {code}: {text}" if text else f"HPIPM status {code}"
 
 
-def discrete_model(params: Params, Ts: float, substeps: int, G: np.ndarray | None = None) -> ca.Function:
-    """``F(x[8], v[2]) -> x_next[8]``: ``substeps`` explicit RK4 steps over Ts of the analytic model, u = G v.
+def stage_function(params: Params, Ts: float, substeps: int, G: np.ndarray | None = None) -> ca.Function:
+    """``FJ(x[8], v[2]) -> (x_next[8], J[8, 10])``: :func:`~uavrig.model.discrete_model` and its Jacobian.
 
-    The input is held over the interval (zero-order hold, as the plant applies it). ``G`` defaults to
-    the identity (v = u = [T, M]); the mixer matrix makes v the motor thrusts [T_l, T_r].
+    J = d x_next / d[x, v], by the chain rule through the RK4 stages (the scheme's variational
+    equations: each stage's sensitivity is the model's Jacobian times the sensitivity of its
+    argument). The same derivative as CasADi's AD of the RK4 expression to round-off, in about half
+    the operations: the model's 8 x 10 Jacobian is sparse (36 entries) and cheap to reuse.
     """
-    f = model.casadi_f(params)
-    x = ca.SX.sym("x", NX)
-    v = ca.SX.sym("v", NV)
-    u = v if G is None else ca.mtimes(ca.DM(G), v)
+    f = model_f(params)
+    xs, us = ca.SX.sym("xs", NX), ca.SX.sym("us", 2)
+    fx = f(xs, us)
+    Jf = ca.Function("Jf", [xs, us], [fx, ca.jacobian(fx, ca.vertcat(xs, us))])
+    x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
+    Gm = ca.DM.eye(2) if G is None else ca.DM(G)
+    u = ca.mtimes(Gm, v)
+    E = ca.horzcat(ca.DM(2, NX), Gm)  # du / d[x, v]
     h = Ts / substeps
-    xk = x
+    xk, S = x, ca.horzcat(ca.DM.eye(NX), ca.DM(NX, NV))  # the state and d state / d[x, v]
     for _ in range(substeps):
-        k1 = f(xk, u)
-        k2 = f(xk + h / 2 * k1, u)
-        k3 = f(xk + h / 2 * k2, u)
-        k4 = f(xk + h * k3, u)
+        k1, J1 = Jf(xk, u)
+        K1 = ca.mtimes(J1, ca.vertcat(S, E))
+        k2, J2 = Jf(xk + h / 2 * k1, u)
+        K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, E))
+        k3, J3 = Jf(xk + h / 2 * k2, u)
+        K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, E))
+        k4, J4 = Jf(xk + h * k3, u)
+        K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E))
         xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("F", [x, v], [xk], ["x", "v"], ["x_next"])
+        S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+    return ca.Function("FJ", [x, v], [xk, S], ["x", "v"], ["x_next", "J"])
 
 
 class OCP:
@@ -201,13 +200,17 @@ class OCP:
     Args:
         params: Rig parameters (the analytic model).
         settings: The OCP's settings.
-        compile: Compile the QP data function to C (cached); False runs it in CasADi's VM.
+        compile: Compile the QP data functions to C (cached); False runs them in CasADi's VM.
         qp_options: Options for HPIPM (CasADi's ``hpipm`` dict, for example ``{"iter_max": 30}``),
-            merged over the default ``{"mode": "speed"}``.
+            merged over the default :data:`HPIPM_DEFAULTS`.
 
     Variables: w (nw,) = [x_0, v_0, ..., x_{N-1}, v_{N-1}, x_N], nw = N (8 + 2) + 8; v = u for ``box``,
     v = [T_l, T_r] for ``motors``. The reference parameter r (2 (N + 1),) = [r_x(t), r_y(t), r_x(t + Ts),
     r_y(t + Ts), ...].
+
+    The QP data of one linearization is the tuple (A, g, b, lbx, ubx) of casadi matrices (see
+    :meth:`prepare`); it stays in CasADi's own type from the compiled functions to the QP solver,
+    because every numpy/CasADi conversion of a vector of this size costs 10-30 us.
     """
 
     def __init__(
@@ -224,23 +227,25 @@ class OCP:
         self.N = N
         self.nw = N * (NX + NV) + NX
         self.G = coords.mixer_matrix(params.a1) if settings.input_set == "motors" else np.eye(2)
-        self.F = self._discrete_dynamics()
+        self.F = discrete_model(params, settings.Ts, settings.substeps, self.G)
         self._x_idx = np.array([k * (NX + NV) + i for k in range(N + 1) for i in range(NX)])
         self._v_idx = np.array([k * (NX + NV) + NX + i for k in range(N) for i in range(NV)])
         self._build_bounds()
         self._build_cost()
-        lin = self._lin_function()
+        fns = self._functions()
         self.compiled = False
         if compile:
-            lin, self.compiled = cache.compiled(lin, label=f"NMPC N={N}, {settings.input_set}, RK4x{settings.substeps}")
-        self.lin = lin
-        self._a_sp = lin.sparsity_out(0)
+            label = f"NMPC N={N}, {settings.input_set}, RK4x{settings.substeps}"
+            fns, self.compiled = cache.compiled_many(fns, label=label)
+        self.lin, self._prep, self._shift_prep, self._fix_x0 = fns
+        self._a_sp = self.lin.sparsity_out(0)
+        self.qp_options: dict[str, Any] = {**HPIPM_DEFAULTS, **(qp_options or {})}
         qp_opts: dict[str, Any] = {
             "N": N,
             "nx": [NX] * (N + 1),
             "nu": [NV] * N + [0],
             "ng": [0] * (N + 1),
-            "hpipm": {"mode": "speed", **(qp_options or {})},
+            "hpipm": self.qp_options,
             "error_on_fail": False,
             "print_problem": False,
             "print_time": False,
@@ -248,9 +253,6 @@ class OCP:
         self.qp = ca.conic("qp", "hpipm", {"h": self.H.sparsity(), "a": self._a_sp}, qp_opts)
 
     # ----- model and problem data -----
-    def _discrete_dynamics(self) -> ca.Function:
-        return discrete_model(self.params, self.s.Ts, self.s.substeps, self.G)
-
     def _build_bounds(self) -> None:
         s, p = self.s, self.params
         if s.input_set == "box":
@@ -270,9 +272,11 @@ class OCP:
     def _build_cost(self) -> None:
         s, N = self.s, self.N
         Rv = self.G.T @ np.diag(s.R) @ self.G  # weight on v (a dense 2x2 block for the motor set)
+        self._Rv = Rv
         hdiag = np.empty(self.nw)
         for k in range(N + 1):
             hdiag[k * (NX + NV) : k * (NX + NV) + NX] = np.array(s.Q) * (s.gamma if k == N else 1.0)
+        self._qdiag = hdiag[self._x_idx].reshape(N + 1, NX)  # state weights per stage
         # H = 2 blockdiag(Q, Rv, Q, Rv, ..., gamma Q): stage-wise blocks, as HPIPM wants them.
         H = ca.DM(self.nw, self.nw)
         for k in range(N + 1):
@@ -294,28 +298,29 @@ class OCP:
         self._E = E
         self._HE = ca.DM(ca.sparsify(ca.DM(self._H_np @ E)))
 
-    def _lin_function(self) -> ca.Function:
-        """``lin(w, r) -> (A, g, b)``: the QP data at the linearization point w.
+    def _functions(self) -> list[ca.Function]:
+        """The four QP-data functions, generated into one C library.
 
-        A (8 N, nw) sparse Jacobian of the gaps F(x_k, v_k) - x_{k+1}; g (nw,) = H (w - E r), the cost
-        gradient; b (8 N,) = -gaps, the right-hand side of A dw = b.
+        ``lin(w, r) -> (A, g, b)``: A (8 N, nw) the sparse Jacobian of the gaps F(x_k, v_k) - x_{k+1},
+        g (nw,) = H (w - E r) the cost gradient, b (8 N,) = -gaps, the right-hand side of A dw = b.
+        ``prep(w, r) -> (A, g, b, lbx, ubx)``: the same with the bounds on the step dw, lbw - w and
+        ubw - w (the x_0 block is set by ``fix_x0`` once the state is known).
+        ``shift_prep(w, r_now, r) -> (cost, w_s, A, g, b, lbx, ubx)``: the objective of w for the
+        reference r_now, the warm start w_s = :meth:`shift` (w) and ``prep(w_s, r)`` in one call: the
+        real-time iteration's preparation phase for the next sample (reference r).
+        ``fix_x0(lbx, ubx, w, x0) -> (lbx, ubx)``: the x_0 block of the step bounds set to x0 - w_0.
         """
-        N = self.N
+        N, n = self.N, NX + NV
         w = ca.MX.sym("w", self.nw)
         r = ca.MX.sym("r", 2 * (N + 1))
-        Z = ca.reshape(w[: N * (NX + NV)], NX + NV, N)
+        Z = ca.reshape(w[: N * n], n, N)
         X, V = Z[:NX, :], Z[NX:, :]
-        X_next = ca.horzcat(X[:, 1:], w[N * (NX + NV) :])
-        # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon (half the cost of
-        # differentiating the mapped MX expression), placed in the block-banded gap Jacobian
-        # [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k and x_{k+1}).
-        x = ca.SX.sym("x", NX)
-        v = ca.SX.sym("v", NV)
-        xn = self.F(x, v)
-        FJ = ca.Function("FJ", [x, v], [xn, ca.jacobian(xn, ca.vertcat(x, v))])
+        X_next = ca.horzcat(X[:, 1:], w[N * n :])
+        # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon, placed in the
+        # block-banded gap Jacobian [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k, x_{k+1}).
+        FJ = stage_function(self.params, self.s.Ts, self.s.substeps, self.G)
         Xn, J = FJ.map(N)(X, V)
         gaps = ca.vec(Xn - X_next)
-        n = NX + NV
         blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
         minus_I = ca.DM(ca.Sparsity(N * NX, self.nw))
         for k in range(N):
@@ -323,16 +328,47 @@ class OCP:
                 minus_I[k * NX + i, (k + 1) * n + i] = -1.0
         A = ca.horzcat(blocks, ca.MX(N * NX, NX)) + minus_I
         g = ca.mtimes(self.H, w) - ca.mtimes(self._HE, r)
-        return ca.Function("uavrig_nmpc_lin", [w, r], [A, g, -gaps], ["w", "r"], ["A", "g", "b"])
+        lin = ca.Function("uavrig_nmpc_lin", [w, r], [A, g, -gaps], ["w", "r"], ["A", "g", "b"])
+        A1, g1, b1 = lin(w, r)
+        lbw, ubw = ca.DM(self.lbw), ca.DM(self.ubw)
+        prep = ca.Function(
+            "uavrig_nmpc_prep", [w, r], [A1, g1, b1, lbw - w, ubw - w], ["w", "r"], ["A", "g", "b", "lbx", "ubx"]
+        )
+        # shift: drop stage 0, keep the last input, propagate x_N by F with it
+        v_last = w[(N - 1) * n + NX : N * n]
+        x_last = w[N * n :]
+        ws = ca.vertcat(w[n : N * n], x_last, v_last, self.F(x_last, v_last))
+        # the objective at w for the reference r_now (what the plan w costs; logged per step)
+        r_now = ca.MX.sym("r_now", 2 * (N + 1))
+        e = w - ca.mtimes(ca.DM(self._E), r_now)
+        cost = 0.5 * ca.bilin(self.H, e, e)
+        shift_prep = ca.Function(
+            "uavrig_nmpc_shift_prep",
+            [w, r_now, r],
+            [cost, ws, *prep(ws, r)],
+            ["w", "r_now", "r"],
+            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+        )
+        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
+        x0 = ca.MX.sym("x0", NX)
+        d0 = x0 - w[:NX]
+        fix_x0 = ca.Function(
+            "uavrig_nmpc_fix_x0",
+            [lbx, ubx, w, x0],
+            [ca.vertcat(d0, lbx[NX:]), ca.vertcat(d0, ubx[NX:])],
+            ["lbx", "ubx", "w", "x0"],
+            ["lbx_0", "ubx_0"],
+        )
+        return [lin, prep, shift_prep, fix_x0]
 
     # ----- helpers on w -----
     def states(self, w: np.ndarray) -> np.ndarray:
         """Predicted states (N + 1, 8) in w."""
-        return np.asarray(w)[self._x_idx].reshape(self.N + 1, NX)
+        return np.asarray(w).ravel()[self._x_idx].reshape(self.N + 1, NX)
 
     def decision_inputs(self, w: np.ndarray) -> np.ndarray:
         """Decision inputs v (N, 2) in w ([T, M] for box, [T_l, T_r] for motors)."""
-        return np.asarray(w)[self._v_idx].reshape(self.N, NV)
+        return np.asarray(w).ravel()[self._v_idx].reshape(self.N, NV)
 
     def inputs(self, w: np.ndarray) -> np.ndarray:
         """Planned inputs u = [T, M] (N, 2) in w."""
@@ -353,12 +389,13 @@ class OCP:
         """Initial guess w (nw,) holding state x0 (8,) over the horizon with input u (hover by default)."""
         u = np.array(self.params.u_hover) if u is None else np.asarray(u, float)
         w = np.empty(self.nw)
-        w[self._x_idx] = np.tile(np.asarray(x0, float), self.N + 1)
+        w[self._x_idx] = np.tile(np.asarray(x0, float).ravel(), self.N + 1)
         w[self._v_idx] = np.tile(self.v_from_u(u), self.N)
         return w
 
     def shift(self, w: np.ndarray) -> np.ndarray:
         """Warm start: w (nw,) shifted one stage ahead; the last input is kept, x_N propagated by F."""
+        w = np.asarray(w, float).ravel()
         out = np.empty_like(w)
         n = NX + NV
         out[: (self.N - 1) * n] = w[n : self.N * n]
@@ -382,34 +419,50 @@ class OCP:
 
     def cost(self, w: np.ndarray, r: np.ndarray) -> float:
         """Objective of eq. 65 at w (nw,) for reference r (2 (N + 1),)."""
-        e = np.asarray(w, float) - self._E @ np.asarray(r, float)
-        return float(0.5 * e @ self._H_np @ e)
+        w = np.asarray(w, float).ravel()
+        N, n = self.N, NX + NV
+        X = np.empty((N + 1, NX))
+        X[:N] = w[: N * n].reshape(N, n)[:, :NX]
+        X[N] = w[N * n :]
+        X[:, :2] -= np.asarray(r, float).reshape(N + 1, 2)
+        V = w[: N * n].reshape(N, n)[:, NX:]
+        return float(np.sum(self._qdiag * X * X) + np.sum((V @ self._Rv) * V))
 
     # ----- the QP and the SQP -----
-    def prepare(self, w: np.ndarray, r: np.ndarray) -> tuple[ca.DM, ca.DM, ca.DM]:
-        """Preparation phase: the QP data (A, g, b) at the linearization point w (nw,)."""
-        A, g, b = self.lin(w, r)
-        return A, g, b
+    def prepare(self, w: np.ndarray | ca.DM, r: np.ndarray) -> tuple[ca.DM, ...]:
+        """Preparation phase: the QP data (A, g, b, lbx, ubx) at the linearization point w (nw,)."""
+        return tuple(self._prep(w, r))
 
-    def feedback(self, data: tuple[ca.DM, ca.DM, ca.DM], w: np.ndarray, x0: np.ndarray) -> QPResult:
-        """Feedback phase: solve the QP at w (nw,) with the initial state fixed to x0 (8,)."""
-        A, g, b = data
-        lbx = self.lbw - w
-        ubx = self.ubw - w
-        d0 = np.asarray(x0, float) - w[:NX]
-        lbx[:NX] = d0
-        ubx[:NX] = d0
+    def shift_prepare(
+        self, w: np.ndarray | ca.DM, r_now: np.ndarray, r_next: np.ndarray
+    ) -> tuple[float, ca.DM, tuple[ca.DM, ...]]:
+        """The real-time iteration's preparation for the next sample, in one compiled call.
+
+        Returns (the objective of the plan w for the reference r_now, the warm start = w shifted one
+        stage as in :meth:`shift`, the QP data there for the next sample's reference r_next).
+        """
+        cost, ws, *data = self._shift_prep(w, r_now, r_next)
+        return float(cost), ws, tuple(data)
+
+    def feedback(self, data: tuple[ca.DM, ...], w: np.ndarray | ca.DM, x0: np.ndarray | ca.DM) -> QPResult:
+        """Feedback phase: solve the QP of ``data`` (prepared at w (nw,)) with the initial state x0 (8,)."""
+        A, g, b, lbx, ubx = data
+        lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
+        t0 = time.perf_counter()
         sol = self.qp(h=self.H, g=g, a=A, lba=b, uba=b, lbx=lbx, ubx=ubx)
+        qp_time = time.perf_counter() - t0
         st = self.qp.stats()
-        dw = np.asarray(sol["x"]).ravel()
-        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dw)))
+        dx = sol["x"]
+        # one reduction tells whether every entry is finite (a NaN or inf makes the sum of squares so)
+        ok = bool(st.get("success", False)) and math.isfinite(float(ca.dot(dx, dx)))
         return QPResult(
             ok=ok,
-            dw=dw,
+            step=dx,
             status=qp_status_text(st.get("return_status", "")),
             qp_iterations=int(st.get("iter_count", 0) or 0),
             lam_a=sol["lam_a"],
             lam_bounds=sol["lam_x"],
+            qp_time_s=qp_time,
         )
 
     def solve(
@@ -427,21 +480,18 @@ class OCP:
         """
         t0 = time.perf_counter()
         w = self.initial_guess(x0) if w0 is None else np.array(w0, float)
-        hist: list[float] = []
         res = None
+        step = math.inf
         for it in range(1, max_iter + 1):
             res = self.feedback(self.prepare(w, r), w, x0)
             if not res.ok:
                 return SolveResult(False, w, res.lam_g, res.lam_x, it, math.inf, time.perf_counter() - t0, res.status)
             w = w + res.dw
             step = float(np.max(np.abs(res.dw)))
-            hist.append(step)
             if step < tol:
-                return SolveResult(True, w, res.lam_g, res.lam_x, it, step, time.perf_counter() - t0, res.status, hist)
+                return SolveResult(True, w, res.lam_g, res.lam_x, it, step, time.perf_counter() - t0, res.status)
         assert res is not None
-        return SolveResult(
-            False, w, res.lam_g, res.lam_x, max_iter, hist[-1], time.perf_counter() - t0, "max_iter", hist
-        )
+        return SolveResult(False, w, res.lam_g, res.lam_x, max_iter, step, time.perf_counter() - t0, "max_iter")
 
     def kkt_residual(self, w: np.ndarray, r: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray) -> dict[str, float]:
         """Infinity norms of the KKT conditions at (w, lam) with x0 = w[:8] (CasADi sign convention).
