@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "uavrig.cli_sim",  # sim, list
     "uavrig.cli_render",  # render, compare, demo
     "uavrig.cli_identify",  # experiment, identify
+    "uavrig.cli_deploy",  # export-c, hil
 )
 
 

@@ -1,0 +1,128 @@
+/*
+ * hil_client.c: the uavrig_ctrl library as the controller end of uavrig's hardware-in-the-loop link
+ * (protocol version 1, docs/hil.md). What a board runs against `uavrig hil serve`.
+ *
+ *     ./hil_client [HOST [PORT]]      (default 127.0.0.1 9000)
+ *
+ * Sends HELLO, reads SETUP, then answers every MEASUREMENT with a COMMAND carrying the same sequence
+ * number, until the server says BYE. Little-endian on the wire whatever the host's byte order.
+ */
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include "uavrig_ctrl.h"
+
+enum { HELLO = 1, SETUP = 2, MEASUREMENT = 3, COMMAND = 4, BYE = 5 };
+enum { HEADER_SIZE = 12, HELLO_SIZE = 44, SETUP_SIZE = 244, MEASUREMENT_SIZE = 68, COMMAND_SIZE = 28,
+       BYE_SIZE = 16, VERSION = 1 };
+
+static void put_u32(unsigned char *p, uint32_t v)
+{
+    int i;
+    for (i = 0; i < 4; ++i) p[i] = (unsigned char)(v >> (8 * i));
+}
+
+static uint32_t get_u32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+static void put_f64(unsigned char *p, double d)
+{
+    uint64_t v;
+    int i;
+    memcpy(&v, &d, 8);
+    for (i = 0; i < 8; ++i) p[i] = (unsigned char)(v >> (8 * i));
+}
+
+static double get_f64(const unsigned char *p)
+{
+    uint64_t v = 0;
+    double d;
+    int i;
+    for (i = 0; i < 8; ++i) v |= (uint64_t)p[i] << (8 * i);
+    memcpy(&d, &v, 8);
+    return d;
+}
+
+static void header(unsigned char *p, int type, uint32_t seq)
+{
+    memcpy(p, "UVRG", 4);
+    p[4] = VERSION;
+    p[5] = (unsigned char)type;
+    p[6] = p[7] = 0;
+    put_u32(p + 8, seq);
+}
+
+int main(int argc, char **argv)
+{
+    const char *host = argc > 1 ? argv[1] : "127.0.0.1";
+    int port = argc > 2 ? atoi(argv[2]) : 9000;
+    struct sockaddr_in server;
+    struct timeval tv;
+    unsigned char buf[512], out[64];
+    uavrig_ctrl c;
+    uavrig_real y[4], r[2], motors[2];
+    long answered = 0;
+    int s, i, tries, started = 0;
+    ssize_t n;
+
+    s = socket(AF_INET, SOCK_DGRAM, 0);
+    if (s < 0) { perror("socket"); return 1; }
+    memset(&server, 0, sizeof server);
+    server.sin_family = AF_INET;
+    server.sin_port = htons((unsigned short)port);
+    if (inet_pton(AF_INET, host, &server.sin_addr) != 1) { fprintf(stderr, "bad address %s\n", host); return 2; }
+    if (connect(s, (struct sockaddr *)&server, sizeof server) < 0) { perror("connect"); return 1; }
+    tv.tv_sec = 1;
+    tv.tv_usec = 0;
+    setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+
+    /* handshake: HELLO until SETUP (the server may not be up yet) */
+    memset(out, 0, sizeof out);
+    header(out, HELLO, 0);
+    memcpy(out + HEADER_SIZE, "uavrig_ctrl C", 13);
+    for (tries = 0; tries < 30; ++tries) {
+        send(s, out, HELLO_SIZE, 0);
+        n = recv(s, buf, sizeof buf, 0);
+        if (n == SETUP_SIZE && memcmp(buf, "UVRG", 4) == 0 && buf[4] == VERSION && buf[5] == SETUP) break;
+        if (n == BYE_SIZE && buf[5] == BYE) { fprintf(stderr, "refused by the server\n"); return 1; }
+    }
+    if (tries == 30) { fprintf(stderr, "no SETUP from %s:%d\n", host, port); return 1; }
+    {
+        double Ts = get_f64(buf + HEADER_SIZE);
+        if (Ts != uavrig_ctrl_Ts())
+            fprintf(stderr, "warning: the server's Ts = %g s, this design's Ts = %g s\n", Ts, uavrig_ctrl_Ts());
+    }
+    tv.tv_sec = 10;
+    setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    uavrig_ctrl_init(&c);
+
+    for (;;) {
+        n = recv(s, buf, sizeof buf, 0);
+        if (n < 0) { fprintf(stderr, "no message for 10 s: giving up\n"); return 1; }
+        if (n < HEADER_SIZE || memcmp(buf, "UVRG", 4) != 0 || buf[4] != VERSION) continue;
+        if (buf[5] == BYE) break;
+        if (buf[5] != MEASUREMENT || n != MEASUREMENT_SIZE) continue;
+        for (i = 0; i < 4; ++i) y[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 8 + 8 * i);
+        for (i = 0; i < 2; ++i) r[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 40 + 8 * i);
+        if (!started) { uavrig_ctrl_reset(&c, r); started = 1; } else uavrig_ctrl_set_reference(&c, r);
+        uavrig_ctrl_step(&c, y, motors);
+        header(out, COMMAND, get_u32(buf + 8));
+        put_f64(out + HEADER_SIZE, (double)motors[0]);
+        put_f64(out + HEADER_SIZE + 8, (double)motors[1]);
+        send(s, out, COMMAND_SIZE, 0);
+        ++answered;
+    }
+    fprintf(stderr, "answered %ld measurements\n", answered);
+    close(s);
+    return 0;
+}
