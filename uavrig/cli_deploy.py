@@ -25,6 +25,151 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; replaced if it exists)")
     p.set_defaults(func=cmd_export_c)
 
+    hil = sub.add_parser("hil", help="hardware in the loop: the plant and a controller on two ends of a UDP link",
+                         description="Hardware in the loop over UDP (protocol: docs/hil.md). `hil serve` runs the "
+                                     "MuJoCo plant and the scenario's sensor model; `hil client` runs a registered "
+                                     "controller as the other end (the exported C library builds a hil_client too).")
+    hsub = hil.add_subparsers(dest="hil_command", metavar="COMMAND")
+    hil.set_defaults(func=lambda args: _hil_usage(hil))
+    p = hsub.add_parser("serve", help="run the plant side of the link",
+                        description="Run SCENARIO on the plant side: every Ts send the measurement, apply the "
+                                    "command received (held in between). Lockstep by default (the plant waits for "
+                                    "each command: reproducible); --realtime paces the plant to the wall clock. "
+                                    "Exit code 0 completed, 1 diverged, 2 bad input, 4 the link was lost (the "
+                                    "partial run is saved).")
+    p.add_argument("scenario", help="built-in scenario name or YAML file")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default %(default)s)")
+    p.add_argument("--port", type=int, default=9000, help="UDP port (default %(default)s; 0: any free port)")
+    p.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
+    p.add_argument("--out", metavar="DIR", help="run folder (default out/hil-SCENARIO)")
+    p.add_argument("--json", action="store_true", help="print the run's metrics (with the link's) as one JSON object")
+    p.add_argument("--watchdog", type=float, default=0.1, metavar="S",
+                   help="plant time without a fresh command before the failsafe [s] (default %(default)s)")
+    p.add_argument("--failsafe", choices=["cut", "hover"], default="cut",
+                   help="what the watchdog applies: cut (both propellers 0 N, default) or hover (hover thrust)")
+    p.add_argument("--command-timeout", type=float, default=0.25, metavar="S",
+                   help="lockstep: wall time to wait for each command [s] (default %(default)s)")
+    p.add_argument("--give-up", type=float, default=2.0, metavar="S",
+                   help="wall time without any packet from the client that ends the run [s] (default %(default)s)")
+    p.add_argument("--wait", type=float, default=60.0, metavar="S",
+                   help="wall time to wait for the client's HELLO [s] (default %(default)s)")
+    p.add_argument("--drop", type=float, default=0.0, metavar="P",
+                   help="fault injection: throw away this fraction of the received commands (default 0)")
+    p.set_defaults(func=cmd_hil_serve)
+
+    p = hsub.add_parser("client", help="run a controller as the other end of the link",
+                        description="Connect to `uavrig hil serve`, design the controller for the scenario the "
+                                    "server names, and answer every measurement with a command.")
+    p.add_argument("--ctrl", metavar="NAME", required=True, help="registered name or path/to/file.py:Class")
+    p.add_argument("--preset", metavar="P", help="controller preset")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
+                   help="override a controller setting (repeatable)")
+    p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
+    p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
+    p.add_argument("--scenario", metavar="S", help="design for this scenario (default: the one the server names)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="wait this long for the server [s] (default %(default)s)")
+    p.set_defaults(func=cmd_hil_client)
+
+
+def _hil_usage(parser: argparse.ArgumentParser) -> int:
+    parser.print_help()
+    return 2
+
+
+def _check_port(port: int, *, allow_zero: bool) -> None:
+    if not (0 if allow_zero else 1) <= port <= 65535:
+        raise CLIError(f"--port: expected {'0' if allow_zero else '1'}..65535, got {port}")
+
+
+def cmd_hil_serve(args: argparse.Namespace) -> int:
+    """``uavrig hil serve SCENARIO``."""
+    import json
+    import sys
+
+    _check_port(args.port, allow_zero=True)
+    for flag, value in (("--watchdog", args.watchdog), ("--command-timeout", args.command_timeout),
+                        ("--give-up", args.give_up), ("--wait", args.wait)):
+        if not value > 0:
+            raise CLIError(f"{flag}: expected a positive number of seconds, got {value}")
+    if not 0 <= args.drop < 1:
+        raise CLIError(f"--drop: expected a fraction in [0, 1), got {args.drop}")
+    from uavrig.scenario import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        raise CLIError(str(exc)) from None
+    out = Path(args.out or f"out/hil-{sc.name}")
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out}: exists and is not a folder")
+    from uavrig.cli_sim import metrics_table
+    from uavrig.hil.server import ServeOptions, serve
+    from uavrig.results import to_jsonable
+
+    opts = ServeOptions(host=args.host, port=args.port, realtime=args.realtime, watchdog=args.watchdog,
+                        failsafe=args.failsafe, command_timeout=args.command_timeout, give_up=args.give_up,
+                        wait=args.wait, drop=args.drop)
+    mode = "realtime" if args.realtime else "lockstep"
+
+    def listening(port: int) -> None:
+        print(f"uavrig hil: serving {sc.name} ({mode}, Ts = {sc.Ts:g} s) on udp://{args.host}:{port}; "
+              f"waiting for a client", file=sys.stderr, flush=True)
+
+    def log(text: str) -> None:
+        print(f"uavrig hil: {text}", file=sys.stderr, flush=True)
+
+    try:
+        result, _ = serve(sc, opts, on_listening=listening, log=log)
+    except OSError as exc:
+        raise CLIError(f"cannot listen on {args.host}:{args.port} ({exc.strerror or exc})") from None
+    except TimeoutError as exc:
+        raise CLIError(str(exc)) from None
+    try:
+        result.save(out)
+    except OSError as exc:
+        raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
+    m = result.metrics
+    if args.json:
+        print(json.dumps({**to_jsonable(m), "out": str(out)}, allow_nan=False))
+    else:
+        print(metrics_table(result))
+        lat = m["latency_ms"]
+        print(f"link: {m['packets_lost']} lost, {m['packets_late']} late, {m['packets_duplicate']} duplicated, "
+              f"{m['packets_bad']} bad, {m['watchdog_trips']} watchdog trips; round trip median {lat['median']:.3f} "
+              f"ms, p99 {lat['p99']:.3f} ms, max {lat['max']:.3f} ms")
+        print(f"saved the run in {out}")
+    reason = result.meta.get("end_reason")
+    if reason == "completed":
+        return 0
+    if reason == "diverged":
+        return 1
+    print(f"uavrig: the run ended early: {result.meta.get('message', reason)} (saved the partial run in {out})",
+          file=sys.stderr)
+    return 4
+
+
+def cmd_hil_client(args: argparse.Namespace) -> int:
+    """``uavrig hil client --ctrl NAME``."""
+    import sys
+
+    from uavrig.cli_sim import parse_settings
+
+    _check_port(args.port, allow_zero=False)
+    settings = parse_settings(args.settings)
+    from uavrig.hil.client import HILClientError, run_client
+    from uavrig.registry import RegistryError
+    from uavrig.scenario import ScenarioError
+
+    try:
+        report = run_client(args.ctrl, host=args.host, port=args.port, preset=args.preset, overrides=settings,
+                            scenario=args.scenario, timeout=args.timeout)
+    except (HILClientError, RegistryError, ScenarioError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    print(f"uavrig hil client: {report.controller} answered {report.answered} measurements of {report.scenario} "
+          f"({report.end or 'ended'})", file=sys.stderr)
+    return 0
+
 
 def cmd_export_c(args: argparse.Namespace) -> int:
     """``uavrig export-c --ctrl NAME --out DIR``."""

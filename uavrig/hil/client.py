@@ -1,0 +1,145 @@
+"""``uavrig hil client``: any registered controller as the controller end of the HIL link.
+
+The client knows only what the wire tells it (docs/hil.md): it sends HELLO, takes the sample
+period and the scenario's name from SETUP, designs the controller for that scenario's parameters,
+and answers each MEASUREMENT with a COMMAND of the same sequence number: the controller's [T, M]
+mixed to the propeller thrusts [T_l, T_r] (unclipped: the plant side clips, as the motors do).
+The reference the controller sees is the one the last MEASUREMENT carried, held (a controller with
+preview over a horizon sees it constant).
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uavrig.hil import protocol as wire
+
+
+class HILClientError(RuntimeError):
+    """The link could not be set up or was lost (the text says why)."""
+
+
+@dataclass
+class ClientReport:
+    """What the client did: samples answered, datagrams it could not decode, how the run ended."""
+
+    answered: int = 0
+    bad_packets: int = 0
+    end: str = ""
+    scenario: str = ""
+    controller: str = ""
+
+
+class HeldReference:
+    """The position reference of the last MEASUREMENT, for any t (the link carries no preview)."""
+
+    def __init__(self) -> None:
+        self.value = np.zeros(2)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The held reference [x_ref, y_ref] (2,)."""
+        return self.value.copy()
+
+
+def handshake(sock: socket.socket, name: str, timeout: float) -> wire.Setup:
+    """Send HELLO every 0.2 s until SETUP arrives (or ``timeout`` seconds pass)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        sock.send(wire.hello(name))
+        sock.settimeout(0.2)
+        try:
+            data = sock.recv(wire.MAX_DATAGRAM + 64)
+        except (TimeoutError, ConnectionRefusedError):  # nobody listening yet: try again
+            continue
+        try:
+            msg = wire.decode(data)
+        except wire.ProtocolError:
+            continue
+        if msg.type == wire.SETUP:
+            return msg.fields[0]
+        if msg.type == wire.BYE:
+            raise HILClientError(f"the server refused the connection ({wire.BYE_REASONS.get(msg.fields[0], '?')})")
+    raise HILClientError(f"no answer from the server within {timeout:g} s")
+
+
+def run_client(
+    controller: str,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 9000,
+    preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    scenario: str | None = None,
+    timeout: float = 10.0,
+    idle_timeout: float = 10.0,
+) -> ClientReport:
+    """Connect to ``uavrig hil serve`` and run ``controller`` until the server says BYE.
+
+    Args:
+        controller: Registered name or ``file.py:Class``.
+        host: The server's address.
+        port: The server's UDP port.
+        preset: The controller's preset (as for ``uavrig sim``).
+        overrides: Setting overrides (as ``uavrig sim --set``).
+        scenario: Scenario to design for (name or YAML); default the name the server sends.
+        timeout: Seconds to wait for the server's SETUP.
+        idle_timeout: Seconds without any message after which the link counts as lost.
+
+    Raises:
+        HILClientError: no server, a refusal, a sample period that differs from the scenario's, or
+            a lost link.
+    """
+    from uavrig import coords, sim
+
+    report = ClientReport()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.connect((host, port))
+        setup = handshake(sock, f"uavrig {controller}", timeout)
+        sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,
+                                                           overrides=overrides)
+        if abs(sc.Ts - setup.Ts) > 1e-12:
+            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+            raise HILClientError(f"the server samples at Ts = {setup.Ts:g} s, scenario {sc.name} at {sc.Ts:g} s")
+        ctrl = sim.build(sc, cls, name, preset_name, settings)
+        if ctrl.wants_true_state:
+            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+            raise HILClientError(f"controller '{name}' asks for the true state; the link carries measurements only")
+        report.scenario, report.controller = sc.name, name
+        ref = HeldReference()
+        ctrl.reset(ref)
+        a1 = setup.a1
+        sock.settimeout(idle_timeout)
+        try:
+            while True:
+                try:
+                    data = sock.recv(wire.MAX_DATAGRAM + 64)
+                except TimeoutError:
+                    raise HILClientError(f"no message from the server for {idle_timeout:g} s") from None
+                try:
+                    msg = wire.decode(data)
+                except wire.ProtocolError:
+                    report.bad_packets += 1
+                    continue
+                if msg.type == wire.BYE:
+                    report.end = wire.BYE_REASONS.get(msg.fields[0], "bye")
+                    break
+                if msg.type != wire.MEASUREMENT:
+                    continue
+                t, y, r = msg.fields
+                ref.value = np.array(r, dtype=float)
+                u = np.asarray(ctrl.step(t, np.array(y, dtype=float)), dtype=float)
+                m = coords.motors_from_input(u, a1)
+                sock.send(wire.command(msg.seq, (float(m[0]), float(m[1]))))
+                report.answered += 1
+        except KeyboardInterrupt:
+            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+            raise
+        finally:
+            ctrl.close()
+    return report

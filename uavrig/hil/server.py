@@ -1,0 +1,324 @@
+"""``uavrig hil serve``: the MuJoCo plant and the scenario's sensor model on one side of a UDP link.
+
+The plant side is the closed loop's own :class:`~uavrig.rig.Rig` (no second simulator); this module
+only moves its measurements and commands over the wire (docs/hil.md) and keeps the link honest:
+
+* **lockstep** (default): the plant waits for each sample's command, up to ``command_timeout``
+  seconds of wall time, then holds the last good command for that sample. Reproducible: with a
+  controller that answers every sample, the run equals ``uavrig sim`` with that controller.
+* **realtime**: sample k starts at wall time t0 + k Ts. The command is applied from the moment it
+  arrives (the sample is split there, to the physics step), so the controller's own latency acts on
+  the plant as it would on the rig; a command that misses the sample is late and the last one holds.
+
+Sequence numbers detect lost, late, duplicated and out-of-order commands; each is counted, and the
+last good command is held. A watchdog: no fresh command for ``watchdog`` seconds of plant time ->
+the failsafe input (``cut``: both propellers at 0 N, as an ESC's failsafe; ``hover``: hover thrust,
+no torque) until a fresh command arrives; each trip is logged. A client silent for ``give_up``
+seconds ends the run (``end_reason`` ``"link_lost"``); the run is saved either way.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uavrig import coords
+from uavrig.hil import protocol as wire
+from uavrig.rig import Rig
+from uavrig.scenario import Scenario, load_scenario
+
+FAILSAFES: tuple[str, ...] = ("cut", "hover")
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    """How the server runs the link (see the module docstring).
+
+    Attributes:
+        host, port: Where to listen (port 0: any free port, reported through ``on_listening``).
+        realtime: Pace the plant to the wall clock instead of waiting for each command.
+        watchdog: Plant time [s] without a fresh command before the failsafe takes over.
+        failsafe: ``"cut"`` or ``"hover"``.
+        command_timeout: Lockstep: wall time [s] to wait for a sample's command.
+        give_up: Wall time [s] without any valid packet from the client that ends the run.
+        wait: Wall time [s] to wait for the client's HELLO.
+        drop: Test hook: the fraction of received commands thrown away (a lossy link), seeded by
+            ``drop_seed``.
+
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 9000
+    realtime: bool = False
+    watchdog: float = 0.1
+    failsafe: str = "cut"
+    command_timeout: float = 0.25
+    give_up: float = 2.0
+    wait: float = 60.0
+    drop: float = 0.0
+    drop_seed: int = 0
+
+
+@dataclass
+class LinkStats:
+    """What crossed the link; :meth:`metrics` gives the run's link metrics."""
+
+    measurements_sent: int = 0
+    commands_applied: int = 0
+    missed: int = 0  # samples whose command did not arrive in time
+    late: int = 0  # commands that arrived after their sample
+    duplicate: int = 0
+    out_of_order: int = 0  # commands for a sample not sent yet
+    bad: int = 0  # datagrams that are not valid messages, or from another address
+    dropped: int = 0  # thrown away by the test hook
+    watchdog_trips: int = 0
+    latencies: list[float] = field(default_factory=list)  # round trips [s]
+    events: list[dict[str, Any]] = field(default_factory=list)
+    client: str = ""
+
+    def event(self, t: float, kind: str, text: str) -> None:
+        """Log an event (kept for the first 200)."""
+        if len(self.events) < 200:
+            self.events.append({"t": round(t, 6), "kind": kind, "text": text})
+
+    def metrics(self) -> dict[str, Any]:
+        """The link metrics: packets_lost, packets_late, watchdog_trips, latency_ms {median, p99, max}, ..."""
+        lat = np.array(self.latencies) * 1e3
+        stats = ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())}
+                 if lat.size else {"median": math.nan, "p99": math.nan, "max": math.nan})
+        return {
+            "packets_lost": self.missed - self.late,
+            "packets_late": self.late,
+            "packets_duplicate": self.duplicate,
+            "packets_out_of_order": self.out_of_order,
+            "packets_bad": self.bad,
+            "watchdog_trips": self.watchdog_trips,
+            "latency_ms": stats,
+            "samples_without_command": self.missed,
+        }
+
+
+class _LinkRig(Rig):
+    """The rig with a command that takes effect part-way through the sample (realtime arrivals)."""
+
+    arrival_steps = 0  # physics steps into the sample at which this sample's command arrived
+
+    def input_plan(self, u_cmd: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        plan = list(super().input_plan(u_cmd))
+        if self.arrival_steps <= 0:
+            return plan
+        return [(0, self._held)] + [(off + self.arrival_steps, u) for off, u in plan]
+
+
+def serve(
+    scenario: Scenario | str,
+    options: ServeOptions = ServeOptions(),  # noqa: B008 - frozen
+    *,
+    on_listening: Any = None,
+    log: Any = None,
+) -> tuple[Any, LinkStats]:
+    """Run ``scenario`` on the plant side of the link until it completes, diverges or the link is lost.
+
+    Args:
+        scenario: A Scenario, built-in name or YAML path.
+        options: The link's settings.
+        on_listening: Called with the bound port once the socket listens (tests, the CLI's message).
+        log: Called with one line of text per notable event (a bad packet, a watchdog trip).
+
+    Returns:
+        (the run's RunResult with the link metrics merged into its metrics, the LinkStats).
+
+    """
+    sc = load_scenario(scenario)
+    if options.failsafe not in FAILSAFES:
+        raise ValueError(f"failsafe: expected one of {list(FAILSAFES)}, got {options.failsafe!r}")
+    say = log or (lambda text: None)
+    stats = LinkStats()
+    rng = np.random.default_rng(options.drop_seed)
+    rig = _LinkRig(sc)
+    a1, Ts, dt = sc.params.a1, sc.Ts, rig.dt
+    failsafe_u = np.zeros(2) if options.failsafe == "cut" else rig.hover_input
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((options.host, options.port))
+        if on_listening is not None:
+            on_listening(sock.getsockname()[1])
+        setup = wire.setup(wire.Setup(Ts=Ts, n_samples=sc.n_steps, thrust_max=sc.params.thrust_max, a1=a1,
+                                      watchdog_s=options.watchdog,
+                                      mode=wire.MODE_REALTIME if options.realtime else wire.MODE_LOCKSTEP,
+                                      scenario=sc.name))
+        client = _await_hello(sock, options.wait, stats, say)
+        sock.sendto(setup, client)
+        answered: set[int] = set()
+        last_fresh_k = -1  # the sample whose command was the last fresh one
+        last_heard = time.monotonic()
+        in_failsafe = False
+        held = rig.last_command
+        t0 = time.monotonic()
+        try:
+            while not rig.done:
+                k, t = rig.k, rig.t
+                y, r = rig.measurement, rig.reference
+                if options.realtime:
+                    _sleep_until(t0 + k * Ts)
+                sent = time.monotonic()
+                sock.sendto(wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r))), client)
+                stats.measurements_sent += 1
+                deadline = sent + (0.8 * Ts if options.realtime else options.command_timeout)
+                cmd, arrived, quit_ = None, 0.0, False
+                while cmd is None and not quit_:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        break
+                    sock.settimeout(left)
+                    try:
+                        data, addr = sock.recvfrom(wire.MAX_DATAGRAM + 64)
+                    except TimeoutError:
+                        break
+                    except ConnectionResetError:  # an ICMP error from a client that went away
+                        continue
+                    now = time.monotonic()
+                    if addr != client:
+                        stats.bad += 1
+                        stats.event(t, "foreign", f"datagram from {addr[0]}:{addr[1]}, serving {client[0]}")
+                        _refuse(sock, data, addr)
+                        continue
+                    try:
+                        msg = wire.decode(data)
+                    except wire.ProtocolError as exc:
+                        stats.bad += 1
+                        stats.event(t, "bad", str(exc))
+                        say(f"bad datagram at t = {t:.2f} s: {exc}")
+                        continue
+                    last_heard = now
+                    if msg.type == wire.HELLO:
+                        sock.sendto(setup, client)  # the client missed SETUP
+                    elif msg.type == wire.BYE:
+                        quit_ = True
+                    elif msg.type != wire.COMMAND:
+                        stats.bad += 1
+                        stats.event(t, "bad", f"{wire.NAMES[msg.type]} from the client")
+                    elif options.drop > 0 and rng.random() < options.drop:
+                        stats.dropped += 1
+                    elif msg.seq == k:
+                        motors = msg.fields[0]
+                        if not all(math.isfinite(v) for v in motors):
+                            stats.bad += 1
+                            stats.event(t, "bad", f"non-finite command {motors}")
+                            continue
+                        cmd, arrived = motors, now
+                    elif msg.seq in answered:
+                        stats.duplicate += 1
+                    elif msg.seq < k:
+                        stats.late += 1
+                        answered.add(msg.seq)
+                    else:
+                        stats.out_of_order += 1
+                        stats.event(t, "out_of_order", f"command for sample {msg.seq} during sample {k}")
+                if quit_:
+                    rig.stop("client_quit", f"the client said BYE at t = {t:.3f} s")
+                    stats.event(t, "bye", "client quit")
+                    break
+                if cmd is not None:
+                    answered.add(k)
+                    stats.latencies.append(arrived - sent)
+                    stats.commands_applied += 1
+                    last_fresh_k = k
+                    if in_failsafe:
+                        stats.event(t, "recovered", "fresh command after the failsafe")
+                        in_failsafe = False
+                    u = coords.input_from_motors(np.array(cmd, dtype=float), a1)
+                    rig.arrival_steps = int(math.ceil((arrived - sent) / dt - 1e-9)) if options.realtime else 0
+                    rig.arrival_steps = min(rig.arrival_steps, rig.substeps - 1)
+                else:
+                    stats.missed += 1
+                    rig.arrival_steps = 0
+                    u = None
+                    if time.monotonic() - last_heard > options.give_up:
+                        rig.stop("link_lost", f"no packet from the client for {options.give_up:g} s (t = {t:.3f} s)")
+                        stats.event(t, "link_lost", "client silent")
+                        say(f"link lost at t = {t:.2f} s: no packet from the client for {options.give_up:g} s")
+                        break
+                    if (k - last_fresh_k) * Ts >= options.watchdog - 1e-12:
+                        if not in_failsafe:
+                            stats.watchdog_trips += 1
+                            stats.event(t, "watchdog", f"no fresh command for {(k - last_fresh_k) * Ts:.3f} s: "
+                                                       f"failsafe '{options.failsafe}'")
+                            say(f"watchdog at t = {t:.2f} s: failsafe '{options.failsafe}'")
+                            in_failsafe = True
+                        u = failsafe_u
+                rig._held = held
+                rig.advance(u, compute_time=(arrived - sent) if cmd is not None else math.nan)
+                held = rig.last_command
+        except KeyboardInterrupt:
+            rig.stop("interrupted", "the server was interrupted")
+            for _ in range(3):
+                sock.sendto(wire.bye(wire.BYE_SERVER_ERROR), client)
+            raise
+        finally:
+            if rig.end_reason != "interrupted":
+                for _ in range(3):  # UDP may lose one
+                    sock.sendto(wire.bye(wire.BYE_DONE), client)
+    meta = {
+        "controller": f"hil: {stats.client or 'client'}",
+        "controller_spec": f"hil client at {client[0]}:{client[1]}",
+        "controller_class": "",
+        "preset": "",
+        "settings": {},
+        "estimator": "the client's own, from the measured outputs",
+        "linearization": "",
+        "link": {"mode": "realtime" if options.realtime else "lockstep", "watchdog_s": options.watchdog,
+                 "failsafe": options.failsafe, "drop": options.drop, "events": stats.events,
+                 **stats.metrics()},
+    }
+    result = rig.result(meta)
+    result.metrics.update(stats.metrics())
+    return result, stats
+
+
+def _await_hello(sock: socket.socket, wait: float, stats: LinkStats, say: Any) -> tuple[str, int]:
+    deadline = time.monotonic() + wait
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError(f"no client said HELLO within {wait:g} s")
+        sock.settimeout(left)
+        try:
+            data, addr = sock.recvfrom(wire.MAX_DATAGRAM + 64)
+        except TimeoutError:
+            continue
+        except ConnectionResetError:
+            continue
+        try:
+            msg = wire.decode(data)
+        except wire.ProtocolError as exc:
+            stats.bad += 1
+            stats.event(0.0, "bad", f"before HELLO from {addr[0]}:{addr[1]}: {exc}")
+            say(f"bad datagram from {addr[0]}:{addr[1]} before HELLO: {exc}")
+            if len(data) >= 6 and data[:4] == wire.MAGIC and data[4] != wire.VERSION:
+                sock.sendto(wire.bye(wire.BYE_REFUSED), addr)
+            continue
+        if msg.type == wire.HELLO:
+            stats.client = msg.fields[0]
+            say(f"client '{msg.fields[0]}' at {addr[0]}:{addr[1]}")
+            return addr
+        stats.bad += 1
+
+
+def _refuse(sock: socket.socket, data: bytes, addr: tuple[str, int]) -> None:
+    """Tell a second client that says HELLO that this server is taken."""
+    try:
+        if wire.decode(data).type == wire.HELLO:
+            sock.sendto(wire.bye(wire.BYE_REFUSED), addr)
+    except wire.ProtocolError:
+        pass
+
+
+def _sleep_until(when: float) -> None:
+    left = when - time.monotonic()
+    if left > 0:
+        time.sleep(left)
