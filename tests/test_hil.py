@@ -1,0 +1,188 @@
+"""Hardware in the loop over UDP on the loopback: lockstep equals `uavrig sim`, the C client works,
+and the plant side survives loss, a stall, a client that dies and a client that speaks garbage."""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from uavrig import sim
+from uavrig.hil import protocol as wire
+from uavrig.hil.client import run_client
+from uavrig.hil.server import ServeOptions, serve
+from uavrig.scenario import Scenario, load_scenario
+
+
+def short(duration: float = 2.0) -> Scenario:
+    sc = load_scenario("scenario3")
+    return Scenario.from_dict({**sc.raw, "duration": duration, "name": "hil-short"}, source="scenario3, shortened")
+
+
+class Server:
+    """serve() in a thread on a free port."""
+
+    def __init__(self, scenario, **options) -> None:
+        self.port = None
+        self.ready = threading.Event()
+        self.result = self.stats = self.error = None
+        self.lines: list[str] = []
+
+        def listening(port):
+            self.port = port
+            self.ready.set()
+
+        def target():
+            try:
+                self.result, self.stats = serve(scenario, ServeOptions(port=0, **options), on_listening=listening,
+                                                log=self.lines.append)
+            except BaseException as exc:  # noqa: BLE001 - reported by join()
+                self.error = exc
+                self.ready.set()
+
+        self.thread = threading.Thread(target=target, daemon=True)
+        self.thread.start()
+        assert self.ready.wait(10)
+
+    def join(self, timeout: float = 60.0):
+        self.thread.join(timeout)
+        assert not self.thread.is_alive(), "server did not finish"
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+
+def test_lockstep_python_client_equals_sim():
+    srv = Server("scenario3")
+    report = run_client("lqr", port=srv.port)
+    res = srv.join()
+    ref = sim.run("scenario3", "lqr")
+    assert res.meta["end_reason"] == "completed" and report.answered == len(ref.t)
+    m = res.metrics
+    assert m["packets_lost"] == 0 and m["packets_late"] == 0 and m["watchdog_trips"] == 0
+    # the commands cross the wire as propeller thrusts and are mixed back ([T, M] -> [T_l, T_r] ->
+    # [T, M]): round-off of ~1e-15 N, which the stable closed loop does not amplify: 1e-9 as the
+    # issue asks, with six orders of margin
+    np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
+    for key in ("settling_time", "final_error", "max_abs_phi", "iae"):
+        if key in ref.metrics and isinstance(ref.metrics[key], dict):
+            for sub, v in ref.metrics[key].items():
+                assert m[key][sub] == pytest.approx(v, abs=1e-9), (key, sub)
+        elif key in ref.metrics:
+            assert m[key] == pytest.approx(ref.metrics[key], abs=1e-9), key
+    assert m["latency_ms"]["median"] > 0
+
+
+CC = shutil.which("cc") or shutil.which("gcc")
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_c_hil_client_completes_scenario3(tmp_path):
+    from uavrig.cli import main
+
+    lib = tmp_path / "c"
+    assert main(["export-c", "--ctrl", "lqr", "--out", str(lib)]) == 0
+    subprocess.run(["make", "-s", "-C", str(lib), f"CC={CC}", "hil_client"], check=True, capture_output=True)
+    srv = Server("scenario3")
+    client = subprocess.run([str(lib / "hil_client"), "127.0.0.1", str(srv.port)], capture_output=True, text=True,
+                            timeout=60, check=False)
+    res = srv.join()
+    assert client.returncode == 0, client.stderr
+    ref = sim.run("scenario3", "lqr")
+    assert res.meta["end_reason"] == "completed" and res.metrics["packets_lost"] == 0
+    # the C library gives the Python commands to ~1e-13 N (test_export_c) and clips the motors itself
+    np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
+
+
+def test_ten_percent_loss_is_counted_and_survived():
+    srv = Server(short(2.0), drop=0.1, drop_seed=3, command_timeout=0.02)
+    run_client("lqr", port=srv.port)
+    res = srv.join()
+    m = res.metrics
+    assert res.meta["end_reason"] == "completed"
+    n = len(res.t)
+    # 40 samples, 10 % thrown away: a binomial count; seed 3 drops a few, and each is a lost command
+    assert 1 <= m["packets_lost"] <= 12 and m["samples_without_command"] == m["packets_lost"]
+    assert res.metrics["packets_lost"] == srv.stats.dropped and n == 40
+
+
+def _raw_client(port: int, answer):
+    """A protocol-level client: answer(k, msg, sock) decides what to send for each measurement."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.connect(("127.0.0.1", port))
+    sock.settimeout(5)
+    sock.send(wire.hello("test client"))
+    assert wire.decode(sock.recv(512)).type == wire.SETUP
+    hover = 0.5 * 9.81 * 1.0
+    while True:
+        try:
+            msg = wire.decode(sock.recv(512))
+        except TimeoutError:
+            break
+        if msg.type == wire.BYE:
+            break
+        if answer(msg.seq, msg, sock, hover) is False:
+            break
+    sock.close()
+
+
+def test_stall_of_three_samples_trips_the_watchdog_once_in_realtime():
+    sc = short(1.5)
+    srv = Server(sc, realtime=True, watchdog=0.1)
+    u_hover = sc.params.u_hover
+
+    def answer(k, msg, sock, _):
+        if k == 10:
+            time.sleep(3 * sc.Ts)  # the controller stalls for three sample periods
+        sock.send(wire.command(k, (u_hover[0] / 2, u_hover[0] / 2)))
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    m = res.metrics
+    assert res.meta["end_reason"] == "completed"
+    assert m["watchdog_trips"] == 1 and m["packets_late"] >= 2
+    kinds = [e["kind"] for e in res.meta["link"]["events"]]
+    assert "watchdog" in kinds and "recovered" in kinds
+    # during the failsafe ('cut') both propellers were at 0 N
+    assert np.any(np.all(res.motors == 0.0, axis=1))
+
+
+def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path):
+    srv = Server(short(2.0), command_timeout=0.05, give_up=0.3)
+
+    def answer(k, msg, sock, hover):
+        if k == 8:
+            return False  # the client process dies here
+        sock.send(wire.command(k, (hover, hover)))
+        return True
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    assert res.meta["end_reason"] == "link_lost" and not res.complete
+    assert 8 <= len(res.t) <= 20 and res.metrics["watchdog_trips"] == 1
+    saved = res.save(tmp_path / "run")  # saved like any run
+    assert (saved / "meta.json").exists()
+
+
+def test_garbage_is_refused_and_logged_never_crashes_the_server():
+    srv = Server(short(1.0))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.connect(("127.0.0.1", srv.port))
+    for junk in (b"", b"hello", b"UVRG\x09\x01" + bytes(40), bytes(range(256)), b"UVRG\x01\x63" + bytes(10)):
+        sock.send(junk)
+    time.sleep(0.05)
+    report_holder = {}
+    t = threading.Thread(target=lambda: report_holder.update(r=run_client("lqr", port=srv.port)))
+    t.start()
+    time.sleep(0.3)
+    sock.send(b"\xff" * 30)  # from another address during the run: refused, counted
+    t.join(30)
+    res = srv.join()
+    assert res.meta["end_reason"] == "completed"
+    assert res.metrics["packets_bad"] >= 5
+    assert any("version" in line or "magic" in line for line in srv.lines)
