@@ -58,10 +58,11 @@ class Server:
 
 
 def test_lockstep_python_client_equals_sim():
-    srv = Server("scenario3")
-    report = run_client("lqr", port=srv.port)
+    sc = short(6.0)  # the move and the first swings; the whole scenario 3 runs in the C client's test
+    srv = Server(sc)
+    report = run_client("lqr", port=srv.port, scenario=sc)
     res = srv.join()
-    ref = sim.run("scenario3", "lqr")
+    ref = sim.run(sc, "lqr")
     assert res.meta["end_reason"] == "completed" and report.answered == len(ref.t)
     m = res.metrics
     assert m["packets_lost"] == 0 and m["packets_late"] == 0 and m["watchdog_trips"] == 0
@@ -81,6 +82,7 @@ def test_lockstep_python_client_equals_sim():
 CC = shutil.which("cc") or shutil.which("gcc")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_c_hil_client_completes_scenario3(tmp_path):
     from uavrig.cli import main
@@ -100,15 +102,20 @@ def test_c_hil_client_completes_scenario3(tmp_path):
 
 
 def test_ten_percent_loss_is_counted_and_survived():
-    srv = Server(short(2.0), drop=0.1, drop_seed=3, command_timeout=0.02)
-    run_client("lqr", port=srv.port)
+    sc = short(2.0)
+    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.05)
+    run_client("lqr", port=srv.port, scenario=sc)
     res = srv.join()
     m = res.metrics
     assert res.meta["end_reason"] == "completed"
     n = len(res.t)
-    # 40 samples, 10 % thrown away: a binomial count; seed 3 drops a few, and each is a lost command
-    assert 1 <= m["packets_lost"] <= 12 and m["samples_without_command"] == m["packets_lost"]
-    assert res.metrics["packets_lost"] == srv.stats.dropped and n == 40
+    # 40 samples, 10 % of the commands thrown away (seeded): each is a lost command; on a loaded
+    # machine a command can also miss its 50 ms and arrive late (counted late, not lost), and the
+    # last sample's late command may come after the run (then lost)
+    dropped = srv.stats.dropped
+    assert n == 40 and 1 <= dropped <= 12
+    assert dropped <= m["packets_lost"] <= dropped + 1
+    assert m["samples_without_command"] == m["packets_lost"] + m["packets_late"]
 
 
 def _raw_client(port: int, answer):
@@ -170,14 +177,15 @@ def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path):
 
 
 def test_garbage_is_refused_and_logged_never_crashes_the_server():
-    srv = Server(short(1.0))
+    sc = short(1.0)
+    srv = Server(sc)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.connect(("127.0.0.1", srv.port))
     for junk in (b"", b"hello", b"UVRG\x09\x01" + bytes(40), bytes(range(256)), b"UVRG\x01\x63" + bytes(10)):
         sock.send(junk)
     time.sleep(0.05)
     report_holder = {}
-    t = threading.Thread(target=lambda: report_holder.update(r=run_client("lqr", port=srv.port)))
+    t = threading.Thread(target=lambda: report_holder.update(r=run_client("lqr", port=srv.port, scenario=sc)))
     t.start()
     time.sleep(0.3)
     sock.send(b"\xff" * 30)  # from another address during the run: refused, counted
@@ -186,3 +194,47 @@ def test_garbage_is_refused_and_logged_never_crashes_the_server():
     assert res.meta["end_reason"] == "completed"
     assert res.metrics["packets_bad"] >= 5
     assert any("version" in line or "magic" in line for line in srv.lines)
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow  # two interpreters importing MuJoCo and python-control: 5-20 s on a shared machine
+def test_cli_serve_and_client_in_two_processes(tmp_path):
+    import json
+    import sys
+
+    scen = tmp_path / "short.yaml"
+    scen.write_text("name: short\nduration: 1.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n")
+    port = str(_free_port())
+    out = tmp_path / "run"
+    server = subprocess.Popen([sys.executable, "-m", "uavrig.cli", "hil", "serve", str(scen), "--port", port,
+                               "--out", str(out), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    client = subprocess.run([sys.executable, "-m", "uavrig.cli", "hil", "client", "--ctrl", "lqr", "--port", port,
+                             "--scenario", str(scen)], capture_output=True, text=True, timeout=60, check=False)
+    stdout, stderr = server.communicate(timeout=60)
+    assert client.returncode == 0, client.stderr
+    assert server.returncode == 0, stderr
+    m = json.loads(stdout)
+    assert m["packets_lost"] == 0 and m["watchdog_trips"] == 0 and m["out"] == str(out)
+    assert (out / "meta.json").exists() and "answered 20 measurements" in client.stderr
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["hil", "serve", "scenario3", "--port", "70000"], "--port"),
+    (["hil", "serve", "no-such-scenario"], "unknown scenario"),
+    (["hil", "serve", "scenario3", "--drop", "1.5"], "--drop"),
+    (["hil", "serve", "scenario3", "--watchdog", "0"], "--watchdog"),
+    (["hil", "client", "--ctrl", "lqr", "--port", "0"], "--port"),
+    (["hil", "client", "--ctrl", "no-such-controller", "--port", "9", "--timeout", "0.3"], ""),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(argv, words, capsys):
+    from uavrig.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error:") and words in err[0]

@@ -75,7 +75,7 @@ def run_client(
     port: int = 9000,
     preset: str | None = None,
     overrides: Mapping[str, Any] | None = None,
-    scenario: str | None = None,
+    scenario: Any = None,
     timeout: float = 10.0,
     idle_timeout: float = 10.0,
 ) -> ClientReport:
@@ -87,7 +87,7 @@ def run_client(
         port: The server's UDP port.
         preset: The controller's preset (as for ``uavrig sim``).
         overrides: Setting overrides (as ``uavrig sim --set``).
-        scenario: Scenario to design for (name or YAML); default the name the server sends.
+        scenario: Scenario to design for (a Scenario, name or YAML); default the name the server sends.
         timeout: Seconds to wait for the server's SETUP.
         idle_timeout: Seconds without any message after which the link counts as lost.
 
@@ -101,13 +101,26 @@ def run_client(
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.connect((host, port))
         setup = handshake(sock, f"uavrig {controller}", timeout)
-        sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,
-                                                           overrides=overrides)
+        from uavrig.scenario import ScenarioError
+
+        try:
+            sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,
+                                                               overrides=overrides)
+        except ScenarioError as exc:
+            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+            if scenario is None:
+                raise HILClientError(f"the server runs scenario '{setup.scenario}', which is neither a built-in "
+                                     f"name nor a file here: give the scenario (--scenario FILE)") from exc
+            raise
         if abs(sc.Ts - setup.Ts) > 1e-12:
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"the server samples at Ts = {setup.Ts:g} s, scenario {sc.name} at {sc.Ts:g} s")
-        ctrl = sim.build(sc, cls, name, preset_name, settings)
-        if ctrl.wants_true_state:
+        try:
+            ctrl = cls(sim.make_design(sc), settings)
+        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
+            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+            raise HILClientError(f"controller '{name}' ({preset_name or 'no preset'}): {exc}") from exc
+        if getattr(ctrl, "wants_true_state", False):
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"controller '{name}' asks for the true state; the link carries measurements only")
         report.scenario, report.controller = sc.name, name
