@@ -95,3 +95,11 @@ def test_anti_windup_none_is_exported(libs, tmp_path):
     result = sim.run("scenario3", "lqr", preset="design2", overrides={"anti_windup": "none"})
     c = replay(lib, result)
     np.testing.assert_allclose(c[:, :2], result.u_cmd, rtol=0, atol=1e-9)
+
+
+def test_export_c_output_path_checked_before_work(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    assert main(["export-c", "--ctrl", "lqr", "--out", str(tmp_path / "file")]) == 2
+    assert "not a folder" in capsys.readouterr().err
+    assert main(["export-c", "--ctrl", "lqr", "--out", "/proc/uavrig-c"]) == 2
+    assert capsys.readouterr().err.startswith("uavrig: error: cannot write")

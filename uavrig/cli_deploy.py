@@ -72,6 +72,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hil_client)
 
 
+def _output_folder(path: str, what: str) -> Path:
+    """An output folder checked before any work: its parent can be written, it is not a file.
+
+    The folder itself is not made here (it appears, complete, when the work is done).
+    """
+    from uavrig.outputs import OutputPathError, check_writable
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"cannot write the {what} {out}: it exists and is not a folder")
+    try:
+        check_writable(out.parent, kinds="folder", what=what)
+    except OutputPathError as exc:
+        raise CLIError(str(exc)) from None
+    return out
+
+
 def _hil_usage(parser: argparse.ArgumentParser) -> int:
     parser.print_help()
     return 2
@@ -100,9 +117,7 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
         sc = load_scenario(args.scenario)
     except ScenarioError as exc:
         raise CLIError(str(exc)) from None
-    out = Path(args.out or f"out/hil-{sc.name}")
-    if out.exists() and not out.is_dir():
-        raise CLIError(f"--out {out}: exists and is not a folder")
+    out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
     from uavrig.cli_sim import metrics_table
     from uavrig.hil.server import ServeOptions, serve
     from uavrig.results import to_jsonable
@@ -177,9 +192,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
 
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CLIError(f"--out {out}: exists and is not a folder")
+    out = _output_folder(args.out, "library folder")
     settings = parse_settings(args.settings)
     from uavrig.controller import DesignModel
     from uavrig.deploy.export_c import ExportError, write_library

@@ -10,7 +10,6 @@ reads back bit for bit).
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
@@ -93,31 +92,17 @@ def write_library(export: Mapping[str, Any], out: str | Path) -> list[Path]:
     """Write the C library for one design into the folder ``out`` (created); returns the files written.
 
     ``out`` holds the fixed sources, the generated ``uavrig_ctrl_data.h`` and ``design.json`` (the
-    export data it was made from). The folder is filled in a temporary sibling and renamed into place,
-    so an interrupted export leaves no half-written library under ``out``.
+    export data it was made from). Written through :func:`uavrig.outputs.atomic_folder`: an interrupted
+    export leaves no half-written library under ``out`` (other files already there are kept).
     """
+    from uavrig.outputs import atomic_folder
+
     header = data_header(export)
     out = Path(out)
-    tmp = out.with_name(f".{out.name}.tmp")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    try:
-        src = resources.files("uavrig.deploy") / "c"
+    src = resources.files("uavrig.deploy") / "c"
+    with atomic_folder(out) as tmp:
         for name in SOURCES:
             (tmp / name).write_bytes((src / name).read_bytes())
         (tmp / DATA_HEADER).write_text(header)
         (tmp / DESIGN_JSON).write_text(json.dumps(dict(export), indent=1))
-        if out.exists():
-            old = out.with_name(f".{out.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
-            out.rename(old)
-            tmp.rename(out)
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return [out / n for n in (*SOURCES, DATA_HEADER, DESIGN_JSON)]
