@@ -66,7 +66,7 @@ from typing import Any
 import control
 import numpy as np
 
-from uavrig import coords
+from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 
 N_INT = 2  # integrator states (x and y position errors)
@@ -370,104 +370,137 @@ class LinearLaw:
 # --------------------------------------------------------------------------------------------------
 
 
-def parse_complex_list(value: Any, key: str, n: int | None = None) -> np.ndarray:
-    """Poles from settings: numbers, complex numbers, strings such as "0.9+0.15j", or [re, im] pairs.
+class Poles(validate.Spec):
+    """Discrete poles: a list of numbers, complex numbers, strings such as "0.9+0.15j", or [re, im] pairs.
 
-    Args:
-        value: The setting's value.
-        key: The setting's name (for messages).
-        n: Required length, or None.
-
-    Returns:
-        Complex array (n,).
-
-    Raises:
-        ValueError: naming ``key`` and what was expected.
-
+    Checked: the length (``n``), each entry finite, all inside the unit circle, conjugate pairs
+    complete. Returns a complex array (n,).
     """
-    expected = "a list of poles (numbers, 'a+bj' strings or [re, im] pairs)"
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise ValueError(f"setting '{key}': expected {expected}, got {type(value).__name__} {value!r}")
-    out = []
-    for i, v in enumerate(value):
+
+    expect = "a list of poles (numbers, 'a+bj' strings or [re, im] pairs)"
+
+    def __init__(self, n: int | None = None) -> None:
+        self.n = n
+
+    def check(self, value: Any, path: str = "") -> np.ndarray:
+        """The poles as a complex array, or :class:`~uavrig.validate.BadValueError` naming ``path``."""
+        if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+            raise validate.BadValueError(path, f"expected {self.expect}, got {type(value).__name__} {value!r}")
+        out = []
+        for i, v in enumerate(value):
+            try:
+                if isinstance(v, bool):
+                    raise TypeError
+                if isinstance(v, str):
+                    z = complex(v.replace(" ", "").replace("i", "j"))
+                elif isinstance(v, Sequence) and len(v) == 2:
+                    z = complex(float(v[0]), float(v[1]))
+                else:
+                    z = complex(v)
+            except (TypeError, ValueError):
+                raise validate.BadValueError(
+                    f"{path}[{i}]", f"expected a pole (number, 'a+bj' or [re, im]), got {v!r}") from None
+            if not np.isfinite(z):
+                raise validate.BadValueError(f"{path}[{i}]", f"pole must be finite, got {v!r}")
+            out.append(z)
+        arr = np.array(out, dtype=complex)
+        if self.n is not None and arr.size != self.n:
+            raise validate.BadValueError(path, f"expected {self.n} poles, got {arr.size}")
+        if np.any(np.abs(arr) >= 1.0):
+            bad = [str(z) for z in arr if abs(z) >= 1.0]
+            raise validate.BadValueError(
+                path, f"discrete poles must lie inside the unit circle (|p| < 1), got {bad}")
+        if match_poles(np.conj(arr), arr) > 1e-12:
+            raise validate.BadValueError(path, "complex poles must come in conjugate pairs")
+        return arr
+
+
+class Weight(validate.Spec):
+    """A weight or covariance matrix (n, n): a scalar (times I), n diagonal entries, or an n x n matrix.
+
+    Checked: finite, symmetric, positive definite (``definite=True``) or semidefinite. Returns (n, n).
+    """
+
+    def __init__(self, n: int, *, definite: bool) -> None:
+        self.n, self.definite = n, definite
+        self.expect = f"a number, a list of {n} diagonal entries or a {n}x{n} matrix"
+
+    def check(self, value: Any, path: str = "") -> np.ndarray:
+        """The matrix (n, n), or :class:`~uavrig.validate.BadValueError` naming ``path``."""
+        n = self.n
+        bad = validate.BadValueError
+        if isinstance(value, bool):
+            raise bad(path, f"expected {self.expect}, got {value!r}")
         try:
-            if isinstance(v, bool):
-                raise TypeError
-            if isinstance(v, str):
-                z = complex(v.replace(" ", "").replace("i", "j"))
-            elif isinstance(v, Sequence) and len(v) == 2:
-                z = complex(float(v[0]), float(v[1]))
-            else:
-                z = complex(v)
+            a = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"setting '{key}[{i}]': expected a pole (number, 'a+bj' or [re, im]), got {v!r}") from None
-        if not np.isfinite(z):
-            raise ValueError(f"setting '{key}[{i}]': pole must be finite, got {v!r}")
-        out.append(z)
-    arr = np.array(out, dtype=complex)
-    if n is not None and arr.size != n:
-        raise ValueError(f"setting '{key}': expected {n} poles, got {arr.size}")
-    if np.any(np.abs(arr) >= 1.0):
-        bad = [str(z) for z in arr if abs(z) >= 1.0]
-        raise ValueError(f"setting '{key}': discrete poles must lie inside the unit circle (|p| < 1), got {bad}")
-    if match_poles(np.conj(arr), arr) > 1e-12:
-        raise ValueError(f"setting '{key}': complex poles must come in conjugate pairs")
-    return arr
+            raise bad(path, f"expected {self.expect}, got {value!r}") from None
+        if a.ndim == 0:
+            M = float(a) * np.eye(n)
+        elif a.shape == (n,):
+            M = np.diag(a)
+        elif a.shape == (n, n):
+            M = a
+        else:
+            raise bad(path, f"expected {self.expect}, got shape {a.shape}")
+        if not np.all(np.isfinite(M)):
+            raise bad(path, "entries must be finite")
+        scale = max(1.0, np.abs(M).max())
+        if not np.allclose(M, M.T, rtol=0, atol=1e-12 * scale):
+            raise bad(path, "matrix must be symmetric")
+        lo = float(np.linalg.eigvalsh(M).min())
+        if self.definite and not lo > 0:
+            raise bad(path, f"must be positive definite (smallest eigenvalue {lo:g})")
+        if not self.definite and lo < -1e-12 * scale:
+            raise bad(path, f"must be positive semidefinite (smallest eigenvalue {lo:g})")
+        return M
+
+
+def _as_setting_error(exc: validate.BadValueError) -> ValueError:
+    return ValueError(f"setting '{exc.path}': {exc.message}")
+
+
+def parse_complex_list(value: Any, key: str, n: int | None = None) -> np.ndarray:
+    """Poles from settings (see :class:`Poles`) as a complex array (n,); ValueError naming ``key``."""
+    try:
+        return Poles(n).check(value, key)
+    except validate.BadValueError as exc:
+        raise _as_setting_error(exc) from None
 
 
 def parse_weight(value: Any, key: str, n: int, *, definite: bool) -> np.ndarray:
-    """A weight or covariance matrix (n, n) from settings: a scalar (times I), n diagonal entries, or an n x n matrix.
-
-    Args:
-        value: The setting's value.
-        key: The setting's name (for messages).
-        n: Size.
-        definite: Require positive definite (True) or only positive semidefinite (False).
-
-    Raises:
-        ValueError: naming ``key`` and what was expected.
-
-    """
-    what = f"a number, a list of {n} diagonal entries or a {n}x{n} matrix"
-    if isinstance(value, bool):
-        raise ValueError(f"setting '{key}': expected {what}, got {value!r}")
+    """A weight or covariance matrix (n, n) from settings (see :class:`Weight`); ValueError naming ``key``."""
     try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"setting '{key}': expected {what}, got {value!r}") from None
-    if a.ndim == 0:
-        M = float(a) * np.eye(n)
-    elif a.shape == (n,):
-        M = np.diag(a)
-    elif a.shape == (n, n):
-        M = a
-    else:
-        raise ValueError(f"setting '{key}': expected {what}, got shape {a.shape}")
-    if not np.all(np.isfinite(M)):
-        raise ValueError(f"setting '{key}': entries must be finite")
-    if not np.allclose(M, M.T, rtol=0, atol=1e-12 * max(1.0, np.abs(M).max())):
-        raise ValueError(f"setting '{key}': matrix must be symmetric")
-    lo = float(np.linalg.eigvalsh(M).min())
-    if definite and not lo > 0:
-        raise ValueError(f"setting '{key}': must be positive definite (smallest eigenvalue {lo:g})")
-    if not definite and lo < -1e-12 * max(1.0, np.abs(M).max()):
-        raise ValueError(f"setting '{key}': must be positive semidefinite (smallest eigenvalue {lo:g})")
-    return M
+        return Weight(n, definite=definite).check(value, key)
+    except validate.BadValueError as exc:
+        raise _as_setting_error(exc) from None
 
 
 def check_choice(settings: Mapping[str, Any], key: str, choices: Sequence[str], default: str) -> str:
     """A string setting that must be one of ``choices``; ValueError naming the key otherwise."""
-    v = settings.get(key, default)
-    if v not in choices:
-        raise ValueError(f"setting '{key}': expected one of {list(choices)}, got {v!r}")
-    return str(v)
+    try:
+        return str(validate.Choice(choices).check(settings.get(key, default), key))
+    except validate.BadValueError as exc:
+        raise _as_setting_error(exc) from None
 
 
 def check_keys(settings: Mapping[str, Any], known: Sequence[str], controller: str) -> None:
     """Refuse unknown setting keys, naming them and the known ones."""
     unknown = sorted(set(settings) - set(known))
     if unknown:
-        raise ValueError(f"{controller}: unknown setting(s) {unknown}; known: {sorted(known)}")
+        raise validate.SettingsError([f"{controller}: unknown setting(s) {unknown}; known: {sorted(known)}"])
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LinearSettings:
+    """The settings every linear design shares (its subclasses add their design's own)."""
+
+    anti_windup: str = validate.setting("conditional", validate.Choice(ANTI_WINDUP_MODES))
+    observer_init: str = validate.setting("measurement", validate.Choice(OBSERVER_INITS))
+    observer_form: str = validate.setting("current", validate.Choice(OBSERVER_FORMS))
+
+    def __post_init__(self) -> None:
+        validate.check_fields(self)
 
 
 #: The loop law of every linear design, per sample k with measurement y (4,) and reference r (2,), as
@@ -486,30 +519,27 @@ EXPORTED_LAW: tuple[str, ...] = (
 class LinearController(Controller):
     """Common part of the linear controllers: the loop law, logging, poles. Subclasses design the gains.
 
-    Subclasses implement :meth:`_design` (settings -> :class:`LinearDesign`) and list their setting
-    keys in ``_keys`` (the common ones, ``anti_windup``, ``observer_init`` and ``observer_form``, are
-    added here).
+    Subclasses declare their settings as a :class:`LinearSettings` subclass in ``settings_class``
+    (the accepted keys are its fields) and implement :meth:`_design` (checked settings ->
+    :class:`LinearDesign`).
     """
 
-    _keys: tuple[str, ...] = ()
+    settings_class: type[LinearSettings] = LinearSettings
     _estimator: str = "observer"
-    _common_keys: tuple[str, ...] = ("anti_windup", "observer_init", "observer_form")
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        check_keys(self.settings, self._keys + self._common_keys, self.name)
-        anti_windup = check_choice(self.settings, "anti_windup", ANTI_WINDUP_MODES, "conditional")
-        observer_init = check_choice(self.settings, "observer_init", OBSERVER_INITS, "measurement")
-        observer_form = check_choice(self.settings, "observer_form", OBSERVER_FORMS, "current")
-        self.linear_design = self._design(design, self.settings)
-        self.law = LinearLaw(
-            self.linear_design, anti_windup=anti_windup, observer_init=observer_init, observer_form=observer_form
-        )
+        #: The checked settings (a ``settings_class`` instance).
+        self.config = validate.settings_from(self.settings_class, self.settings, owner=self.name)
+        observer_form = self.config.observer_form
+        self.linear_design = self._design(design, self.config)
+        self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
+                             observer_init=self.config.observer_init, observer_form=observer_form)
         self._reference: Reference | None = None
         #: Shown in a run's meta (``estimator``).
         self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
 
-    def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
+    def _design(self, design: DesignModel, config: Any) -> LinearDesign:
         raise NotImplementedError
 
     @property

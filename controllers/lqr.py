@@ -24,6 +24,7 @@ Design (pure functions in :mod:`controllers._linear`):
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -32,14 +33,15 @@ from controllers._linear import (
     N_AUG,
     LinearController,
     LinearDesign,
+    LinearSettings,
+    Weight,
     augment,
-    check_choice,
     kalman_gain,
     linear_design,
     lqr_gain,
     parse_weight,
 )
-from uavrig import coords
+from uavrig import coords, validate
 from uavrig.controller import DesignModel
 
 Q1 = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]  # eq. 52
@@ -93,6 +95,19 @@ def design_gains(
     return K, P, L, P_e
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LQRSettings(LinearSettings):
+    """Settings of :class:`LQRController` (see its docstring). ``Q_e`` is checked in the design: its
+    size depends on ``noise_input``.
+    """
+
+    Q: np.ndarray = validate.setting(spec=Weight(N_AUG, definite=False))
+    R: np.ndarray = validate.setting(spec=Weight(coords.NU, definite=True))
+    Q_e: Any = validate.setting(Q_E)
+    R_e: np.ndarray = validate.setting(R_E, Weight(coords.NY, definite=True))
+    noise_input: str = validate.setting("all", validate.Choice(NOISE_INPUTS))
+
+
 class LQRController(LinearController):
     """LQR with integral action and a steady-state Kalman filter, thesis sec. 2.9.4.
 
@@ -118,18 +133,14 @@ class LQRController(LinearController):
     }
     default_preset: ClassVar[str] = "design2"
     _estimator = "steady-state Kalman filter"
-    _keys = ("Q", "R", "Q_e", "R_e", "noise_input")
+    settings_class = LQRSettings
 
-    def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
-        for key in ("Q", "R"):
-            if key not in settings:
-                raise ValueError(f"{self.name}: missing setting '{key}'")
-        self.Q = parse_weight(settings["Q"], "Q", N_AUG, definite=False)
-        self.R = parse_weight(settings["R"], "R", coords.NU, definite=True)
-        noise_input = check_choice(settings, "noise_input", NOISE_INPUTS, "all")
-        self.G = noise_input_matrix(noise_input)
-        self.Q_e = parse_weight(settings.get("Q_e", Q_E), "Q_e", self.G.shape[1], definite=False)
-        self.R_e = parse_weight(settings.get("R_e", R_E), "R_e", coords.NY, definite=True)
+    def _design(self, design: DesignModel, config: LQRSettings) -> LinearDesign:
+        self.Q = config.Q
+        self.R = config.R
+        self.G = noise_input_matrix(config.noise_input)
+        self.Q_e = parse_weight(config.Q_e, "Q_e", self.G.shape[1], definite=False)
+        self.R_e = config.R_e
         lin = design.linear
         try:
             K, P, L, P_e = design_gains(lin.A_d, lin.B_d, lin.C_d, self.Q, self.R, self.Q_e, self.R_e, self.G)

@@ -23,6 +23,7 @@ presets land within about 1e-9).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -31,13 +32,15 @@ from controllers._linear import (
     N_AUG,
     LinearController,
     LinearDesign,
+    LinearSettings,
+    Poles,
     augment,
     linear_design,
     observer_gain_place,
     parse_complex_list,
     place_poles,
 )
-from uavrig import coords
+from uavrig import coords, validate
 from uavrig.controller import DesignModel
 
 # Thesis eq. 38, 40, 42 (complex poles as strings so that presets stay JSON/YAML friendly).
@@ -90,6 +93,18 @@ def observer_poles_from(poles: np.ndarray, factor: float) -> np.ndarray:
     return factor * np.asarray(poles, dtype=complex)[: coords.NX]
 
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PolePlacementSettings(LinearSettings):
+    """Settings of :class:`PolePlacementController` (see its docstring)."""
+
+    poles: np.ndarray = validate.setting(spec=Poles(N_AUG), doc=f"a list of {N_AUG} closed-loop poles")
+    observer_factor: float = validate.setting(
+        OBSERVER_FACTOR, validate.Number(0.0, lo_open=True, expect="a positive number"))
+    observer_poles: np.ndarray | None = validate.setting(None, validate.Optional(Poles(coords.NX)))
+    poles_Ts: float = validate.setting(
+        POLES_TS, validate.Number(0.0, lo_open=True, expect="a positive number of seconds"))
+
+
 class PolePlacementController(LinearController):
     """Output feedback with integral action (pole placement) and a Luenberger observer, thesis sec. 2.9.
 
@@ -116,24 +131,16 @@ class PolePlacementController(LinearController):
     }
     default_preset: ClassVar[str] = "poles1"
     _estimator = "Luenberger observer"
-    _keys = ("poles", "observer_factor", "observer_poles", "poles_Ts")
+    settings_class = PolePlacementSettings
 
-    def _design(self, design: DesignModel, settings: Mapping[str, Any]) -> LinearDesign:
-        if "poles" not in settings:
-            raise ValueError(f"{self.name}: missing setting 'poles' (a list of {N_AUG} closed-loop poles)")
-        poles = parse_complex_list(settings["poles"], "poles", N_AUG)
-        obs = settings.get("observer_poles")
+    def _design(self, design: DesignModel, config: PolePlacementSettings) -> LinearDesign:
+        poles = config.poles
+        obs = config.observer_poles
         if obs is None:
-            factor = settings.get("observer_factor", OBSERVER_FACTOR)
-            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not 0 < factor:
-                raise ValueError(f"setting 'observer_factor': expected a positive number, got {factor!r}")
-            p_obs = parse_complex_list(list(observer_poles_from(poles, float(factor))), "observer_factor")
+            p_obs = parse_complex_list(list(observer_poles_from(poles, config.observer_factor)), "observer_factor")
         else:
-            p_obs = parse_complex_list(obs, "observer_poles", coords.NX)
-        poles_Ts = settings.get("poles_Ts", POLES_TS)
-        if isinstance(poles_Ts, bool) or not isinstance(poles_Ts, (int, float)) or not 0 < poles_Ts < float("inf"):
-            raise ValueError(f"setting 'poles_Ts': expected a positive number of seconds, got {poles_Ts!r}")
-        ratio = design.Ts / float(poles_Ts)
+            p_obs = obs
+        ratio = design.Ts / config.poles_Ts
         poles = map_poles(poles, ratio, "poles")
         p_obs = map_poles(p_obs, ratio, "observer_poles" if obs is not None else "poles")
         lin = design.linear

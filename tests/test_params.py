@@ -39,7 +39,8 @@ def test_yaml_override(tmp_path: Path):
         ("m1: true\n", ["'m1'", "expected a number", "boolean"]),
         ("phi_damping: sideways\n", ["'phi_damping'", "relative", "absolute"]),
         ("- 1\n- 2\n", ["expected a mapping", "a list"]),
-        ("m1: [0.3\n", ["not valid YAML (line 2, column 1: expected ',' or ']'"]),
+        ("m1: 0.3\nm1: 0.4\n", ["not valid YAML (line 2, column 1: found duplicate key 'm1')"]),
+        ("m1: [0.3\n", ["not valid YAML (line 2, column 1: ", "expected ',' or ']'"]),  # libyaml: "did not find ..."
     ],
 )
 def test_bad_yaml_names_file_key_and_expectation(tmp_path: Path, text: str, fragments: list[str]):

@@ -129,6 +129,7 @@ def test_sensor_model_quantizes_and_adds_noise() -> None:
         (GOOD + "Ts: 0.0505\n", "x.yaml: Ts: expected a whole multiple of physics.timestep"),
         (GOOD.replace("steps", "stairs"), "x.yaml: reference.stairs: unknown key (expected one of: steps, waypoints)"),
         ("reference: []\nduration: 1\n", "x.yaml: reference: expected a mapping"),
+        (GOOD + "duration: 3\n", "x.yaml: not valid YAML (line 5, column 1: found duplicate key 'duration')"),
     ],
 )
 def test_bad_files_name_file_key_and_expectation(tmp_path: Path, text: str, expected: str) -> None:
@@ -153,7 +154,14 @@ def test_empty_and_invalid_yaml(tmp_path: Path) -> None:
     assert "file is empty" in refused(write(tmp_path, ""))
     msg = refused(write(tmp_path, "a: [1, 2\n"))
     # one line, with where PyYAML stopped (its own text spans five lines)
-    assert "x.yaml: not valid YAML (line 2, column 1: expected ',' or ']'" in msg and "\n" not in msg
+    # (PyYAML's C parser words it "did not find expected", the Python one "expected")
+    assert "x.yaml: not valid YAML (line 2, column 1: " in msg and "expected ',' or ']'" in msg and "\n" not in msg
+
+
+def test_non_utf8_file_is_one_line(tmp_path: Path) -> None:
+    p = tmp_path / "x.yaml"
+    p.write_bytes(GOOD.encode() + b"description: caf\xe9\n")
+    assert "x.yaml: not a UTF-8 text file (byte" in refused(p)
 
 
 def test_the_docs_example_loads(tmp_path: Path) -> None:

@@ -9,13 +9,15 @@ N m s, see ``docs/model.md``).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
 import yaml
+
+from uavrig import validate
+from uavrig.validate import yaml_problem  # noqa: F401 - re-exported for older imports
 
 DampingConvention = Literal["relative", "absolute"]
 DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
@@ -23,6 +25,11 @@ DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
 
 class ParamsError(ValueError):
     """A parameter file or override is malformed; the message names the source, key and expectation."""
+
+
+# What each parameter must be, declared once on its field (``validate.setting``).
+_POSITIVE = validate.Number(0.0, lo_open=True, expect="a positive value", type_expect="a number")
+_NON_NEGATIVE = validate.Number(0.0, expect="a value >= 0", type_expect="a number")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,24 +59,24 @@ class Params:
 
     """
 
-    m1: float = 0.3
-    m2: float = 0.72
-    m3: float = 1.0
-    m4: float = 0.4
-    a1: float = 0.225
-    a2: float = 0.07
-    a3: float = 0.066
-    l: float = 0.7  # noqa: E741 - the thesis's symbol for the rope length
-    I_S1: float = 0.061
-    I_S2: float = 0.02
-    c_x: float = 0.04
-    c_y: float = 0.3
-    c_theta: float = 0.013
-    c_phi: float = 0.013
-    g: float = 9.81
-    thrust_max: float = field(default=1.8 * 9.80665)
-    travel: float = 1.0
-    phi_damping: DampingConvention = "relative"
+    m1: float = validate.setting(0.3, _POSITIVE)
+    m2: float = validate.setting(0.72, _POSITIVE)
+    m3: float = validate.setting(1.0, _POSITIVE)
+    m4: float = validate.setting(0.4, _POSITIVE)
+    a1: float = validate.setting(0.225, _POSITIVE)
+    a2: float = validate.setting(0.07, _NON_NEGATIVE)
+    a3: float = validate.setting(0.066, _NON_NEGATIVE)
+    l: float = validate.setting(0.7, _POSITIVE)  # noqa: E741 - the thesis's symbol for the rope length
+    I_S1: float = validate.setting(0.061, _POSITIVE)
+    I_S2: float = validate.setting(0.02, _POSITIVE)
+    c_x: float = validate.setting(0.04, _NON_NEGATIVE)
+    c_y: float = validate.setting(0.3, _NON_NEGATIVE)
+    c_theta: float = validate.setting(0.013, _NON_NEGATIVE)
+    c_phi: float = validate.setting(0.013, _NON_NEGATIVE)
+    g: float = validate.setting(9.81, _POSITIVE)
+    thrust_max: float = validate.setting(1.8 * 9.80665, _POSITIVE)
+    travel: float = validate.setting(1.0, _POSITIVE)
+    phi_damping: DampingConvention = validate.setting("relative", validate.Choice(DAMPING_CONVENTIONS))
 
     def __post_init__(self) -> None:
         errors = validate_values({f.name: getattr(self, f.name) for f in fields(self)})
@@ -113,9 +120,11 @@ class Params:
         """
         path = Path(path)
         try:
-            data = yaml.safe_load(path.read_text())
+            data = validate.load_yaml(path.read_text(encoding="utf-8"))
         except OSError as exc:
             raise ParamsError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
+        except UnicodeDecodeError as exc:
+            raise ParamsError(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
         except yaml.YAMLError as exc:
             raise ParamsError(f"{path}: not valid YAML ({yaml_problem(exc)})") from exc
         if data is None:
@@ -131,7 +140,8 @@ class Params:
 
         """
         if not isinstance(data, Mapping):
-            raise ParamsError(f"{source}: expected a mapping of parameter names to values, got {_kind(data)}")
+            raise ParamsError(f"{source}: expected a mapping of parameter names to values, got "
+                             f"{validate.describe(data)}")
         errors = []
         values: dict[str, Any] = {}
         known = {f.name: f for f in fields(self)}
@@ -147,45 +157,16 @@ class Params:
         return dataclasses.replace(self, **values)
 
 
-def yaml_problem(exc: yaml.YAMLError) -> str:
-    """A YAML parse error on one line: "line L, column C: <problem>" (PyYAML's own text spans several lines)."""
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
-    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-    return f"{where}{problem}"
-
-
 def param_names() -> list[str]:
     """Names of all parameters, in declaration order."""
     return [f.name for f in fields(Params)]
 
 
-_POSITIVE = ("m1", "m2", "m3", "m4", "a1", "l", "I_S1", "I_S2", "g", "thrust_max", "travel")
-_NON_NEGATIVE = ("a2", "a3", "c_x", "c_y", "c_theta", "c_phi")
-
-
 def validate_values(values: Mapping[str, Any], *, only: Mapping[str, Any] | None = None) -> list[str]:
     """Check physical plausibility; return one message per bad key (empty when all is well)."""
-    errors = []
+    c = validate.Checker(where="key '{path}' ")
+    specs = {f.name: validate.spec_of(f) for f in fields(Params)}
     check = values if only is None else {k: values[k] for k in only}
     for key, value in check.items():
-        if key == "phi_damping":
-            if value not in DAMPING_CONVENTIONS:
-                errors.append(f"key 'phi_damping' expected one of {list(DAMPING_CONVENTIONS)}, got {value!r}")
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            errors.append(f"key '{key}' expected a number, got {_kind(value)} {value!r}")
-            continue
-        if not math.isfinite(value):
-            errors.append(f"key '{key}' expected a finite number, got {value!r}")
-        elif key in _POSITIVE and value <= 0:
-            errors.append(f"key '{key}' expected a positive value, got {value!r}")
-        elif key in _NON_NEGATIVE and value < 0:
-            errors.append(f"key '{key}' expected a value >= 0, got {value!r}")
-    return errors
-
-
-def _kind(value: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean", type(None): "nothing"}.get(
-        type(value), type(value).__name__
-    )
+        c.check(value, key, specs.get(key) or validate.Number(type_expect="a number"))
+    return c.errors

@@ -18,12 +18,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from uavrig import coords
-from uavrig.params import Params, ParamsError, yaml_problem
+from uavrig.params import Params, ParamsError
+from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.resources import scenarios_dir
+from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
+from uavrig.validate import MISSING as _MISSING
+from uavrig.validate import Checker, Choice, Integer, Number, String, describe, join_path, load_yaml, yaml_problem
+
+# Re-exported: these lived here before the references and the sensor model got their own modules.
+__all__ = [
+    "ENCODER_RESOLUTIONS", "ControllerChoice", "LoadImpulse", "Scenario", "ScenarioError", "ScenarioReference",
+    "SensorModel", "StepReference", "Waypoint", "WaypointReference", "builtin_scenarios", "list_scenarios",
+    "load_scenario",
+]
 
 # The plant's and the linearization's defaults and choices, written again here so that reading a
 # scenario (``uavrig list``) does not import MuJoCo; tests/test_scenario.py checks that they agree.
@@ -32,23 +42,6 @@ PHYSICS_TIMESTEP_DEFAULT = 0.001
 INTEGRATOR_DEFAULT = "RK4"
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 MAX_DURATION = 3600.0  # [s]; longer runs are almost certainly a unit mistake
-
-# --- sensor resolutions of the rig (model-notes.md, thesis sec. 2.2) ---------------------------------
-#: x: AS5304 magnetic linear encoder, 160 pulses per 4.0 mm pole pair on a quadrature (A/B) output.
-#: Counting every edge of both channels gives 4 counts per pulse: 640 counts per 4 mm = 6.25 um/count.
-X_RESOLUTION = 4.0e-3 / (160 * 4)
-#: y: optical incremental encoder (Megatron) on the shaft of a track roller. The thesis gives neither
-#: its line count nor the roller diameter; we assume 500 lines per revolution (quadrature: 2000
-#: counts/rev) on a 20 mm roller: pi * 20 mm / 2000 = 31.4 um/count. An assumption, stated in
-#: docs/scenarios.md; override it with an explicit resolution if the rig's values are known.
-Y_ROLLER_DIAMETER = 0.020
-Y_COUNTS_PER_REV = 500 * 4
-Y_RESOLUTION = math.pi * Y_ROLLER_DIAMETER / Y_COUNTS_PER_REV
-#: theta, phi: AS5048A 12-bit magnetic angle encoders: 2 pi / 4096 = 1.53 mrad/count.
-ANGLE_RESOLUTION = 2.0 * math.pi / 4096
-ENCODER_RESOLUTIONS: dict[str, float] = {
-    "x": X_RESOLUTION, "y": Y_RESOLUTION, "theta": ANGLE_RESOLUTION, "phi": ANGLE_RESOLUTION,
-}
 
 # Initial states are refused outside these (a start outside them is not a meaningful experiment).
 _ANGLE_LIMIT = math.pi / 2
@@ -59,112 +52,7 @@ class ScenarioError(ValueError):
     """A scenario file is malformed; each line names the file, the key path and what was expected."""
 
 
-# --- the reference -----------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    """A reference point: position (x, y) [m] from time t [s] (a step) or reached at time t (a waypoint)."""
-
-    t: float
-    x: float
-    y: float
-
-
-@dataclass(frozen=True)
-class StepReference:
-    """Piecewise-constant reference: ``steps[i]`` holds from its t until the next step's t.
-
-    Before the first step the reference is ``start`` (the initial position). Implements the
-    :class:`~uavrig.controller.Reference` protocol and is vectorized: ``ref(t)`` with t a float gives
-    (2,), with t an array of shape (K,) gives (K, 2).
-    """
-
-    steps: tuple[Waypoint, ...]
-    start: tuple[float, float] = (0.0, 0.0)
-
-    kind = "steps"
-
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
-        """Reference [x_ref, y_ref] at time(s) t [s]: (2,) for a scalar t, (K, 2) for t of shape (K,)."""
-        times = np.array([s.t for s in self.steps])
-        points = np.array([self.start] + [(s.x, s.y) for s in self.steps])
-        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right")
-        return points[idx]
-
-    def waypoints(self) -> tuple[Waypoint, ...]:
-        """The steps (for plots and markers)."""
-        return self.steps
-
-
-@dataclass(frozen=True)
-class WaypointReference:
-    """Timed waypoints joined by straight lines: the reference is at ``points[i]`` at its time t.
-
-    It starts at ``start`` (the initial position) at t = 0, moves linearly to each waypoint in turn
-    and holds the last one. Vectorized like :class:`StepReference`.
-    """
-
-    points: tuple[Waypoint, ...]
-    start: tuple[float, float] = (0.0, 0.0)
-
-    kind = "waypoints"
-
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
-        """Reference [x_ref, y_ref] at time(s) t [s]: (2,) for a scalar t, (K, 2) for t of shape (K,)."""
-        pts = list(self.points)
-        if pts[0].t > 0.0:
-            pts.insert(0, Waypoint(0.0, *self.start))
-        times = np.array([p.t for p in pts])
-        tt = np.asarray(t, dtype=float)
-        xs = np.interp(tt, times, [p.x for p in pts])
-        ys = np.interp(tt, times, [p.y for p in pts])
-        return np.stack([xs, ys], axis=-1)
-
-    def waypoints(self) -> tuple[Waypoint, ...]:
-        """The waypoints (for plots and markers)."""
-        return self.points
-
-
-ScenarioReference = StepReference | WaypointReference
-
-
-# --- sensors and disturbances ------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SensorModel:
-    """Measurement y = Q(y_true + noise) of the four positions [x, y, theta, phi].
-
-    Attributes:
-        noise_std: Standard deviation of additive white Gaussian noise per output (4,) [m, m, rad, rad].
-        resolution: Quantization step per output (4,) [m, m, rad, rad]; 0 means not quantized.
-
-    """
-
-    noise_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    resolution: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-
-    @property
-    def noisy(self) -> bool:
-        """True when any output has noise."""
-        return any(s > 0 for s in self.noise_std)
-
-    @property
-    def quantized(self) -> bool:
-        """True when any output is quantized."""
-        return any(r > 0 for r in self.resolution)
-
-    def measure(self, y_true: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Measured outputs (4,) from the true outputs y_true (4,); noise drawn from ``rng``."""
-        y = np.array(y_true, dtype=float)
-        if self.noisy:
-            y = y + rng.standard_normal(4) * np.asarray(self.noise_std)
-        if self.quantized:
-            res = np.asarray(self.resolution)
-            q = res > 0
-            y[q] = np.round(y[q] / res[q]) * res[q]
-        return y
+# --- disturbances and controller choices -------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -254,11 +142,6 @@ class Scenario:
         """Build and check a scenario from a mapping (as read from YAML); ``source`` names it in errors."""
         return _parse(data, source, default_name=name or "scenario")
 
-    @classmethod
-    def from_yaml(cls, path: str | Path) -> Scenario:
-        """Load and check a scenario file."""
-        return load_scenario(path)
-
 
 # --- loading -----------------------------------------------------------------------------------------
 
@@ -310,138 +193,19 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
         path = builtins[text]
     source = _display(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text(encoding="utf-8"))
     except FileNotFoundError as exc:
         raise ScenarioError(f"{source}: scenario file not found") from exc
     except OSError as exc:
         raise ScenarioError(f"{source}: cannot read scenario file ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{source}: not valid YAML ({yaml_problem(exc)})") from exc
     return _parse(data, source, default_name=path.stem)
 
 
 # --- checking ----------------------------------------------------------------------------------------
-
-_MISSING: Any = object()
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({value})"
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, Mapping):
-        return "a mapping"
-    if isinstance(value, str):
-        return f"a string {value!r}"
-    if isinstance(value, Sequence):
-        return f"a list of {len(value)}"
-    return f"{type(value).__name__} {value!r}"
-
-
-def _join(path: str, key: str | int) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else key
-
-
-class _Checker:
-    """Collects problems, one line each: '<source>: <key path>: <what was expected>, got <what>'."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-        self.errors: list[str] = []
-
-    def fail(self, path: str, msg: str) -> None:
-        self.errors.append(f"{self.source}: {path or '(top level)'}: {msg}")
-
-    def mapping(self, data: Any, path: str, *, required: Sequence[str] = (), optional: Sequence[str] = ()) -> dict:
-        """A mapping with only the known keys (unknown ones and missing required ones reported)."""
-        if not isinstance(data, Mapping):
-            self.fail(path, f"expected a mapping with keys {', '.join([*required, *optional])}, got {_kind(data)}")
-            return {}
-        known = [*required, *optional]
-        for key in data:
-            if key not in known:
-                self.fail(_join(path, str(key)), f"unknown key (expected one of: {', '.join(known)})")
-        for key in required:
-            if key not in data:
-                self.fail(_join(path, key), "missing required value")
-        return {k: v for k, v in data.items() if k in known}
-
-    def number(
-        self,
-        data: Mapping[str, Any],
-        key: str,
-        path: str,
-        *,
-        default: Any = _MISSING,
-        lo: float | None = None,
-        hi: float | None = None,
-        lo_open: bool = False,
-        hi_open: bool = False,
-        what: str = "",
-    ) -> float | None:
-        """A finite number within [lo, hi] (open ends when asked); None after a reported problem."""
-        p = _join(path, key)
-        if key not in data:
-            if default is _MISSING:
-                return None  # reported as missing by mapping()
-            return default
-        return self.value_number(data[key], p, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, what=what)
-
-    def value_number(
-        self,
-        value: Any,
-        path: str,
-        *,
-        lo: float | None = None,
-        hi: float | None = None,
-        lo_open: bool = False,
-        hi_open: bool = False,
-        what: str = "",
-    ) -> float | None:
-        expect = _range_text(lo, hi, lo_open, hi_open, what)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(path, f"expected {expect}, got {_kind(value)}")
-            return None
-        v = float(value)
-        bad = not math.isfinite(v)
-        if lo is not None:
-            bad |= v <= lo if lo_open else v < lo
-        if hi is not None:
-            bad |= v >= hi if hi_open else v > hi
-        if bad:
-            self.fail(path, f"expected {expect}, got {value!r}")
-            return None
-        return v
-
-    def string(self, data: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> str | None:
-        p = _join(path, key)
-        if key not in data:
-            return None if default is _MISSING else default
-        value = data[key]
-        if not isinstance(value, str):
-            self.fail(p, f"expected a string, got {_kind(value)}")
-            return None
-        return value
-
-    def sequence(self, value: Any, path: str, what: str) -> list | None:
-        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-            self.fail(path, f"expected a list of {what}, got {_kind(value)}")
-            return None
-        return list(value)
-
-
-def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool, what: str) -> str:
-    parts = []
-    if lo is not None:
-        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
-    if hi is not None:
-        parts.append(f"{'<' if hi_open else '<='} {hi:g}")
-    base = "a finite number" + (" " + " and ".join(parts) if parts else "")
-    return f"{base} ({what})" if what else base
-
 
 _TOP_KEYS = (
     "name", "description", "duration", "initial_state", "reference", "sensors", "disturbances",
@@ -450,15 +214,15 @@ _TOP_KEYS = (
 
 
 def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
-    c = _Checker(source)
+    c = Checker(source)
     if data is None:
         raise ScenarioError(f"{source}: the file is empty (expected a mapping with at least duration and reference)")
     top = c.mapping(data, "", required=("duration", "reference"), optional=[k for k in _TOP_KEYS if k not in (
         "duration", "reference")])
 
-    name = c.string(top, "name", "", default=default_name) or default_name
-    description = c.string(top, "description", "", default="") or ""
-    duration = c.number(top, "duration", "", lo=0.0, lo_open=True, hi=MAX_DURATION, what="seconds")
+    name = c.get(top, "name", "", String(), default=default_name) or default_name
+    description = c.get(top, "description", "", String(), default="") or ""
+    duration = c.get(top, "duration", "", Number(lo=0.0, lo_open=True, hi=MAX_DURATION, what="seconds"))
 
     # parameters first: the travel limits bound the initial state and the reference
     params = Params()
@@ -477,16 +241,14 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
                                             f"= {hover:.2f} N (else the rig cannot hover), got {params.thrust_max:g}")
     travel = params.travel
 
-    Ts = c.number(top, "Ts", "", default=TS_DEFAULT, lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s")
+    Ts = c.get(top, "Ts", "", Number(lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s"),
+               default=TS_DEFAULT)
     timestep, integrator = PHYSICS_TIMESTEP_DEFAULT, INTEGRATOR_DEFAULT
     if "physics" in top:
         ph = c.mapping(top["physics"], "physics", optional=("timestep", "integrator"))
-        timestep = c.number(ph, "timestep", "physics", default=PHYSICS_TIMESTEP_DEFAULT, lo=0.0, lo_open=True,
-                            hi=0.01, what="MuJoCo step, s")
-        integrator = c.string(ph, "integrator", "physics", default=INTEGRATOR_DEFAULT)
-        if integrator is not None and integrator not in INTEGRATORS:
-            c.fail("physics.integrator", f"expected one of {', '.join(INTEGRATORS)}, got {integrator!r}")
-            integrator = None
+        timestep = c.get(ph, "timestep", "physics", Number(lo=0.0, lo_open=True, hi=0.01, what="MuJoCo step, s"),
+                         default=PHYSICS_TIMESTEP_DEFAULT)
+        integrator = c.get(ph, "integrator", "physics", Choice(INTEGRATORS), default=INTEGRATOR_DEFAULT)
     if Ts is not None and timestep is not None:
         ratio = Ts / timestep
         if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
@@ -500,18 +262,11 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     sensors = _parse_sensors(c, top["sensors"]) if "sensors" in top else SensorModel()
     disturbances = _parse_disturbances(c, top["disturbances"], duration, timestep) if "disturbances" in top else ()
 
-    seed = 0
-    if "seed" in top:
-        s = top["seed"]
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-            c.fail("seed", f"expected an integer >= 0, got {_kind(s)}")
-        else:
-            seed = s
+    seed = c.get(top, "seed", "", Integer(lo=0), default=0)
     controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else {}
 
-    if c.errors:
-        raise ScenarioError("\n".join(c.errors))
-    assert duration is not None and reference is not None and x0 is not None
+    c.raise_if_any(ScenarioError)
+    assert seed is not None and duration is not None and reference is not None and x0 is not None
     assert Ts is not None and timestep is not None and integrator is not None
     return Scenario(
         name=name, description=description, duration=duration, x0=tuple(x0), reference=reference,
@@ -521,7 +276,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     )
 
 
-def _parse_initial_state(c: _Checker, value: Any, travel: float) -> list[float] | None:
+def _parse_initial_state(c: Checker, value: Any, travel: float) -> list[float] | None:
     if value is _MISSING:
         return [0.0] * coords.NX
     limits = [travel, travel, _ANGLE_LIMIT, _ANGLE_LIMIT] + [_RATE_LIMIT] * 4
@@ -534,10 +289,10 @@ def _parse_initial_state(c: _Checker, value: Any, travel: float) -> list[float] 
 
 
 def _named_numbers(
-    c: _Checker, value: Any, path: str, names: Sequence[str], *, example: str, bounds: Any, note: str = ""
+    c: Checker, value: Any, path: str, names: Sequence[str], *, example: str, bounds: Any, note: str = ""
 ) -> list[float] | None:
     """One number per name, given as a list in the order of ``names`` or as a mapping by name (missing
-    names are 0); ``bounds(i)`` gives the :meth:`_Checker.value_number` limits of entry i. None after a
+    names are 0); ``bounds(i)`` gives the :class:`~uavrig.validate.Number` limits of entry i. None after a
     reported problem.
     """
     listed = f"{len(names)} numbers [{', '.join(names)}]"
@@ -545,7 +300,7 @@ def _named_numbers(
     if isinstance(value, Mapping):
         entries = c.mapping(value, path, optional=names)
         ok = not _has_unknown(value, names)
-        items = [(names.index(k), _join(path, k), v) for k, v in entries.items()]
+        items = [(names.index(k), join_path(path, k), v) for k, v in entries.items()]
     else:
         seq = c.sequence(value, path, f"{listed}{f' ({note})' if note else ''} or a mapping like {example}")
         if seq is None:
@@ -554,9 +309,9 @@ def _named_numbers(
             c.fail(path, f"expected {listed}, got {len(seq)}")
             return None
         ok = True
-        items = [(i, _join(path, i), v) for i, v in enumerate(seq)]
+        items = [(i, join_path(path, i), v) for i, v in enumerate(seq)]
     for i, p, v in items:
-        r = c.value_number(v, p, **bounds(i))
+        r = c.check(v, p, Number(**bounds(i)))
         if r is None:
             ok = False
         else:
@@ -568,7 +323,7 @@ def _has_unknown(value: Mapping[str, Any], known: Sequence[str]) -> bool:
     return any(k not in known for k in value)
 
 
-def _parse_points(c: _Checker, value: Any, path: str, travel: float, duration: float | None) -> list[Waypoint] | None:
+def _parse_points(c: Checker, value: Any, path: str, travel: float, duration: float | None) -> list[Waypoint] | None:
     """Entries {t, x, y} with strictly increasing t within the duration and x, y inside the travel."""
     seq = c.sequence(value, path, "{t, x, y} entries")
     if seq is None:
@@ -578,20 +333,20 @@ def _parse_points(c: _Checker, value: Any, path: str, travel: float, duration: f
         return None
     points: list[Waypoint] = []
     ok = True
+    t_spec = Number(lo=0.0, hi=duration, what="s, within the duration")
+    xy_spec = Number(lo=-travel, hi=travel, lo_open=True, hi_open=True, what=f"m, inside the travel of +-{travel:g} m")
     prev_t: float | None = None
     for i, item in enumerate(seq):
-        p = _join(path, i)
+        p = join_path(path, i)
         entry = c.mapping(item, p, required=("t", "x", "y"))
         if not isinstance(item, Mapping) or any(k not in entry for k in ("t", "x", "y")):
             ok = False
             continue
-        t = c.number(entry, "t", p, lo=0.0, hi=duration, what="s, within the duration")
-        x = c.number(entry, "x", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
-                     what=f"m, inside the travel of +-{travel:g} m")
-        y = c.number(entry, "y", p, lo=-travel, hi=travel, lo_open=True, hi_open=True,
-                     what=f"m, inside the travel of +-{travel:g} m")
+        t = c.get(entry, "t", p, t_spec)
+        x = c.get(entry, "x", p, xy_spec)
+        y = c.get(entry, "y", p, xy_spec)
         if t is not None and prev_t is not None and t <= prev_t:
-            c.fail(_join(p, "t"), f"expected a time > the previous entry's t ({prev_t:g}), got {t:g}")
+            c.fail(join_path(p, "t"), f"expected a time > the previous entry's t ({prev_t:g}), got {t:g}")
             t = None
         if t is None or x is None or y is None:
             ok = False
@@ -602,7 +357,7 @@ def _parse_points(c: _Checker, value: Any, path: str, travel: float, duration: f
 
 
 def _parse_reference(
-    c: _Checker, value: Any, start: tuple[float, float], travel: float, duration: float | None
+    c: Checker, value: Any, start: tuple[float, float], travel: float, duration: float | None
 ) -> ScenarioReference | None:
     ref = c.mapping(value, "reference", optional=("steps", "waypoints"))
     if not isinstance(value, Mapping):
@@ -619,13 +374,13 @@ def _parse_reference(
     return WaypointReference(tuple(pts), start) if pts else None
 
 
-def _per_output(c: _Checker, value: Any, path: str, what: str) -> list[float] | None:
+def _per_output(c: Checker, value: Any, path: str, what: str) -> list[float] | None:
     """Four non-negative numbers, as a list [x, y, theta, phi] or a mapping (missing names = 0)."""
     return _named_numbers(c, value, path, coords.OUTPUT_NAMES, example="{x: 0.001}", note=what,
                           bounds=lambda _i: {"lo": 0.0, "what": what})
 
 
-def _parse_sensors(c: _Checker, value: Any) -> SensorModel:
+def _parse_sensors(c: Checker, value: Any) -> SensorModel:
     s = c.mapping(value, "sensors", optional=("noise_std", "quantization"))
     noise = [0.0] * 4
     res = [0.0] * 4
@@ -641,63 +396,64 @@ def _parse_sensors(c: _Checker, value: Any) -> SensorModel:
             res = _per_output(c, q, "sensors.quantization", "resolution in m or rad, 0 = none") or res
         else:
             c.fail("sensors.quantization", "expected true/'encoders' (the rig's encoders), false, or a mapping of "
-                                           f"resolutions like {{x: 6.25e-6}}, got {_kind(q)}")
+                                           f"resolutions like {{x: 6.25e-6}}, got {describe(q)}")
     return SensorModel(tuple(noise), tuple(res))  # type: ignore[arg-type]
 
 
 def _parse_disturbances(
-    c: _Checker, value: Any, duration: float | None, timestep: float | None
+    c: Checker, value: Any, duration: float | None, timestep: float | None
 ) -> tuple[LoadImpulse, ...]:
     seq = c.sequence(value, "disturbances", "{type: load_impulse, t, duration, force: [Fx, Fz]} entries")
     if seq is None:
         return ()
     out = []
     for i, item in enumerate(seq):
-        p = _join("disturbances", i)
+        p = join_path("disturbances", i)
         d = c.mapping(item, p, required=("t", "duration", "force"), optional=("type",))
         if not isinstance(item, Mapping):
             continue
-        kind = c.string(d, "type", p, default="load_impulse")
+        kind = c.get(d, "type", p, String(), default="load_impulse")
         if kind is not None and kind != "load_impulse":
-            c.fail(_join(p, "type"), f"expected 'load_impulse' (the only disturbance kind), got {kind!r}")
-        t = c.number(d, "t", p, lo=0.0, hi=duration, hi_open=True, what="s, within the run")
-        dur = c.number(d, "duration", p, lo=0.0, lo_open=True, what="s")
+            c.fail(join_path(p, "type"), f"expected 'load_impulse' (the only disturbance kind), got {kind!r}")
+        t = c.get(d, "t", p, Number(lo=0.0, hi=duration, hi_open=True, what="s, within the run"))
+        dur = c.get(d, "duration", p, Number(lo=0.0, lo_open=True, what="s"))
         if t is not None and dur is not None and timestep is not None and \
                 round((t + dur) / timestep) - round(t / timestep) < 1:
             # the loop rounds start and end to the physics step grid (uavrig.sim): this push would vanish
-            c.fail(_join(p, "duration"), f"expected a push lasting at least one physics step ({timestep:g} s) "
+            c.fail(join_path(p, "duration"), f"expected a push lasting at least one physics step ({timestep:g} s) "
                                          f"once its start and end are rounded to that step, got {dur:g}")
             dur = None
         force = None
         if "force" in d:
-            f = c.sequence(d["force"], _join(p, "force"), "2 numbers [Fx, Fz] in N")
+            f = c.sequence(d["force"], join_path(p, "force"), "2 numbers [Fx, Fz] in N")
             if f is not None and len(f) != 2:
-                c.fail(_join(p, "force"), f"expected 2 numbers [Fx, Fz] in N, got {len(f)}")
+                c.fail(join_path(p, "force"), f"expected 2 numbers [Fx, Fz] in N, got {len(f)}")
             elif f is not None:
-                fx = c.value_number(f[0], _join(p, "force") + "[0]", lo=-1000, hi=1000, what="N")
-                fz = c.value_number(f[1], _join(p, "force") + "[1]", lo=-1000, hi=1000, what="N")
+                fx = c.check(f[0], join_path(p, "force") + "[0]", Number(lo=-1000, hi=1000, what="N"))
+                fz = c.check(f[1], join_path(p, "force") + "[1]", Number(lo=-1000, hi=1000, what="N"))
                 force = (fx, fz) if fx is not None and fz is not None else None
         if t is not None and dur is not None and force is not None:
             out.append(LoadImpulse(t, dur, force))
     return tuple(out)
 
 
-def _parse_controllers(c: _Checker, value: Any) -> dict[str, ControllerChoice]:
+def _parse_controllers(c: Checker, value: Any) -> dict[str, ControllerChoice]:
     if not isinstance(value, Mapping):
-        c.fail("controllers", f"expected a mapping of controller name to {{preset, settings}}, got {_kind(value)}")
+        c.fail("controllers", f"expected a mapping of controller name to {{preset, settings}}, got {describe(value)}")
         return {}
     out = {}
     for name, entry in value.items():
-        p = _join("controllers", str(name))
+        p = join_path("controllers", str(name))
         e = c.mapping(entry, p, optional=("preset", "settings"))
         if not isinstance(entry, Mapping):
             continue
-        preset = c.string(e, "preset", p, default=None)
+        preset = c.get(e, "preset", p, String(), default=None)
         settings: Mapping[str, Any] = {}
         if "settings" in e:
             if isinstance(e["settings"], Mapping):
                 settings = dict(e["settings"])
             else:
-                c.fail(_join(p, "settings"), f"expected a mapping of setting name to value, got {_kind(e['settings'])}")
+                c.fail(join_path(p, "settings"),
+                       f"expected a mapping of setting name to value, got {describe(e['settings'])}")
         out[str(name)] = ControllerChoice(preset, settings)
     return out

@@ -1,0 +1,88 @@
+"""The validation toolkit: specs, the problem collector, settings dataclasses, YAML loading."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import yaml
+
+from uavrig import validate as v
+
+
+@pytest.mark.parametrize(
+    ("spec", "value", "message"),
+    [
+        (v.Number(0, lo_open=True, what="s"), True, "expected a finite number > 0 (s), got a boolean (True)"),
+        (v.Number(0, lo_open=True), 0, "expected a finite number > 0, got 0"),
+        (v.Number(hi=1, hi_open=True), float("inf"), "expected a finite number < 1, got inf"),
+        (v.Number(), "3", "expected a finite number, got a string '3'"),
+        (v.Integer(lo=1), True, "expected an integer >= 1, got a boolean (True)"),
+        (v.Integer(lo=1), 4.0, "expected an integer >= 1, got float 4.0"),
+        (v.Integer(lo=1), 0, "expected an integer >= 1, got 0"),
+        (v.Boolean(), 1, "expected true or false, got int 1"),
+        (v.Choice(["a", "b"]), "c", "expected one of ['a', 'b'], got 'c'"),
+        (v.Choice([1, 2]), True, "expected one of [1, 2], got True"),
+        (v.Sequence(v.Number(lo=0), 2), [1, 2, 3], "expected a list of 2 a finite number >= 0, got 3"),
+        (v.Sequence(v.Number(lo=0)), "ab", "got a string 'ab'"),
+        (v.Mapping({"a": v.Number()}), {"b": 1}, "unknown key (expected one of: a)"),
+    ],
+)
+def test_specs_refuse_with_what_was_expected(spec: v.Spec, value: object, message: str) -> None:
+    with pytest.raises(v.BadValueError) as exc:
+        spec.check(value, "k")
+    assert message in str(exc.value), str(exc.value)
+
+
+def test_specs_return_canonical_values() -> None:
+    assert v.Number(0, 1).check(1) == 1.0 and isinstance(v.Number().check(np.int64(3)), float)
+    assert v.Integer(lo=1).check(np.int32(4)) == 4
+    assert v.Sequence(v.Number(), 2).check(np.array([1, 2])) == (1.0, 2.0)
+    assert v.Optional(v.Integer()).check(None) is None
+    assert v.Mapping({"a": v.Integer()}, required=("a",)).check({"a": 2}) == {"a": 2}
+    with pytest.raises(v.BadValueError, match=r"^x\[1\]: expected a finite number"):
+        v.Sequence(v.Number()).check([1, "no"], "x")  # the index is in the key path
+
+
+def test_checker_collects_every_problem_with_source_and_path() -> None:
+    c = v.Checker("f.yaml")
+    top = c.mapping({"a": -1, "z": 0}, "", required=("a", "b"))
+    c.get(top, "a", "", v.Number(lo=0))
+    assert c.errors == ["f.yaml: z: unknown key (expected one of: a, b)", "f.yaml: b: missing required value",
+                        "f.yaml: a: expected a finite number >= 0, got -1"]
+    with pytest.raises(ValueError, match="(?s)f.yaml: z.*f.yaml: a"):
+        c.raise_if_any(ValueError)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Demo:
+    N: int = v.setting(30, v.Integer(lo=1))
+    gamma: float = v.setting(20.0, v.Number(0, lo_open=True))
+    Q: tuple = v.setting(spec=v.Sequence(v.Number(lo=0), 2), doc="two weights")
+
+    def __post_init__(self) -> None:
+        v.check_fields(self, owner="demo")
+
+
+def test_settings_dataclass_derives_keys_and_checks_every_field() -> None:
+    assert v.setting_names(_Demo) == ("N", "gamma", "Q")
+    cfg = v.settings_from(_Demo, {"Q": [1, 2], "N": 4}, owner="demo")
+    assert cfg.Q == (1.0, 2.0) and cfg.N == 4 and cfg.gamma == 20.0
+    with pytest.raises(v.SettingsError) as exc:
+        v.settings_from(_Demo, {"Q": [1, 2], "N": True, "gamma": 0}, owner="demo")
+    assert str(exc.value) == ("demo: setting 'N': expected an integer >= 1, got a boolean (True); "
+                              "demo: setting 'gamma': expected a finite number > 0, got 0")
+    with pytest.raises(v.SettingsError, match=r"^demo: unknown setting\(s\) \['n'\]; known: \['N', 'Q', 'gamma'\]; "
+                                              r"demo: missing setting 'Q' \(two weights\)$"):
+        v.settings_from(_Demo, {"n": 3}, owner="demo")
+    with pytest.raises(v.SettingsError, match=r"^demo: setting 'Q\[1\]': expected a finite number >= 0, got -1$"):
+        _Demo(Q=[1, -1])
+
+
+def test_yaml_refuses_duplicate_keys_and_reads_merges() -> None:
+    with pytest.raises(yaml.YAMLError) as exc:
+        v.load_yaml("a: 1\nb: {c: 1, c: 2}\n")
+    assert v.yaml_problem(exc.value) == "line 2, column 11: found duplicate key 'c'"
+    assert v.load_yaml("base: &b {x: 1}\nd: {<<: *b, y: 2}\n")["d"] == {"x": 1, "y": 2}
+    assert v.load_yaml("") is None
