@@ -1,9 +1,14 @@
-"""The ``uavrig`` command line.
+"""The uavrig command line: simulate, analyse and control a planar quadrotor with a slung load on a lab rig.
 
 Each group of subcommands lives in its own module with a ``register(subparsers)`` function that
 adds its parsers and sets ``func`` (called with the parsed arguments, returning the exit code).
-Heavy imports (MuJoCo, CasADi, the GL stack) happen inside the command functions, so ``uavrig
---help`` stays fast and no command loads what it does not use.
+Heavy imports (MuJoCo, CasADi, python-control, the GL stack) happen inside the command functions,
+after the command has checked its arguments, so ``uavrig --help`` and every bad-input error are fast
+and no command loads what it does not use. What the command modules share (the error type, exit
+codes, argparse types, option groups) is in :mod:`uavrig.cli_common`.
+
+Exit codes: 0 done, 1 a run diverged (``check``: a row failed), 2 bad input, 3 the controller's own
+code raised, 130 interrupted (Ctrl-C), 141 stdout closed by its reader.
 """
 
 from __future__ import annotations
@@ -16,6 +21,14 @@ import warnings
 from collections.abc import Sequence
 
 from uavrig import __version__
+from uavrig.cli_common import (
+    EXIT_BROKEN_PIPE,
+    EXIT_CONTROLLER_ERROR,
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    CLIError,
+    ControllerRaised,
+)
 
 # Modules that contribute subcommands (each has register(subparsers)).
 COMMAND_MODULES: tuple[str, ...] = (
@@ -27,13 +40,15 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
-class CLIError(Exception):
-    """A user-facing error: printed as 'uavrig: error: ...' with exit code 2."""
+__all__ = ["CLIError", "build_parser", "main"]
+
+EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad input, 3 the controller raised, "
+          "130 interrupted. 'uavrig COMMAND --help' describes a command; docs/cli.md all of them.")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
-    parser = argparse.ArgumentParser(prog="uavrig", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="uavrig", description=__doc__.splitlines()[0], epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"uavrig {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
@@ -63,20 +78,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except CLIError as exc:
         print(f"uavrig: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    except ControllerRaised as exc:
+        print(f"uavrig: error: {exc.message}", file=sys.stderr)
+        if exc.details:
+            print(exc.details.rstrip("\n"), file=sys.stderr)
+        return EXIT_CONTROLLER_ERROR
     except KeyboardInterrupt:
         print("uavrig: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # the reader of stdout went away (e.g. `uavrig check --json | head`): stop quietly
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return 141
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":
-    # `python -m uavrig.cli`: run the imported module's main, whose CLIError is the class that the
-    # command modules raise (this file, run as __main__, defines a second, different CLIError)
+    # `python -m uavrig.cli`: run the imported module's main (this file runs as __main__, a second module)
     from uavrig.cli import main as _main
 
     sys.exit(_main())

@@ -6,40 +6,24 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from uavrig.cli_common import CLIError, add_rig_options, rig_params
 
-from uavrig.cli import CLIError
-from uavrig.params import Params, ParamsError
+if TYPE_CHECKING:
+    import numpy as np
+
+    from uavrig.params import Params
 
 
 def add_params_args(p: argparse.ArgumentParser) -> None:
-    """Add ``--params FILE`` and ``--set KEY=VALUE`` (parameter overrides) to a parser."""
-    p.add_argument("--params", metavar="FILE", help="YAML file of parameter overrides (keys of uavrig.params.Params)")
-    p.add_argument(
-        "--set", metavar="KEY=VALUE", action="append", default=[], dest="param_set",
-        help="override one parameter, e.g. --set m1=0.5 or --set phi_damping=absolute (repeatable)",
-    )
+    """``--params FILE``, ``--param KEY=VALUE`` and its older spelling ``--set KEY=VALUE`` (rig parameters)."""
+    add_rig_options(p, set_alias=True)
 
 
 def params_from_args(args: argparse.Namespace) -> Params:
-    """Params from ``--params`` and ``--set``; a bad file or value becomes a CLIError naming it."""
-    try:
-        p = Params.from_yaml(args.params) if getattr(args, "params", None) else Params()
-        overrides: dict[str, Any] = {}
-        for item in getattr(args, "param_set", []) or []:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise CLIError(f"--set expects KEY=VALUE, got '{item}'")
-            key = key.strip()
-            try:
-                overrides[key] = float(value) if key != "phi_damping" else value.strip()
-            except ValueError:
-                raise CLIError(f"--set {key}: expected a number, got '{value}'") from None
-        return p.with_overrides(overrides, source="--set") if overrides else p
-    except ParamsError as exc:
-        raise CLIError(str(exc)) from None
+    """Params from ``--params`` and ``--param``/``--set``; a bad file or value becomes a CLIError naming it."""
+    return rig_params(args)
 
 
 def _physics_args(p: argparse.ArgumentParser) -> None:
@@ -127,6 +111,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def _matrix_text(name: str, m: np.ndarray) -> str:
+    import numpy as np
+
     rows = ["  [" + " ".join(f"{v:9.4f}" for v in row) + "]" for row in np.atleast_2d(m)]
     return f"{name} =\n" + "\n".join(rows)
 
@@ -150,6 +136,8 @@ def _linear_design(args: argparse.Namespace, p: Params, lm: Any, method: str, la
 
 
 def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+    import numpy as np
+
     ctrl = _linear_design(args, p, lm, "poles", "linear closed loop to analyse")
     label = f"{args.ctrl} / {getattr(ctrl, 'preset', '') or '-'}"
     return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
@@ -157,6 +145,8 @@ def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``uavrig analyze``."""
+    import numpy as np
+
     from uavrig.analysis import analyze, complex_pairs, plot_pole_map
     from uavrig.linearize import linearize
 
@@ -212,6 +202,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 def cmd_sim_free(args: argparse.Namespace) -> int:
     """``uavrig sim-free``: the free response of both models, plotted over each other."""
+    import numpy as np
+
     from uavrig.check import analytic_free_response, free_sample_period, mujoco_free_response
     from uavrig.coords import STATE_NAMES, STATE_UNITS
 

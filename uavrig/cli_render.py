@@ -8,42 +8,19 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli import CLIError
+from uavrig.cli_common import (
+    CLIError,
+    add_rig_options,
+    add_video_options,
+    load_scenario_arg,
+    render_error,
+    scenario_with_rig,
+    video_settings,
+)
 
 DEMO_SCENARIO = "scenario3"
 DEMO_CONTROLLER = "nmpc"
 DEMO_COMPARE = ("pole-placement", "lqr", "nmpc")
-
-
-def size_arg(text: str) -> tuple[int, int]:
-    """Parse a WxH video size for argparse video sizes (checked by :func:`uavrig.video.parse_size`)."""
-    from uavrig.video import parse_size
-
-    try:
-        return parse_size(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
-
-
-def fps_arg(text: str) -> float:
-    """Parse a frame rate for argparse (checked by :func:`uavrig.video.parse_fps`)."""
-    from uavrig.video import parse_fps
-
-    try:
-        return parse_fps(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
-
-
-def _video_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fps", type=fps_arg, default=30, help="video frames per second (default 30)")
-    p.add_argument("--size", type=size_arg, default=None, metavar="WxH",
-                   help="video size in pixels, even numbers (default 1280x720; 640x480 for --png)")
-    p.add_argument("--antialias", type=int, choices=(0, 2, 4, 8), default=0, metavar="N",
-                   help="multisampling of the video frames: 0 (default, fastest), 2, 4 or 8 (4: about 3x slower)")
-    p.add_argument("--camera", default="front", choices=("front", "close"),
-                   help="front: the whole travel range (default); close: follows the trolley")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -56,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", metavar="FILE.mp4", help="output video file")
     p.add_argument("--png", metavar="FILE.png", help="write the frame at time --at to this image instead")
     p.add_argument("--at", type=float, default=0.0, metavar="T", help="time of the --png frame [s] (default 0)")
-    _video_options(p)
+    add_video_options(p, png=True)
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("compare", help="compare controllers on a scenario (figures, metrics table, video)",
@@ -70,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default out/compare_<scenario>)")
     p.add_argument("--video", action="store_true", help="also render a side-by-side video")
     p.add_argument("--rerun", action="store_true", help="run every controller again, even if a saved run matches")
-    _video_options(p)
+    add_rig_options(p)
+    add_video_options(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("demo", help="the main job: scenario 3 with NMPC (metrics, plots, video) and a comparison",
@@ -80,27 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--no-video", action="store_true", help="skip the video")
     p.add_argument("--rerun", action="store_true", help="run again even if matching saved runs exist")
-    _video_options(p)
+    add_rig_options(p)
+    add_video_options(p)
     p.set_defaults(func=cmd_demo)
-
-
-def render_error(exc: Exception) -> CLIError:
-    """A rendering failure as a one-line CLI error (backend and path errors keep their own message)."""
-    from uavrig.outputs import OutputPathError
-    from uavrig.render import RenderBackendError
-
-    plain = isinstance(exc, RenderBackendError | OutputPathError)
-    return CLIError(str(exc) if plain else f"video rendering failed: {exc}")
-
-
-def _sizes(args: argparse.Namespace) -> None:
-    from uavrig.render import RenderSettings
-    from uavrig.video import DEFAULT_SIZE
-
-    args.size_given = args.size is not None
-    if args.size is None:
-        args.size = DEFAULT_SIZE
-    args.render_settings = RenderSettings(antialias=args.antialias, camera=args.camera)
 
 
 def cmd_render(args: argparse.Namespace) -> int:
@@ -110,7 +70,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
 
-    _sizes(args)
+    video_settings(args)
     if not args.video and not args.png:
         raise CLIError("give --video FILE.mp4 or --png FILE.png")
     result = _load_run(RunResult, args.run_dir)
@@ -163,15 +123,6 @@ def _out_dir(path: Path) -> Path:
     return path
 
 
-def _load_scenario(spec: str) -> Any:
-    from uavrig.scenario import ScenarioError, load_scenario
-
-    try:
-        return load_scenario(spec)
-    except (ScenarioError, FileNotFoundError) as exc:
-        raise CLIError(str(exc)) from exc
-
-
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None) -> Any:
     from uavrig.compare import compare
@@ -193,8 +144,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """``uavrig compare SCENARIO --ctrl A,B,... [--out DIR] [--video]``."""
     from uavrig.compare import slug
 
-    _sizes(args)
-    sc = _load_scenario(args.scenario)
+    video_settings(args)
+    sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     ctrls = _controllers(args.ctrl)
     out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
     res = _run_compare(sc, ctrls, out, args, video=args.video)
@@ -209,16 +160,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
     from uavrig import plots
-    from uavrig.cli_sim import metrics_table
     from uavrig.compare import run_or_reuse, slug
     from uavrig.outputs import OutputPathError
     from uavrig.render import RenderError, run_label
     from uavrig.results import to_jsonable
+    from uavrig.tables import metrics_table
 
-    _sizes(args)
+    video_settings(args)
     out = _out_dir(Path(args.out))
     runs_dir = out / "runs"
-    sc = _load_scenario(DEMO_SCENARIO)
+    sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
     stem = f"{slug(sc.name)}_{slug(DEMO_CONTROLLER)}"
     progress = not args.no_progress and sys.stderr.isatty()
 

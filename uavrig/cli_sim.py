@@ -1,9 +1,10 @@
 """``uavrig sim`` (one closed-loop run: metrics, saved run, figures, video) and ``uavrig list``.
 
 Exit codes of ``sim``: 0 when the run completed, 1 when it diverged (the partial run is still saved
-and reported), 2 for a usage error (unknown scenario, controller or preset, bad settings, a controller
-that cannot be designed), 3 when the controller raised or broke the plugin interface during the run
-(its traceback and one error line on stderr; the partial run is saved).
+and reported), 2 for a usage error (unknown scenario, controller or preset, bad settings or
+parameters, an output that cannot be written, a controller that cannot be designed), 3 when the
+controller raised or broke the plugin interface during the run (one error line and its traceback on
+stderr; the partial run is saved).
 """
 
 from __future__ import annotations
@@ -15,8 +16,21 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli import CLIError
-from uavrig.cli_render import fps_arg, size_arg
+from uavrig.cli_common import (
+    CLIError,
+    add_rig_options,
+    add_settings_option,
+    add_video_options,
+    check_output,
+    check_output_dir,
+    load_scenario_arg,
+    parse_assignments,
+    render_error,
+    rig_parameter_hint,
+    scenario_with_rig,
+    video_settings,
+)
+from uavrig.tables import metrics_table
 
 DEFAULT_OUT = Path("out")
 
@@ -37,12 +51,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="folder for the saved run and figures (default out/<scenario>-<controller>-<preset>)")
     p.add_argument("--plot", action="store_true", help="write states.png and inputs.png into the output folder")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
-                   help="override a controller setting (value read as YAML; dotted keys for nested settings); "
-                        "repeatable")
+    add_settings_option(p)
+    add_rig_options(p)
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video")
-    p.add_argument("--fps", type=fps_arg, default=30.0, help="video frames per second (default 30)")
-    p.add_argument("--size", type=size_arg, default=(1280, 720), metavar="WxH", help="video size (default 1280x720)")
+    add_video_options(p, progress_flag=False)
     p.add_argument("--quiet", action="store_true", help="no progress line and no metrics table")
     p.set_defaults(func=cmd_sim)
 
@@ -53,35 +65,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_settings(items: list[str]) -> dict[str, Any]:
-    """``["a=1", "b.c=[1, 2]"]`` -> ``{"a": 1, "b": {"c": [1, 2]}}`` (values read as YAML).
+    """``["a=1", "b.c=[1, 2]"]`` -> ``{"a": 1, "b": {"c": [1, 2]}}``: controller settings from ``--set``.
 
     Raises:
-        CLIError: an item without ``=`` or with an empty key, or a value that is not valid YAML.
+        CLIError: see :func:`uavrig.cli_common.parse_assignments`.
 
     """
-    import yaml
-
-    from uavrig.params import yaml_problem
-
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not key or any(not part for part in key.split(".")):
-            raise CLIError(f"--set expects KEY=VALUE (e.g. --set r=0.5 or --set solver.max_iter=3), got {item!r}")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise CLIError(f"--set {key}: the value {text!r} is not valid YAML ({yaml_problem(exc)})") from exc
-        node = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise CLIError(f"--set {key}: '{part}' was already given a value")
-            node = child
-        node[parts[-1]] = value
-    return out
+    return parse_assignments(items, "--set")
 
 
 def _slug(text: str) -> str:
@@ -99,23 +89,29 @@ def default_out(result: Any) -> Path:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     """Run ``uavrig sim``."""
+    # the cheap checks first (arguments, scenario, rig parameters, output paths), then the heavy imports
+    overrides = parse_settings(args.settings)
+    if args.video:
+        _check_video_path(args.video)
+    if args.out is not None:
+        check_output_dir(args.out, "--out")
+    sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
+
     from uavrig.params import ParamsError
     from uavrig.registry import RegistryError
     from uavrig.results import META_FILE, METRICS_FILE, SERIES_FILE, to_jsonable
     from uavrig.scenario import ScenarioError
     from uavrig.sim import ControllerContractError, ControllerSetupError, run
 
-    overrides = parse_settings(args.settings)
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise CLIError(f"--out {args.out}: exists and is not a folder")
     if args.video:
-        _check_video_path(args.video)
+        video_settings(args)
     tty = sys.stderr.isatty()
     try:
-        result = run(args.scenario, args.ctrl, preset=args.preset, overrides=overrides or None,
-                     progress=tty and not args.quiet)
+        result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
+                     progress=tty and not args.quiet and not args.json)
     except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
-        raise CLIError(str(exc)) from exc
+        hint = rig_parameter_hint(overrides)
+        raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
 
     out = args.out or default_out(result)
     try:
@@ -129,7 +125,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         files.append(plots.plot_states([result], out / "states.png"))
         files.append(plots.plot_inputs([result], out / "inputs.png"))
     if args.video:
-        files.append(_video(result, args, progress=tty and not args.quiet))
+        files.append(_video(result, args, progress=tty and not args.quiet and not args.json))
 
     if args.json:
         payload = {**to_jsonable(result.metrics), "out": str(out)}
@@ -161,85 +157,18 @@ def _video_module() -> Any:
 
 
 def _video(result: Any, args: argparse.Namespace, *, progress: bool) -> Path:
-    from uavrig.cli_render import render_error
-
     video = _video_module()
     try:
-        return Path(video.render_run_video(result, args.video, fps=args.fps, size=args.size, progress=progress))
+        return Path(video.render_run_video(result, args.video, fps=args.fps, size=args.size, progress=progress,
+                                           settings=args.render_settings))
     except RuntimeError as exc:  # e.g. no GL backend: the renderer's message says what to install
         raise render_error(exc) from exc
 
 
 def _check_video_path(path: Path) -> None:
-    """Fail before the run when the video file cannot be written."""
-    from uavrig.cli_render import render_error
-    from uavrig.outputs import check_writable
-
+    """Fail before the run when the video file cannot be written (or this installation cannot render)."""
     _video_module()
-    try:
-        check_writable(path, kinds="video")
-    except RuntimeError as exc:
-        raise render_error(exc) from exc
-
-
-def _f(v: Any, fmt: str = ".3f", unit: str = "", scale: float = 1.0) -> str:
-    return "-" if v is None else f"{v * scale:{fmt}}{unit}"
-
-
-def metrics_table(result: Any) -> str:
-    """A compact human-readable table of a run's metrics."""
-    from uavrig.render import run_label
-
-    m, meta = result.metrics, result.meta
-    lines = []
-    head = (f"{meta.get('scenario')}  |  {run_label(meta)}  |  "
-            f"{m.get('simulated_time', 0):.2f} of {meta.get('duration', 0):g} s, Ts {meta.get('Ts'):g} s  |  "
-            f"estimator: {meta.get('estimator')}")
-    lines.append(head)
-    if m.get("diverged"):
-        lines.append(f"DIVERGED: {meta.get('message', '')}")
-    lines.append(f"  {'':<22}{'x':>12}{'y':>12}")
-    rows = (
-        ("final error", "final_error", ".2f", " mm", 1e3),
-        ("settling time (2 %)", "settling_time", ".2f", " s", 1.0),
-        ("rise time (10-90 %)", "rise_time", ".2f", " s", 1.0),
-        ("overshoot", "overshoot_pct", ".1f", " %", 1.0),
-    )
-    for label, key, fmt, unit, scale in rows:
-        v = m.get(key) or {}
-        cells = []
-        for ax in ("x", "y"):
-            val = v.get(ax)
-            if key == "settling_time" and val is None and m.get("step", {}).get(ax) is not None:
-                cells.append("not settled")
-            else:
-                cells.append(_f(val, fmt, unit, scale))
-        lines.append(f"  {label:<22}{cells[0]:>12}{cells[1]:>12}")
-    lines.append(f"  max |theta| {_f(m.get('max_abs_theta'), '.3f', ' rad')}, max |phi| "
-                 f"{_f(m.get('max_abs_phi'), '.3f', ' rad')}, "
-                 f"residual swing {_f(m.get('residual_swing'), '.4f', ' rad')}")
-    lines.append(f"  peak T {_f(m.get('peak_T'), '.1f', ' N')} (commanded {_f(m.get('peak_T_cmd'), '.1f', ' N')}), "
-                 f"peak |M| {_f(m.get('peak_abs_M'), '.2f', ' N m')} (commanded "
-                 f"{_f(m.get('peak_abs_M_cmd'), '.2f', ' N m')})")
-    eff = m.get("control_effort") or {}
-    lines.append(f"  control effort T {_f(eff.get('T'), '.2f', ' N^2 s')}, M {_f(eff.get('M'), '.4f', ' N^2 m^2 s')}")
-    lines.append(f"  motor saturated {_f(m.get('saturated_fraction'), '.1f', ' %', 100)} of samples, outside eq. 64 "
-                 f"bounds {_f(m.get('outside_bounds_fraction'), '.1f', ' %', 100)}, travel-limit steps "
-                 f"{m.get('travel_limit_steps', 0)}")
-    ct = m.get("compute_time_ms") or {}
-    lines.append(f"  controller step time median {_f(ct.get('median'), '.3f', ' ms')}, p95 "
-                 f"{_f(ct.get('p95'), '.3f', ' ms')}, max {_f(ct.get('max'), '.3f', ' ms')}")
-    if "solve_time_ms" in m:
-        st = m["solve_time_ms"]
-        lines.append(f"  solver time median {_f(st.get('median'), '.3f', ' ms')}, p95 {_f(st.get('p95'), '.3f', ' ms')}"
-                     f", max {_f(st.get('max'), '.3f', ' ms')}")
-    extra = [f"{k.replace('_', ' ')} {m[k]}" for k in ("solver_failures", "budget_overruns") if k in m]
-    if "iterations" in m:
-        extra.append(f"iterations median {_f(m['iterations'].get('median'), '.0f')}, "
-                     f"max {_f(m['iterations'].get('max'), '.0f')}")
-    if extra:
-        lines.append("  " + ", ".join(extra))
-    return "\n".join(lines)
+    check_output(path, "video")
 
 
 def cmd_list(args: argparse.Namespace) -> int:

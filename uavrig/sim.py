@@ -28,7 +28,6 @@ the time and the exception, and ``meta["exception"]`` = {``type``, ``message``, 
 from __future__ import annotations
 
 import inspect
-import sys
 import time
 import traceback
 import warnings
@@ -41,6 +40,7 @@ from uavrig import coords
 from uavrig.controller import Controller, DesignModel, StepInfo
 from uavrig.linearize import linearize
 from uavrig.plant import Plant
+from uavrig.progress import Progress
 from uavrig.registry import (
     RegistryError,
     is_file_spec,
@@ -62,34 +62,6 @@ class ControllerSetupError(ValueError):
 
 class ControllerContractError(TypeError):
     """The controller broke the plugin interface (docs/plugins.md), e.g. step() returned the wrong shape."""
-
-
-class _Progress:
-    """A one-line progress display on stderr (only when enabled)."""
-
-    def __init__(self, enabled: bool, label: str, total: int) -> None:
-        self.enabled = enabled
-        self.label = label
-        self.total = max(total, 1)
-        self.last = -1.0
-        self.t0 = time.perf_counter()
-
-    def update(self, k: int, t: float) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self.last < 0.2 and k < self.total:
-            return
-        self.last = now
-        frac = k / self.total
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t = {t:6.2f} s  ({now - self.t0:.1f} s)")
-        sys.stderr.flush()
-
-    def done(self, note: str = "") -> None:
-        if self.enabled:
-            sys.stderr.write(f"\r{self.label} done in {time.perf_counter() - self.t0:.1f} s{note}\033[K\n")
-            sys.stderr.flush()
 
 
 def make_plant(scenario: Scenario) -> Plant:
@@ -243,7 +215,7 @@ def run(
 def _drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label: str, truth: bool,
            progress: bool) -> None:
     """The controller side of the loop: one timed ``step`` per sample, its contract checked."""
-    bar = _Progress(progress, label, rig.n_steps)
+    bar = Progress(rig.n_steps, label, unit="step", enabled=progress)
     perf = time.perf_counter
     y = rig.measurement
     while True:
@@ -271,8 +243,10 @@ def _drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label
         if out.done:
             break
         y = rig.measurement
-        bar.update(rig.k, rig.t)
-    bar.done("" if rig.end_reason == "completed" else f" ({rig.end_reason}: {rig.message})")
+        bar.update(rig.k, t=f"{rig.t:.2f} s")
+    if rig.end_reason != "completed":
+        bar.note(f"{rig.end_reason}: {rig.message}")
+    bar.close()
 
 
 def _controller_error(rig: Rig, meta: dict[str, Any], name: str, phase: str, exc: BaseException) -> None:

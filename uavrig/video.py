@@ -10,17 +10,16 @@ from __future__ import annotations
 
 import math
 import shutil
-import sys
-import time
 from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
 from uavrig.outputs import check_writable
 from uavrig.outputs import writable_output as writable_output  # kept importable from here
+from uavrig.progress import Progress
 from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run_worker, view_box
 
 DEFAULT_FPS = 30
@@ -171,40 +170,6 @@ def ensure_ffmpeg() -> str:
     return exe
 
 
-class Progress:
-    """A one-line text progress bar on a terminal (silent when the stream is not one)."""
-
-    def __init__(self, total: int, label: str = "rendering", stream: IO[str] | None = None,
-                 enabled: bool = True) -> None:
-        self.total = max(int(total), 1)
-        self.label = label
-        self.stream = stream or sys.stderr
-        self.enabled = enabled and bool(getattr(self.stream, "isatty", lambda: False)())
-        self.start = time.perf_counter()
-        self._last = -1.0
-
-    def update(self, done: int) -> None:
-        """Show ``done`` of ``total`` (at most ~10 redraws per second)."""
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if done < self.total and now - self._last < 0.1:
-            return
-        self._last = now
-        frac = done / self.total
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        rate = done / max(now - self.start, 1e-9)
-        self.stream.write(f"\r{self.label} [{bar}] {done}/{self.total} frames, {rate:5.1f} frames/s")
-        self.stream.flush()
-
-    def close(self) -> None:
-        """End the line."""
-        if self.enabled:
-            self.update(self.total)
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def write_video(
     tracks: Sequence[Track], path: str | Path, *, fps: float, size: tuple[int, int], progress: bool,
     settings: RenderSettings | None = None,
@@ -234,7 +199,7 @@ def write_video(
         off_x = (width - cols * tw - (cols - 1) * gap) // 2
         off_y = (height - rows * th - (rows - 1) * gap) // 2
         ensure_ffmpeg()
-        bar = Progress(len(times), f"rendering {Path(path).name}", enabled=progress)
+        bar = Progress(len(times), f"rendering {Path(path).name}", unit="frame", enabled=progress)
         with mediapy.VideoWriter(path, shape=(height, width), fps=fps, codec="h264", ffmpeg_args=_X264_ARGS) as writer:
             for k, t in enumerate(times):
                 canvas[:] = _BACKGROUND
