@@ -83,6 +83,16 @@ def test_run_hash_is_pinned(case: str) -> None:
     assert run_hash(r) == PINNED[case]
 
 
+def test_stepping_again_from_a_snapshot_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The rig's per-step path (taken near a travel limit) replays a sample from a MuJoCo snapshot:
+    forced on every sample, the run must still hash to the pinned value."""
+    from uavrig.rig import Rig
+
+    monkeypatch.setattr(Rig, "_replay_always", True)
+    make, ctrl = CASES["disturbance-lqr"]
+    assert run_hash(sim.run(make(), ctrl)) == PINNED["disturbance-lqr"]
+
+
 if __name__ == "__main__":
     for case, (make, ctrl) in sorted(CASES.items()):
         print(f'    "{case}": "{run_hash(sim.run(make(), ctrl))}",')

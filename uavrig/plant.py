@@ -31,6 +31,8 @@ DEFAULT_INTEGRATOR = "RK4"
 _WARNINGS: tuple[tuple[str, int], ...] = tuple(
     (k.removeprefix("mjWARN_"), int(v)) for k, v in mujoco.mjtWarning.__members__.items() if k.startswith("mjWARN_")
 )
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # everything mj_step reads: state, controls, forces, warm start
 _PLACEHOLDER_INERTIA = 1e-3  # rotational inertia of the two sliding bodies: they never rotate
 
 
@@ -200,6 +202,8 @@ class Plant:
         self.events = PlantEvents()
         self._motors = np.zeros(2)
         self._limit_jnt = {self.model.joint(n).id: n for n in ("x", "y")}
+        self._limit_qpos = np.array([self.model.jnt_qposadr[j] for j in self._limit_jnt])
+        self._state_size = mujoco.mj_stateSize(self.model, _STATE)
         self._load_body = self.model.body("pendulum").id
         self.reset()
 
@@ -280,6 +284,48 @@ class Plant:
         """The thrusts the propellers give now [T_l, T_r] (2,) [N]: the lag's state, or the controls without one."""
         return self.data.act.copy() if self.model.na else self._motors.copy()
 
+    @property
+    def limit_qpos(self) -> np.ndarray:
+        """Addresses in ``data.qpos`` of the two joints with travel limits, x and y (2,)."""
+        return self._limit_qpos.copy()
+
+    def snapshot(self) -> np.ndarray:
+        """The MuJoCo state that the next step depends on (``mjSTATE_INTEGRATION``), for :meth:`restore`."""
+        buf = np.empty(self._state_size)
+        mujoco.mj_getState(self.model, self.data, buf, _STATE)
+        return buf
+
+    def snapshot_into(self, buf: np.ndarray) -> None:
+        """:meth:`snapshot` into a preallocated array (no allocation)."""
+        mujoco.mj_getState(self.model, self.data, buf, _STATE)
+
+    def restore(self, buf: np.ndarray, motors: np.ndarray, motor_clips: int) -> None:
+        """Go back to a :meth:`snapshot`: the stepping from there repeats bit for bit.
+
+        Args:
+            buf: The snapshot.
+            motors: The motor controls :attr:`motors` had then (2,).
+            motor_clips: ``events.motor_clips`` then.
+
+        """
+        mujoco.mj_setState(self.model, self.data, buf, _STATE)
+        self._motors = np.array(motors, dtype=float)
+        self.events.motor_clips = motor_clips
+
+    def step_unchecked(self, nsteps: int = 1) -> None:
+        """Advance ``nsteps`` physics steps in one ``mj_step(m, d, nstep)`` call, with no checks.
+
+        Exactly the physics of :meth:`step`; the caller checks afterwards, and steps
+        again with :meth:`step` from a :meth:`snapshot` when a travel limit may have been touched (the
+        per-step limit count needs it).
+        """
+        mujoco.mj_step(self.model, self.data, nstep=nsteps)
+
+    @property
+    def bad_acceleration(self) -> bool:
+        """True when MuJoCo's bad-acceleration warning counter is non-zero."""
+        return bool(self.data.warning.number[_BADQACC])
+
     def step(self, nsteps: int = 1) -> None:
         """Advance ``nsteps`` physics steps, recording travel-limit hits and MuJoCo warnings.
 
@@ -313,7 +359,9 @@ class Plant:
                 self.events.first_limit_time = float(d.time)
 
     def _collect_warnings(self) -> None:
-        for name, w in _WARNINGS:
-            n = int(self.data.warning[w].number)
-            if n:
-                self.events.warnings[name] = n
+        numbers = self.data.warning.number  # MuJoCo's counters, one array read
+        if numbers.any():
+            for name, w in _WARNINGS:
+                n = int(numbers[w])
+                if n:
+                    self.events.warnings[name] = n

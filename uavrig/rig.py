@@ -52,6 +52,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from uavrig import __version__, coords, metrics
@@ -65,6 +66,10 @@ FAR_ANGLE = math.pi  # [rad] |theta| or |phi| beyond half a turn: the rig has to
 FAR_RATE = 50.0  # [m/s, rad/s] no physical motion of this rig is that fast
 FAR_TRAVEL = 0.5  # [m] beyond the travel limits by this much: the limits have been broken through
 
+LIMIT_GUARD = 0.05  # [m] the one-call path is taken only this far (or farther) from a travel limit
+MAX_ACCEL = 4000.0  # [m/s^2] the acceleration that LIMIT_GUARD assumes the trolley never reaches
+
+_QPOS_QVEL = int(mujoco.mjtState.mjSTATE_QPOS) | int(mujoco.mjtState.mjSTATE_QVEL)
 _NAN8 = np.full(coords.NX, np.nan)
 _NAN2 = np.full(2, np.nan)
 
@@ -95,6 +100,8 @@ class Rig:
 
     """
 
+    _replay_always = False  # tests: step every sample again from its snapshot (the replay must change nothing)
+
     def __init__(self, scenario: Scenario | str, plant: Plant | None = None) -> None:
         self.scenario = sc = load_scenario(scenario)
         self.plant = plant if plant is not None else Plant(
@@ -110,6 +117,20 @@ class Rig:
                        for d in sc.disturbances]
         self._edge_set = {n for s in self._spans for n in s[:2]}
         self._edges = sorted(self._edge_set)
+        self.chunks = n_sub // self.stride  # fine-log points per sample
+        m = self.plant.model
+        self._nq = m.nq
+        self._fine = np.empty((self.n_steps * self.chunks + 1, m.nq + m.nv))  # [qpos, qvel] per fine point
+        self._fine_rows = list(self._fine)  # row views, made once
+        self._m, self._d = m, self.plant.data
+        self._snap = np.empty_like(self.plant.snapshot())
+        # the travel-limit guard of the one-call path (see _integrate)
+        self._guard = max(LIMIT_GUARD, MAX_ACCEL * (self.stride * dt) ** 2 / 8)
+        self._limit = sc.params.travel - self._guard
+        lq = self.plant.limit_qpos
+        contiguous = np.array_equal(lq, np.arange(lq.min(), lq.min() + lq.size))
+        self._lq = slice(int(lq.min()), int(lq.min()) + lq.size) if contiguous else lq
+        self._abs = np.empty((self.chunks, m.nq + m.nv))
         self.reset()
 
     # --- state of the run --------------------------------------------------------------------------
@@ -138,18 +159,21 @@ class Rig:
         }
         self._status: list[str] = []
         self._infos: list[dict[str, float]] = []
-        # the fine log: the initial state, then every `stride` physics steps
-        self._t_fine: list[float] = [0.0]
-        self._x_fine: list[np.ndarray] = [self.plant.state()]
-        self._r_fine: list[np.ndarray] = []
+        # the fine log: the initial state, then every `stride` physics steps (rows 0.._nf-1 of _fine)
+        self._record_fine(0)
+        self._nf = 1
+        self._clear = self._clear_of_limits(0)
         self._arrive()
-        self._r_fine.append(self._r)
         return self.measurement
+
+    def _record_fine(self, i: int) -> None:
+        mujoco.mj_getState(self._m, self._d, self._fine_rows[i], _QPOS_QVEL)  # [qpos, qvel] into row i
 
     def _arrive(self) -> None:
         """At sample k: read the true state, take the measurement, evaluate the reference."""
         self.t = round(self.k * self.Ts, 12)  # no round-off tails in logs and metrics (0.15, not 0.15000000000000002)
-        self._x = self.plant.state()
+        if self.k == 0:
+            self._x = self.plant.state()
         self._y = self.output_to_measurement(self.plant.measure())
         self._r = np.asarray(self.scenario.reference(self.t), dtype=float)
 
@@ -266,36 +290,79 @@ class Rig:
             self._integrate(k, plan[1:], clips_before)
         except DivergenceError as exc:
             return self.stop("diverged", str(exc))
-        far = far_outside(self._x_fine[-1], self.scenario.params.travel)
-        if far:
-            return self.stop("diverged", f"state far outside the rig at t = {self._t_fine[-1]:.3f} s: {far}")
         self.k = k + 1
+        self.t = round(self.k * self.Ts, 12)
+        self._x = self.plant.state()
+        far = far_outside(self._x, self.scenario.params.travel)
+        if far:
+            when = self._fine_time(self._nf - 1)
+            return self.stop("diverged", f"state far outside the rig at t = {when:.3f} s: {far}")
         if self.k >= self.n_steps:
             return self.stop("completed", "")
         self._arrive()
         return Outcome(False)
 
     def _integrate(self, k: int, later: Sequence[tuple[int, np.ndarray]], clips_before: int) -> None:
-        """Hold the input over sample k: physics steps in fine-log chunks, cut at force and input edges."""
-        plant, n_sub, stride, dt = self.plant, self.substeps, self.stride, self.dt
-        spans, edge_set = self._spans, self._edge_set
-        n0 = k * n_sub
+        """Hold the input over sample k: physics steps in fine-log chunks, cut at force and input edges.
+
+        Where nothing is near a travel limit, each chunk is one ``mj_step(m, d, nstep)`` call and the
+        checks run once for the sample: every fine point finite, MuJoCo's warning counters, no
+        constraint row, and every fine point farther than the guard (5 cm) from a travel limit, which
+        cannot be crossed between two fine points 10 ms apart without an acceleration above 4000 m/s^2
+        (:data:`MAX_ACCEL`). Otherwise (or when a check fails) the sample is stepped again from a
+        snapshot one physics step at a time with the per-step limit count and the per-chunk checks.
+        Both ways run the same MuJoCo steps: the results are the same bit for bit.
+        """
+        plant = self.plant
+        n0 = k * self.substeps
         inputs = {n0 + int(off): np.asarray(u, dtype=float) for off, u in later}
-        edges = sorted(set(self._edges) | set(inputs))
-        r = self._r
-        for j in range(n_sub // stride):
+        edges = sorted(set(self._edges) | set(inputs)) if inputs else self._edges
+        limit = self._limit
+        nf, nc = self._nf, self.chunks
+        if self._clear:
+            plant.snapshot_into(self._snap)
+            motors, clips = plant.motors, plant.events.motor_clips
+            self._chunks(n0, edges, inputs, k, clips_before, checked=False)
+            a = np.abs(self._fine[nf:nf + nc], out=self._abs)
+            # all finite (NaN and inf fail the first comparison), clear of the limits, no constraint, no bad qacc
+            if (a.max() < math.inf and a[:, self._lq].max() < limit and not plant.data.nefc
+                    and not plant.bad_acceleration and not self._replay_always):
+                plant._collect_warnings()
+                self._nf = nf + nc
+                return
+            plant.restore(self._snap, motors, clips)
+        self._chunks(n0, edges, inputs, k, clips_before, checked=True)
+        self._clear = self._clear_of_limits(self._nf - 1)
+
+    def _clear_of_limits(self, i: int) -> bool:
+        """Whether fine point i is farther than the guard from both travel limits."""
+        return bool(np.max(np.abs(self._fine[i, self._lq])) < self._limit)
+
+    def _chunks(self, n0: int, edges: Sequence[int], inputs: Mapping[int, np.ndarray], k: int, clips_before: int,
+                *, checked: bool) -> None:
+        plant, stride, edge_set, spans = self.plant, self.stride, self._edge_set, self._spans
+        step = plant.step if checked else plant.step_unchecked
+        nf = self._nf
+        hi = n0 + self.substeps
+        cut = any(n0 < e < hi for e in edges) or n0 in edge_set or n0 in inputs
+        for j in range(self.chunks):
             a, b = n0 + j * stride, n0 + (j + 1) * stride
-            cuts = [e for e in edges if a < e < b] + [b]
-            for c in cuts:
-                if a in edge_set:  # the force changes only at an edge and is held by the plant
-                    plant.set_load_force(_force_at(spans, a))
-                if a in inputs:
-                    self._apply_later(k, inputs[a], clips_before)
-                plant.step(c - a)
-                a = c
-            self._t_fine.append(round(b * dt, 12))
-            self._x_fine.append(plant.state())
-            self._r_fine.append(r)
+            if not cut:
+                step(stride)
+            else:
+                for c in [e for e in edges if a < e < b] + [b]:
+                    if a in edge_set:  # the force changes only at an edge and is held by the plant
+                        plant.set_load_force(_force_at(spans, a))
+                    if a in inputs:
+                        self._apply_later(k, inputs[a], clips_before)
+                    step(c - a)
+                    a = c
+            self._record_fine(nf + j)
+            if checked:
+                self._nf = nf + j + 1
+
+    def _fine_time(self, i: int) -> float:
+        return round(i * self.stride * self.dt, 12)
 
     def _apply_later(self, k: int, u: np.ndarray, clips_before: int) -> None:
         """An input change inside the sample (from :meth:`input_plan`): the log shows the last one."""
@@ -317,6 +384,14 @@ class Rig:
             self.end_reason, self.message = end_reason, message
         return Outcome(True, self.end_reason, self.message)
 
+    def _reference_fine(self, nf: int) -> np.ndarray:
+        """The reference at each fine point (F, 2): r_0 first, then r_k for the points of sample k."""
+        ref = self._log["reference"]
+        if self._n == 0:
+            return np.empty((0, 2)) if nf == 0 else np.array([self._r])
+        rows = np.concatenate([[0], np.arange(nf - 1) // self.chunks])
+        return ref[rows].copy()
+
     # --- the result --------------------------------------------------------------------------------
 
     @property
@@ -333,7 +408,7 @@ class Rig:
                 are the rig's facts and are not replaced.
 
         """
-        sc, n, ev = self.scenario, self._n, self.plant.events
+        sc, n, nf, ev = self.scenario, self._n, self._nf, self.plant.events
         end_reason = self.end_reason or "stopped"
         keys = sorted({key for d in self._infos for key in d})
         values = {key: np.array([d.get(key, np.nan) for d in self._infos], dtype=float) for key in keys}
@@ -374,14 +449,22 @@ class Rig:
             compute_time=log["compute_time"][:n].copy(),
             status=np.array(self._status, dtype=str),
             saturated=log["saturated"][:n].copy(),
-            t_fine=np.array(self._t_fine, dtype=float),
-            x_fine=np.array(self._x_fine, dtype=float).reshape(len(self._x_fine), coords.NX),
-            reference_fine=np.array(self._r_fine, dtype=float).reshape(len(self._r_fine), 2),
+            t_fine=np.array([self._fine_time(i) for i in range(nf)], dtype=float),
+            x_fine=_states(self._fine[:nf], self._nq),
+            reference_fine=self._reference_fine(nf),
             values=values,
             meta=full,
         )
         result.metrics = metrics.compute(result)
         return result
+
+
+def _states(z: np.ndarray, nq: int) -> np.ndarray:
+    """Thesis states (F, 8) from rows [qpos, qvel] (F, nq + nv), each exactly as ``coords.state_from_mujoco``."""
+    out = np.empty((z.shape[0], coords.NX))
+    for i in range(z.shape[0]):
+        out[i] = coords.state_from_mujoco(z[i, :nq], z[i, nq:])
+    return out
 
 
 def _force_at(spans: Sequence[tuple[int, int, np.ndarray]], n: int) -> np.ndarray | None:
@@ -391,6 +474,11 @@ def _force_at(spans: Sequence[tuple[int, int, np.ndarray]], n: int) -> np.ndarra
 
 def far_outside(x: np.ndarray, travel: float) -> str:
     """'' when the state (8,) is plausible for the rig, otherwise what is wrong with it."""
+    v = x.tolist()
+    lim = travel + FAR_TRAVEL
+    if (abs(v[2]) <= FAR_ANGLE and abs(v[3]) <= FAR_ANGLE and abs(v[0]) <= lim and abs(v[1]) <= lim
+            and max(abs(r) for r in v[4:]) <= FAR_RATE):
+        return ""  # plausible (and finite: a NaN fails every comparison)
     if not np.all(np.isfinite(x)):
         return "non-finite state"
     if abs(x[2]) > FAR_ANGLE or abs(x[3]) > FAR_ANGLE:

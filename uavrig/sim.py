@@ -205,16 +205,29 @@ def run(
             _controller_error(rig, meta, name, "reset()", exc)
             return rig.result(meta)
         meta["estimator"] = _estimator_label(ctrl, truth)
-        _drive(rig, ctrl, meta, name=name, label=f"{sc.name} / {name}{'/' + preset_name if preset_name else ''}",
-               truth=truth, progress=progress)
+        drive(rig, ctrl, meta, name=name, label=f"{sc.name} / {name}{'/' + preset_name if preset_name else ''}",
+              truth=truth, progress=progress)
         return rig.result(meta)
     finally:
         ctrl.close()
 
 
-def _drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label: str, truth: bool,
-           progress: bool) -> None:
-    """The controller side of the loop: one timed ``step`` per sample, its contract checked."""
+def drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label: str = "", truth: bool = False,
+          progress: bool = False) -> None:
+    """The controller side of the loop: one timed ``step`` per sample on ``rig`` until the run ends.
+
+    Args:
+        rig: A rig at its first sample (just built or reset).
+        ctrl: A controller, already ``reset`` with the reference.
+        meta: The run's meta; a controller error adds ``exception`` here.
+        name: The controller's name, for messages.
+        label: The progress line's label.
+        truth: Give the controller the true state first (``observe_true_state``) each sample.
+        progress: Show a progress line on stderr.
+
+    A controller that raises, or whose step returns something that is not two numbers, ends the run
+    (:meth:`Rig.stop` with ``"controller_error"``).
+    """
     bar = Progress(rig.n_steps, label, unit="step", enabled=progress)
     perf = time.perf_counter
     y = rig.measurement
@@ -263,4 +276,4 @@ def _controller_error(rig: Rig, meta: dict[str, Any], name: str, phase: str, exc
     }
 
 
-__all__ = ["run", "resolve", "make_plant", "make_design"]
+__all__ = ["run", "drive", "resolve", "make_plant", "make_design"]
