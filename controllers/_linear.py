@@ -61,7 +61,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import control
 import numpy as np
@@ -524,19 +524,16 @@ class LinearController(Controller):
     :class:`LinearDesign`).
     """
 
-    settings_class: type[LinearSettings] = LinearSettings
+    settings_class: ClassVar[type[LinearSettings]] = LinearSettings
     _estimator: str = "observer"
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
-        super().__init__(design, settings)
-        #: The checked settings (a ``settings_class`` instance).
-        self.config = validate.settings_from(self.settings_class, self.settings, owner=self.name)
+        super().__init__(design, settings)  # checks the settings into self.config (a settings_class)
         observer_form = self.config.observer_form
         self.linear_design = self._design(design, self.config)
         self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
                              observer_init=self.config.observer_init, observer_form=observer_form)
         self._reference: Reference | None = None
-        #: Shown in a run's meta (``estimator``).
         self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
 
     def _design(self, design: DesignModel, config: Any) -> LinearDesign:
@@ -566,7 +563,7 @@ class LinearController(Controller):
         law = self.law
         return {
             "controller": self.name,
-            "preset": getattr(self, "preset", ""),
+            "preset": self.preset,
             "Ts": float(self.design.Ts),
             "state_order": list(coords.STATE_NAMES),
             "input_order": list(coords.INPUT_NAMES),

@@ -133,7 +133,7 @@ class LQRController(LinearController):
     }
     default_preset: ClassVar[str] = "design2"
     _estimator = "steady-state Kalman filter"
-    settings_class = LQRSettings
+    settings_class: ClassVar[type] = LQRSettings
 
     def _design(self, design: DesignModel, config: LQRSettings) -> LinearDesign:
         self.Q = config.Q

@@ -131,7 +131,7 @@ class PolePlacementController(LinearController):
     }
     default_preset: ClassVar[str] = "poles1"
     _estimator = "Luenberger observer"
-    settings_class = PolePlacementSettings
+    settings_class: ClassVar[type] = PolePlacementSettings
 
     def _design(self, design: DesignModel, config: PolePlacementSettings) -> LinearDesign:
         poles = config.poles

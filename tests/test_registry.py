@@ -9,7 +9,7 @@ import pytest
 from toy_controller import TruthLQR
 
 from uavrig import registry
-from uavrig.controller import DesignModel
+from uavrig.controller import Controller, DesignModel
 from uavrig.linearize import linearize
 from uavrig.params import Params
 from uavrig.registry import RegistryError, build_controller, load_controller_class, resolve_settings
@@ -81,3 +81,47 @@ def test_presets_and_overrides(design: DesignModel) -> None:
 def test_merge_is_nested() -> None:
     merged = registry.merge_settings({"a": {"b": 1, "c": 2}, "d": 3}, {"a": {"c": 5}})
     assert merged == {"a": {"b": 1, "c": 5}, "d": 3}
+
+
+def test_every_optional_hook_is_declared_on_the_base_class(design: DesignModel) -> None:
+    from controllers.lqr import LQRController
+    from controllers.nmpc import NMPCController
+    from uavrig.controller import OPTIONAL_HOOKS
+
+    for attr in ("name", "presets", "default_preset", "description", "settings_class", "preset",
+                 "wants_true_state", "estimator_label", *OPTIONAL_HOOKS, "info", "close"):
+        assert hasattr(Controller, attr), attr
+    assert LQRController.implements("poles") and LQRController.implements("export")
+    assert not NMPCController.implements("poles") and NMPCController.implements("observe_true_state")
+    assert TruthLQR.implements("observe_true_state") and not TruthLQR.implements("export")
+    with pytest.raises(ValueError, match="unknown optional hook 'step'"):
+        Controller.implements("step")
+    ctrl = build_controller(TruthLQR, design)
+    assert ctrl.preset == "soft" and ctrl.estimator_label == "" and ctrl.config is None
+    with pytest.raises(NotImplementedError, match="truth-lqr has no poles"):
+        ctrl.poles()
+
+
+class _RecordsPreset(TruthLQR):
+    seen: list[str] = []
+
+    def reset(self, reference) -> None:  # noqa: ANN001
+        _RecordsPreset.seen.append(self.preset)
+        super().reset(reference)
+
+
+class _TruthWithoutObserver(TruthLQR):
+    observe_true_state = Controller.observe_true_state  # as if the plugin had not defined it
+
+
+def test_the_loop_builds_through_the_registry_and_checks_the_truth_hook() -> None:
+    from uavrig.scenario import Scenario
+    from uavrig.sim import run
+
+    sc = Scenario.from_dict({"duration": 0.1, "reference": {"steps": [{"t": 0, "x": 0.1, "y": 0}]}}, name="short")
+    res = run(sc, _RecordsPreset, preset="firm")
+    assert _RecordsPreset.seen == ["firm"] and res.meta["preset"] == "firm"
+    assert res.meta["estimator"] == "truth (study only)"
+    bad = run(sc, _TruthWithoutObserver)
+    assert bad.meta["end_reason"] == "controller_error"
+    assert "sets wants_true_state but has no observe_true_state(x) method" in bad.meta["message"]

@@ -206,7 +206,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
         raise CLIError(str(exc)) from None
     try:
         cls = load_controller_class(args.ctrl)
-        if not callable(getattr(cls, "export", None)):
+        if not cls.implements("export"):
             raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
         lm = linearize(p, Ts=args.Ts)
         ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset,

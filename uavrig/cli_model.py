@@ -128,7 +128,7 @@ def _linear_design(args: argparse.Namespace, p: Params, lm: Any, method: str, la
 
     try:
         cls = load_controller_class(args.ctrl)
-        if not callable(getattr(cls, method, None)):
+        if not cls.implements(method):
             raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
         return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
     except (RegistryError, ValueError) as exc:
@@ -139,7 +139,7 @@ def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str
     import numpy as np
 
     ctrl = _linear_design(args, p, lm, "poles", "linear closed loop to analyse")
-    label = f"{args.ctrl} / {getattr(ctrl, 'preset', '') or '-'}"
+    label = f"{args.ctrl} / {ctrl.preset or '-'}"
     return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
 
 

@@ -13,7 +13,15 @@ Lifecycle, as the closed loop (:mod:`uavrig.sim`) drives it::
         info = ctrl.info()                         # StepInfo of that step, logged by the loop
 
 Controllers are found by name through the ``uavrig.controllers`` entry-point group (see
-``docs/plugins.md``) or from a file as ``path/to/file.py:ClassName``.
+``docs/plugins.md``) or from a file as ``path/to/file.py:ClassName``, and built in one place,
+:func:`uavrig.registry.build_controller`, which also sets :attr:`Controller.preset`.
+
+Every hook a controller may provide is declared on :class:`Controller` with its default; the
+optional ones (:meth:`Controller.poles`, :meth:`Controller.export`) raise ``NotImplementedError``
+unless a subclass overrides them, and :meth:`Controller.implements` says whether it did.
+
+This module is cheap to import (no MuJoCo, python-control or CasADi): the command line reads a
+controller class's presets and description through it.
 """
 
 from __future__ import annotations
@@ -22,12 +30,14 @@ import enum
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
-from uavrig.linearize import LinearModel
 from uavrig.params import Params
+
+if TYPE_CHECKING:  # a type hint only: importing it would load MuJoCo and python-control
+    from uavrig.linearize import LinearModel
 
 
 class Reference(Protocol):
@@ -88,24 +98,72 @@ class StepInfo:
     message: str = ""
 
 
+#: The estimator label of a controller that sets no :attr:`Controller.estimator_label`.
+DEFAULT_ESTIMATOR_LABEL = "controller's own, from the measured outputs"
+
+#: The optional methods a controller may override (see :meth:`Controller.implements`).
+OPTIONAL_HOOKS: tuple[str, ...] = ("poles", "export", "observe_true_state")
+
+
 class Controller(ABC):
-    """Base class of all controllers.
+    """Base class of all controllers (the plugin contract; see ``docs/plugins.md``).
 
     Subclasses set ``name``, ``presets`` (preset name -> settings mapping) and ``default_preset``,
     and implement :meth:`reset` and :meth:`step`. The constructor receives the design model and the
     settings of the chosen preset (already merged with any overrides); it should validate them and
-    raise ``ValueError`` naming the bad key.
+    raise ``ValueError`` naming the bad key. A subclass that declares ``settings_class`` (a settings
+    dataclass built with :mod:`uavrig.validate`) gets them checked by the base constructor, which
+    stores the result in ``self.config``.
+
+    Everything else is optional and declared here with its default:
+
+    * ``wants_true_state`` / :meth:`observe_true_state`: a study set-up that needs the true state;
+    * ``estimator_label``: the estimator's name in the run's metadata;
+    * :meth:`poles`: the design's discrete eigenvalues (``uavrig analyze --ctrl``);
+    * :meth:`export`: the design as JSON-friendly data (``uavrig export-controller``);
+    * :meth:`info`, :meth:`close`.
     """
 
+    #: Short name: output folders, legends, the scenario's ``controllers:`` key.
     name: ClassVar[str] = ""
+    #: Preset name -> settings mapping.
     presets: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
+    #: The preset used when none is asked for ("" when the controller has no presets).
     default_preset: ClassVar[str] = ""
+    #: One line, shown by ``uavrig list``.
     description: ClassVar[str] = ""
+    #: A settings dataclass (fields declared with :func:`uavrig.validate.setting`); its field names are
+    #: the accepted setting keys. None: the controller checks ``self.settings`` itself.
+    settings_class: ClassVar[type | None] = None
+
+    #: The preset this instance was built from ("" for none); set by :func:`uavrig.registry.build_controller`.
+    preset: str = ""
+    #: True for a study set-up that is given the true state: the loop then calls
+    #: :meth:`observe_true_state` before every :meth:`step` and labels the run's estimator
+    #: "truth (study only)". May be set per instance in ``__init__`` (from a setting).
+    wants_true_state: bool = False
+    #: The controller's estimator as the run's ``meta["estimator"]`` reads it; "" gives
+    #: :data:`DEFAULT_ESTIMATOR_LABEL`. May be set per instance in ``__init__``.
+    estimator_label: str = ""
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         self.design = design
         self.settings = dict(settings)
         self._info = StepInfo()
+        #: The checked settings (an instance of ``settings_class``), or None without one.
+        self.config: Any = None
+        if self.settings_class is not None:
+            from uavrig import validate
+
+            self.config = validate.settings_from(self.settings_class, self.settings,
+                                                 owner=self.name or type(self).__name__)
+
+    @classmethod
+    def implements(cls, hook: str) -> bool:
+        """True when this class overrides the optional method ``hook`` (one of :data:`OPTIONAL_HOOKS`)."""
+        if hook not in OPTIONAL_HOOKS:
+            raise ValueError(f"unknown optional hook {hook!r}; optional hooks: {', '.join(OPTIONAL_HOOKS)}")
+        return getattr(cls, hook) is not getattr(Controller, hook)
 
     @abstractmethod
     def reset(self, reference: Reference) -> None:
@@ -116,8 +174,29 @@ class Controller(ABC):
         """One sample: measured outputs y (4,) at time t [s] -> input u = [T, M] (2,)."""
 
     def info(self) -> StepInfo:
-        """What the last :meth:`step` wants logged."""
+        """What the last :meth:`step` wants logged (the base class returns ``self._info``)."""
         return self._info
 
+    def observe_true_state(self, x: np.ndarray) -> None:
+        """The true state x (8,) at the coming step; called before each :meth:`step` when
+        :attr:`wants_true_state` is True (a study set-up only). Override it to use the state.
+        """
+        raise NotImplementedError(f"{self.name or type(self).__name__} sets wants_true_state but does not "
+                                  "override observe_true_state(x)")
+
+    def poles(self) -> dict[str, np.ndarray]:
+        """Discrete-time eigenvalues of the design by group (e.g. ``{"closed loop": ..., "observer": ...}``).
+
+        Optional: a linear controller overrides it; the default raises ``NotImplementedError``.
+        """
+        raise NotImplementedError(f"{self.name or type(self).__name__} has no poles()")
+
+    def export(self) -> dict[str, Any]:
+        """The design as JSON-friendly data, with at least ``controller``, ``preset`` and ``Ts``.
+
+        Optional: a fixed-gain controller overrides it; the default raises ``NotImplementedError``.
+        """
+        raise NotImplementedError(f"{self.name or type(self).__name__} has no export()")
+
     def close(self) -> None:  # noqa: B027 - optional hook
-        """Release resources (solvers, files); called once after the run."""
+        """Release resources (solvers, files); called once after the run, also after an error."""

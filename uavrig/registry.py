@@ -234,22 +234,38 @@ def build_controller(
     *,
     preset: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    settings: Mapping[str, Any] | None = None,
 ) -> Controller:
     """Find the controller ``spec`` (name, ``file.py:Class``, or a class) and build it for ``design``.
+
+    The one place controllers are constructed (the closed loop, the model commands and the exports
+    all come here), so every controller carries the preset it was built from.
 
     Args:
         spec: Registered name, ``path/to/file.py:ClassName``, ``module:ClassName`` or the class itself.
         design: The design model (parameters, linearization, Ts).
         preset: Preset name; the class's ``default_preset`` when None.
         overrides: Settings that replace the preset's (nested mappings merged key by key).
+        settings: The complete settings when they are already resolved (e.g. by
+            :func:`uavrig.sim.resolve`, which also applies a scenario's choices); ``preset`` then only
+            names the preset they came from, and ``overrides`` must be None.
 
     Returns:
         The constructed controller; the preset actually used is in its ``preset`` attribute.
 
+    Raises:
+        RegistryError: an unknown controller or preset.
+        ValueError: (and whatever else the controller's constructor raises) bad settings.
+
     """
     cls = spec if inspect.isclass(spec) else load_controller_class(spec)
     cls = _check_class(cls, repr(cls))
-    preset_name, settings = resolve_settings(cls, preset, overrides)
-    ctrl = cls(design, settings)
-    ctrl.preset = preset_name  # type: ignore[attr-defined]
+    if settings is not None:
+        if overrides is not None:
+            raise ValueError("build_controller: give either resolved settings or overrides, not both")
+        preset_name, resolved = preset or "", dict(settings)
+    else:
+        preset_name, resolved = resolve_settings(cls, preset, overrides)
+    ctrl = cls(design, resolved)
+    ctrl.preset = preset_name
     return ctrl

@@ -37,12 +37,13 @@ from typing import Any
 import numpy as np
 
 from uavrig import coords
-from uavrig.controller import Controller, DesignModel, StepInfo
+from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
 from uavrig.linearize import linearize
 from uavrig.plant import Plant
 from uavrig.progress import Progress
 from uavrig.registry import (
     RegistryError,
+    build_controller,
     is_file_spec,
     load_controller_class,
     merge_settings,
@@ -87,8 +88,8 @@ def _controller_name(spec: str | type[Controller], cls: type[Controller]) -> str
 def _estimator_label(ctrl: Controller | None, truth: bool) -> str:
     if truth:
         return TRUTH_LABEL
-    label = getattr(ctrl, "estimator_label", None)
-    return str(label) if label else "controller's own, from the measured outputs"
+    label = ctrl.estimator_label if ctrl is not None else ""
+    return str(label) if label else DEFAULT_ESTIMATOR_LABEL
 
 
 def _warn_unknown_choices(sc: Scenario, running: set[str]) -> None:
@@ -180,7 +181,7 @@ def run(
         "linearization": design.linear.source,
     }
     try:
-        ctrl = cls(design, settings)
+        ctrl = build_controller(cls, design, preset=preset_name, settings=settings)
     except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # bad settings, or a failed design
         sources = [f"preset '{preset_name}'"] if preset_name else []
         key = next((k for k in (name, cls.name) if k and sc.choice(k).settings), None)
@@ -197,8 +198,8 @@ def run(
     try:
         try:
             ctrl.reset(sc.reference)
-            truth = bool(getattr(ctrl, "wants_true_state", False))
-            if truth and not callable(getattr(ctrl, "observe_true_state", None)):
+            truth = bool(ctrl.wants_true_state)
+            if truth and not type(ctrl).implements("observe_true_state"):
                 raise ControllerContractError(
                     f"controller '{name}' sets wants_true_state but has no observe_true_state(x) method")
         except Exception as exc:  # noqa: BLE001
@@ -237,7 +238,7 @@ def drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label:
         try:
             if truth:
                 phase = "observe_true_state()"
-                ctrl.observe_true_state(rig.true_state)  # type: ignore[attr-defined]
+                ctrl.observe_true_state(rig.true_state)
                 phase = "step()"
             t0 = perf()
             u_raw = ctrl.step(t, y)

@@ -96,6 +96,7 @@ def run_client(
             a lost link.
     """
     from uavrig import coords, sim
+    from uavrig.registry import build_controller
 
     report = ClientReport()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
@@ -116,11 +117,11 @@ def run_client(
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"the server samples at Ts = {setup.Ts:g} s, scenario {sc.name} at {sc.Ts:g} s")
         try:
-            ctrl = cls(sim.make_design(sc), settings)
+            ctrl = build_controller(cls, sim.make_design(sc), preset=preset_name, settings=settings)
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"controller '{name}' ({preset_name or 'no preset'}): {exc}") from exc
-        if getattr(ctrl, "wants_true_state", False):
+        if ctrl.wants_true_state:
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"controller '{name}' asks for the true state; the link carries measurements only")
         report.scenario, report.controller = sc.name, name
