@@ -23,7 +23,7 @@ def test_whole_sample_delay_is_a_shift():
     t = TS * np.arange(40)
     x = states(t)
     line = DelayLine(3 * TS, TS)
-    out = np.array([line.push(xk) for xk in x])
+    out = np.array([line.push(xk[:4], xk[4:]) for xk in x])
     np.testing.assert_array_equal(out[3:], x[:-3, :4])  # exactly the samples three periods earlier
     np.testing.assert_array_equal(out[:3], np.repeat(x[:1, :4], 3, axis=0))  # before t = 0: the start
 
@@ -33,7 +33,7 @@ def test_fractional_delay_matches_the_shifted_signal(delay):
     t = TS * np.arange(60)
     x = states(t)
     line = DelayLine(delay, TS)
-    out = np.array([line.push(xk) for xk in x])
+    out = np.array([line.push(xk[:4], xk[4:]) for xk in x])
     start = int(math.ceil(delay / TS))
     exact = np.sin(W * (t[start:, None] - delay))
     # cubic Hermite error <= h^4 max|y''''| / 384 = 0.05^4 * 3.2^4 / 384 = 1.7e-6
@@ -44,7 +44,7 @@ def test_zero_delay_is_the_identity():
     x = states(TS * np.arange(5))
     line = DelayLine(0.0, TS)
     for xk in x:
-        np.testing.assert_array_equal(line.push(xk), xk[:4])
+        np.testing.assert_array_equal(line.push(xk[:4], xk[4:]), xk[:4])
     with pytest.raises(ValueError):
         DelayLine(-0.01, TS)
 

@@ -25,6 +25,11 @@ from uavrig.results import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, 
 from uavrig.scenario import Scenario, load_scenario  # noqa: E402
 
 
+#: Metrics added after the hashes were pinned (the realism models' counts, tested in test_realrig.py);
+#: left out so that the pins keep showing that every earlier number is unchanged.
+ADDED_METRICS = ("min_travel_margin", "safety_trips", "sensor_dropouts", "command_delay_s")
+
+
 def run_hash(r: RunResult) -> str:
     """SHA-256 of everything a run computed except what depends on the wall clock.
 
@@ -42,7 +47,7 @@ def run_hash(r: RunResult) -> str:
         a = np.ascontiguousarray(r.values[key], dtype=float)
         h.update(f"values/{key}|{a.shape}|".encode())
         h.update(a.tobytes())
-    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS}
+    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS and k not in ADDED_METRICS}
     h.update(json.dumps(m, sort_keys=True).encode())
     h.update(json.dumps(to_jsonable(r.meta["events"]), sort_keys=True).encode())
     h.update(f"{r.meta['complete']}|{r.meta['end_reason']}|{r.meta['message']}".encode())

@@ -48,8 +48,8 @@ class DelayLine:
         delay: d >= 0 [s].
         Ts: Sample period [s].
 
-    Feed :meth:`push` the true state x_k (8,) once per sample, in order; it returns the output
-    (4,) at t_k - d.
+    Feed :meth:`push` the true outputs y_k (4,) and their rates (4,) once per sample, in order; it
+    returns the output (4,) at t_k - d.
     """
 
     def __init__(self, delay: float, Ts: float) -> None:
@@ -66,9 +66,9 @@ class DelayLine:
         """Forget the history (a new run)."""
         self._hist = []
 
-    def push(self, x: np.ndarray) -> np.ndarray:
-        """The delayed output (4,) after the true state x_k (8,) of the next sample."""
-        self._hist.append(np.array(x, dtype=float))
+    def push(self, y: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """The delayed output (4,) after the next sample's true outputs y_k (4,) and their rates (4,)."""
+        self._hist.append(np.concatenate([np.asarray(y, dtype=float), np.asarray(rates, dtype=float)]))
         keep = self.whole + 2
         if len(self._hist) > keep:
             del self._hist[0]

@@ -29,6 +29,13 @@ Definitions (all on the TRUE state; ``null`` in JSON where a quantity is undefin
 * **outside_bounds_fraction**: fraction of fine samples with any state outside the NMPC state
   bounds of thesis eq. 64, |x_i| > x_max = [1, 1, pi/4, pi/4, 2, 2, pi/2, pi/2].
 * **compute_time_ms**: median, p95 and max of the wall time of ``controller.step`` [ms].
+* **min_travel_margin** [m]: the smallest distance of the trolley from an end of its travel over the
+  run, travel - max(|x|, |y|) on the fine samples; 0 or less when it reached an end stop (the end
+  stops are soft constraints: a hard hit presses slightly past them). ``travel_limit_steps`` counts
+  the physics steps with an end stop active.
+* **safety_trips**: how often the travel-safety supervisor took over (0 without one);
+  **sensor_dropouts**: readings lost and held; **command_delay_s**: the command's transport delay as
+  applied [s] (see docs/lab.md).
 * From StepInfo.values, when logged: ``solve_time_ms`` {median, p95, max}, ``solver_failures``
   (sum of ``solver_failed``), ``budget_overruns`` (sum of ``budget_overrun``), ``iterations``
   {median, max}.
@@ -239,6 +246,12 @@ def compute(result: RunResult) -> dict[str, Any]:
     ev = meta.get("events", {})
     m["motor_clips"] = int(ev.get("motor_clips", 0))
     m["travel_limit_steps"] = int(ev.get("limit_steps", 0))
+    travel = float(meta.get("params", {}).get("travel", 1.0))
+    m["min_travel_margin"] = float(travel - np.max(np.abs(xf[:, :2]))) if xf.size else None
+    rz = meta.get("realism", {})
+    m["safety_trips"] = int(rz.get("safety_trips", 0))
+    m["sensor_dropouts"] = int(rz.get("sensor_dropouts", 0))
+    m["command_delay_s"] = float(rz.get("command_delay_s", 0.0))
     m["travel_limit_joints"] = list(ev.get("limit_joints", []))
     m["first_limit_time"] = ev.get("first_limit_time")
     m.update(value_metrics(result.values))

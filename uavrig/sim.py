@@ -41,6 +41,7 @@ from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, 
 from uavrig.linearize import linearize
 from uavrig.plant import Plant
 from uavrig.progress import Progress
+from uavrig.realrig import make_rig
 from uavrig.registry import (
     RegistryError,
     build_controller,
@@ -168,7 +169,7 @@ def run(
 
     """
     sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
-    rig = Rig(sc, make_plant(sc))
+    rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realrig)
     design = make_design(sc)
     meta: dict[str, Any] = {
         "controller": name,

@@ -1,0 +1,133 @@
+"""Travel safety: a supervisor between the controller and the motors, as a real rig has one.
+
+Each sample it sees what the controller saw (the measured positions [x, y, theta, phi]) and estimates
+the rates by a backward difference over one sample. It trips when
+
+* the trolley, moving on at its present velocity for ``horizon`` seconds, would come closer than
+  ``travel_margin`` to an end of its travel (x or y), or
+* |theta| or |phi| exceeds ``angle_max``, or a rate exceeds its bound in ``rate_max``.
+
+Once tripped it latches (a real rig stays stopped until someone resets it) and replaces the command
+with its safe action:
+
+* ``"level"``: hold the hover thrust, brake the vertical motion and level the quadrotor,
+  T = T_hover - brake_gain * yd, M = -level_kp theta - level_kd thetad (rates estimated as above);
+* ``"cut"``: motors off, T = M = 0 (the trolley drops onto its lower end stop).
+
+Each trip is logged with its time and reason. The controller is not told; it keeps computing (and
+winding up its integrators) as a controller on a real rig would.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+SAFE_ACTIONS: tuple[str, ...] = ("level", "cut")
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """When the supervisor takes over and what it does then (see the module docstring).
+
+    Attributes:
+        enabled: Whether there is a supervisor at all.
+        horizon: How far ahead the trolley's position is predicted at constant velocity [s].
+        travel_margin: Trip when the predicted position comes this close to an end of travel [m].
+        angle_max: Largest |theta| and |phi| [rad].
+        rate_max: Largest |xd|, |yd| [m/s] and |thetad|, |phid| [rad/s], as (xd, yd, thetad, phid).
+        action: ``"level"`` or ``"cut"``.
+        brake_gain: Vertical braking of the ``level`` action [N s/m].
+        level_kp: Proportional gain of the ``level`` action on theta [N m/rad].
+        level_kd: Derivative gain of the ``level`` action on theta [N m s/rad].
+
+    """
+
+    enabled: bool = False
+    horizon: float = 0.3
+    travel_margin: float = 0.05
+    angle_max: float = math.pi / 4
+    rate_max: tuple[float, float, float, float] = (2.0, 2.0, 2 * math.pi, 2 * math.pi)
+    action: str = "level"
+    brake_gain: float = 5.0
+    level_kp: float = 1.0
+    level_kd: float = 0.15
+
+
+@dataclass(frozen=True)
+class Trip:
+    """One take-over: when [s] and why."""
+
+    t: float
+    reason: str
+
+
+class Supervisor:
+    """The supervisor of one run (see the module docstring).
+
+    Args:
+        settings: Its thresholds and safe action.
+        travel: Half-range of the travel [m] (``Params.travel``).
+        hover_thrust: The hover thrust it holds in the ``level`` action [N].
+        Ts: The sample period [s] (for the rate estimate).
+
+    """
+
+    def __init__(self, settings: SupervisorSettings, *, travel: float, hover_thrust: float, Ts: float) -> None:
+        self.settings = settings
+        self.travel = float(travel)
+        self.hover_thrust = float(hover_thrust)
+        self.Ts = float(Ts)
+        self._rate_max = np.asarray(settings.rate_max, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new run: not tripped, no trips logged."""
+        self.trips: list[Trip] = []
+        self.tripped = False
+        self._prev: np.ndarray | None = None
+        self.samples_in_control = 0
+
+    def check(self, y: np.ndarray) -> tuple[np.ndarray, str]:
+        """The rate estimate (4,) and the reason to trip ('' when all is well) for the measurement y (4,)."""
+        y = np.asarray(y, dtype=float)
+        v = np.zeros(4) if self._prev is None else (y - self._prev) / self.Ts
+        self._prev = y.copy()
+        s = self.settings
+        reasons = []
+        for i, name in enumerate(("x", "y")):
+            pred = y[i] + v[i] * s.horizon
+            limit = self.travel - s.travel_margin
+            if abs(pred) > limit:
+                reasons.append(f"{name} predicted at {pred:+.3f} m in {s.horizon:g} s "
+                               f"(travel +-{self.travel:g} m, margin {s.travel_margin:g} m)")
+        for i, name in ((2, "theta"), (3, "phi")):
+            if abs(y[i]) > s.angle_max:
+                reasons.append(f"|{name}| = {abs(y[i]):.3f} rad > {s.angle_max:.3f}")
+        for i, name in enumerate(("xd", "yd", "thetad", "phid")):
+            if abs(v[i]) > self._rate_max[i]:
+                reasons.append(f"|{name}| = {abs(v[i]):.2f} > {self._rate_max[i]:g}")
+        return v, "; ".join(reasons)
+
+    def safe_action(self, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The safe input [T, M] (2,) for the measurement y (4,) and rate estimate v (4,)."""
+        s = self.settings
+        if s.action == "cut":
+            return np.zeros(2)
+        return np.array([self.hover_thrust - s.brake_gain * v[1], -s.level_kp * y[2] - s.level_kd * v[2]])
+
+    def filter(self, t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """What goes to the motors at sample time t [s]: the command u (2,), or the safe action once tripped."""
+        v, reason = self.check(y)
+        if not self.tripped and reason:
+            self.tripped = True
+            self.trips.append(Trip(round(float(t), 12), reason))
+        if self.tripped:
+            return self.safe_action(y, v)
+        self.samples_in_control += 1
+        return np.asarray(u, dtype=float)
+
+
+__all__ = ["SAFE_ACTIONS", "Supervisor", "SupervisorSettings", "Trip"]
