@@ -10,7 +10,8 @@ import pytest
 from uavrig import coords
 from uavrig.actuators import EscChainSettings, eq18
 from uavrig.measurement import EncoderModel
-from uavrig.realrig import CommandDelay, Realism, RealRig, make_rig
+from uavrig.realism import Realism
+from uavrig.realrig import CommandDelay, RealRig, make_rig
 from uavrig.rig import Rig
 from uavrig.scenario import Scenario
 from uavrig.supervisor import Supervisor, SupervisorSettings
@@ -87,7 +88,7 @@ def test_measurement_delay_shifts_the_measurement():
 
 def test_eq18_map_in_the_loop_gives_what_the_map_gives():
     sc = scenario(params={"thrust_max": float(eq18().peak_thrust)})
-    rig = RealRig(sc, Realism(thrust_map=eq18(), thrust_map_label="eq18", esc=EscChainSettings(thrust_scale=0.95)))
+    rig = RealRig(sc, Realism(thrust_map="eq18", esc=EscChainSettings(thrust_scale=0.95)))
     rig.advance(np.array([20.0, 0.1]))
     demand = coords.motors_from_input(np.array([20.0, 0.1]), sc.params.a1)
     r = rig.result()

@@ -22,67 +22,20 @@ Where the true output becomes the measurement (:meth:`RealRig.output_to_measurem
 from __future__ import annotations
 
 import collections
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from uavrig import coords
-from uavrig.actuators import EscChain, EscChainSettings, LinearThrustMap, ThrustMap
-from uavrig.measurement import DelayLine, Dropout, EncoderModel, Encoders
+from uavrig.actuators import EscChain, LinearThrustMap
+from uavrig.measurement import DelayLine, Dropout, Encoders
 from uavrig.plant import Plant
+from uavrig.realism import DEFAULT_REALISM, Realism
 from uavrig.results import RunResult
 from uavrig.rig import Rig
 from uavrig.scenario import Scenario, load_scenario
-from uavrig.supervisor import Supervisor, SupervisorSettings
-
-
-@dataclass(frozen=True)
-class Realism:
-    """Every realism setting of a run; the defaults are the ideal rig of the thesis's simulations.
-
-    Attributes:
-        thrust_map: The motors' thrust map (the controller's inverse uses it); None = ideal motors whose
-            command is their thrust.
-        thrust_map_label: How the map was given (``"eq18"``, a CSV path), for the run's metadata.
-        esc: Rate limit, pulse quantization, dead band and the plant's map error.
-        motor_tau: First-order motor lag [s]; 0 = none.
-        command_delay: Transport delay of the command [s]: the input changes this long after the sample.
-        measurement_delay: The measurement at t_k is the output at t_k - this [s].
-        encoders: Offset, scale error, absolute angle encoders.
-        dropout: Probability per sample that a reading is lost (the last value held).
-        dropout_outputs: Which outputs a loss affects (indices into [x, y, theta, phi]).
-        safety: The supervisor.
-
-    """
-
-    thrust_map: ThrustMap | None = None
-    thrust_map_label: str = "ideal"
-    esc: EscChainSettings = field(default_factory=EscChainSettings)
-    motor_tau: float = 0.0
-    command_delay: float = 0.0
-    measurement_delay: float = 0.0
-    encoders: EncoderModel = field(default_factory=EncoderModel)
-    dropout: float = 0.0
-    dropout_outputs: tuple[int, ...] = (0, 1, 2, 3)
-    safety: SupervisorSettings = field(default_factory=SupervisorSettings)
-
-    @property
-    def uses_esc_chain(self) -> bool:
-        """True when the motors' commands go through an ESC model (a map, or any ESC setting)."""
-        return self.thrust_map is not None or self.esc != EscChainSettings()
-
-    @property
-    def is_default(self) -> bool:
-        """True when nothing differs from the ideal rig (a plain :class:`Rig` is then used)."""
-        return (not self.uses_esc_chain and self.motor_tau == 0 and self.command_delay == 0
-                and self.measurement_delay == 0 and not self.encoders.active and self.dropout == 0
-                and not self.safety.enabled)
-
-
-DEFAULT_REALISM = Realism()
+from uavrig.supervisor import Supervisor
 
 
 def realism_of(scenario: Scenario) -> Realism:
@@ -140,7 +93,7 @@ class RealRig(Rig):
         self._cmd_steps = int(round(rz.command_delay / dt))
         self.chain: EscChain | None = None
         if rz.uses_esc_chain:
-            thrust_map = rz.thrust_map if rz.thrust_map is not None else LinearThrustMap(p.thrust_max)
+            thrust_map = rz.make_thrust_map() or LinearThrustMap(p.thrust_max, esc=rz.esc_command)
             self.chain = EscChain(thrust_map, rz.esc, sc.Ts)
         self.cmd_delay = CommandDelay(self._cmd_steps, sc.substeps) if self._cmd_steps else None
         self.meas_delay = DelayLine(rz.measurement_delay, sc.Ts) if rz.measurement_delay > 0 else None
@@ -200,7 +153,7 @@ class RealRig(Rig):
         """What the realism models did in this run (the run's ``meta["realism"]``)."""
         rz, sup = self.realism, self.supervisor
         return {
-            "thrust_map": rz.thrust_map_label,
+            "thrust_map": rz.thrust_map,
             "motor_tau": rz.motor_tau,
             "command_delay_s": self.command_delay_s,
             "measurement_delay_s": rz.measurement_delay,
@@ -222,9 +175,9 @@ def make_rig(scenario: Scenario | str, plant: Plant | None = None) -> Rig:
     rz = realism_of(sc)
     if rz.is_default:
         return Rig(sc, plant)
-    if plant is not None and not math.isclose(rz.motor_tau, 0.0) and plant.model.na == 0:
+    if plant is not None and rz.motor_tau > 0 and plant.model.na == 0:
         raise ValueError("the scenario has a motor lag but the given plant was built without one")
     return RealRig(sc, rz, plant)
 
 
-__all__ = ["DEFAULT_REALISM", "CommandDelay", "RealRig", "Realism", "make_rig", "realism_of"]
+__all__ = ["CommandDelay", "RealRig", "make_rig", "realism_of"]

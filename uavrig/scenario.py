@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 
 from uavrig import coords
+from uavrig import realism as _realism
 from uavrig.params import Params, ParamsError
 from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.resources import scenarios_dir
@@ -103,6 +104,8 @@ class Scenario:
         physics_timestep: MuJoCo step [s] (Ts must be a whole multiple of it).
         integrator: MuJoCo integrator.
         source: File the scenario came from ("" if built in code).
+        realism: Motors, timing, sensor faults and travel safety of the real rig (:mod:`uavrig.realism`;
+            all default: the ideal rig).
 
     """
 
@@ -121,6 +124,7 @@ class Scenario:
     physics_timestep: float = PHYSICS_TIMESTEP_DEFAULT
     integrator: str = INTEGRATOR_DEFAULT
     source: str = ""
+    realism: _realism.Realism = field(default_factory=_realism.Realism)
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -209,7 +213,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "duration", "initial_state", "reference", "sensors", "disturbances",
-    "params", "seed", "controllers", "Ts", "physics",
+    "params", "seed", "controllers", "Ts", "physics", *_realism.TOP_KEYS,
 )
 
 
@@ -264,6 +268,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
 
     seed = c.get(top, "seed", "", Integer(lo=0), default=0)
     controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else {}
+    realism = _realism.parse(c, top, Ts=Ts, travel=travel, hover_per_motor=0.5 * params.hover_thrust, source=source)
 
     c.raise_if_any(ScenarioError)
     assert seed is not None and duration is not None and reference is not None and x0 is not None
@@ -272,7 +277,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
         name=name, description=description, duration=duration, x0=tuple(x0), reference=reference,
         sensors=sensors, disturbances=disturbances, params=params, param_overrides=overrides, seed=seed,
         controllers=controllers, Ts=Ts, physics_timestep=timestep, integrator=integrator, source=source,
-        raw=dict(data),
+        realism=realism, raw=dict(data),
     )
 
 
@@ -381,7 +386,7 @@ def _per_output(c: Checker, value: Any, path: str, what: str) -> list[float] | N
 
 
 def _parse_sensors(c: Checker, value: Any) -> SensorModel:
-    s = c.mapping(value, "sensors", optional=("noise_std", "quantization"))
+    s = c.mapping(value, "sensors", optional=("noise_std", "quantization", *_realism.SENSOR_KEYS))
     noise = [0.0] * 4
     res = [0.0] * 4
     if "noise_std" in s:
