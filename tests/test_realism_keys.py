@@ -42,7 +42,7 @@ def test_every_key_is_read():
     assert r.dropout == 0.02 and r.dropout_outputs == (2, 3)
     sf = r.safety
     assert sf.enabled and (sf.horizon, sf.travel_margin, sf.angle_max, sf.action) == (0.2, 0.1, 0.6, "cut")
-    assert sf.rate_max == (1.5, 2.0, 2 * math.pi, 2 * math.pi)
+    assert sf.rate_max == (1.5, 2.0, math.pi, math.pi)
     assert not r.is_default
     assert sc(safety={"enabled": False}).realism.is_default
     assert set(ACTUATOR_KEYS) | set(TIMING_KEYS) | set(SENSOR_KEYS) | set(SAFETY_KEYS)  # the documented lists

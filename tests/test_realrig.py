@@ -129,7 +129,8 @@ def test_supervisor_trips_on_the_predicted_travel_and_latches():
     # 0.80 -> 0.84 m in one sample is 0.8 m/s: 0.84 + 0.24 = 1.08 m predicted, beyond 0.95
     out = s.filter(0.05, np.array([0.84, 0, 0.1, 0]), u)
     assert s.tripped and len(s.trips) == 1 and s.trips[0].t == 0.05 and "x predicted" in s.trips[0].reason
-    np.testing.assert_allclose(out, [20.0, -1.0 * 0.1 - 0.15 * 0.1 / 0.05])  # level: hover, PD on theta
+    # level: hover thrust; PD on theta towards the braking tilt 0.3 rad s/m * 0.8 m/s = 0.24 rad
+    np.testing.assert_allclose(out, [20.0, -1.0 * (0.1 - 0.24) - 0.15 * 0.1 / 0.05])
     out = s.filter(0.10, np.array([0.0, 0, 0, 0]), u)  # back in range: it stays tripped (latched)
     assert s.tripped and len(s.trips) == 1 and not np.array_equal(out, u)
 
@@ -156,3 +157,11 @@ def test_supervisor_in_the_loop_reports_trips():
     assert r.meta["realism"]["trips"][0]["reason"].startswith("|theta|")
     trip_k = int(round(r.meta["realism"]["trips"][0]["t"] / sc.Ts))
     assert abs(r.y[trip_k, 2]) > 0.05 >= abs(r.y[trip_k - 1, 2])
+
+
+def test_level_action_keeps_the_torque_inside_the_motors():
+    s = Supervisor(SupervisorSettings(enabled=True), travel=1.0, hover_thrust=20.0, Ts=0.05, a1=0.2, thrust_max=11.0)
+    T, M = s.safe_action(np.array([0.0, 0.0, 0.5, 0.0]), np.array([0.0, -0.5, 5.0, 0.0]))
+    motors = coords.motors_from_input(np.array([T, M]), 0.2)
+    assert np.all(motors >= -1e-12) and np.all(motors <= 11.0 + 1e-12)  # no motor clipped: the torque is kept
+    assert M == pytest.approx(-1.0 * 0.5 - 0.15 * 5.0)

@@ -39,7 +39,7 @@ ACTUATOR_KEYS: tuple[str, ...] = ("thrust_map", "interpolation", "thrust_scale",
                                   "pulse_min_us", "pulse_max_us")
 TIMING_KEYS: tuple[str, ...] = ("command_delay", "measurement_delay")
 SAFETY_KEYS: tuple[str, ...] = ("enabled", "horizon", "travel_margin", "angle_max", "rate_max", "action",
-                                "brake_gain", "level_kp", "level_kd")
+                                "brake_gain", "tilt_gain", "tilt_max", "level_kp", "level_kd")
 #: Longest transport or measurement delay accepted, in sample periods ("several Ts").
 MAX_DELAY_SAMPLES = 10
 RATE_NAMES: tuple[str, ...] = ("xd", "yd", "thetad", "phid")
@@ -282,11 +282,13 @@ def _parse_safety(c: Checker, value: Any, rz: Realism, travel: float) -> Realism
         rate_max=tuple(rate),  # type: ignore[arg-type]
         action=c.get(s, "action", p, Choice(SAFE_ACTIONS), default=d.action),
         brake_gain=c.get(s, "brake_gain", p, Number(lo=0.0, what="N s/m"), default=d.brake_gain),
+        tilt_gain=c.get(s, "tilt_gain", p, Number(lo=0.0, what="rad s/m"), default=d.tilt_gain),
+        tilt_max=c.get(s, "tilt_max", p, Number(lo=0.0, hi=math.pi / 4, what="rad"), default=d.tilt_max),
         level_kp=c.get(s, "level_kp", p, Number(lo=0.0, what="N m/rad"), default=d.level_kp),
         level_kd=c.get(s, "level_kd", p, Number(lo=0.0, what="N m s/rad"), default=d.level_kd),
     )
     if None in (settings.horizon, settings.travel_margin, settings.angle_max, settings.action, settings.brake_gain,
-                settings.level_kp, settings.level_kd):
+                settings.tilt_gain, settings.tilt_max, settings.level_kp, settings.level_kd):
         return rz  # a problem was recorded
     return rz.replace(safety=settings)
 

@@ -99,8 +99,8 @@ class RealRig(Rig):
         self.meas_delay = DelayLine(rz.measurement_delay, sc.Ts) if rz.measurement_delay > 0 else None
         self.encoders = Encoders(rz.encoders) if rz.encoders.active else None
         self.dropout = Dropout(rz.dropout, sc.seed, rz.dropout_outputs) if rz.dropout > 0 else None
-        self.supervisor = Supervisor(rz.safety, travel=p.travel, hover_thrust=p.hover_thrust,
-                                     Ts=sc.Ts) if rz.safety.enabled else None
+        self.supervisor = Supervisor(rz.safety, travel=p.travel, hover_thrust=p.hover_thrust, Ts=sc.Ts, a1=p.a1,
+                                     thrust_max=p.thrust_max) if rz.safety.enabled else None
         super().__init__(sc, plant)
 
     def reset(self) -> np.ndarray:

@@ -10,8 +10,11 @@ the rates by a backward difference over one sample. It trips when
 Once tripped it latches (a real rig stays stopped until someone resets it) and replaces the command
 with its safe action:
 
-* ``"level"``: hold the hover thrust, brake the vertical motion and level the quadrotor,
-  T = T_hover - brake_gain * yd, M = -level_kp theta - level_kd thetad (rates estimated as above);
+* ``"level"``: hold the hover thrust and brake the vertical motion, T = T_hover - brake_gain * yd (less
+  when the torque below needs the motors' range);
+  bring the quadrotor to the tilt that brakes the horizontal motion, theta* = clip(tilt_gain * xd,
+  +-tilt_max) (thrust along the tilted body axis pushes against xd), and level once it has stopped:
+  M = -level_kp (theta - theta*) - level_kd thetad (rates estimated as above);
 * ``"cut"``: motors off, T = M = 0 (the trolley drops onto its lower end stop).
 
 Each trip is logged with its time and reason. The controller is not told; it keeps computing (and
@@ -40,6 +43,8 @@ class SupervisorSettings:
         rate_max: Largest |xd|, |yd| [m/s] and |thetad|, |phid| [rad/s], as (xd, yd, thetad, phid).
         action: ``"level"`` or ``"cut"``.
         brake_gain: Vertical braking of the ``level`` action [N s/m].
+        tilt_gain: Tilt per horizontal speed with which the ``level`` action brakes x [rad s/m].
+        tilt_max: Largest braking tilt [rad].
         level_kp: Proportional gain of the ``level`` action on theta [N m/rad].
         level_kd: Derivative gain of the ``level`` action on theta [N m s/rad].
 
@@ -49,9 +54,11 @@ class SupervisorSettings:
     horizon: float = 0.3
     travel_margin: float = 0.05
     angle_max: float = math.pi / 4
-    rate_max: tuple[float, float, float, float] = (2.0, 2.0, 2 * math.pi, 2 * math.pi)
+    rate_max: tuple[float, float, float, float] = (2.0, 2.0, math.pi, math.pi)
     action: str = "level"
-    brake_gain: float = 5.0
+    brake_gain: float = 20.0
+    tilt_gain: float = 0.3
+    tilt_max: float = 0.3
     level_kp: float = 1.0
     level_kd: float = 0.15
 
@@ -72,11 +79,17 @@ class Supervisor:
         travel: Half-range of the travel [m] (``Params.travel``).
         hover_thrust: The hover thrust it holds in the ``level`` action [N].
         Ts: The sample period [s] (for the rate estimate).
+        a1: The propellers' lever arm [m].
+        thrust_max: Each motor's largest thrust [N]; when given, the ``level`` action keeps both motors
+            inside 0..thrust_max, giving up thrust before torque (a saturated mixer would lose the torque).
 
     """
 
-    def __init__(self, settings: SupervisorSettings, *, travel: float, hover_thrust: float, Ts: float) -> None:
+    def __init__(self, settings: SupervisorSettings, *, travel: float, hover_thrust: float, Ts: float,
+                 a1: float = 0.225, thrust_max: float | None = None) -> None:
         self.settings = settings
+        self.a1 = float(a1)
+        self.thrust_max = None if thrust_max is None else float(thrust_max)
         self.travel = float(travel)
         self.hover_thrust = float(hover_thrust)
         self.Ts = float(Ts)
@@ -116,7 +129,14 @@ class Supervisor:
         s = self.settings
         if s.action == "cut":
             return np.zeros(2)
-        return np.array([self.hover_thrust - s.brake_gain * v[1], -s.level_kp * y[2] - s.level_kd * v[2]])
+        tilt = float(np.clip(s.tilt_gain * v[0], -s.tilt_max, s.tilt_max))
+        T = self.hover_thrust - s.brake_gain * v[1]
+        M = -s.level_kp * (y[2] - tilt) - s.level_kd * v[2]
+        if self.thrust_max is not None:  # torque first: keep both motors inside 0..thrust_max
+            M = float(np.clip(M, -self.a1 * self.thrust_max, self.a1 * self.thrust_max))
+            m = abs(M) / self.a1
+            T = float(np.clip(T, m, 2 * self.thrust_max - m))
+        return np.array([T, M])
 
     def filter(self, t: float, y: np.ndarray, u: np.ndarray) -> np.ndarray:
         """What goes to the motors at sample time t [s]: the command u (2,), or the safe action once tripped."""
