@@ -61,14 +61,6 @@ def test_compare_video_has_both_runs_in_sync(compared):
     assert frames.shape == (16, 96, 192, 3)
 
 
-def test_matching_saved_runs_are_reused(compared, capsys):
-    scenario, out, _ = compared
-    before = (out / "runs" / "short3_lqr" / "series.npz").stat().st_mtime_ns
-    assert main(["compare", str(scenario), "--ctrl", "lqr", "--out", str(out), "--no-progress"]) == 0
-    assert "lqr: reused saved run" in capsys.readouterr().out
-    assert (out / "runs" / "short3_lqr" / "series.npz").stat().st_mtime_ns == before
-
-
 def test_a_changed_scenario_is_not_reused(compared, tmp_path):
     from uavrig.compare import expected_meta
 
@@ -136,3 +128,68 @@ def test_compare_unusable_output_folder(tmp_path, capsys):
     blocker.write_text("")
     assert main(["compare", "scenario3", "--ctrl", "lqr", "--out", str(blocker / "out")]) == 2
     assert "cannot create the output folder" in capsys.readouterr().err
+
+
+def test_a_second_compare_reuses_the_runs_and_the_video(compared, capsys):
+    _, out, argv = compared
+    video = out / "compare_short3.mp4"
+    before = video.stat().st_mtime_ns
+    series = out / "runs" / "short3_lqr" / "series.npz"
+    series_before = series.stat().st_mtime_ns
+    assert main(argv.split()) == 0
+    printed = capsys.readouterr().out
+    assert "pole-placement: reused saved run" in printed and "(same scenario, settings, parameters and code)" in printed
+    assert f"video: reused {video}" in printed and video.stat().st_mtime_ns == before
+    assert series.stat().st_mtime_ns == series_before
+
+
+def test_a_video_is_current_only_for_its_inputs(compared):
+    from uavrig.render import RenderSettings
+    from uavrig.video import video_fingerprint, video_is_current
+
+    _, out, _ = compared
+    runs = [RunResult.load(out / "runs" / f"short3_{c}") for c in ("pole-placement", "lqr")]
+    video = out / "compare_short3.mp4"
+    same = video_fingerprint(runs, fps=10, size=(192, 96))
+    assert video_is_current(video, same)
+    smooth = RenderSettings(antialias=2)
+    assert not video_is_current(video, video_fingerprint(runs, fps=10, size=(192, 96), settings=smooth))
+    assert not video_is_current(video, video_fingerprint(runs[::-1], fps=10, size=(192, 96)))
+    assert not video_is_current(video, video_fingerprint(runs, fps=12, size=(192, 96)))
+    runs[0].meta.pop("fingerprint")
+    assert video_fingerprint(runs, fps=10, size=(192, 96)) is None  # a run of unknown inputs: never reused
+
+
+def test_an_edited_plugin_file_runs_again_with_its_new_code(tmp_path, capsys):
+    plugin = tmp_path / "my_ctrl.py"
+    plugin.write_text(Path(__file__).with_name("toy_controller.py").read_text())
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "name": "tiny", "duration": 0.3}))
+    argv = ["compare", str(scenario), "--ctrl", f"{plugin}:TruthLQR", "--out", str(tmp_path / "out"), "--no-progress"]
+    assert main(argv) == 0
+    first = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    plugin.write_text(plugin.read_text().replace('"soft": {"q_pos": 10.0', '"soft": {"q_pos": 40.0'))
+    capsys.readouterr()
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "reused" not in printed and "saved run there differs in:" in printed and "controller's code" in printed
+    second = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    assert second["peak_T"] != first["peak_T"]  # the edited gain ran, not the module loaded before
+
+
+def test_a_replaced_seed_and_a_same_named_scenario_are_not_reused(tmp_path):
+    import dataclasses
+
+    from uavrig.compare import run_or_reuse
+    from uavrig.scenario import Scenario, StepReference, Waypoint
+
+    folder = tmp_path / "runs" / "mine_lqr"
+    a = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, 0.3, 0.0),)))
+    _, reused = run_or_reuse(a, "lqr", folder)
+    assert not reused
+    assert run_or_reuse(a, "lqr", folder)[1]  # the same scenario object: reused
+    assert not run_or_reuse(a, "lqr", folder, fresh=True)[1]  # --fresh
+    assert not run_or_reuse(dataclasses.replace(a, seed=7), "lqr", folder)[1]
+    b = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, -0.3, 0.0),)))
+    res, reused = run_or_reuse(b, "lqr", folder)
+    assert not reused and res.reference[-1, 0] == -0.3

@@ -129,3 +129,57 @@ def test_folder_lock_is_reentrant_in_one_process(tmp_path):
     with folder_lock(tmp_path), folder_lock(tmp_path / "."):
         pass
     assert not (tmp_path / LOCK_NAME).exists()
+
+
+def _sigint_during_video(tmp_path):
+    """Start `uavrig sim --video` in its own process group, press Ctrl-C (SIGINT to the group) once the
+    video is being encoded, and return (process, final video path)."""
+    import signal
+    import time
+
+    import yaml
+
+    scenario = tmp_path / "two.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "two", "duration": 2.0, "reference": {"steps": [
+        {"t": 0.0, "x": 0.4, "y": 0.2}]}}))
+    video = tmp_path / "v" / "run.mp4"
+    argv = [sys.executable, "-m", "uavrig.cli", "sim", str(scenario), "--ctrl", "lqr", "--out", str(tmp_path / "run"),
+            "--video", str(video), "--fps", "240", "--size", "320x240"]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if any(is_temp_name(p) and p.stat().st_size > 0 for p in video.parent.glob(".*")):
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the video was finished before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C on a terminal does: the whole foreground group
+    out, err = proc.communicate(timeout=120)
+    return proc, video, out, err
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_sim_video_leaves_no_file_under_the_final_name(tmp_path):
+    proc, video, out, err = _sigint_during_video(tmp_path)
+    assert proc.returncode == 130, err
+    assert "uavrig: interrupted" in err
+    assert "final error" in out  # the metrics were printed before rendering started
+    assert not video.exists()
+    assert [p.name for p in video.parent.iterdir()] == []  # no temporary file either
+    assert (tmp_path / "run" / "meta.json").is_file()  # the run itself was saved before rendering
+
+
+def test_a_second_sim_into_a_locked_folder_is_refused_naming_the_holder(tmp_path, capsys):
+    from uavrig.cli import main
+
+    out = tmp_path / "run"
+    proc = _holder(out, 30)
+    try:
+        assert main(["sim", "scenario1", "--ctrl", "lqr", "--out", str(out)]) == 2
+    finally:
+        proc.kill()
+        proc.wait()
+    err = capsys.readouterr().err
+    assert f"pid {proc.pid}" in err and err.count("\n") == 1
+    assert not (out / "meta.json").exists()  # refused before running

@@ -140,6 +140,8 @@ def test_overlay_figures(tmp_path: Path, example: str) -> None:
     sc = short(tmp_path, 2.0)
     runs = [sim.run(sc, example, preset=p) for p in ("gentle", "brisk")] + [sim.run(sc, Broken)]
     for fn, name in ((plots.plot_states, "s.png"), (plots.plot_inputs, "i.png")):
-        path = fn(runs, tmp_path / name)
+        fn(runs, tmp_path / name)
+        path = tmp_path / name
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000
-    assert plots.plot_states(runs[0], tmp_path / "one.png").is_file()  # a single result works too
+    plots.plot_states(runs[0], tmp_path / "one.png")
+    assert (tmp_path / "one.png").is_file()  # a single result works too

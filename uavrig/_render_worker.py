@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -26,8 +27,20 @@ def _fail(status: Path, message: str, code: int) -> int:
     return code
 
 
+def _stop(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM from the parent: unwind like Ctrl-C (the encoder is closed, the file removed)
+
+
 def main(argv: list[str]) -> int:
-    """Run the job file ``argv[0]``; returns the exit code."""
+    """Run the job file ``argv[0]``; returns the exit code (130 when interrupted)."""
+    signal.signal(signal.SIGTERM, _stop)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        return 130
+
+
+def _main(argv: list[str]) -> int:
     job_path = Path(argv[0])
     job = json.loads(job_path.read_text())
     status = Path(job["status"])

@@ -46,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="comma-separated controllers, e.g. pole-placement,lqr,nmpc")
     p.add_argument("--out", metavar="DIR", help="output folder (default out/compare_<scenario>)")
     p.add_argument("--video", action="store_true", help="also render a side-by-side video")
-    p.add_argument("--rerun", action="store_true", help="run every controller again, even if a saved run matches")
+    p.add_argument("--fresh", "--rerun", dest="fresh", action="store_true",
+                   help="run every controller again (and render the video again), even if saved ones match")
     add_rig_options(p)
     add_video_options(p)
     p.set_defaults(func=cmd_compare)
@@ -57,7 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    f"on {DEMO_SCENARIO} (figures and metrics table), all in one folder.")
     p.add_argument("--out", metavar="DIR", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--no-video", action="store_true", help="skip the video")
-    p.add_argument("--rerun", action="store_true", help="run again even if matching saved runs exist")
+    p.add_argument("--fresh", "--rerun", dest="fresh", action="store_true",
+                   help="run again (and render the video again), even if saved ones match")
     add_rig_options(p)
     add_video_options(p)
     p.set_defaults(func=cmd_demo)
@@ -132,7 +134,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
-                       rerun=args.rerun, progress=not args.no_progress and sys.stderr.isatty(), log=print,
+                       fresh=args.fresh, progress=not args.no_progress and sys.stderr.isatty(), log=print,
                        render_settings=args.render_settings)
     except RegistryError as exc:
         raise CLIError(str(exc)) from exc
@@ -159,12 +161,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
-    from uavrig import plots
-    from uavrig.compare import run_or_reuse, slug
-    from uavrig.outputs import OutputPathError
-    from uavrig.render import RenderError, run_label
-    from uavrig.results import to_jsonable
-    from uavrig.tables import metrics_table
+    from uavrig.compare import slug
+    from uavrig.outputs import OutputPathError, folder_lock
 
     video_settings(args)
     out = _out_dir(Path(args.out))
@@ -174,25 +172,44 @@ def cmd_demo(args: argparse.Namespace) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
 
     print(f"[1/2] {sc.name} with {DEMO_CONTROLLER}")
-    result, reused = run_or_reuse(sc, DEMO_CONTROLLER, runs_dir / stem, rerun=args.rerun, progress=progress)
-    print(f"  run {'reused from' if reused else 'saved in'} {runs_dir / stem}")
-    print(metrics_table(result))
-    metrics_file = out / f"{stem}_metrics.json"
-    metrics_file.write_text(json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")
-    title = f"{sc.name}: {run_label(result.meta)}"  # as the comparison's figures and the video tiles
-    written = [
-        metrics_file,
-        Path(plots.plot_states([result], out / f"{stem}_states.png", title=title)),
-        Path(plots.plot_inputs([result], out / f"{stem}_inputs.png", title=title)),
-    ]
-    if not args.no_video:
-        from uavrig.video import render_run_video
+    try:
+        with folder_lock(out):
+            return _demo(sc, out, runs_dir, stem, args, progress)
+    except OutputPathError as exc:  # e.g. another run writes into this folder (the message names its pid)
+        raise CLIError(str(exc)) from exc
 
-        try:
-            written.append(render_run_video(result, out / f"{stem}.mp4", fps=args.fps, size=args.size,
-                                            progress=progress, settings=args.render_settings))
-        except (RenderError, OutputPathError) as exc:
-            raise render_error(exc) from exc
+
+def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespace, progress: bool) -> int:
+    from uavrig import plots
+    from uavrig.compare import run_or_reuse
+    from uavrig.outputs import OutputPathError, atomic_write_text
+    from uavrig.render import RenderError, run_label
+    from uavrig.results import to_jsonable
+    from uavrig.tables import metrics_table
+
+    result, _ = run_or_reuse(sc, DEMO_CONTROLLER, runs_dir / stem, fresh=args.fresh, progress=progress,
+                             log=lambda line: print(f"  {line}"))
+    print(metrics_table(result))
+    metrics_file = atomic_write_text(out / f"{stem}_metrics.json",
+                                     json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")
+    title = f"{sc.name}: {run_label(result.meta)}"  # as the comparison's figures and the video tiles
+    written = [metrics_file, out / f"{stem}_states.png", out / f"{stem}_inputs.png"]
+    plots.plot_states([result], written[1], title=title)
+    plots.plot_inputs([result], written[2], title=title)
+    if not args.no_video:
+        from uavrig import video
+
+        path = out / f"{stem}.mp4"
+        stamp = video.video_fingerprint([result], fps=args.fps, size=args.size, settings=args.render_settings)
+        if not args.fresh and video.video_is_current(path, stamp):
+            print(f"  video: reused {path} (same run and render settings)")
+        else:
+            try:
+                video.render_run_video(result, path, fps=args.fps, size=args.size, progress=progress,
+                                       settings=args.render_settings)
+            except (RenderError, OutputPathError) as exc:
+                raise render_error(exc) from exc
+        written.append(path)
 
     print(f"[2/2] comparison on {sc.name}: {', '.join(DEMO_COMPARE)}")
     res = _run_compare(sc, list(DEMO_COMPARE), out, args, video=False, runs_dir=runs_dir)

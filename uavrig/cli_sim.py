@@ -10,6 +10,7 @@ stderr; the partial run is saved).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import re
 import sys
@@ -106,32 +107,39 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.video:
         video_settings(args)
     tty = sys.stderr.isatty()
-    try:
-        result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
-                     progress=tty and not args.quiet and not args.json)
-    except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
-        hint = rig_parameter_hint(overrides)
-        raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
+    with contextlib.ExitStack() as held:
+        if args.out is not None:  # a second run into the same folder is refused before it runs
+            _lock(held, args.out)
+        try:
+            result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
+                         progress=tty and not args.quiet and not args.json)
+        except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
+            hint = rig_parameter_hint(overrides)
+            raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
 
-    out = args.out or default_out(result)
-    try:
-        result.save(out)
-    except OSError as exc:
-        raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
-    files = [out / name for name in (SERIES_FILE, METRICS_FILE, META_FILE)]
-    if args.plot:
-        from uavrig import plots
+        out = args.out or default_out(result)
+        if args.out is None:
+            _lock(held, out)
+        try:
+            result.save(out)
+        except OSError as exc:
+            raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
+        files = [out / name for name in (SERIES_FILE, METRICS_FILE, META_FILE)]
+        if args.plot:
+            from uavrig import plots
 
-        files.append(plots.plot_states([result], out / "states.png"))
-        files.append(plots.plot_inputs([result], out / "inputs.png"))
-    if args.video:
-        files.append(_video(result, args, progress=tty and not args.quiet and not args.json))
+            for name, fn in (("states.png", plots.plot_states), ("inputs.png", plots.plot_inputs)):
+                fn([result], out / name)
+                files.append(out / name)
+        if not args.json and not args.quiet:
+            print(metrics_table(result), flush=True)  # before the video, which takes a while
+        if args.video:
+            files.append(_video(result, args, progress=tty and not args.quiet and not args.json))
 
     if args.json:
         payload = {**to_jsonable(result.metrics), "out": str(out)}
         print(json.dumps(payload, allow_nan=False))
     elif not args.quiet:
-        print(metrics_table(result))
         print("wrote " + ", ".join(str(f) for f in files))
     if result.meta.get("end_reason") == "controller_error":
         print(result.meta.get("exception", {}).get("traceback", ""), end="", file=sys.stderr)
@@ -142,6 +150,16 @@ def cmd_sim(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _lock(held: contextlib.ExitStack, folder: Path) -> None:
+    """Hold the output folder's lock until ``held`` closes (CLIError naming the holder when taken)."""
+    from uavrig.outputs import OutputPathError, folder_lock
+
+    try:
+        held.enter_context(folder_lock(folder))
+    except OutputPathError as exc:
+        raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
 
 
 def _video_module() -> Any:

@@ -2,8 +2,10 @@
 inputs in two figures, tabulate the metrics (markdown and JSON), and optionally render a tiled video.
 
 Saved runs live in ``<out>/runs/<scenario>_<controller>/`` (see :mod:`uavrig.results`). A saved run
-is reused when its meta matches what a new run would be: the same scenario data, controller, preset,
-settings and uavrig version; otherwise the controller runs again and the folder is overwritten.
+is reused only when its fingerprint (:mod:`uavrig.provenance`) matches what a new run would have: the
+same resolved scenario (every field, the seed included), controller, preset, settings, parameters,
+uavrig's code and a plugin's file; otherwise the controller runs again and the folder is rewritten.
+The output prints which runs were reused. ``fresh=True`` (``--fresh``) runs everything again.
 """
 
 from __future__ import annotations
@@ -14,8 +16,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-from uavrig import __version__
 
 
 @dataclass(frozen=True)
@@ -54,51 +54,75 @@ def slug(text: str) -> str:
 
 
 def expected_meta(scenario: Any, controller: str, preset: str | None = None) -> dict[str, Any]:
-    """The meta keys a new run of ``controller`` on ``scenario`` would have that decide reuse.
+    """The meta keys that a saved run must have equal to be reused for ``controller`` on ``scenario``:
+    its fingerprint (:mod:`uavrig.provenance`: the resolved scenario, controller, preset, settings,
+    parameters and code) and, for readers, the scenario and controller names.
 
-    Scenario, controller name, preset and settings come from :func:`uavrig.sim.resolve`, the same
-    resolution :func:`uavrig.sim.run` applies (a ``file.py:Class`` controller is named by its class).
+    The resolution is :func:`uavrig.sim.resolve`, the one :func:`uavrig.sim.run` applies (a
+    ``file.py:Class`` controller is named by its class).
     """
-    from uavrig.results import to_jsonable
-    from uavrig.sim import resolve
+    from uavrig.sim import provenance_stamp, resolve
 
-    sc, _cls, name, preset_name, settings = resolve(scenario, controller, preset=preset)
-    return {
-        "scenario": sc.name,
-        "scenario_data": to_jsonable(sc.raw),
-        "controller": name,
-        "preset": preset_name,
-        "settings": to_jsonable(settings),
-        "uavrig_version": __version__,
-    }
+    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset)
+    stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
+    return {"scenario": sc.name, "controller": name, **stamp}
 
 
-def saved_run_matches(folder: Path, expected: dict[str, Any]) -> bool:
-    """True when ``folder`` holds a saved run whose meta has every key of ``expected`` equal."""
+def _saved_meta(folder: Path) -> dict[str, Any] | None:
     meta_file = folder / "meta.json"
     if not (meta_file.is_file() and (folder / "series.npz").is_file() and (folder / "metrics.json").is_file()):
-        return False
+        return None
     try:
         meta = json.loads(meta_file.read_text())
     except (OSError, ValueError):
-        return False
-    return all(meta.get(k) == v for k, v in expected.items())
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
+def saved_run_matches(folder: Path, expected: dict[str, Any]) -> bool:
+    """True when ``folder`` holds a complete saved run whose meta has every key of ``expected`` equal
+    (a run saved without a fingerprint never matches one that has it).
+    """
+    meta = _saved_meta(Path(folder))
+    return meta is not None and all(meta.get(k) == v for k, v in expected.items())
+
+
+REUSED_NOTE = "same scenario, settings, parameters and code"
 
 
 def run_or_reuse(
-    scenario: Any, controller: str, folder: Path, *, preset: str | None = None, rerun: bool = False,
-    progress: bool = False,
+    scenario: Any, controller: str, folder: Path, *, preset: str | None = None, fresh: bool = False,
+    progress: bool = False, rerun: bool = False, log: Callable[[str], None] | None = None,
 ) -> tuple[Any, bool]:
-    """The run of ``controller`` on ``scenario``: loaded from ``folder`` when its meta matches (and
-    ``rerun`` is False), else simulated and saved there. Returns (RunResult, reused).
+    """The run of ``controller`` on ``scenario``: loaded from ``folder`` when its fingerprint matches
+    (and ``fresh`` is False), else simulated and saved there. Returns (RunResult, reused).
+
+    ``rerun`` is the older name of ``fresh``. ``log`` (e.g. ``print``) gets one line saying whether
+    the run was reused or run, and why a saved run there was not used.
     """
+    from uavrig.provenance import changed_parts
     from uavrig.results import RunResult
     from uavrig.sim import run
 
-    if not rerun and saved_run_matches(folder, expected_meta(scenario, controller, preset)):
+    folder = Path(folder)
+    say = log or (lambda _s: None)
+    label = str(controller)
+    expected = expected_meta(scenario, controller, preset)
+    saved = _saved_meta(folder)
+    if not (fresh or rerun) and saved is not None and all(saved.get(k) == v for k, v in expected.items()):
+        say(f"{label}: reused saved run {folder} ({REUSED_NOTE})")
         return RunResult.load(folder), True
+    if fresh or rerun:
+        why = "--fresh"
+    elif saved is None:
+        why = "no saved run"
+    else:
+        why = "saved run there differs in: " + ", ".join(
+            changed_parts(saved.get("fingerprint_parts"), expected["fingerprint_parts"]) or ["scenario name"])
+    say(f"{label}: running ({why})")
     result = run(scenario, controller, preset=preset, progress=progress)
     result.save(folder)
+    say(f"{label}: ran, saved in {folder}")
     return result, False
 
 
@@ -183,66 +207,76 @@ def compare(
     video: bool = False,
     fps: float = 30,
     size: tuple[int, int] = (1280, 720),
-    rerun: bool = False,
+    fresh: bool = False,
     progress: bool = False,
     log: Callable[[str], None] | None = None,
     render_settings: Any = None,
+    rerun: bool = False,
 ) -> CompareOutputs:
     """Run (or reuse) each controller on ``scenario`` and write the comparison into ``out``.
 
     Files (``<s>`` the scenario's name): ``compare_<s>_states.png``, ``compare_<s>_inputs.png``,
     ``compare_<s>_metrics.md``, ``compare_<s>_metrics.json`` and, with ``video``, ``compare_<s>.mp4``;
-    runs are saved in ``runs_dir`` (default ``<out>/runs``).
+    runs are saved in ``runs_dir`` (default ``<out>/runs``). Every file is written atomically, and
+    ``out`` is locked for the duration (:func:`uavrig.outputs.folder_lock`): a second comparison into
+    the same folder is refused while this one runs.
 
     Args:
         scenario: A Scenario, a built-in scenario name or a YAML path.
         controllers: Controller names (or ``file.py:Class``), at least one.
         out: Output folder (created).
         runs_dir: Where runs are saved and looked for.
-        video: Also render the side-by-side video.
+        video: Also render the side-by-side video (reused when its runs and settings are unchanged).
         fps: Video frame rate.
         size: Video (width, height) [px].
-        rerun: Run every controller again even if a matching saved run exists.
+        fresh: Run every controller again (and render the video again) even if saved ones match.
         progress: Progress output of the simulations and the video on the terminal.
         log: Called with a line of text per step (e.g. ``print``).
         render_settings: Video quality (``uavrig.render.RenderSettings``); the fast defaults when None.
+        rerun: Older name of ``fresh``.
 
     """
     from uavrig import plots
+    from uavrig.outputs import atomic_write_text, check_writable, folder_lock
     from uavrig.registry import load_controller_class
     from uavrig.scenario import load_scenario
 
     if not controllers:
         raise ValueError("no controllers to compare")
+    fresh = fresh or rerun
     sc = load_scenario(scenario)
     for ctrl in controllers:  # an unknown name fails before anything runs
         load_controller_class(ctrl)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_writable(out, kinds="folder")
     runs_root = Path(runs_dir) if runs_dir is not None else out / "runs"
     say = log or (lambda _s: None)
-    results, runs, reused = [], {}, []
-    for ctrl in controllers:
-        folder = runs_root / f"{slug(sc.name)}_{slug(ctrl)}"
-        result, was_reused = run_or_reuse(sc, ctrl, folder, rerun=rerun, progress=progress)
-        say(f"{ctrl}: {'reused saved run' if was_reused else 'ran'} {folder}")
-        results.append(result)
-        runs[ctrl] = folder
-        if was_reused:
-            reused.append(ctrl)
     stem = f"compare_{slug(sc.name)}"
-    title = f"{sc.name}: " + ", ".join(_label(r) for r in results)
-    states = plots.plot_states(results, out / f"{stem}_states.png", title=title)
-    inputs = plots.plot_inputs(results, out / f"{stem}_inputs.png", title=title)
-    md = out / f"{stem}_metrics.md"
-    md.write_text(metrics_markdown(results, title=f"Metrics, {sc.name}"))
-    js = out / f"{stem}_metrics.json"
-    js.write_text(json.dumps(metrics_json(results), indent=2, allow_nan=False) + "\n")
-    vid = None
-    if video:
-        from uavrig.video import render_compare_video
+    with folder_lock(out), folder_lock(runs_root):
+        results, runs, reused = [], {}, []
+        for ctrl in controllers:
+            folder = runs_root / f"{slug(sc.name)}_{slug(ctrl)}"
+            result, was_reused = run_or_reuse(sc, ctrl, folder, fresh=fresh, progress=progress, log=say)
+            results.append(result)
+            runs[ctrl] = folder
+            if was_reused:
+                reused.append(ctrl)
+        title = f"{sc.name}: " + ", ".join(_label(r) for r in results)
+        states, inputs = out / f"{stem}_states.png", out / f"{stem}_inputs.png"
+        plots.plot_states(results, states, title=title)
+        plots.plot_inputs(results, inputs, title=title)
+        md = atomic_write_text(out / f"{stem}_metrics.md", metrics_markdown(results, title=f"Metrics, {sc.name}"))
+        js = atomic_write_text(out / f"{stem}_metrics.json",
+                               json.dumps(metrics_json(results), indent=2, allow_nan=False) + "\n")
+        vid = None
+        if video:
+            from uavrig import video as videos
 
-        vid = render_compare_video(results, out / f"{stem}.mp4", fps=fps, size=size, progress=progress,
-                                   settings=render_settings)
-    return CompareOutputs(runs=runs, reused=tuple(reused), states_figure=Path(states), inputs_figure=Path(inputs),
+            vid = out / f"{stem}.mp4"
+            stamp = videos.video_fingerprint(results, fps=fps, size=size, settings=render_settings)
+            if not fresh and videos.video_is_current(vid, stamp):
+                say(f"video: reused {vid} (same runs and render settings)")
+            else:
+                videos.render_compare_video(results, vid, fps=fps, size=size, progress=progress,
+                                            settings=render_settings)
+    return CompareOutputs(runs=runs, reused=tuple(reused), states_figure=states, inputs_figure=inputs,
                           table_md=md, table_json=js, video=vid, results=results)

@@ -279,7 +279,8 @@ def folder_lock(folder: str | os.PathLike[str], *, wait: float = 0.0, what: str 
     ``<folder>/.uavrig.lock`` holds the pid; it is an OS lock (``fcntl.flock``), so a holder that died
     (killed, crashed) leaves nothing that blocks: its lock is taken over at once. Within one process
     the lock is re-entrant (a comparison that locks its folder may save runs that lock it again).
-    On platforms without ``fcntl`` (Windows) the block runs without a lock.
+    A folder created here that is still empty at the end is removed again. On platforms without
+    ``fcntl`` (Windows) the block runs without a lock.
 
     Raises:
         OutputLockError: the folder is locked by another process (after ``wait`` seconds).
@@ -287,6 +288,7 @@ def folder_lock(folder: str | os.PathLike[str], *, wait: float = 0.0, what: str 
 
     """
     root = Path(folder)
+    created = not root.exists()
     try:
         root.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -348,6 +350,9 @@ def folder_lock(folder: str | os.PathLike[str], *, wait: float = 0.0, what: str 
         with contextlib.suppress(OSError):
             os.unlink(lock_file)
         os.close(fd)  # closing releases the flock
+        if created:  # made for this block and nothing was written (e.g. the run failed): leave no trace
+            with contextlib.suppress(OSError):
+                root.rmdir()
 
 
 __all__ = [

@@ -50,13 +50,24 @@ def _figure(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Any, np.
     return fig, axes
 
 
-def _finish(fig: Any, axes: np.ndarray, path: str | Path, title: str | None, default_title: str) -> Path:
+def _finish(fig: Any, axes: Sequence[Any], path: str | Path | None, title: str | None, default_title: str) -> Any:
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(title or default_title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Write a Matplotlib figure atomically (:func:`uavrig.outputs.atomic_file`; the format from the
+    extension, checked first); returns the path.
+    """
+    from uavrig.outputs import atomic_file, check_writable
+
+    path = check_writable(path, kinds="figure")
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, format=path.suffix[1:].lower())
     return path
 
 
@@ -65,13 +76,16 @@ def _title(runs: list[Any], what: str) -> str:
     return f"{what}, {', '.join(scen)}"
 
 
-def plot_states(results: Any, path: str | Path, *, title: str | None = None) -> Path:
-    """States response: x, y (reference dashed), theta, phi over time; writes a PNG and returns its path.
+def plot_states(results: Any, path: str | Path | None = None, *, title: str | None = None) -> Any:
+    """States response: x, y (reference dashed), theta, phi over time.
 
     Args:
         results: One RunResult or a sequence of them (overlaid).
-        path: Output PNG.
+        path: Output image (PNG, PDF, SVG, ...); None to only return the figure.
         title: Figure title (default: "States response, <scenario>").
+
+    Returns:
+        The ``matplotlib.figure.Figure`` (a notebook shows it).
 
     """
     runs = _as_list(results)
@@ -104,14 +118,17 @@ def plot_states(results: Any, path: str | Path, *, title: str | None = None) -> 
     return _finish(fig, axes, path, title, _title(runs, "States response"))
 
 
-def plot_inputs(results: Any, path: str | Path, *, title: str | None = None) -> Path:
+def plot_inputs(results: Any, path: str | Path | None = None, *, title: str | None = None) -> Any:
     """Control actions: thrust T, torque M (applied solid, commanded dotted) and the two motor thrusts
-    with their limits 0..thrust_max; writes a PNG and returns its path.
+    with their limits 0..thrust_max.
 
     Args:
         results: One RunResult or a sequence of them (overlaid).
-        path: Output PNG.
+        path: Output image (PNG, PDF, SVG, ...); None to only return the figure.
         title: Figure title (default: "Control actions, <scenario>").
+
+    Returns:
+        The ``matplotlib.figure.Figure``.
 
     """
     runs = _as_list(results)

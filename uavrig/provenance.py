@@ -17,8 +17,9 @@ A run is decided by
   uavrig) that module's file too. A class that has no source file (typed into a notebook) gets a
   fingerprint of its own that matches nothing, so its runs are never reused.
 
-:func:`run_fingerprint` gives the hex digest (stored as ``meta["fingerprint"]`` of every run) and
-:func:`run_description` the canonical data it hashes, to see why two fingerprints differ. Helper
+:func:`run_fingerprint` gives the hex digest (stored as ``meta["fingerprint"]`` of every run, with a
+digest per part in ``meta["fingerprint_parts"]``, so that a message can say what changed) and
+:func:`run_description` the canonical data it hashes. Helper
 modules that a plugin file imports from beside it are not followed: a change there is seen only when
 the run is made with ``--fresh``.
 """
@@ -229,11 +230,44 @@ def describe_resolved(
     }
 
 
+#: What :func:`fingerprint_parts` names, in the words a message uses.
+PART_WORDS: dict[str, str] = {
+    "scenario": "scenario", "params": "parameters", "controller": "controller, preset or settings",
+    "uavrig_source": "uavrig's code", "libraries": "library versions", "recipe": "fingerprint recipe",
+}
+
+
+def fingerprint_parts(description: Mapping[str, Any]) -> dict[str, str]:
+    """A digest per part of a run's description (see :func:`describe_resolved`); the run's
+    fingerprint is the digest of these, so a changed fingerprint can say which part changed.
+    """
+    parts = {k: digest(v) for k, v in description.items() if k != "controller"}
+    ctrl = dict(description.get("controller", {}))
+    code = ctrl.pop("code", None)
+    parts["controller"] = digest(ctrl)
+    parts["controller_code"] = digest(code)
+    return dict(sorted(parts.items()))
+
+
+def changed_parts(old: Mapping[str, str] | None, new: Mapping[str, str]) -> list[str]:
+    """Which parts differ between two :func:`fingerprint_parts` (in words; all when ``old`` is missing)."""
+    words = {**PART_WORDS, "controller_code": "controller's code"}
+    if not old:
+        return ["unknown (the saved run has no fingerprint)"]
+    return [words.get(k, k) for k in new if old.get(k) != new[k]]
+
+
+def fingerprint_of_parts(parts: Mapping[str, str]) -> str:
+    """The fingerprint from :func:`fingerprint_parts`."""
+    return digest(dict(parts))
+
+
 def fingerprint_resolved(
     scenario: Any, cls: type, *, name: str, spec: Any, preset: str | None, settings: Mapping[str, Any],
 ) -> str:
     """:func:`run_fingerprint` from what :func:`uavrig.sim.resolve` returned (no second resolution)."""
-    return digest(describe_resolved(scenario, cls, name=name, spec=spec, preset=preset, settings=settings))
+    desc = describe_resolved(scenario, cls, name=name, spec=spec, preset=preset, settings=settings)
+    return fingerprint_of_parts(fingerprint_parts(desc))
 
 
 def run_description(
@@ -256,11 +290,15 @@ def run_fingerprint(
     included), the preset, a setting, a parameter, uavrig's code, a plugin's file or a library
     version changes it.
     """
-    return digest(run_description(scenario, controller, preset=preset, overrides=overrides))
+    return fingerprint_of_parts(fingerprint_parts(run_description(scenario, controller, preset=preset,
+                                                                  overrides=overrides)))
 
 
 __all__ = [
     "canonical",
+    "changed_parts",
+    "fingerprint_of_parts",
+    "fingerprint_parts",
     "controller_code",
     "describe_resolved",
     "digest",

@@ -101,7 +101,8 @@ def _load_file(path_text: str, class_name: str) -> type[Controller]:
     if not path.is_file():
         raise RegistryError(f"controller file '{path_text}' not found (expected path/to/file.py:ClassName)")
     path = path.resolve()
-    digest = hashlib.sha1(str(path).encode()).hexdigest()[:10]
+    # keyed on the contents too: a file edited since it was loaded is loaded again (its new code runs)
+    digest = hashlib.sha1(str(path).encode() + b"\0" + path.read_bytes()).hexdigest()[:10]
     mod_name = f"uavrig_user_{path.stem}_{digest}"
     module = sys.modules.get(mod_name)
     if module is None:

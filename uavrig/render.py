@@ -502,13 +502,9 @@ def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[
         else:
             child_env.pop("PYOPENGL_PLATFORM", None)
         status.unlink(missing_ok=True)
-        proc = subprocess.run(
+        proc = _run_child(
             [sys.executable, "-m", "uavrig._render_worker", str(workdir / "job.json")],
-            env=child_env,
-            stdout=subprocess.PIPE,
-            stderr=None if job.get("progress") else subprocess.PIPE,
-            text=True,
-            check=False,
+            env=child_env, quiet=not job.get("progress"),
         )
         if proc.returncode == 0:
             return workdir
@@ -521,6 +517,27 @@ def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[
     raise RenderBackendError(
         "no OpenGL backend could start for offscreen rendering:\n" + "\n".join(tried) + "\n" + INSTALL_HINT
     )
+
+
+def _run_child(argv: list[str], *, env: dict[str, str], quiet: bool) -> subprocess.CompletedProcess[str]:
+    """Run the worker; when this process is interrupted (Ctrl-C, or any error), stop the worker with
+    SIGTERM and wait for it, so that it closes its encoder and removes its partial output before the
+    caller cleans up (the worker is killed if it has not stopped after 10 s).
+    """
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE if quiet else None,
+                            text=True)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        if proc.poll() is None:
+            proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        raise
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
 def render_states(

@@ -101,16 +101,26 @@ class RunResult:
 
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
-        """Write series.npz, metrics.json and meta.json into ``folder`` (created if needed); returns it."""
+        """Write series.npz, metrics.json and meta.json into ``folder`` (created if needed); returns it.
+
+        The files are written atomically (:func:`uavrig.outputs.atomic_folder`): on any failure or
+        Ctrl-C the folder keeps its old contents. Other files in ``folder`` are left alone.
+        """
+        from uavrig.outputs import atomic_folder
+
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         arrays = {name: np.asarray(getattr(self, name)) for name in ARRAY_FIELDS}
         arrays["status"] = np.asarray(self.status, dtype=str)
         for key, arr in self.values.items():
             arrays[_VALUES_PREFIX + key] = np.asarray(arr)
-        np.savez(folder / SERIES_FILE, **arrays)
-        (folder / METRICS_FILE).write_text(json.dumps(to_jsonable(self.metrics), indent=2, allow_nan=False) + "\n")
-        (folder / META_FILE).write_text(json.dumps(to_jsonable(self.meta), indent=2, allow_nan=False) + "\n")
+        metrics_text = json.dumps(to_jsonable(self.metrics), indent=2, allow_nan=False) + "\n"
+        meta_text = json.dumps(to_jsonable(self.meta), indent=2, allow_nan=False) + "\n"
+        # all three written aside and moved in together, meta.json last: an interrupted save leaves
+        # the folder as it was, and a reader never finds a meta.json beside a half-written series
+        with atomic_folder(folder, last=META_FILE) as tmp:
+            np.savez(tmp / SERIES_FILE, **arrays)
+            (tmp / METRICS_FILE).write_text(metrics_text)
+            (tmp / META_FILE).write_text(meta_text)
         return folder
 
     @classmethod

@@ -140,6 +140,16 @@ def resolve(
     return sc, cls, name, preset_name, settings
 
 
+def provenance_stamp(sc: Scenario, cls: type[Controller], *, name: str, spec: Any, preset: str,
+                     settings: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run (see :mod:`uavrig.provenance`)."""
+    from uavrig import provenance
+
+    parts = provenance.fingerprint_parts(
+        provenance.describe_resolved(sc, cls, name=name, spec=spec, preset=preset, settings=settings))
+    return {"fingerprint": provenance.fingerprint_of_parts(parts), "fingerprint_parts": parts}
+
+
 def run(
     scenario: Scenario | str,
     controller: str | type[Controller],
@@ -169,6 +179,7 @@ def run(
 
     """
     sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
+    stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
     rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realrig)
     design = make_design(sc)
     meta: dict[str, Any] = {
@@ -180,6 +191,7 @@ def run(
         "settings": to_jsonable(settings),
         "estimator": _estimator_label(None, False),
         "linearization": design.linear.source,
+        **stamp,  # what decided the run (uavrig.provenance), for reuse checks
     }
     try:
         ctrl = build_controller(cls, design, preset=preset_name, settings=settings)

@@ -8,6 +8,7 @@ the binary of the imageio-ffmpeg wheel is used then.
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 from collections.abc import Sequence
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from uavrig.outputs import check_writable
+from uavrig.outputs import atomic_file, atomic_write_text, check_writable
 from uavrig.outputs import writable_output as writable_output  # kept importable from here
 from uavrig.progress import Progress
 from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run_worker, view_box
@@ -51,8 +52,9 @@ def render_run_video(
         uavrig.render.RenderBackendError: no GL backend could start (the message says what to install).
 
     """
+    stamp = video_fingerprint([result], fps=fps, size=size, settings=settings)
     return render_tracks_video([Track.from_result(result)], path, fps=fps, size=size, progress=progress,
-                               settings=settings)
+                               settings=settings, stamp=stamp)
 
 
 def render_compare_video(
@@ -77,16 +79,20 @@ def render_compare_video(
     if labels is not None and len(labels) != len(results):
         raise ValueError(f"got {len(labels)} labels for {len(results)} runs")
     tracks = [Track.from_result(r, label=None if labels is None else labels[i]) for i, r in enumerate(results)]
-    return render_tracks_video(tracks, path, fps=fps, size=size, progress=progress, settings=settings)
+    stamp = video_fingerprint(results, fps=fps, size=size, settings=settings, labels=labels)
+    return render_tracks_video(tracks, path, fps=fps, size=size, progress=progress, settings=settings, stamp=stamp)
 
 
 def render_tracks_video(
     tracks: Sequence[Track], path: str | Path, *, fps: float = DEFAULT_FPS, size: tuple[int, int] = DEFAULT_SIZE,
-    progress: bool = True, settings: RenderSettings | None = None,
+    progress: bool = True, settings: RenderSettings | None = None, stamp: str | None = None,
 ) -> Path:
     """Render tracks (tiled when several) to an MP4 in the render worker; see :func:`render_run_video`.
 
     ``settings`` sets the quality (anti-aliasing, shadows, ...); its size is replaced by the tiles'.
+    The file is written under a temporary name and renamed when complete: when rendering fails or is
+    interrupted (Ctrl-C), nothing is left under ``path``. ``stamp`` (a :func:`video_fingerprint`) is
+    recorded beside the video for :func:`video_is_current`.
     """
     if not tracks:
         raise ValueError("no runs to render")
@@ -94,17 +100,69 @@ def render_tracks_video(
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
     path = check_writable(path, kinds="video")
-    job = {
-        "kind": "video",
-        "out": str(path.resolve()),
-        "fps": float(fps),
-        "size": [width, height],
-        "progress": bool(progress),
-        "settings": asdict(settings or RenderSettings()),
-    }
-    workdir = run_worker(job, tracks)
-    shutil.rmtree(workdir, ignore_errors=True)
+    with atomic_file(path) as tmp:
+        job = {
+            "kind": "video",
+            "out": str(tmp.resolve()),
+            "fps": float(fps),
+            "size": [width, height],
+            "progress": bool(progress),
+            "settings": asdict(settings or RenderSettings()),
+        }
+        workdir = run_worker(job, tracks)
+        shutil.rmtree(workdir, ignore_errors=True)
+    _write_stamp(path, stamp)
     return path
+
+
+# -- reuse of a rendered video -----------------------------------------------------------------------
+def video_fingerprint(
+    results: Sequence[Any], *, fps: float, size: tuple[int, int], settings: RenderSettings | None = None,
+    labels: Sequence[str] | None = None,
+) -> str | None:
+    """Fingerprint of everything that decides a video of ``results``: each run's fingerprint (its
+    ``meta["fingerprint"]``, see :mod:`uavrig.provenance`), the labels, frame rate, size, render
+    settings and uavrig's code. None when a run has no fingerprint (then the video is never reused).
+    """
+    from uavrig import provenance
+
+    fps_list = [dict(getattr(r, "meta", {}) or {}).get("fingerprint") for r in results]
+    if not fps_list or not all(isinstance(f, str) and f for f in fps_list):
+        return None
+    return provenance.digest({
+        "runs": fps_list, "labels": list(labels) if labels is not None else None, "fps": float(fps),
+        "size": [int(v) for v in size], "settings": asdict(settings or RenderSettings()),
+        "uavrig_source": provenance.source_digest(), "libraries": provenance.library_versions(),
+    })
+
+
+def _stamp_path(path: Path) -> Path:
+    return path.parent / f".{path.name}.inputs.json"
+
+
+def _write_stamp(path: Path, stamp: str | None) -> None:
+    side = _stamp_path(path)
+    if stamp is None:
+        side.unlink(missing_ok=True)
+        return
+    st = path.stat()
+    atomic_write_text(side, json.dumps({"fingerprint": stamp, "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}))
+
+
+def video_is_current(path: str | Path, stamp: str | None) -> bool:
+    """True when ``path`` is a video rendered (by this module) from inputs with fingerprint ``stamp``
+    and not changed since; False when ``stamp`` is None.
+    """
+    path = Path(path)
+    if stamp is None or not path.is_file():
+        return False
+    try:
+        rec = json.loads(_stamp_path(path).read_text())
+        st = path.stat()
+    except (OSError, ValueError):
+        return False
+    return (isinstance(rec, dict) and rec.get("fingerprint") == stamp and rec.get("bytes") == st.st_size
+            and rec.get("mtime_ns") == st.st_mtime_ns)
 
 
 def _check_size(size: Sequence[int]) -> tuple[int, int]:
@@ -190,6 +248,7 @@ def write_video(
     tw, th = (width - gap * (cols - 1)) // cols, (height - gap * (rows - 1)) // rows
     tile = replace(base, width=tw, height=th)
     renderers = [RigRenderer(tr.params, tile) for tr in tracks]
+    complete = False
     try:
         duration = max(tr.duration for tr in tracks)
         times = frame_times(duration, fps)
@@ -210,11 +269,14 @@ def write_video(
                     canvas[y : y + th, x : x + tw] = img
                 writer.add_image(canvas)
                 bar.update(k + 1)
+        complete = True
         bar.close()
         return len(times)
     finally:
         for r in renderers:
             r.close()
+        if not complete:  # interrupted or failed: the writer has closed its encoder; leave no partial file
+            Path(path).unlink(missing_ok=True)
 
 
 def read_video(path: str | Path) -> tuple[np.ndarray, float]:
