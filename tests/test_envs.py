@@ -11,7 +11,7 @@ from uavrig import sim  # noqa: E402
 from uavrig.envs import ControllerPolicy, PolicyController, register_envs  # noqa: E402
 from uavrig.scenario import Scenario, load_scenario  # noqa: E402
 
-register_envs()  # the entry point does it when uavrig is installed; here the tests may run from a checkout
+register_envs()  # importing uavrig.envs did it already; calling it again is harmless
 
 
 def short(name: str = "scenario3", duration: float = 2.0) -> Scenario:
@@ -22,6 +22,7 @@ def short(name: str = "scenario3", duration: float = 2.0) -> Scenario:
 NOISY = {"noise_std": {"x": 0.0005, "y": 0.0005, "theta": 0.002, "phi": 0.002}, "quantization": "encoders"}
 
 
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # [T, M] in N and N m, by design
 @pytest.mark.parametrize("env_id", ["uavrig/Rig-v0", "uavrig/RigSwing-v0"])
 @pytest.mark.parametrize("options", [{}, {"action": "thrust_torque"}, {"state_in_info": True},
                                      {"randomize": {"m1": {"uniform": [0.3, 0.6]}, "c_y": {"normal": [0.1, 0.01]}}},
@@ -128,3 +129,53 @@ def test_bad_options_are_refused():
                           ({"render_mode": "ascii"}, "render_mode")):
         with pytest.raises(ValueError, match=words):
             gym.make("uavrig/Rig-v0", scenario=short(), **kwargs)
+
+
+@pytest.mark.slow  # a fresh interpreter importing Gymnasium, MuJoCo and the rig: 3-20 s on a shared machine
+def test_gymnasium_make_needs_no_uavrig_import():
+    import subprocess
+    import sys
+
+    # Gymnasium imports the module named before the colon; the user's code imports only gymnasium
+    code = ("import sys, gymnasium\n"
+            "env = gymnasium.make('uavrig.envs:uavrig/Rig-v0')\n"
+            "obs, _ = env.reset(seed=0)\n"
+            "print(type(env.unwrapped).__module__, obs.shape)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["uavrig.envs.rig_env", "(10,)"]
+
+
+def test_make_vec_async_runs_two_workers():
+    venv = gym.make_vec("uavrig/Rig-v0", num_envs=2, vectorization_mode="async", scenario=short(duration=0.5))
+    try:
+        obs, _ = venv.reset(seed=1)
+        assert obs.shape == (2, 10)
+        for _ in range(12):  # past the end of the 10-sample episodes: autoreset
+            obs, rew, term, trunc, _ = venv.step(np.zeros((2, 2)))
+        assert obs.shape == (2, 10) and rew.shape == (2,)
+    finally:
+        venv.close()
+
+
+@pytest.mark.slow  # a GL context, or the render worker process when this process has none: 2-10 s
+@pytest.mark.filterwarnings("ignore::UserWarning")  # GLFW's complaint when it is not the backend
+def test_rgb_array_render():
+    env = gym.make("uavrig/Rig-v0", scenario=short(duration=0.5), render_mode="rgb_array", render_size=(160, 120))
+    env.reset(seed=0)
+    frame = env.render()
+    env.step(np.zeros(2))
+    frame2 = env.render()
+    env.close()
+    assert frame.shape == frame2.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # a picture of the rig, not a blank frame
+
+
+def test_the_docs_example_runs(capsys):
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "envs.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]  # the random and LQR policies
+    exec(compile(block, "docs/envs.md", "exec"), {})  # noqa: S102 - the documentation's own example
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("random: ") and out[1].startswith("lqr: completed ")

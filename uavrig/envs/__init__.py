@@ -1,7 +1,10 @@
 """The rig as Gymnasium environments, and the bridge between policies and controllers.
 
-Installed with the ``envs`` extra (``pip install uavrig[envs]``); Gymnasium finds the environments
-through its plugin entry point, so ``gymnasium.make("uavrig/Rig-v0")`` needs no uavrig import:
+Installed with the ``envs`` extra (``pip install uavrig[envs]``). Importing this module registers
+the environments, so ``gymnasium.make("uavrig.envs:uavrig/Rig-v0")`` (Gymnasium imports the module
+named before the colon) needs no import in the user's code, and after ``import uavrig.envs`` the
+plain ``gymnasium.make("uavrig/Rig-v0")`` works. (Gymnasium 1.x has no plugin entry points: a package
+cannot register environments before it is imported.)
 
 * ``uavrig/Rig-v0``: reach and hold a scenario's reference (default ``scenario3``; any built-in name
   or YAML through ``scenario=...``).
@@ -24,7 +27,7 @@ ENV_IDS: tuple[str, ...] = ("uavrig/Rig-v0", "uavrig/RigSwing-v0")
 
 
 def register_envs() -> None:
-    """Register the environments with Gymnasium (its ``gymnasium.envs`` entry point calls this)."""
+    """Register the environments with Gymnasium (done on import of this module; safe to call again)."""
     from gymnasium.envs.registration import register, registry
 
     if "uavrig/Rig-v0" not in registry:
@@ -91,5 +94,7 @@ def __getattr__(name: str) -> Any:
         return PolicyController
     raise AttributeError(name)
 
+
+register_envs()
 
 __all__ = ["ENV_IDS", "ControllerPolicy", "PolicyController", "register_envs"]

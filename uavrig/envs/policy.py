@@ -10,7 +10,6 @@ import numpy as np
 from uavrig.controller import Controller, StepInfo
 
 
-
 class PolicyController(Controller):
     """A policy (any callable obs -> action, e.g. a trained network's ``predict``) as a controller.
 
@@ -57,6 +56,7 @@ class PolicyController(Controller):
                      "__doc__": f"The policy {getattr(policy, '__name__', repr(policy))} as a controller."})
 
     def reset(self, reference: Any) -> None:
+        """Store the reference; the previous action starts at hover."""
         from uavrig.envs.rig_env import input_to_action
 
         self._ref = reference
@@ -64,6 +64,7 @@ class PolicyController(Controller):
         self._info = StepInfo()
 
     def step(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The policy's action for the observation built from y (4,) and the reference, as [T, M] (2,)."""
         from uavrig.envs.rig_env import action_to_input, observation
 
         r = np.asarray(self._ref(t), dtype=float)

@@ -65,7 +65,8 @@ class RigEnv(gym.Env):
         render_size: tuple[int, int] = (640, 480),
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            modes = self.metadata["render_modes"]
+            raise ValueError(f"render_mode: expected one of {modes} or None, got {render_mode!r}")
         if render_mode is not None and "mujoco" not in sys.modules and "MUJOCO_GL" not in os.environ:
             os.environ["MUJOCO_GL"] = "egl" if render_mode == "rgb_array" else "glfw"  # before MuJoCo loads
         from uavrig.scenario import load_scenario
@@ -355,7 +356,7 @@ def _check_randomize(spec: Mapping[str, Any], params: Any) -> dict[str, Any]:
             out[name] = lambda rng, a=a, b=b: rng.normal(a, b)
         else:
             if not b >= 0:
-                raise ValueError(f"{where}.lognormal: expected [mu, sigma] (of the log) with sigma >= 0, got {list(arg)}")
+                raise ValueError(f"{where}.lognormal: expected [mu, sigma] of the log, sigma >= 0, got {list(arg)}")
             out[name] = lambda rng, a=a, b=b: rng.lognormal(a, b)
     return out
 
