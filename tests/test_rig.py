@@ -181,3 +181,34 @@ def test_cli_sim_reports_a_controller_error_with_exit_code_3(tmp_path, capsys) -
     assert "Traceback (most recent call last)" in err and "KeyError: 'gain table'" in err
     assert err.splitlines()[-1].startswith("uavrig: error: controller 'bad' raised KeyError in step() at t = 0.000 s")
     assert (out / "meta.json").is_file()  # the partial run is saved
+
+
+def test_samples_far_from_the_travel_limits_take_the_one_call_path() -> None:
+    """Each sample is one mj_step(nstep) call per fine-log chunk unless a travel limit is near; near it
+    (full thrust climbs into the top stop) the rig steps one physics step at a time and counts the steps
+    with the limit active."""
+    free = Rig(short(0.5))
+    while not free.done:
+        free.advance(free.hover_input + [0.5, 0.0])
+    assert free.one_call_samples == free.n_steps and free.stepped_samples == 0
+    climb = Rig(short(3.0))
+    while not climb.done:
+        climb.advance([100.0, 0.0])
+    assert climb.one_call_samples > 0 and climb.stepped_samples > 0
+    assert climb.one_call_samples + climb.stepped_samples == climb.n_steps
+    ev = climb.plant.events
+    assert ev.limit_steps > 0 and ev.limit_joints == {"y"}
+
+
+def test_fine_states_are_converted_exactly_as_one_state_at_a_time() -> None:
+    """The fine log's vectorized conversion gives the bytes of coords.state_from_mujoco, row by row,
+    signed zeros, subnormals, overflow and non-finite rows included."""
+    from uavrig import coords
+    from uavrig.rig import _states
+
+    rng = np.random.default_rng(3)
+    special = np.array([0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, -1e308, np.inf, -np.inf, np.nan, 0.1])
+    z = np.vstack([rng.choice(special, (3000, 8)), rng.standard_normal((1000, 8))])
+    got = _states(z, 4)
+    want = np.array([coords.state_from_mujoco(r[:4], r[4:]) for r in z])
+    assert got.tobytes() == want.tobytes()

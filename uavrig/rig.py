@@ -90,6 +90,9 @@ class Outcome:
     message: str = ""
 
 
+_RUNNING = Outcome(False)
+
+
 class Rig:
     """The plant side of the closed loop for one scenario (see the module docstring).
 
@@ -148,6 +151,8 @@ class Rig:
         self.k = 0
         self.t = 0.0
         self.end_reason, self.message = "", ""
+        self.one_call_samples = 0  # samples run as one mj_step(nstep) call per fine-log chunk
+        self.stepped_samples = 0  # samples stepped one physics step at a time (near a travel limit, or a check failed)
         self._last_cmd = np.array(self.scenario.params.u_hover, dtype=float)
         # the per-sample log (K rows, filled up to self._n)
         self._n = 0
@@ -255,16 +260,16 @@ class Rig:
             ValueError: when the command is not two numbers.
 
         """
-        if self.done:
+        if self.end_reason:
             raise RuntimeError(f"the run has ended ({self.end_reason}); reset() starts it again")
-        u = self._last_cmd.copy() if u_cmd is None else np.asarray(u_cmd, dtype=float)
+        u = self._last_cmd.copy() if u_cmd is None else np.array(u_cmd, dtype=float)
         if u.shape != (coords.NU,):
             raise ValueError(f"command must be [T, M] of shape (2,), got shape {u.shape}")
-        self._last_cmd = u.copy()
+        self._last_cmd = u
         plant, k = self.plant, self.k
         clips_before = plant.events.motor_clips
-        finite = bool(np.all(np.isfinite(u)))
-        plan = list(self.input_plan(u)) if finite else []
+        u0, u1 = u.tolist()
+        plan = list(self.input_plan(u.copy())) if math.isfinite(u0) and math.isfinite(u1) else []
         u_app = plant.apply(np.asarray(plan[0][1], dtype=float)) if plan else None
 
         log = self._log
@@ -276,7 +281,7 @@ class Rig:
         log["reference"][k] = self._r
         log["u_cmd"][k] = u
         log["u_applied"][k] = _NAN2 if u_app is None else u_app
-        log["motors"][k] = _NAN2 if u_app is None else plant.motors
+        log["motors"][k] = _NAN2 if u_app is None else plant._motors
         log["compute_time"][k] = compute_time
         log["saturated"][k] = plant.events.motor_clips > clips_before
         self._status.append("ok" if info is None else getattr(info.status, "value", str(info.status)))
@@ -300,7 +305,7 @@ class Rig:
         if self.k >= self.n_steps:
             return self.stop("completed", "")
         self._arrive()
-        return Outcome(False)
+        return _RUNNING
 
     def _integrate(self, k: int, later: Sequence[tuple[int, np.ndarray]], clips_before: int) -> None:
         """Hold the input over sample k: physics steps in fine-log chunks, cut at force and input edges.
@@ -321,7 +326,7 @@ class Rig:
         nf, nc = self._nf, self.chunks
         if self._clear:
             plant.snapshot_into(self._snap)
-            motors, clips = plant.motors, plant.events.motor_clips
+            motors, clips = plant._motors, plant.events.motor_clips  # (apply replaces _motors, never edits it)
             self._chunks(n0, edges, inputs, k, clips_before, checked=False)
             a = np.abs(self._fine[nf:nf + nc], out=self._abs)
             # all finite (NaN and inf fail the first comparison), clear of the limits, no constraint, no bad qacc
@@ -329,8 +334,10 @@ class Rig:
                     and not plant.bad_acceleration and not self._replay_always):
                 plant._collect_warnings()
                 self._nf = nf + nc
+                self.one_call_samples += 1
                 return
             plant.restore(self._snap, motors, clips)
+        self.stepped_samples += 1
         self._chunks(n0, edges, inputs, k, clips_before, checked=True)
         self._clear = self._clear_of_limits(self._nf - 1)
 
@@ -460,9 +467,21 @@ class Rig:
 
 
 def _states(z: np.ndarray, nq: int) -> np.ndarray:
-    """Thesis states (F, 8) from rows [qpos, qvel] (F, nq + nv), each exactly as ``coords.state_from_mujoco``."""
-    out = np.empty((z.shape[0], coords.NX))
-    for i in range(z.shape[0]):
+    """Thesis states (F, 8) from rows [qpos, qvel] (F, nq + nv), each exactly as ``coords.state_from_mujoco``.
+
+    The map is x = z with phi = qpos[2] + qpos[3] and phid = qvel[2] + qvel[3] (coords.MJ_TO_STATE); the
+    matrix product gives these sums and no -0.0 (its sums start from +0.0), hence the ``+ 0.0``. Rows
+    with a non-finite entry (where 0 * inf matters) go through the function itself.
+    """
+    if nq != 4 or z.shape[1] != coords.NX:
+        return np.array([coords.state_from_mujoco(r[:nq], r[nq:]) for r in z]).reshape(len(z), coords.NX)
+    out = z.copy()
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's last rows; as the matrix product
+        out[:, 3] = z[:, 2] + z[:, 3]
+        out[:, 7] = z[:, 6] + z[:, 7]
+    out += 0.0
+    bad = ~np.isfinite(z).all(axis=1)
+    for i in np.flatnonzero(bad):
         out[i] = coords.state_from_mujoco(z[i, :nq], z[i, nq:])
     return out
 

@@ -270,7 +270,8 @@ def drive(rig: Rig, ctrl: Controller, meta: dict[str, Any], *, name: str, label:
         if out.done:
             break
         y = rig.measurement
-        bar.update(rig.k, t=f"{rig.t:.2f} s")
+        if progress:
+            bar.update(rig.k, t=f"{rig.t:.2f} s")
     if rig.end_reason != "completed":
         bar.note(f"{rig.end_reason}: {rig.message}")
     bar.close()
