@@ -1,0 +1,122 @@
+"""Input shapers and minimum-jerk moves against their closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uavrig import shaping
+from uavrig.scenario import StepReference, Waypoint
+
+# The shapers' defining property is exact cancellation at the design mode: residuals at round-off
+# (1e-12 is ~1e4 ulps of the O(1) sums involved).
+EXACT = 1e-12
+
+
+@pytest.mark.parametrize(("omega", "zeta"), [(3.147, 0.0), (3.147, 0.0099), (2.0, 0.2), (10.0, 0.05)])
+def test_zv_and_zvd_match_their_closed_forms(omega, zeta):
+    wd = omega * math.sqrt(1 - zeta**2)
+    Td = 2 * math.pi / wd
+    K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    zv = shaping.zv(omega, zeta)
+    np.testing.assert_allclose(zv.amplitudes, [1 / (1 + K), K / (1 + K)], rtol=0, atol=EXACT)
+    np.testing.assert_allclose(zv.times, [0, Td / 2], rtol=0, atol=EXACT)
+    zvd = shaping.zvd(omega, zeta)
+    np.testing.assert_allclose(zvd.amplitudes, np.array([1, 2 * K, K * K]) / (1 + K) ** 2, rtol=0, atol=EXACT)
+    np.testing.assert_allclose(zvd.times, [0, Td / 2, Td], rtol=0, atol=EXACT)
+    for s in (zv, zvd):
+        assert sum(s.amplitudes) == pytest.approx(1.0, abs=EXACT)
+        assert s.residual(omega) < EXACT  # no vibration left at the design mode
+    # a 1 % frequency error: ZV's residual grows to first order (~1.6 %), ZVD's only to second (its
+    # derivative is zero too: ~0.02 %)
+    assert zv.residual(1.01 * omega) > 0.01 and zvd.residual(1.01 * omega) < 1e-3
+
+
+def test_ei_undamped_closed_form_and_tolerance():
+    omega, V = 3.147, 0.05
+    ei = shaping.ei(omega, 0.0, V)
+    T = 2 * math.pi / omega
+    np.testing.assert_allclose(ei.amplitudes, [(1 + V) / 4, (1 - V) / 2, (1 + V) / 4], rtol=0, atol=EXACT)
+    np.testing.assert_allclose(ei.times, [0, T / 2, T], rtol=0, atol=EXACT)
+    assert ei.residual(omega) == pytest.approx(V, abs=EXACT)  # V at the design frequency
+    # ... and below V over a wider band than ZVD's (the point of EI): +-19 % here (EI's 5 % band is
+    # +-20 %, ZVD's +-14 %)
+    band = np.linspace(0.81, 1.19, 77) * omega
+    assert ei.residual(band).max() <= V + 1e-9
+    assert shaping.zvd(omega).residual(band).max() > V
+
+
+def test_ei_damped_form():
+    omega, zeta, V = 3.147, 0.05, 0.05
+    K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    raw = np.array([(1 + V) / 4, (1 - V) / 2 * K, (1 + V) / 4 * K * K])
+    ei = shaping.ei(omega, zeta, V)
+    np.testing.assert_allclose(ei.amplitudes, raw / raw.sum(), rtol=0, atol=EXACT)
+    assert ei.residual(omega) == pytest.approx(K * K * V / raw.sum(), abs=EXACT)
+
+
+def test_shaper_inputs_are_checked():
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="omega"):
+            shaping.zv(bad)
+    for bad in (-0.1, 1.0, 2.0):
+        with pytest.raises(ValueError, match="zeta"):
+            shaping.zvd(3.0, bad)
+    with pytest.raises(ValueError, match="shaper"):
+        shaping.make_shaper("zvdd", 3.0)
+
+
+def test_shaped_step_is_the_convolution():
+    ref = StepReference((Waypoint(1.0, 0.5, 0.2),), start=(0.1, 0.0))
+    zvd = shaping.zvd(3.0, 0.02)
+    sr = shaping.ShapedReference(ref, zvd)
+    t = np.linspace(0, 6, 601)
+    expected = sum(a * ref(np.maximum(t - ti, -1.0)) for a, ti in zip(zvd.amplitudes, zvd.times, strict=True))
+    np.testing.assert_allclose(sr(t), expected, rtol=0, atol=EXACT)
+    np.testing.assert_allclose(sr(0.5), [0.1, 0.0], atol=EXACT)  # before the step: the start
+    np.testing.assert_allclose(sr(1.0 + zvd.duration + 1e-9), [0.5, 0.2], atol=EXACT)  # after: the target
+    np.testing.assert_allclose(sr(1.2), [0.1 + 0.4 * zvd.amplitudes[0], 0.2 * zvd.amplitudes[0]], atol=EXACT)
+
+
+def test_min_jerk_profile_and_limits():
+    s = shaping.min_jerk(np.linspace(0, 1, 100001))
+    assert s[0] == 0 and s[-1] == pytest.approx(1.0, abs=EXACT)
+    v = np.gradient(s, 1e-5)
+    a = np.gradient(v, 1e-5)
+    # peak slope 15/8 and peak curvature 10/sqrt(3) of 10 t^3 - 15 t^4 + 6 t^5 (finite differences
+    # on a 1e-5 grid: 1e-6 relative)
+    assert v.max() == pytest.approx(shaping.MIN_JERK_PEAK_VELOCITY, rel=1e-6)
+    assert np.abs(a[5:-5]).max() == pytest.approx(shaping.MIN_JERK_PEAK_ACCELERATION, rel=1e-4)
+    # the shortest duration meets the tighter of the two limits exactly
+    D, vmax, amax = 0.5, 0.5, 1.0
+    T = shaping.min_jerk_duration(D, vmax, amax)
+    assert T == pytest.approx(max(1.875 * D / vmax, math.sqrt(10 / math.sqrt(3) * D / amax)), rel=EXACT)
+
+
+def test_min_jerk_reference_moves_in_a_straight_line_within_limits():
+    ref = StepReference((Waypoint(0.0, 0.5, 0.5), Waypoint(10.0, -0.3, 0.5)))
+    mj = shaping.MinJerkReference(ref, v_max=0.4, a_max=0.8)
+    t = np.arange(0, 20, 0.001)
+    r = mj(t)
+    v = np.gradient(r, 0.001, axis=0)
+    a = np.gradient(v, 0.001, axis=0)
+    speed = np.linalg.norm(v, axis=1)
+    assert speed.max() <= 0.4 * (1 + 1e-4) and np.linalg.norm(a, axis=1)[2:-2].max() <= 0.8 * (1 + 1e-3)
+    np.testing.assert_allclose(r[t < 5][:, 0], r[t < 5][:, 1], atol=EXACT)  # the diagonal: both axes in step
+    np.testing.assert_allclose(mj(9.99), [0.5, 0.5], atol=1e-12)
+    np.testing.assert_allclose(mj(19.99), [-0.3, 0.5], atol=1e-12)
+    with pytest.raises(ValueError, match="v_max"):
+        shaping.MinJerkReference(ref, v_max=0.0, a_max=1.0)
+
+
+def test_pendulum_mode_of_table_1():
+    from uavrig.params import Params
+
+    p = Params()
+    omega, zeta = shaping.pendulum_mode(p)
+    J = p.I_S1 + p.m1 * p.l**2
+    assert omega == pytest.approx(math.sqrt(p.m1 * p.g * p.l / J), rel=EXACT)
+    assert zeta == pytest.approx(p.c_phi / (2 * J * omega), rel=EXACT)
+    assert 3.1 < omega < 3.2  # Table 1's compound pendulum swings at ~3.15 rad/s
