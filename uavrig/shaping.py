@@ -61,7 +61,8 @@ class Shaper:
 
     def residual(self, omega: float | np.ndarray, zeta: float | None = None) -> np.ndarray:
         """Residual vibration on a mode of natural frequency ``omega`` (and damping ``zeta``, default the
-        design's), as a fraction of an unshaped step's (the sensitivity curve)."""
+        design's), as a fraction of an unshaped step's (the sensitivity curve).
+        """
         return residual_vibration(self.amplitudes, self.times, omega, self.zeta if zeta is None else zeta)
 
 
