@@ -127,7 +127,7 @@ def test_sensor_model_quantizes_and_adds_noise() -> None:
         (GOOD + "params: {thrust_max: 5}\n", "x.yaml: params.thrust_max: expected more than the hover thrust"),
         (GOOD + "controllers: {lqr: {preset: design2, Q: 1}}\n", "x.yaml: controllers.lqr.Q: unknown key"),
         (GOOD + "Ts: 0.0505\n", "x.yaml: Ts: expected a whole multiple of physics.timestep"),
-        (GOOD.replace("steps", "stairs"), "x.yaml: reference.stairs: unknown key (expected one of: steps, waypoints)"),
+        (GOOD.replace("steps", "stairs"), "x.yaml: reference.stairs: unknown key (expected one of: steps, waypoints, shaping)"),
         ("reference: []\nduration: 1\n", "x.yaml: reference: expected a mapping"),
         (GOOD + "duration: 3\n", "x.yaml: not valid YAML (line 5, column 1: found duplicate key 'duration')"),
     ],

@@ -120,3 +120,61 @@ def test_pendulum_mode_of_table_1():
     assert omega == pytest.approx(math.sqrt(p.m1 * p.g * p.l / J), rel=EXACT)
     assert zeta == pytest.approx(p.c_phi / (2 * J * omega), rel=EXACT)
     assert 3.1 < omega < 3.2  # Table 1's compound pendulum swings at ~3.15 rad/s
+
+
+# --- in scenarios and runs ------------------------------------------------------------------------
+
+
+def _scenario3(shaping):
+    from uavrig.scenario import load_scenario, with_shaping
+
+    return with_shaping(load_scenario("scenario3"), shaping)
+
+
+@pytest.mark.parametrize(("shaping", "message"), [
+    ("bogus", "reference.shaping.type: expected one of"),
+    (5, "reference.shaping: expected one of none, zv, zvd, ei, min-jerk"),
+    ({"omega": 3.0}, "reference.shaping.type: missing required value"),
+    ({"type": "zv", "tolerance": 0.1}, "reference.shaping.tolerance: only the EI shaper"),
+    ({"type": "zvd", "zeta": 1.0}, "reference.shaping.zeta: expected"),
+    ({"type": "zvd", "omega": -2}, "reference.shaping.omega: expected"),
+    ({"type": "ei", "axes": ["z"]}, "reference.shaping.axes[0]: expected one of"),
+    ({"type": "ei", "axes": ["x", "x"]}, "reference.shaping.axes: expected each axis once"),
+    ({"type": "zv", "mode": "closed"}, "reference.shaping.mode: expected one of"),
+    ({"type": "min-jerk", "v_max": 0}, "reference.shaping.v_max: expected"),
+    ({"type": "min-jerk", "omega": 3}, "reference.shaping.omega: unknown key"),
+])
+def test_bad_shaping_is_refused_with_its_key_path(shaping, message):
+    from uavrig.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        _scenario3(shaping)
+
+
+def test_shaping_in_a_scenario_uses_the_pendulum_mode_by_default():
+    from uavrig.params import Params
+
+    sc = _scenario3("zvd")
+    assert sc.name == "scenario3-zvd" and sc.reference.kind == "shaped"
+    omega, zeta = shaping.pendulum_mode(Params())
+    assert sc.reference.shaper == shaping.zvd(omega, zeta)
+    given = _scenario3({"type": "zv", "omega": 3.0, "zeta": 0.05, "axes": ["x"]}).reference
+    assert given.shaper == shaping.zv(3.0, 0.05) and given.mode == "given"
+    np.testing.assert_allclose(given(0.1), [0.5 * given.shaper.amplitudes[0], 0.5], atol=EXACT)  # y unshaped
+    assert _scenario3("none").reference.kind == "steps"
+
+
+def test_zvd_on_scenario3_with_lqr_cuts_the_swing_to_a_quarter():
+    from uavrig import sim
+
+    step = sim.run("scenario3", "lqr", preset="design2")
+    shaped = sim.run(_scenario3("zvd"), "lqr", preset="design2")
+    assert "target" not in step.metrics
+    m, t = shaped.metrics, shaped.metrics["target"]
+    assert shaped.complete and m["max_abs_phi"] <= step.metrics["max_abs_phi"] / 4
+    # against the target the user asked for (0.5 m from t = 0): x, whose load swing kept it moving,
+    # settles sooner; y settled in 0.8 s after the step already and is only delayed by the shaper
+    assert t["settling_time"]["x"] < step.metrics["settling_time"]["x"]
+    assert t["step"]["x"] == {"t": 0.0, "from": 0.0, "to": 0.5}
+    assert t["residual_swing"] < step.metrics["max_abs_phi"] / 4
+    assert shaped.meta["reference_shaping"]["type"] == "zvd"

@@ -57,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video")
     add_video_options(p, progress_flag=False)
     p.add_argument("--quiet", action="store_true", help="no progress line and no metrics table")
+    p.add_argument("--shaping", metavar="NAME", choices=["none", "zv", "zvd", "ei", "min-jerk"],
+                   help="shape the scenario's reference against load swing: none, zv, zvd, ei (input shapers tuned "
+                        "to the load's pendulum mode) or min-jerk (smooth moves); docs/shaping.md")
     p.set_defaults(func=cmd_sim)
 
     lp = sub.add_parser("list", help="list the controllers (with presets) and the built-in scenarios",
@@ -111,6 +114,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
         if args.out is not None:  # a second run into the same folder is refused before it runs
             _lock(held, args.out)
         try:
+            if getattr(args, "shaping", None):
+                from uavrig.scenario import with_shaping
+
+                sc = with_shaping(sc, args.shaping)
             result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
                          progress=tty and not args.quiet and not args.json)
         except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:

@@ -28,6 +28,9 @@ Definitions (all on the TRUE state; ``null`` in JSON where a quantity is undefin
 * **saturated_fraction**: fraction of samples at which a motor command was clipped.
 * **outside_bounds_fraction**: fraction of fine samples with any state outside the NMPC state
   bounds of thesis eq. 64, |x_i| > x_max = [1, 1, pi/4, pi/4, 2, 2, pi/2, pi/2].
+* **target** (only for a shaped reference, ``reference.shaping``): rise time, settling time, overshoot,
+  final error and residual swing as above, but against the unshaped target the user asked for (its
+  steps or waypoints) instead of the shaped reference the controller followed.
 * **compute_time_ms**: median, p95 and max of the wall time of ``controller.step`` [ms].
 * **min_travel_margin** [m]: the smallest distance of the trolley from an end of its travel over the
   run, travel - max(|x|, |y|) on the fine samples; 0 or less when it reached an end stop (the end
@@ -170,23 +173,25 @@ def value_metrics(values: dict[str, np.ndarray]) -> dict[str, Any]:
     return out
 
 
-def compute(result: RunResult) -> dict[str, Any]:
-    """All metrics of a run (see the module docstring); JSON-compatible (None where undefined)."""
-    meta = result.meta
-    Ts = float(meta.get("Ts", 0.05))
-    t, ref = np.asarray(result.t), np.asarray(result.reference)
-    tf, xf = np.asarray(result.t_fine), np.asarray(result.x_fine)
-    rf = np.asarray(result.reference_fine)
-    m: dict[str, Any] = {
-        "scenario": meta.get("scenario"), "controller": meta.get("controller"), "preset": meta.get("preset"),
-        "diverged": bool(meta.get("end_reason") == "diverged"),
-        "complete": bool(meta.get("complete", True)),
-        "end_reason": meta.get("end_reason", "completed"),
-        "message": meta.get("message", ""),
-        "samples": int(t.size),
-        "simulated_time": float(tf[-1]) if tf.size else 0.0,
-    }
+def tracking(
+    t: np.ndarray, ref: np.ndarray, tf: np.ndarray, xf: np.ndarray, rf: np.ndarray, *, partial: bool
+) -> tuple[dict[str, Any], list[float | None]]:
+    """The step metrics of both axes against a reference (see the module docstring).
 
+    Args:
+        t: Sample times (K,).
+        ref: The reference at the samples (K, 2).
+        tf: Fine times (N,).
+        xf: The true state at the fine times (N, 8).
+        rf: The reference at the fine times (N, 2).
+        partial: The run diverged or stopped early (no settling time then).
+
+    Returns:
+        (``rise_time``, ``settling_time``, ``overshoot_pct``, ``final_error`` as {x, y}, ``settled``,
+        ``step``; and the time each axis settled at (None if it did not)).
+
+    """
+    m: dict[str, Any] = {}
     start = xf[0, :2] if xf.size else np.zeros(2)
     steps = {ax: last_step(t, ref[:, i], float(start[i])) if t.size else None for i, ax in enumerate(AXES)}
     sizes = [abs(s[2] - s[1]) for s in steps.values() if s is not None]
@@ -204,7 +209,7 @@ def compute(result: RunResult) -> dict[str, Any]:
             sm = step_metrics(tf, xf[:, i], t_step=t0, r0=r0, r1=r1) if tf.size else {}
         if rf.size and tf.size:
             sm["final_error"] = float(abs(xf[-1, i] - rf[-1, i]))
-        if m["diverged"] or not m["complete"]:  # a partial run has not shown that it stays in the band
+        if partial:  # a partial run has not shown that it stays in the band
             sm["settling_time"] = None
         per_axis[ax] = sm
         st = sm.get("settling_time")
@@ -214,14 +219,49 @@ def compute(result: RunResult) -> dict[str, Any]:
     m["settled"] = {ax: per_axis[ax].get("settling_time") is not None for ax in AXES}
     m["step"] = {ax: (None if s is None else {"t": s[0], "from": s[1], "to": s[2]}) for ax, s in steps.items()}
 
+    return m, settle_end
+
+
+def _residual_swing(tf: np.ndarray, xf: np.ndarray, settle_end: list[float | None]) -> float | None:
+    """Max |phi| after the later of the axes' settling instants (None if an axis never settled)."""
+    if not xf.size or any(e is None for e in settle_end):
+        return None
+    t_done = max(e for e in settle_end if e is not None)
+    after = tf >= t_done - 1e-12
+    return _max_abs(xf[after, 3]) if np.any(after) else None
+
+
+def compute(result: RunResult) -> dict[str, Any]:
+    """All metrics of a run (see the module docstring); JSON-compatible (None where undefined)."""
+    meta = result.meta
+    Ts = float(meta.get("Ts", 0.05))
+    t, ref = np.asarray(result.t), np.asarray(result.reference)
+    tf, xf = np.asarray(result.t_fine), np.asarray(result.x_fine)
+    rf = np.asarray(result.reference_fine)
+    m: dict[str, Any] = {
+        "scenario": meta.get("scenario"), "controller": meta.get("controller"), "preset": meta.get("preset"),
+        "diverged": bool(meta.get("end_reason") == "diverged"),
+        "complete": bool(meta.get("complete", True)),
+        "end_reason": meta.get("end_reason", "completed"),
+        "message": meta.get("message", ""),
+        "samples": int(t.size),
+        "simulated_time": float(tf[-1]) if tf.size else 0.0,
+    }
+
+    partial = m["diverged"] or not m["complete"]
+    track, settle_end = tracking(t, ref, tf, xf, rf, partial=partial)
+    m.update(track)
+    target = meta.get("reference_shaping")
+    if target:  # a shaped reference: the same metrics against the unshaped target the user asked for
+        from uavrig.shaping import target_reference
+
+        tgt = target_reference(target)
+        m["target"], target_end = tracking(t, tgt(t), tf, xf, tgt(tf), partial=partial)
+        m["target"]["residual_swing"] = _residual_swing(tf, xf, target_end)
+
     m["max_abs_theta"] = _max_abs(xf[:, 2]) if xf.size else None
     m["max_abs_phi"] = _max_abs(xf[:, 3]) if xf.size else None
-    if xf.size and all(e is not None for e in settle_end):
-        t_done = max(e for e in settle_end if e is not None)
-        after = tf >= t_done - 1e-12
-        m["residual_swing"] = _max_abs(xf[after, 3]) if np.any(after) else None
-    else:
-        m["residual_swing"] = None
+    m["residual_swing"] = _residual_swing(tf, xf, settle_end)
 
     ua, uc = np.asarray(result.u_applied), np.asarray(result.u_cmd)
     m["peak_T"] = _max_abs(ua[:, 0]) if ua.size else None

@@ -55,7 +55,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from uavrig import __version__, coords, metrics
+from uavrig import __version__, coords, metrics, shaping
 from uavrig.controller import StepInfo
 from uavrig.plant import DivergenceError, Plant
 from uavrig.results import RunResult, to_jsonable
@@ -432,6 +432,7 @@ class Rig:
             "end_reason": end_reason,
             "message": self.message,
             "duration": sc.duration,
+            "reference_shaping": shaping.describe(sc.reference),
             "events": {
                 "motor_clips": ev.motor_clips,
                 "limit_steps": ev.limit_steps,

@@ -28,6 +28,7 @@ from uavrig.resources import scenarios_dir
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.validate import MISSING as _MISSING
 from uavrig.validate import Checker, Choice, Integer, Number, String, describe, join_path, load_yaml, yaml_problem
+from uavrig.validate import Sequence as ValSequence
 
 # Re-exported: these lived here before the references and the sensor model got their own modules.
 __all__ = [
@@ -150,6 +151,20 @@ class Scenario:
 # --- loading -----------------------------------------------------------------------------------------
 
 
+def with_shaping(sc: Scenario, shaping: str | Mapping[str, Any]) -> Scenario:
+    """The scenario with its reference shaped (``reference.shaping`` replaced; see docs/scenarios.md).
+
+    The result is named ``<name>-<shaping>`` (a different run from the unshaped one); its values are
+    checked like a file's, so a bad shaping raises ScenarioError naming ``reference.shaping``.
+    """
+    raw = dict(sc.raw)
+    raw["reference"] = {**dict(raw.get("reference") or {}), "shaping": shaping}
+    label = shaping if isinstance(shaping, str) else (
+        str(shaping.get("type", "shaped")) if isinstance(shaping, Mapping) else "shaped")
+    raw["name"] = f"{sc.name}-{label}"
+    return Scenario.from_dict(raw, source=sc.source, name=raw["name"])
+
+
 def builtin_scenarios() -> dict[str, Path]:
     """Built-in scenario files by name (the YAML files in :func:`uavrig.resources.scenarios_dir`)."""
     folder = scenarios_dir()
@@ -262,7 +277,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
 
     x0 = _parse_initial_state(c, top.get("initial_state", _MISSING), travel)
     start = (x0[0], x0[1]) if x0 is not None else (0.0, 0.0)
-    reference = _parse_reference(c, top["reference"], start, travel, duration) if "reference" in top else None
+    reference = _parse_reference(c, top["reference"], start, travel, duration, params) if "reference" in top else None
     sensors = _parse_sensors(c, top["sensors"]) if "sensors" in top else SensorModel()
     disturbances = _parse_disturbances(c, top["disturbances"], duration, timestep) if "disturbances" in top else ()
 
@@ -362,21 +377,74 @@ def _parse_points(c: Checker, value: Any, path: str, travel: float, duration: fl
 
 
 def _parse_reference(
-    c: Checker, value: Any, start: tuple[float, float], travel: float, duration: float | None
+    c: Checker, value: Any, start: tuple[float, float], travel: float, duration: float | None, params: Params
 ) -> ScenarioReference | None:
-    ref = c.mapping(value, "reference", optional=("steps", "waypoints"))
+    ref = c.mapping(value, "reference", optional=("steps", "waypoints", "shaping"))
     if not isinstance(value, Mapping):
         return None
     if ("steps" in ref) == ("waypoints" in ref):
-        if not _has_unknown(value, ("steps", "waypoints")):
+        if not _has_unknown(value, ("steps", "waypoints", "shaping")):
             c.fail("reference", "expected exactly one of 'steps' (a list of {t, x, y}) or 'waypoints' "
-                                f"(a list of {{t, x, y}}), got {'both' if ref else 'neither'}")
+                                f"(a list of {{t, x, y}}), got {'both' if ref.keys() - {'shaping'} else 'neither'}")
         return None
+    target: ScenarioReference | None
     if "steps" in ref:
         steps = _parse_points(c, ref["steps"], "reference.steps", travel, duration)
-        return StepReference(tuple(steps), start) if steps else None
-    pts = _parse_points(c, ref["waypoints"], "reference.waypoints", travel, duration)
-    return WaypointReference(tuple(pts), start) if pts else None
+        target = StepReference(tuple(steps), start) if steps else None
+    else:
+        pts = _parse_points(c, ref["waypoints"], "reference.waypoints", travel, duration)
+        target = WaypointReference(tuple(pts), start) if pts else None
+    if "shaping" not in ref or target is None:
+        return target
+    return _parse_shaping(c, ref["shaping"], target, params)
+
+
+_SHAPER_KEYS = ("type", "mode", "omega", "zeta", "tolerance", "axes")
+_MIN_JERK_KEYS = ("type", "v_max", "a_max")
+
+
+def _parse_shaping(c: Checker, value: Any, target: ScenarioReference, params: Params) -> ScenarioReference | None:
+    """``reference.shaping``: a name (none, zv, zvd, ei, min-jerk) or a mapping with ``type`` and options."""
+    from uavrig import shaping
+
+    path = "reference.shaping"
+    spec = {"type": value} if isinstance(value, str) else value
+    if not isinstance(spec, Mapping):
+        c.fail(path, f"expected one of {', '.join(shaping.SHAPINGS)} or a mapping with 'type' and its options")
+        return None
+    kind = c.get(spec, "type", path, Choice(shaping.SHAPINGS))
+    if kind is None:
+        if "type" not in spec:
+            c.fail(join_path(path, "type"), f"missing required value (one of {', '.join(shaping.SHAPINGS)})")
+        return None
+    if kind == "none":
+        c.mapping(spec, path, optional=("type",))
+        return target
+    if kind == "min-jerk":
+        m = c.mapping(spec, path, optional=_MIN_JERK_KEYS)
+        v_max = c.get(m, "v_max", path, Number(lo=0.0, lo_open=True, what="m/s"), default=shaping.MIN_JERK_V_MAX)
+        a_max = c.get(m, "a_max", path, Number(lo=0.0, lo_open=True, what="m/s^2"), default=shaping.MIN_JERK_A_MAX)
+        if v_max is None or a_max is None:
+            return None
+        return shaping.MinJerkReference(target, v_max, a_max)
+    m = c.mapping(spec, path, optional=_SHAPER_KEYS)
+    mode = c.get(m, "mode", path, Choice(shaping.MODES), default="pendulum")
+    omega = c.get(m, "omega", path, Number(lo=0.0, lo_open=True, hi=1000.0, what="rad/s"))
+    zeta = c.get(m, "zeta", path, Number(lo=0.0, hi=1.0, hi_open=True, what="damping ratio"))
+    tol = c.get(m, "tolerance", path, Number(lo=0.0, hi=1.0, lo_open=True, hi_open=True, what="fraction"),
+                default=shaping.EI_TOLERANCE)
+    axes = c.get(m, "axes", path, ValSequence(Choice(("x", "y")), min_length=1), default=("x", "y"))
+    if "tolerance" in m and kind != "ei":
+        c.fail(join_path(path, "tolerance"), f"only the EI shaper has a tolerance, not {kind}")
+    if None in (mode, tol, axes) or ("omega" in m and omega is None) or ("zeta" in m and zeta is None):
+        return None
+    if len(set(axes)) != len(axes):
+        c.fail(join_path(path, "axes"), f"expected each axis once, got {list(axes)}")
+        return None
+    w0, z0 = shaping.pendulum_mode(params) if mode == "pendulum" else shaping.open_rig_mode(params)
+    w, z = (omega if omega is not None else w0), (zeta if zeta is not None else z0)
+    return shaping.ShapedReference(target, shaping.make_shaper(kind, w, z, tolerance=tol), axes=tuple(axes),
+                                   mode=mode if omega is None and zeta is None else "given")
 
 
 def _per_output(c: Checker, value: Any, path: str, what: str) -> list[float] | None:

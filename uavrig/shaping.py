@@ -30,6 +30,8 @@ import numpy as np
 
 SHAPERS: tuple[str, ...] = ("zv", "zvd", "ei")
 SHAPINGS: tuple[str, ...] = ("none", *SHAPERS, "min-jerk")
+MIN_JERK_V_MAX = 0.5  # [m/s] default velocity limit of a minimum-jerk move
+MIN_JERK_A_MAX = 1.0  # [m/s^2] default acceleration limit (a 0.5 m move then takes 2.65 s)
 EI_TOLERANCE = 0.05  # the EI shaper's residual vibration at its design frequency (Singhose's usual 5 %)
 MIN_JERK_PEAK_VELOCITY = 1.875  # max ds/dtau of 10 tau^3 - 15 tau^4 + 6 tau^5 (at tau = 1/2)
 MIN_JERK_PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)  # max |d2s/dtau2| = 5.7735 (at tau = 1/2 -+ sqrt(3)/6)
@@ -202,6 +204,8 @@ class ShapedReference:
 
     target: object  # the unshaped reference (StepReference or WaypointReference)
     shaper: Shaper
+    axes: tuple[str, ...] = ("x", "y")  # the axes shaped; the others follow the target
+    mode: str = "pendulum"  # where omega and zeta came from: "pendulum", "open-rig" or "given"
 
     kind = "shaped"
 
@@ -211,6 +215,9 @@ class ShapedReference:
         out = np.zeros((*tt.shape, 2))
         for a, ti in zip(self.shaper.amplitudes, self.shaper.times, strict=True):
             out = out + a * self.target(np.maximum(tt - ti, -1.0))
+        if len(self.axes) < 2:
+            keep = 1 if self.axes == ("x",) else 0
+            out[..., keep] = self.target(tt)[..., keep]
         return out
 
 
@@ -291,3 +298,34 @@ class MinJerkReference:
     def moves(self) -> list[tuple[float, float]]:
         """(start time [s], duration [s]) of each move."""
         return [(float(a), float(b)) for a, b in zip(self._starts, self._dur, strict=True)]
+
+
+def describe(reference: object) -> dict | None:
+    """JSON-friendly description of a shaped or minimum-jerk reference (None for any other): the
+    shaping, its numbers and the unshaped target, as a run's ``meta["reference_shaping"]``.
+    """
+    target = getattr(reference, "target", None)
+    kind = getattr(reference, "kind", "")
+    if target is None or kind not in ("shaped", "min-jerk"):
+        return None
+    tk = getattr(target, "kind", "steps")
+    pts = target.steps if tk == "steps" else target.points
+    out: dict = {"target": {"kind": tk, "start": [float(v) for v in target.start],
+                            "points": [[p.t, p.x, p.y] for p in pts]}}
+    if kind == "shaped":
+        sh = reference.shaper
+        out.update(type=sh.name, omega=sh.omega, zeta=sh.zeta, amplitudes=list(sh.amplitudes), times=list(sh.times),
+                   axes=list(reference.axes), mode=reference.mode)
+    else:
+        out.update(type="min-jerk", v_max=reference.v_max, a_max=reference.a_max, moves=reference.moves)
+    return out
+
+
+def target_reference(description: dict) -> object:
+    """The unshaped target reference from :func:`describe`'s output."""
+    from uavrig.references import StepReference, Waypoint, WaypointReference
+
+    tgt = description["target"]
+    pts = tuple(Waypoint(float(t), float(x), float(y)) for t, x, y in tgt["points"])
+    start = (float(tgt["start"][0]), float(tgt["start"][1]))
+    return StepReference(pts, start) if tgt["kind"] == "steps" else WaypointReference(pts, start)
