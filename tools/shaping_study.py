@@ -1,0 +1,134 @@
+"""The anti-swing study in docs/shaping.md: its tables and figures, made from scratch.
+
+    python tools/shaping_study.py [--out docs/img] [--controllers pole-placement,lqr,nmpc]
+
+Runs scenarios 1-3 and `square` with the step (no shaping), ZV, ZVD, EI and minimum-jerk references
+for each controller; then scenario 3 with the load 30 % lighter and heavier while the shapers stay
+tuned to Table 1's load; and draws the shapers' sensitivity curves. Prints the markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from uavrig import shaping, sim
+from uavrig.params import Params
+from uavrig.scenario import Scenario, load_scenario, with_shaping
+
+SHAPINGS = ("none", "zv", "zvd", "ei", "min-jerk")
+SCENARIOS = ("scenario1", "scenario2", "scenario3", "square")
+
+
+def _fmt(v: float | None, digits: int = 2) -> str:
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def _row(label: str, m: dict) -> str:
+    t = m.get("target", m)  # against the unshaped target (the step's own metrics are against it already)
+    st = t["settling_time"]
+    return (f"| {label} | {_fmt(m['max_abs_phi'], 3)} | {_fmt(t['residual_swing'], 3)} | {_fmt(st['x'])} | "
+            f"{_fmt(st['y'])} | {_fmt(m['peak_T'], 1)} |")
+
+
+HEADER = ("| shaping | max abs phi [rad] | residual swing [rad] | settle x [s] | settle y [s] | peak T [N] |\n"
+          "|---|---|---|---|---|---|")
+
+
+def study(controllers: list[str], out: Path) -> None:
+    """Print the tables, write the figures."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    omega, zeta = shaping.pendulum_mode(Params())
+    print(f"Pendulum mode (Table 1, quadrotor held level): omega = {omega:.4f} rad/s, zeta = {zeta:.4f}\n")
+    runs: dict[tuple[str, str, str], object] = {}
+    for scen in SCENARIOS:
+        base = load_scenario(scen)
+        for ctrl in controllers:
+            print(f"### {scen}, {ctrl}\n\n{HEADER}")
+            for sh in SHAPINGS:
+                sc = base if sh == "none" else with_shaping(base, sh)
+                r = sim.run(sc, ctrl)
+                runs[(scen, ctrl, sh)] = r
+                print(_row("step" if sh == "none" else sh, r.metrics))
+            print()
+            sys.stdout.flush()
+
+    # robustness: the load 30 % lighter / heavier, the shapers tuned to Table 1's load
+    print("### Robustness: scenario 3, shapers tuned to Table 1's m1, the load changed\n")
+    base = load_scenario("scenario3")
+    for ctrl in controllers:
+        print(f"#### {ctrl}\n\n| shaping | m1 x 0.7: max abs phi | residual swing | m1 x 1.3: max abs phi | "
+              "residual swing |\n|---|---|---|---|---|")
+        for sh in SHAPINGS:
+            cells = []
+            for f in (0.7, 1.3):
+                raw = {**base.raw, "params": {"m1": Params().m1 * f}, "name": f"scenario3-m1x{f}"}
+                sc = Scenario.from_dict(raw, source="scenario3, load changed")
+                if sh in ("zv", "zvd", "ei"):
+                    sc = with_shaping(sc, {"type": sh, "omega": omega, "zeta": zeta})
+                elif sh == "min-jerk":
+                    sc = with_shaping(sc, sh)
+                m = sim.run(sc, ctrl).metrics
+                t = m.get("target", m)
+                cells += [_fmt(m["max_abs_phi"], 3), _fmt(t["residual_swing"], 3)]
+            print(f"| {'step' if sh == 'none' else sh} | " + " | ".join(cells) + " |")
+        print()
+
+    out.mkdir(parents=True, exist_ok=True)
+    # sensitivity curves
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ratio = np.linspace(0.4, 1.6, 601)
+    for name in ("zv", "zvd", "ei"):
+        s = shaping.make_shaper(name, omega, zeta)
+        ax.plot(ratio, 100 * s.residual(ratio * omega), label=f"{name.upper()} ({s.duration:.2f} s)")
+    ax.axhline(5, color="grey", lw=0.8, ls=":", label="5 %")
+    for f in (0.7, 1.3):  # where the load's mode moves for m1 x 0.7 / x 1.3
+        w, _ = shaping.pendulum_mode(Params().with_overrides({"m1": Params().m1 * f}))
+        ax.axvline(w / omega, color="k", lw=0.6, ls="--")
+    ax.set_xlabel("mode frequency / design frequency  (dashed: the load 30 % lighter, heavier)")
+    ax.set_ylabel("residual vibration [% of a step's]")
+    ax.set_title(f"Shaper sensitivity, designed for omega = {omega:.2f} rad/s, zeta = {zeta:.3f}")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "shaping_sensitivity.png", dpi=110)
+    plt.close(fig)
+    # scenario 3 with each controller: x and phi over time for each shaping
+    fig, axes = plt.subplots(2, len(controllers), figsize=(5 * len(controllers), 6), sharex=True, squeeze=False)
+    for j, ctrl in enumerate(controllers):
+        for sh in SHAPINGS:
+            r = runs[("scenario3", ctrl, sh)]
+            axes[0, j].plot(r.t_fine, r.x_fine[:, 0], label="step" if sh == "none" else sh)
+            axes[1, j].plot(r.t_fine, r.x_fine[:, 3])
+        axes[0, j].set_title(f"scenario 3, {ctrl}")
+        axes[0, j].set_ylabel("x [m]")
+        axes[1, j].set_ylabel("phi [rad]")
+        axes[1, j].set_xlabel("t [s]")
+        for a in axes[:, j]:
+            a.grid(True, alpha=0.3)
+            a.set_xlim(0, 12)
+    axes[0, 0].legend()
+    fig.tight_layout()
+    fig.savefig(out / "shaping_scenario3.png", dpi=110)
+    plt.close(fig)
+    print(f"figures: {out / 'shaping_sensitivity.png'}, {out / 'shaping_scenario3.png'}")
+
+
+def main() -> None:
+    """Parse the options and run the study."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the figures")
+    ap.add_argument("--controllers", default="pole-placement,lqr,nmpc", help="comma-separated controllers")
+    args = ap.parse_args()
+    study([c for c in args.controllers.split(",") if c], args.out)
+
+
+if __name__ == "__main__":
+    main()
