@@ -63,7 +63,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import control
 import numpy as np
 
 from uavrig import coords, validate
@@ -191,6 +190,8 @@ def place_poles(A: np.ndarray, B: np.ndarray, poles: Sequence[complex], *, what:
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Convergence was not reached")
         try:
+            import control  # here, not at the top: importing python-control takes seconds
+
             K = np.asarray(control.place(A, B, p_used), dtype=float)
         except ValueError as exc:
             raise ValueError(f"{what}: pole placement failed ({exc})") from exc
@@ -207,6 +208,8 @@ def observer_gain_place(A: np.ndarray, C: np.ndarray, poles: Sequence[complex]) 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Discrete LQR by ``control.dlqr``: K (m, n) and the Riccati solution P (n, n) (thesis eq. 46-47)."""
+    import control
+
     K, P, _ = control.dlqr(np.asarray(A, float), np.asarray(B, float), np.asarray(Q, float), np.asarray(R, float))
     return np.asarray(K, dtype=float), np.asarray(P, dtype=float)
 
@@ -232,6 +235,8 @@ def kalman_gain(
     """
     A = np.asarray(A, dtype=float)
     G = np.eye(A.shape[0]) if G is None else np.asarray(G, dtype=float)
+    import control
+
     L, P, _ = control.dlqe(A, G, np.asarray(C, float), np.asarray(Q_e, float), np.asarray(R_e, float))
     return np.asarray(L, dtype=float), np.asarray(P, dtype=float)
 

@@ -88,7 +88,8 @@ class NMPCController(Controller):
     default_preset: ClassVar[str] = "n30"
     #: Prepare the next sample's QP after each step (the real-time iteration); off for the baseline.
     _prepares: ClassVar[bool] = True
-    description: ClassVar[str] = "nonlinear MPC (eq. 65), RTI + HPIPM on the analytic model, EKF estimator"
+    description: ClassVar[str] = ("nonlinear MPC over N samples with input and state bounds (thesis eq. 65), "
+                                  "RTI + HPIPM, EKF estimator")
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)

@@ -114,11 +114,11 @@ def test_a_controller_breaking_the_interface_is_a_one_line_error(tmp_path: Path,
     ctrl = f"{tmp_path / 'three.py'}:ThreeInputs"
     assert main(["sim", str(short), "--ctrl", ctrl, "--quiet", "--out", str(out)]) == 3
     err = capsys.readouterr().err.splitlines()
-    # the traceback, then one error line; the partial run (no sample) is saved
-    assert err[-1] == ("uavrig: error: controller 'three' raised ControllerContractError in step() at t = 0.000 s: "
+    # one error line, then the traceback; the partial run (no sample) is saved
+    assert err[0] == ("uavrig: error: controller 'three' raised ControllerContractError in step() at t = 0.000 s: "
                        "controller 'three': step() returned an input of shape (3,), expected (2,) [T, M] "
                        f"(saved the partial run in {out})")
-    assert err[0] == "Traceback (most recent call last):" and (out / "meta.json").is_file()
+    assert err[1] == "Traceback (most recent call last):" and (out / "meta.json").is_file()
 
 
 def test_bad_settings_from_the_scenario_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

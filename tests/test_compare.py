@@ -127,7 +127,8 @@ def test_compare_unusable_output_folder(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["compare", "scenario3", "--ctrl", "lqr", "--out", str(blocker / "out")]) == 2
-    assert "cannot create the output folder" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "cannot write the output folder" in err and "Not a directory" in err and err.count("\n") == 1
 
 
 def test_a_second_compare_reuses_the_runs_and_the_video(compared, capsys):

@@ -118,7 +118,7 @@ _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 def _value(text: str, flag: str, key: str) -> Any:
     import yaml
 
-    from uavrig.params import yaml_problem
+    from uavrig.validate import yaml_problem
 
     try:
         value = yaml.safe_load(text)
@@ -230,17 +230,23 @@ def rig_overrides(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
 def _file_mapping(path: Path) -> dict[str, Any]:
     """The mapping of a parameter file already checked by ``Params.from_yaml``."""
-    import yaml
+    from uavrig.validate import load_yaml
 
-    return dict(yaml.safe_load(path.read_text(encoding="utf-8")) or {})
+    return dict(load_yaml(path.read_text(encoding="utf-8")) or {})
 
 
 def rig_params(args: argparse.Namespace) -> Any:
     """The :class:`~uavrig.params.Params` of a model command: Table 1 with ``--params`` and ``--param`` applied."""
-    from uavrig.params import Params
+    from uavrig.params import Params, hover_problem
 
-    merged, _ = rig_overrides(args)
-    return Params().with_overrides(merged, source="parameters") if merged else Params()
+    merged, where = rig_overrides(args)
+    if not merged:
+        return Params()
+    p = Params().with_overrides(merged, source="parameters")
+    problem = hover_problem(p)
+    if problem:
+        raise CLIError(f"{where}: thrust_max: {problem}")
+    return p
 
 
 def scenario_with_rig(sc: Any, args: argparse.Namespace) -> Any:
@@ -282,6 +288,55 @@ def _show(value: Any) -> str:
     if isinstance(value, float) and value.is_integer():
         return f"{value:g}"
     return str(value)
+
+
+# --- after a run -----------------------------------------------------------------------------------------
+def deadline_warning(result: Any) -> str:
+    """'' or a warning when the controller's median step time exceeded the sample period Ts (a real-time
+    loop would then miss most of its deadlines; the simulation itself waits for the controller).
+    """
+    median = (result.metrics.get("compute_time_ms") or {}).get("median")
+    Ts = result.meta.get("Ts")
+    if median is None or not Ts or median <= Ts * 1e3:
+        return ""
+    return (f"controller '{result.meta.get('controller', '?')}': median step time {median:.1f} ms exceeds the "
+            f"sample period Ts = {Ts * 1e3:g} ms; on the real rig it would miss most of its deadlines")
+
+
+def warn(message: str) -> None:
+    """Print ``uavrig: warning: message`` on stderr (nothing for an empty message)."""
+    import sys
+
+    if message:
+        print(f"uavrig: warning: {message}", file=sys.stderr)
+
+
+def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
+    """A short readable tag of command-line overrides plus a hash of all of them, for a folder name:
+    ``{"--set": {"r": 0.5}, "--param": {"m1": 0.6}}`` -> ``"r=0.5_m1=0.6-3f2a9c"`` ("" when there are none).
+
+    The readable part is cut to 40 characters; the hash (of every key and value) keeps two different
+    sets of overrides apart even then.
+    """
+    import hashlib
+    import json
+
+    def pairs(prefix: str, d: Mapping[str, Any]) -> list[str]:
+        out = []
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                out += pairs(f"{prefix}{k}.", v)
+            else:
+                out.append(f"{prefix}{k}={_show(v)}")
+        return out
+
+    given = {flag: dict(d) for flag, d in overrides.items() if d}
+    if not given:
+        return ""
+    readable = "_".join(p for d in given.values() for p in pairs("", d))
+    readable = re.sub(r"[^A-Za-z0-9_.=+-]+", "-", readable).strip("-")[:40].rstrip("-_")
+    digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()[:6]
+    return f"{readable}-{digest}" if readable else digest
 
 
 # --- scenarios and outputs ------------------------------------------------------------------------------
@@ -333,5 +388,5 @@ __all__ = [
     "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
     "add_video_options", "video_settings", "parse_assignments", "add_rig_options", "add_settings_option",
     "rig_overrides", "rig_params", "scenario_with_rig", "rig_parameter_hint", "load_scenario_arg",
-    "check_output", "check_output_dir", "render_error",
+    "check_output", "check_output_dir", "render_error", "deadline_warning", "warn", "override_tag",
 ]

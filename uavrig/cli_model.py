@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from uavrig.cli_common import CLIError, add_rig_options, rig_params
+from uavrig.cli_common import CLIError, add_rig_options, check_output, rig_params
 
 if TYPE_CHECKING:
     import numpy as np
@@ -34,7 +34,7 @@ def _physics_args(p: argparse.ArgumentParser) -> None:
 
 
 def _check_physics(args: argparse.Namespace) -> None:
-    from uavrig.plant import INTEGRATORS
+    from uavrig.scenario import INTEGRATORS  # the plant's names, without importing MuJoCo
 
     if args.integrator not in INTEGRATORS:
         raise CLIError(f"--integrator: expected one of {sorted(INTEGRATORS)}, got '{args.integrator}'")
@@ -87,7 +87,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--Ts", type=float, default=0.05, help="sample period [s] (default %(default)s)")
     p.set_defaults(func=cmd_export_controller)
 
-    p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)")
+    p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)",
+                       description="Write the MuJoCo model (MJCF XML) of the rig with the given parameters applied, "
+                                   "compiled once to check it, with the scene (floor, light, cameras) unless "
+                                   "--rig-only; open it with MuJoCo's viewer (python -m mujoco.viewer).")
     add_params_args(p)
     p.add_argument("file", help="output .xml file")
     p.add_argument("--rig-only", action="store_true", help="the rig without the scene")
@@ -96,10 +99,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``uavrig check``."""
-    from uavrig.check import run_check
-
     p = params_from_args(args)
     _check_physics(args)
+    from uavrig.check import run_check
+
     if not args.json:
         print("running the cross-check (about 5 s) ...", file=sys.stderr)
     report = run_check(p, timestep=args.timestep, integrator=args.integrator)
@@ -117,28 +120,40 @@ def _matrix_text(name: str, m: np.ndarray) -> str:
     return f"{name} =\n" + "\n".join(rows)
 
 
-def _linear_design(args: argparse.Namespace, p: Params, lm: Any, method: str, lacks: str) -> Any:
-    """The controller ``--ctrl`` / ``--preset`` designed on ``lm``; a CLIError when it has no ``method``.
+def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
+    """The class of ``--ctrl`` with its ``--preset`` checked (before any design work); a CLIError when it
+    is unknown, has no such preset or has no ``method``.
 
     ``lacks`` says what such a controller does not have (the message reads "controller 'X' has no
     <lacks> (no <method>() method)").
     """
-    from uavrig.controller import DesignModel
-    from uavrig.registry import RegistryError, build_controller, load_controller_class
+    from uavrig.registry import RegistryError, load_controller_class, resolve_settings
 
     try:
         cls = load_controller_class(args.ctrl)
         if not cls.implements(method):
             raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
+        resolve_settings(cls, args.preset, None)
+    except (RegistryError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    return cls
+
+
+def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> Any:
+    """The controller class ``cls`` (see :func:`_linear_class`) with ``--preset`` designed on ``lm``."""
+    from uavrig.controller import DesignModel
+    from uavrig.registry import RegistryError, build_controller
+
+    try:
         return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
     except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
 
 
-def _controller_poles(args: argparse.Namespace, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+def _controller_poles(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
     import numpy as np
 
-    ctrl = _linear_design(args, p, lm, "poles", "linear closed loop to analyse")
+    ctrl = _linear_design(args, cls, p, lm)
     label = f"{args.ctrl} / {ctrl.preset or '-'}"
     return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
 
@@ -147,20 +162,24 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """``uavrig analyze``."""
     import numpy as np
 
-    from uavrig.analysis import analyze, complex_pairs, plot_pole_map
-    from uavrig.linearize import linearize
-
     p = params_from_args(args)
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
+    if args.preset and not args.ctrl:
+        raise CLIError("--preset needs --ctrl")
+    if args.plot:
+        check_output(args.plot, "figure", what="pole map")
+    cls = _linear_class(args, "poles", "linear closed loop to analyse") if args.ctrl else None
+
+    from uavrig.analysis import analyze, complex_pairs, plot_pole_map
+    from uavrig.linearize import linearize
+
     lm = linearize(p, Ts=args.Ts, source=args.source)
     an = analyze(lm)
     groups: dict[str, np.ndarray] = {}
     label = ""
-    if args.ctrl:
-        label, groups = _controller_poles(args, p, lm)
-    elif args.preset:
-        raise CLIError("--preset needs --ctrl")
+    if cls is not None:
+        label, groups = _controller_poles(args, cls, p, lm)
     if args.json:
         out: dict[str, Any] = {
             "source": lm.source,
@@ -204,13 +223,15 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
     """``uavrig sim-free``: the free response of both models, plotted over each other."""
     import numpy as np
 
-    from uavrig.check import analytic_free_response, free_sample_period, mujoco_free_response
-    from uavrig.coords import STATE_NAMES, STATE_UNITS
-
     p = params_from_args(args)
     _check_physics(args)
     if not args.duration > 0:
         raise CLIError(f"--duration must be positive, got {args.duration}")
+    check_output(args.plot, "figure", what="figure")
+
+    from uavrig.check import analytic_free_response, free_sample_period, mujoco_free_response
+    from uavrig.coords import STATE_NAMES, STATE_UNITS
+
     x0 = np.zeros(8)
     x0[3] = args.phi0
     sample = free_sample_period(args.timestep)
@@ -237,9 +258,11 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
         for ax in axes.ravel():
             ax.axvline(ev.first_limit_time, color="r", lw=0.8, alpha=0.6)
     fig.tight_layout()
+    from uavrig.outputs import atomic_file
+
     out = Path(args.plot)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    with atomic_file(out) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     msg = f"wrote {out}"
     if ev.first_limit_time is not None:
@@ -259,17 +282,19 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
 
 def cmd_export_controller(args: argparse.Namespace) -> int:
     """``uavrig export-controller FILE --ctrl NAME``."""
-    from uavrig.linearize import linearize
-
     p = params_from_args(args)
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
-    ctrl = _linear_design(args, p, linearize(p, Ts=args.Ts), "export", "fixed-gain law to export")
+    out = check_output(args.file, "json", what="controller file")
+    cls = _linear_class(args, "export", "fixed-gain law to export")
+
+    from uavrig.linearize import linearize
+    from uavrig.outputs import atomic_write_text
+
+    ctrl = _linear_design(args, cls, p, linearize(p, Ts=args.Ts))
     data = {**ctrl.export(), "params": p.to_dict()}
-    out = Path(args.file)
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(data, indent=1))
+        atomic_write_text(out, json.dumps(data, indent=1))
     except OSError as exc:
         raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
     print(f"wrote {out} ({data['controller']} / {data['preset']}, Ts = {data['Ts']} s)")
@@ -278,12 +303,17 @@ def cmd_export_controller(args: argparse.Namespace) -> int:
 
 def cmd_export_model(args: argparse.Namespace) -> int:
     """``uavrig export-model FILE``."""
+    p = params_from_args(args)
+    out = check_output(args.file, "xml", what="model file")
+
+    from uavrig.outputs import atomic_write_text
     from uavrig.plant import build_spec
 
-    spec = build_spec(params_from_args(args), scene=not args.rig_only)
+    spec = build_spec(p, scene=not args.rig_only)
     spec.compile()
-    out = Path(args.file)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(spec.to_xml())
+    try:
+        atomic_write_text(out, spec.to_xml())
+    except OSError as exc:
+        raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
     print(f"wrote {out}")
     return 0

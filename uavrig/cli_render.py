@@ -12,10 +12,14 @@ from uavrig.cli_common import (
     CLIError,
     add_rig_options,
     add_video_options,
+    check_output,
+    check_output_dir,
+    deadline_warning,
     load_scenario_arg,
     render_error,
     scenario_with_rig,
     video_settings,
+    warn,
 )
 
 DEMO_SCENARIO = "scenario3"
@@ -67,15 +71,24 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """``uavrig render RUN_DIR --video FILE.mp4``."""
+    if not args.video and not args.png:
+        raise CLIError("give --video FILE.mp4 or --png FILE.png")
+    if args.png:
+        check_output(args.png, "image", what="image")
+    elif args.at != 0.0:
+        raise CLIError("--at T is the time of the --png frame; give --png FILE.png with it")
+    if args.video:
+        check_output(args.video, "video", what="video")
+
     from uavrig.outputs import OutputPathError
     from uavrig.render import RenderError, RenderSettings, render_run_frame
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
 
     video_settings(args)
-    if not args.video and not args.png:
-        raise CLIError("give --video FILE.mp4 or --png FILE.png")
     result = _load_run(RunResult, args.run_dir)
+    if args.png:
+        _check_at(args.at, result, args.run_dir)
     try:
         if args.png:
             size = args.size if args.size_given else (640, 480)
@@ -105,6 +118,13 @@ def _load_run(run_cls: Any, run_dir: str) -> Any:
         raise CLIError(f"{run_dir}: not a readable saved run ({type(exc).__name__}: {exc})") from exc
 
 
+def _check_at(at: float, result: Any, run_dir: str) -> None:
+    """Refuse a ``--at`` outside the saved run (rather than showing its first or last frame instead)."""
+    end = float(result.t_fine[-1]) if len(result.t_fine) else 0.0
+    if not 0.0 <= at <= end + 1e-9:
+        raise CLIError(f"--at {at:g}: outside the run in {run_dir}, which covers 0 to {end:g} s")
+
+
 def _controllers(text: str) -> list[str]:
     names = [c.strip() for c in text.split(",") if c.strip()]
     if not names:
@@ -115,14 +135,19 @@ def _controllers(text: str) -> list[str]:
 
 
 def _out_dir(path: Path) -> Path:
-    """Create the output folder ``path`` (CLIError naming it when that fails)."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CLIError(f"cannot create the output folder {path}: {exc.strerror or exc}") from exc
-    if not path.is_dir():
-        raise CLIError(f"cannot use {path} as the output folder: it is not a folder")
-    return path
+    """The output folder ``path``, checked (and made) before any work (CLIError naming it when it cannot be)."""
+    return check_output_dir(path, "--out")
+
+
+def _check_controllers(names: list[str]) -> None:
+    """Every controller name resolves (before anything runs)."""
+    from uavrig.registry import RegistryError, load_controller_class
+
+    for name in names:
+        try:
+            load_controller_class(name)
+        except RegistryError as exc:
+            raise CLIError(str(exc)) from None
 
 
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
@@ -144,13 +169,16 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """``uavrig compare SCENARIO --ctrl A,B,... [--out DIR] [--video]``."""
+    ctrls = _controllers(args.ctrl)
+    sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     from uavrig.compare import slug
 
-    video_settings(args)
-    sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
-    ctrls = _controllers(args.ctrl)
     out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
+    _check_controllers(ctrls)
+    video_settings(args)
     res = _run_compare(sc, ctrls, out, args, video=args.video)
+    for r in res.results:
+        warn(deadline_warning(r))
     print()
     print(res.table_md.read_text())
     print("wrote:")
@@ -161,13 +189,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
+    out = _out_dir(Path(args.out))
+    sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
+
     from uavrig.compare import slug
     from uavrig.outputs import OutputPathError, folder_lock
 
     video_settings(args)
-    out = _out_dir(Path(args.out))
     runs_dir = out / "runs"
-    sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
     stem = f"{slug(sc.name)}_{slug(DEMO_CONTROLLER)}"
     progress = not args.no_progress and sys.stderr.isatty()
 
@@ -189,6 +218,7 @@ def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespac
 
     result, _ = run_or_reuse(sc, DEMO_CONTROLLER, runs_dir / stem, fresh=args.fresh, progress=progress,
                              log=lambda line: print(f"  {line}"))
+    warn(deadline_warning(result))
     print(metrics_table(result))
     metrics_file = atomic_write_text(out / f"{stem}_metrics.json",
                                      json.dumps(to_jsonable(result.metrics), indent=2, allow_nan=False) + "\n")

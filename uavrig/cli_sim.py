@@ -14,22 +14,28 @@ import contextlib
 import json
 import re
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from uavrig.cli_common import (
     CLIError,
+    ControllerRaised,
     add_rig_options,
     add_settings_option,
     add_video_options,
     check_output,
     check_output_dir,
+    deadline_warning,
     load_scenario_arg,
+    override_tag,
     parse_assignments,
     render_error,
+    rig_overrides,
     rig_parameter_hint,
     scenario_with_rig,
     video_settings,
+    warn,
 )
 from uavrig.tables import metrics_table
 
@@ -82,13 +88,17 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.+-]+", "-", text).strip("-") or "run"
 
 
-def default_out(result: Any) -> Path:
-    """out/<scenario>-<controller>-<preset> (the preset part left out for a controller without presets)."""
+def default_out(result: Any, overrides: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
+    """out/<scenario>-<controller>-<preset>[-<overrides tag>] (the preset part left out for a controller
+    without presets; the tag, see :func:`uavrig.cli_common.override_tag`, only when ``--set`` or rig
+    parameters were given, so runs with different overrides do not overwrite each other).
+    """
     meta = result.meta
     parts = [meta.get("scenario", "scenario"), meta.get("controller", "controller")]
     if meta.get("preset"):
         parts.append(meta["preset"])
-    return DEFAULT_OUT / _slug("-".join(str(p) for p in parts))
+    tag = override_tag(overrides or {})
+    return DEFAULT_OUT / (_slug("-".join(str(p) for p in parts)) + (f"-{tag}" if tag else ""))
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -100,6 +110,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output_dir(args.out, "--out")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
+    _check_controller(args.ctrl)
 
     from uavrig.params import ParamsError
     from uavrig.registry import RegistryError
@@ -124,7 +135,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
             hint = rig_parameter_hint(overrides)
             raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
 
-        out = args.out or default_out(result)
+        warn(deadline_warning(result))
+        out = args.out or default_out(result, {"--set": overrides, "--param": rig_overrides(args)[0]})
         if args.out is None:
             _lock(held, out)
         try:
@@ -145,13 +157,15 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     if args.json:
         payload = {**to_jsonable(result.metrics), "out": str(out)}
+        fe = payload.get("final_error")
+        if isinstance(fe, dict):  # final_error is in m (as every length in the JSON); the same in mm, named so
+            payload["final_error_mm"] = {k: None if v is None else v * 1e3 for k, v in fe.items()}
         print(json.dumps(payload, allow_nan=False))
     elif not args.quiet:
         print("wrote " + ", ".join(str(f) for f in files))
-    if result.meta.get("end_reason") == "controller_error":
-        print(result.meta.get("exception", {}).get("traceback", ""), end="", file=sys.stderr)
-        print(f"uavrig: error: {result.meta.get('message', '')} (saved the partial run in {out})", file=sys.stderr)
-        return 3
+    if result.meta.get("end_reason") == "controller_error":  # one line, the plugin's traceback below it: exit 3
+        raise ControllerRaised(f"{result.meta.get('message', '')} (saved the partial run in {out})",
+                               (result.meta.get("exception") or {}).get("traceback", ""))
     if result.diverged:
         print(f"uavrig: the run diverged: {result.meta.get('message', '')} (saved the partial run in {out})",
               file=sys.stderr)
@@ -167,6 +181,16 @@ def _lock(held: contextlib.ExitStack, folder: Path) -> None:
         held.enter_context(folder_lock(folder))
     except OutputPathError as exc:
         raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
+
+
+def _check_controller(spec: str) -> None:
+    """The controller name or file resolves (checked before the loop's modules are imported)."""
+    from uavrig.registry import RegistryError, load_controller_class
+
+    try:
+        load_controller_class(spec)
+    except RegistryError as exc:
+        raise CLIError(str(exc)) from None
 
 
 def _video_module() -> Any:

@@ -157,6 +157,19 @@ class Params:
         return dataclasses.replace(self, **values)
 
 
+def hover_problem(p: Params) -> str:
+    """'' when the motors can hold the rig at hover, else what is wrong (one rule for scenarios and commands).
+
+    Each of the two propellers must give more than half the hover thrust, (m1 + m2 + m3) g / 2;
+    otherwise no controller can hold the rig up and every result would be a clipped-motor artefact.
+    """
+    hover = 0.5 * p.hover_thrust
+    if p.thrust_max > hover:
+        return ""
+    return (f"expected more than the hover thrust per motor, (m1 + m2 + m3) g / 2 = {hover:.2f} N "
+            f"(else the rig cannot hover), got {p.thrust_max:g}")
+
+
 def param_names() -> list[str]:
     """Names of all parameters, in declaration order."""
     return [f.name for f in fields(Params)]

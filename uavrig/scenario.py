@@ -22,7 +22,7 @@ import yaml
 
 from uavrig import coords
 from uavrig import realism as _realism
-from uavrig.params import Params, ParamsError
+from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.resources import scenarios_dir
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
@@ -254,10 +254,9 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
         except ParamsError as exc:
             c.errors.extend(str(exc).splitlines())
         else:
-            hover = 0.5 * params.hover_thrust
-            if not params.thrust_max > hover:
-                c.fail("params.thrust_max", f"expected more than the hover thrust per motor, (m1 + m2 + m3) g / 2 "
-                                            f"= {hover:.2f} N (else the rig cannot hover), got {params.thrust_max:g}")
+            problem = hover_problem(params)
+            if problem:
+                c.fail("params.thrust_max", problem)
     travel = params.travel
 
     Ts = c.get(top, "Ts", "", Number(lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s"),

@@ -38,7 +38,6 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
-from uavrig.linearize import linearize
 from uavrig.plant import Plant
 from uavrig.progress import Progress
 from uavrig.realrig import make_rig
@@ -77,6 +76,8 @@ def make_design(scenario: Scenario) -> DesignModel:
     Built from the same Params object as the plant, so a parameter override (a heavier load) is seen
     by both.
     """
+    from uavrig.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
+
     return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts)
 
 

@@ -8,6 +8,19 @@ from __future__ import annotations
 from typing import Any
 
 
+def bounds_text() -> str:
+    """The rig's state bounds in words: "|x|, |y| <= 1 m, |theta|, |phi| <= 0.785 rad, ..."."""
+    from uavrig.coords import STATE_BOUNDS, STATE_NAMES, STATE_UNITS
+
+    groups: list[tuple[list[str], float, str]] = []
+    for name, bound, unit in zip(STATE_NAMES, STATE_BOUNDS, STATE_UNITS, strict=True):
+        if groups and groups[-1][1] == bound and groups[-1][2] == unit:
+            groups[-1][0].append(name)
+        else:
+            groups.append(([name], bound, unit))
+    return ", ".join(f"{', '.join(f'|{n}|' for n in names)} <= {bound:.3g} {unit}" for names, bound, unit in groups)
+
+
 def _f(v: Any, fmt: str = ".3f", unit: str = "", scale: float = 1.0) -> str:
     return "-" if v is None else f"{v * scale:{fmt}}{unit}"
 
@@ -49,9 +62,10 @@ def metrics_table(result: Any) -> str:
                  f"{_f(m.get('peak_abs_M_cmd'), '.2f', ' N m')})")
     eff = m.get("control_effort") or {}
     lines.append(f"  control effort T {_f(eff.get('T'), '.2f', ' N^2 s')}, M {_f(eff.get('M'), '.4f', ' N^2 m^2 s')}")
-    lines.append(f"  motor saturated {_f(m.get('saturated_fraction'), '.1f', ' %', 100)} of samples, outside eq. 64 "
-                 f"bounds {_f(m.get('outside_bounds_fraction'), '.1f', ' %', 100)}, travel-limit steps "
-                 f"{m.get('travel_limit_steps', 0)}")
+    lines.append(f"  motor saturated {_f(m.get('saturated_fraction'), '.1f', ' %', 100)} of samples, "
+                 f"travel-limit steps {m.get('travel_limit_steps', 0)}")
+    lines.append(f"  outside the state bounds {_f(m.get('outside_bounds_fraction'), '.1f', ' %', 100)} of samples "
+                 f"({bounds_text()}; thesis eq. 64)")
     ct = m.get("compute_time_ms") or {}
     lines.append(f"  controller step time median {_f(ct.get('median'), '.3f', ' ms')}, p95 "
                  f"{_f(ct.get('p95'), '.3f', ' ms')}, max {_f(ct.get('max'), '.3f', ' ms')}")
@@ -68,4 +82,4 @@ def metrics_table(result: Any) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["metrics_table"]
+__all__ = ["metrics_table", "bounds_text"]
