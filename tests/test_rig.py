@@ -179,7 +179,9 @@ def test_cli_sim_reports_a_controller_error_with_exit_code_3(tmp_path, capsys) -
     assert main(["sim", str(scenario), "--ctrl", f"{plugin}:Bad", "--quiet", "--out", str(out)]) == 3
     err = capsys.readouterr().err
     assert "Traceback (most recent call last)" in err and "KeyError: 'gain table'" in err
-    assert err.splitlines()[-1].startswith("uavrig: error: controller 'bad' raised KeyError in step() at t = 0.000 s")
+    lines = err.splitlines()  # one error line, the plugin's traceback below it
+    assert lines[0].startswith("uavrig: error: controller 'bad' raised KeyError in step() at t = 0.000 s")
+    assert lines[1] == "Traceback (most recent call last):"
     assert (out / "meta.json").is_file()  # the partial run is saved
 
 
