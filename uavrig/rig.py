@@ -34,12 +34,18 @@ Two seams, each one method, are where models of a real rig go (subclass or repla
 * :meth:`Rig.input_plan`: where the command becomes the applied input. It returns the input changes
   within the sample as ``(physics step offset, u)`` pairs; the default applies the command at once,
   ``[(0, u_cmd)]``. A command transport delay d returns ``[(0, previous), (round(d / dt), u_cmd)]``
-  (the sample is split at d; offsets past the sample carry over as the next sample's first entry); a
-  safety supervisor returns its safe input instead of the command. Each entry goes through the plant's
-  mixer and motor clip (counted).
+  (the sample is split at d; an offset at or past the sample's end is not applied in this sample, so a
+  delay longer than Ts keeps the command for a later sample's plan); a safety supervisor returns its
+  safe input instead of the command. The plan is made once per sample (its side effects happen once).
+  Each entry goes through the plant's mixer and motor clip (counted).
 * :meth:`Rig.output_to_measurement`: where the true output becomes the measurement, once per sample,
   in sample order (the sensor model's noise draws come from the run's generator here). Measurement
   delay (a buffer of past true outputs) and dropout (hold the last value) go here.
+
+Speed: away from the travel limits each 10 ms fine-log chunk is one ``mj_step(m, d, nstep)`` call,
+checked once per sample from MuJoCo's counters; near a limit (or when a check fails) the sample is
+stepped again from a snapshot one physics step at a time, with the same result bit for bit
+(:meth:`Rig._integrate`; :attr:`Rig.one_call_samples` and :attr:`Rig.stepped_samples` count the two).
 
 Actuator dynamics (a motor lag) belong to the plant model itself (MuJoCo's actuator dynamics, e.g. a
 first-order filter on the control), so that they are integrated at the physics step.
