@@ -19,7 +19,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
 import numpy as np  # noqa: E402
 
-from uavrig.render import RenderSettings, RigRenderer, Track, frame_times, overlay_lines  # noqa: E402
+from uavrig.render_base import RenderSettings, Track, frame_times, overlay_lines  # noqa: E402
+from uavrig.render_scene import RigRenderer  # noqa: E402
 
 SETTINGS: list[tuple[str, RenderSettings]] = [
     ("uavrig default (no AA, no shadows, no reflection)", RenderSettings()),

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from uavrig import render
+from uavrig import render_launch
 from uavrig.render import RenderBackendError, RenderSettings, Track, backend_candidates, frame_times, render_states
 
 SETTINGS = RenderSettings(width=320, height=240)
@@ -90,7 +90,7 @@ def test_backend_order():
 def test_message_when_no_backend_starts(monkeypatch):
     # Two backends that cannot start (MuJoCo refuses an unknown MUJOCO_GL at import time): the
     # worker fails for each and the error names both and what to install.
-    monkeypatch.setattr(render, "BACKENDS", ("nogl-a", "nogl-b"))
+    monkeypatch.setattr(render_launch, "BACKENDS", ("nogl-a", "nogl-b"))
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     with pytest.raises(RenderBackendError) as err:
         render_states(np.zeros((1, 8)), settings=SETTINGS)
@@ -110,7 +110,7 @@ _NO_GL_SCRIPT = """
 import json, sys
 from uavrig.scenario import Scenario
 from uavrig.sim import run
-from uavrig import render, video  # importing the rendering modules loads no GL either
+from uavrig import render, render_base, render_launch, video  # importing these loads no GL either
 sc = Scenario.from_dict({"name": "short", "duration": 0.5, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]}})
 result = run(sc, "lqr")
 assert result.complete, result.meta

@@ -124,10 +124,10 @@ def test_render_command_errors_are_one_line(tmp_path, capsys):
 
 
 def test_render_command_without_gl_says_what_to_install(tmp_path, capsys, monkeypatch):
-    from uavrig import render
+    from uavrig import render_launch
     from uavrig.cli import main
 
-    monkeypatch.setattr(render, "BACKENDS", ("nogl-a",))  # a backend MuJoCo refuses: none can start
+    monkeypatch.setattr(render_launch, "BACKENDS", ("nogl-a",))  # a backend MuJoCo refuses: none can start
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     run_dir = _result(0.2).save(tmp_path / "run")
     assert main(["render", str(run_dir), "--video", str(tmp_path / "v.mp4"), "--no-progress"]) == 2

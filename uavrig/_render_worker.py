@@ -1,13 +1,15 @@
-"""The render worker: ``python -m uavrig._render_worker JOB.json`` (started by uavrig.render.run_worker).
+"""The render worker: ``python -m uavrig._render_worker JOB.json`` (started by uavrig.render_launch.run_worker).
 
 It runs in its own process so that ``MUJOCO_GL`` (set by the parent in its environment) is in
 place before MuJoCo is imported. Exit codes: 0 done; 3 (``BACKEND_FAILED``) the GL backend could
 not start; 1 any other error. Errors are also written to the job's status file as JSON.
 
-Job keys: ``kind`` ("video" or "frames"), ``tracks`` (npz paths), ``status`` (path), ``settings``
-(RenderSettings fields), ``progress``; for "video": ``out``, ``fps``, ``size`` [w, h]; for
-"frames": ``texts`` (overlay lines per frame, or null). A "frames" job renders each fine sample of
-its single track and writes ``frames.npz`` (frames (n, H, W, 3), load_px (n, 2)) next to the job.
+Job keys: ``kind`` ("video", "still" or "frames"), ``tracks`` (npz paths), ``status`` (path),
+``settings`` (RenderSettings fields), ``progress``; for "video": ``out``, ``fps``, ``size`` [w, h];
+for "still": ``out``, ``t``, ``size``; for "frames": ``texts`` (overlay lines per frame, or null). A
+"frames" job renders each fine sample of its single track, plain (no target, trail or chart; the
+camera frames the travel range unless ``focus`` gives a track to frame the working area of) and
+writes ``frames.npz`` (frames (n, H, W, 3), load_px (n, 2)) next to the job.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from uavrig.render import BACKEND_FAILED
+from uavrig.render_base import BACKEND_FAILED
 
 
 def _fail(status: Path, message: str, code: int) -> int:
@@ -52,25 +54,37 @@ def _main(argv: list[str]) -> int:
             why += " (PyOpenGL found no libOSMesa)"
         return _fail(status, why, BACKEND_FAILED)
 
-    from uavrig.render import RenderBackendError, RenderSettings, RigRenderer, Track
+    from uavrig.render_base import RenderBackendError, RenderSettings, Track
 
     try:
         settings = RenderSettings(**job.get("settings", {}))
         tracks = [Track.load(p) for p in job["tracks"]]
         if job["kind"] == "video":
-            from uavrig.video import write_video
+            from uavrig.video_writer import write_video
 
             n = write_video(
                 tracks, job["out"], fps=job["fps"], size=tuple(job["size"]), progress=job.get("progress", False),
                 settings=settings,
             )
             status.write_text(json.dumps({"frames": n}))
+        elif job["kind"] == "still":
+            from uavrig.video_writer import write_still
+
+            write_still(tracks, job["out"], t=float(job["t"]), size=tuple(job["size"]), settings=settings)
+            status.write_text(json.dumps({"frames": 1}))
         elif job["kind"] == "frames":
             import numpy as np
 
+            from uavrig.render_scene import RigRenderer
+
             track = tracks[0]
             texts = job.get("texts")
-            with RigRenderer(track.params, settings) as r:
+            box = None
+            if job.get("focus") is not None:
+                focus = tracks[int(job["focus"])]
+                probe = RigRenderer(track.params, settings, gl=False)
+                box = probe.work_box([focus.x], [focus.reference])
+            with RigRenderer(track.params, settings, box=box) as r:
                 frames = np.stack(
                     [
                         r.render(x, reference=track.reference[i], text=texts[i] if texts else ())

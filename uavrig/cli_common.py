@@ -94,21 +94,37 @@ def add_video_options(p: argparse.ArgumentParser, *, png: bool = False, progress
     p.add_argument("--size", type=size_arg, default=None, metavar="WxH", help=size_help)
     p.add_argument("--antialias", type=int, choices=(0, 2, 4, 8), default=0, metavar="N",
                    help="multisampling of the video frames: 0 (default, fastest), 2, 4 or 8 (4: about 3x slower)")
-    p.add_argument("--camera", default="front", choices=("front", "close"),
-                   help="front: the whole travel range (default); close: follows the trolley")
+    p.add_argument("--camera", default="work", choices=CAMERAS,
+                   help="work: the area the run uses, its motion and targets (default); front: the whole "
+                        "travel range; close: follows the trolley")
+    p.add_argument("--plots", action="store_true", help="a strip chart of x, y and phi under the view")
     if progress_flag:
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def video_settings(args: argparse.Namespace) -> None:
     """Fill in ``args.size`` (default size when not given), ``args.size_given`` and ``args.render_settings``."""
-    from uavrig.render import RenderSettings
     from uavrig.video import DEFAULT_SIZE
 
     args.size_given = args.size is not None
     if args.size is None:
         args.size = DEFAULT_SIZE
-    args.render_settings = RenderSettings(antialias=args.antialias, camera=args.camera)
+    args.render_settings = render_settings_from(args)
+
+
+#: ``--camera`` choices: (MuJoCo camera, framing) each.
+CAMERAS: dict[str, tuple[str, str]] = {"work": ("front", "work"), "front": ("front", "travel"),
+                                       "close": ("close", "work")}
+
+
+def render_settings_from(args: argparse.Namespace, **changes: Any) -> Any:
+    """``RenderSettings`` from ``--antialias``, ``--camera`` and ``--plots`` (``changes`` applied over them)."""
+    from uavrig.render import RenderSettings
+
+    camera, framing = CAMERAS[args.camera]
+    values: dict[str, Any] = {"antialias": args.antialias, "camera": camera, "framing": framing,
+                              "plots": bool(getattr(args, "plots", False))}
+    return RenderSettings(**{**values, **changes})
 
 
 # --- KEY=VALUE ------------------------------------------------------------------------------------------
@@ -386,7 +402,8 @@ def render_error(exc: Exception) -> CLIError:
 __all__ = [
     "CLIError", "ControllerRaised", "EXIT_OK", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_CONTROLLER_ERROR",
     "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
-    "add_video_options", "video_settings", "parse_assignments", "add_rig_options", "add_settings_option",
+    "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
+    "add_settings_option",
     "rig_overrides", "rig_params", "scenario_with_rig", "rig_parameter_hint", "load_scenario_arg",
     "check_output", "check_output_dir", "render_error", "deadline_warning", "warn", "override_tag",
 ]

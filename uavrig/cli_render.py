@@ -17,6 +17,7 @@ from uavrig.cli_common import (
     deadline_warning,
     load_scenario_arg,
     render_error,
+    render_settings_from,
     scenario_with_rig,
     video_settings,
     warn,
@@ -81,7 +82,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         check_output(args.video, "video", what="video")
 
     from uavrig.outputs import OutputPathError
-    from uavrig.render import RenderError, RenderSettings, render_run_frame
+    from uavrig.render import RenderError, render_run_frame
     from uavrig.results import RunResult
     from uavrig.video import render_run_video
 
@@ -92,8 +93,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     try:
         if args.png:
             size = args.size if args.size_given else (640, 480)
-            frame_settings = RenderSettings(antialias=max(args.antialias, 4), camera=args.camera)
-            print(f"image: {render_run_frame(result, args.png, t=args.at, size=size, settings=frame_settings)}")
+            frame_settings = render_settings_from(args, antialias=max(args.antialias, 4))
+            try:
+                print(f"image: {render_run_frame(result, args.png, t=args.at, size=size, settings=frame_settings)}")
+            except ValueError as exc:  # --at outside the run
+                raise CLIError(f"--at {args.at:g}: {exc}") from exc
         if args.video:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
                                     progress=not args.no_progress, settings=args.render_settings)

@@ -30,11 +30,14 @@ METRICS_FILE = "metrics.json"
 META_FILE = "meta.json"
 _VALUES_PREFIX = "values/"
 
-#: Array fields of :class:`RunResult`, in the order they are saved.
-ARRAY_FIELDS: tuple[str, ...] = (
-    "t", "x", "y", "x_hat", "x_int", "reference", "u_cmd", "u_applied", "motors", "compute_time",
-    "status", "saturated", "t_fine", "x_fine", "reference_fine",
-)
+
+
+def _series(grid: str, width: int | None, dtype: str = "float") -> Any:
+    """A :class:`RunResult` array field: on the ``grid`` "sample" (K rows) or "fine" (F rows), with
+    ``width`` columns (None: one value a row) and numpy ``dtype``. The series lists below are derived
+    from these declarations (written once, here).
+    """
+    return field(metadata={"grid": grid, "width": width, "dtype": dtype})
 
 
 @dataclass
@@ -64,21 +67,21 @@ class RunResult:
 
     """
 
-    t: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    x_hat: np.ndarray
-    x_int: np.ndarray
-    reference: np.ndarray
-    u_cmd: np.ndarray
-    u_applied: np.ndarray
-    motors: np.ndarray
-    compute_time: np.ndarray
-    status: np.ndarray
-    saturated: np.ndarray
-    t_fine: np.ndarray
-    x_fine: np.ndarray
-    reference_fine: np.ndarray
+    t: np.ndarray = _series("sample", None)
+    x: np.ndarray = _series("sample", 8)
+    y: np.ndarray = _series("sample", 4)
+    x_hat: np.ndarray = _series("sample", 8)
+    x_int: np.ndarray = _series("sample", 2)
+    reference: np.ndarray = _series("sample", 2)
+    u_cmd: np.ndarray = _series("sample", 2)
+    u_applied: np.ndarray = _series("sample", 2)
+    motors: np.ndarray = _series("sample", 2)
+    compute_time: np.ndarray = _series("sample", None)
+    status: np.ndarray = _series("sample", None, "str")
+    saturated: np.ndarray = _series("sample", None, "bool")
+    t_fine: np.ndarray = _series("fine", None)
+    x_fine: np.ndarray = _series("fine", 8)
+    reference_fine: np.ndarray = _series("fine", 2)
     values: dict[str, np.ndarray] = field(default_factory=dict)
     metrics: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
@@ -97,7 +100,20 @@ class RunResult:
     @property
     def params(self) -> Params:
         """The rig parameters of the run (``meta["params"]``; Table 1 values for any key it lacks)."""
-        return Params().with_overrides(self.meta.get("params", {}), source="meta.json: params")
+        return params_from_meta(self.meta.get("params"))
+
+    def __repr__(self) -> str:
+        """One line: scenario, controller / preset, samples, simulated time, how it ended."""
+        meta, m = self.meta, self.metrics
+        label = meta.get("controller", "?") + (f" / {meta['preset']}" if meta.get("preset") else "")
+        end = meta.get("end_reason") or ("completed" if self.complete else "ended")
+        span = float(self.t_fine[-1]) if np.size(self.t_fine) else 0.0
+        err = (m.get("final_error") or {}) if isinstance(m, Mapping) else {}
+        tail = ""
+        if isinstance(err, Mapping) and err.get("x") is not None and err.get("y") is not None:
+            tail = f", final error x {err['x'] * 1e3:.1f} mm, y {err['y'] * 1e3:.1f} mm"
+        return (f"RunResult({meta.get('scenario', '?')!r}, {label!r}, {np.size(self.t)} samples, "
+                f"{span:.2f} of {float(meta.get('duration', span)):g} s, {end}{tail})")
 
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
@@ -174,6 +190,36 @@ class RunResult:
             elif not _same(a, b):
                 return False
         return True
+
+
+#: Array fields of :class:`RunResult`, in the order they are saved (from the fields' declarations).
+ARRAY_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(RunResult) if "grid" in f.metadata)
+#: The series on the sample grid (K rows): what the closed loop logs at each controller step.
+SAMPLE_SERIES: tuple[str, ...] = tuple(f.name for f in fields(RunResult) if f.metadata.get("grid") == "sample")
+#: The series on the fine grid (F rows).
+FINE_SERIES: tuple[str, ...] = tuple(f.name for f in fields(RunResult) if f.metadata.get("grid") == "fine")
+
+
+def sample_log(n: int, *, skip: tuple[str, ...] = ("status",)) -> dict[str, np.ndarray]:
+    """Preallocated arrays for ``n`` samples of each :data:`SAMPLE_SERIES` (zeros of its width and
+    dtype), e.g. for the closed loop's log; ``skip`` names series the caller keeps otherwise.
+    """
+    out: dict[str, np.ndarray] = {}
+    for f in fields(RunResult):
+        if f.metadata.get("grid") != "sample" or f.name in skip:
+            continue
+        width = f.metadata["width"]
+        out[f.name] = np.zeros((n,) if width is None else (n, width), dtype=f.metadata["dtype"])
+    return out
+
+
+def params_from_meta(values: Mapping[str, Any] | None, *, source: str = "meta.json: params") -> Params:
+    """The rig parameters saved in a run's meta (``meta["params"]``): Table 1 values for the keys it
+    lacks, each given key checked; an unknown key is refused (``ParamsError`` naming it), since a
+    run whose parameters cannot be rebuilt exactly must not be drawn or analysed with others.
+    The one way to rebuild ``Params`` from a saved run (the renderer uses it too).
+    """
+    return Params().with_overrides(dict(values or {}), source=source)
 
 
 #: Per-step values and metrics that depend on the wall or CPU clock (left out by ``equals(timing=False)``).

@@ -64,7 +64,7 @@ import numpy as np
 from uavrig import __version__, coords, metrics, shaping
 from uavrig.controller import StepInfo
 from uavrig.plant import DivergenceError, Plant
-from uavrig.results import RunResult, to_jsonable
+from uavrig.results import RunResult, sample_log, to_jsonable
 from uavrig.scenario import Scenario, load_scenario
 
 FINE_INTERVAL = 0.01  # [s] the fine log is at least this dense
@@ -162,12 +162,7 @@ class Rig:
         self._last_cmd = np.array(self.scenario.params.u_hover, dtype=float)
         # the per-sample log (K rows, filled up to self._n)
         self._n = 0
-        self._log = {
-            "t": np.zeros(K), "x": np.zeros((K, coords.NX)), "y": np.zeros((K, coords.NY)),
-            "x_hat": np.zeros((K, coords.NX)), "x_int": np.zeros((K, 2)), "reference": np.zeros((K, 2)),
-            "u_cmd": np.zeros((K, coords.NU)), "u_applied": np.zeros((K, coords.NU)),
-            "motors": np.zeros((K, 2)), "compute_time": np.zeros(K), "saturated": np.zeros(K, dtype=bool),
-        }
+        self._log = sample_log(K)  # every RunResult series on the sample grid but status (kept as a list)
         self._status: list[str] = []
         self._infos: list[dict[str, float]] = []
         # the fine log: the initial state, then every `stride` physics steps (rows 0.._nf-1 of _fine)
@@ -451,18 +446,8 @@ class Rig:
         full = {**own, **{k: v for k, v in (meta or {}).items() if k not in own}}
         log = self._log
         result = RunResult(
-            t=log["t"][:n].copy(),
-            x=log["x"][:n].copy(),
-            y=log["y"][:n].copy(),
-            x_hat=log["x_hat"][:n].copy(),
-            x_int=log["x_int"][:n].copy(),
-            reference=log["reference"][:n].copy(),
-            u_cmd=log["u_cmd"][:n].copy(),
-            u_applied=log["u_applied"][:n].copy(),
-            motors=log["motors"][:n].copy(),
-            compute_time=log["compute_time"][:n].copy(),
+            **{name: arr[:n].copy() for name, arr in log.items()},
             status=np.array(self._status, dtype=str),
-            saturated=log["saturated"][:n].copy(),
             t_fine=np.array([self._fine_time(i) for i in range(nf)], dtype=float),
             x_fine=_states(self._fine[:nf], self._nq),
             reference_fine=self._reference_fine(nf),

@@ -1,9 +1,9 @@
 """Videos of saved runs: H.264 MP4 at real-time playback speed, one run or several side by side.
 
 Frame k shows the state at t = k / fps (interpolated from the run's fine trajectory), so a video of
-a 10 s run at 30 fps has 301 frames and plays for 10 s. Frames are rendered in the render worker
-(see :mod:`uavrig.render`), which also encodes the file with mediapy; no ffmpeg on PATH is needed:
-the binary of the imageio-ffmpeg wheel is used then.
+a 10 s run at 30 fps has 301 frames and plays for 10 s. This is the caller's side; frames are
+composed and encoded in the render worker (:mod:`uavrig.video_writer`, see :mod:`uavrig.render`)
+with mediapy; no ffmpeg on PATH is needed: the binary of the imageio-ffmpeg wheel is used then.
 """
 
 from __future__ import annotations
@@ -12,23 +12,24 @@ import json
 import math
 import shutil
 from collections.abc import Sequence
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavrig.outputs import atomic_file, atomic_write_text, check_writable
-from uavrig.outputs import writable_output as writable_output  # kept importable from here
-from uavrig.progress import Progress
-from uavrig.render import RenderSettings, Track, frame_times, overlay_lines, run_worker, view_box
+from uavrig.outputs import atomic_file, atomic_write_text, check_writable, writable_output
+from uavrig.render_base import RenderSettings, Track, check_size, tile_layout
+from uavrig.render_launch import run_worker
+
+__all__ = [
+    "DEFAULT_FPS", "DEFAULT_SIZE", "FPS_RANGE", "parse_fps", "parse_size", "read_video", "render_compare_video",
+    "render_run_video", "render_tracks_video", "tile_layout", "video_fingerprint", "video_is_current",
+    "writable_output",
+]
 
 DEFAULT_FPS = 30
 DEFAULT_SIZE = (1280, 720)
-_BACKGROUND = (24, 26, 30)
-_TILE_GAP = 4  # [px] between tiles
-# x264's "veryfast" preset encodes 720p about 1.6x faster than its default here, for files ~10 % larger.
-_X264_ARGS = ["-preset", "veryfast"]
 
 
 def render_run_video(
@@ -96,7 +97,7 @@ def render_tracks_video(
     """
     if not tracks:
         raise ValueError("no runs to render")
-    width, height = _check_size(size)
+    width, height = check_size(size)
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
     path = check_writable(path, kinds="video")
@@ -165,21 +166,11 @@ def video_is_current(path: str | Path, stamp: str | None) -> bool:
             and rec.get("mtime_ns") == st.st_mtime_ns)
 
 
-def _check_size(size: Sequence[int]) -> tuple[int, int]:
-    try:
-        width, height = (int(v) for v in size)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"video size must be (width, height), got {size!r}") from exc
-    if width < 16 or height < 16 or width % 2 or height % 2:
-        raise ValueError(f"video size must be even numbers of at least 16 px (H.264), got {width}x{height}")
-    return width, height
-
-
 def parse_size(text: str) -> tuple[int, int]:
     """'1280x720' -> (1280, 720), checked like the video size (even, at least 16 px)."""
     try:
         w, h = text.strip().lower().split("x")
-        return _check_size((int(w), int(h)))
+        return check_size((int(w), int(h)))
     except ValueError as exc:
         raise ValueError(f"size must look like 1280x720 (even width and height, at least 16 px), got '{text}'") from exc
 
@@ -198,85 +189,6 @@ def parse_fps(text: str) -> float:
     if not lo <= v <= hi:
         raise ValueError(f"fps must be a number from {lo:g} to {hi:g}, got '{text}'")
     return v
-
-
-def tile_layout(n: int, size: tuple[int, int], box_aspect: float) -> tuple[int, int]:
-    """(rows, cols) for ``n`` tiles in a frame of ``size`` (w, h) that shows the rig's view box
-    (aspect width/height ``box_aspect``) largest.
-    """
-    width, height = size
-    best, best_scale = (1, n), -1.0
-    for rows in range(1, n + 1):
-        cols = math.ceil(n / rows)
-        tw, th = width // cols, height // rows
-        scale = min(th, tw / box_aspect)
-        if scale > best_scale + 1e-9:
-            best, best_scale = (rows, cols), scale
-    return best
-
-
-def ensure_ffmpeg() -> str:
-    """Point mediapy at an ffmpeg: the one on PATH, else the imageio-ffmpeg wheel's binary; returns it."""
-    import mediapy
-
-    exe = shutil.which("ffmpeg")
-    if exe is None:
-        import imageio_ffmpeg
-
-        exe = imageio_ffmpeg.get_ffmpeg_exe()
-    mediapy.set_ffmpeg(exe)
-    return exe
-
-
-def write_video(
-    tracks: Sequence[Track], path: str | Path, *, fps: float, size: tuple[int, int], progress: bool,
-    settings: RenderSettings | None = None,
-) -> int:
-    """Render and encode in this process (whose MuJoCo must have a headless GL backend: the render
-    worker calls this). Returns the number of frames written.
-    """
-    import mediapy
-
-    from uavrig.render import RigRenderer, params_from_dict
-
-    width, height = _check_size(size)
-    base = settings or RenderSettings()
-    p0 = params_from_dict(tracks[0].params)
-    x0, x1, z0, z1 = view_box(p0)
-    rows, cols = tile_layout(len(tracks), (width, height), (x1 - x0) / (z1 - z0))
-    gap = _TILE_GAP if len(tracks) > 1 else 0
-    tw, th = (width - gap * (cols - 1)) // cols, (height - gap * (rows - 1)) // rows
-    tile = replace(base, width=tw, height=th)
-    renderers = [RigRenderer(tr.params, tile) for tr in tracks]
-    complete = False
-    try:
-        duration = max(tr.duration for tr in tracks)
-        times = frame_times(duration, fps)
-        states = [tr.state_at(times) for tr in tracks]
-        refs = [tr.reference_at(times) for tr in tracks]
-        canvas = np.empty((height, width, 3), dtype=np.uint8)
-        off_x = (width - cols * tw - (cols - 1) * gap) // 2
-        off_y = (height - rows * th - (rows - 1) * gap) // 2
-        ensure_ffmpeg()
-        bar = Progress(len(times), f"rendering {Path(path).name}", unit="frame", enabled=progress)
-        with mediapy.VideoWriter(path, shape=(height, width), fps=fps, codec="h264", ffmpeg_args=_X264_ARGS) as writer:
-            for k, t in enumerate(times):
-                canvas[:] = _BACKGROUND
-                for i, (tr, r) in enumerate(zip(tracks, renderers, strict=True)):
-                    img = r.render(states[i][k], reference=refs[i][k], text=overlay_lines(tr, float(t)))
-                    row, col = divmod(i, cols)
-                    y, x = off_y + row * (th + gap), off_x + col * (tw + gap)
-                    canvas[y : y + th, x : x + tw] = img
-                writer.add_image(canvas)
-                bar.update(k + 1)
-        complete = True
-        bar.close()
-        return len(times)
-    finally:
-        for r in renderers:
-            r.close()
-        if not complete:  # interrupted or failed: the writer has closed its encoder; leave no partial file
-            Path(path).unlink(missing_ok=True)
 
 
 def read_video(path: str | Path) -> tuple[np.ndarray, float]:
