@@ -121,13 +121,68 @@ def study(controllers: list[str], out: Path) -> None:
     print(f"figures: {out / 'shaping_sensitivity.png'}, {out / 'shaping_scenario3.png'}")
 
 
+class HeldOverHorizon:
+    """A reference that a predictive controller sees held constant over its horizon.
+
+    Called with an array of times t + k Ts (what the NMPC does once per sample), it returns the
+    reference at the first of them for all; called with one time, the reference there. The NMPC
+    then plans as if the reference stayed where it is now: no preview of the shaped moves.
+    """
+
+    def __init__(self, reference: object) -> None:
+        self.reference = reference
+
+    def __getattr__(self, name: str) -> object:  # kind, target, shaper, ...: the run's meta describes the shaping
+        return getattr(self.reference, name)
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """The reference at t, or at t[0] for every entry of an array t."""
+        tt = np.asarray(t, dtype=float)
+        if tt.ndim == 0:
+            return self.reference(tt)
+        return np.tile(np.asarray(self.reference(tt.ravel()[0]), dtype=float), (tt.size, 1)).reshape(*tt.shape, 2)
+
+
+def nmpc_study() -> None:
+    """What the NMPC's preview of the shaped reference buys, and a heavier swing weight in its cost."""
+    import dataclasses
+
+    base = load_scenario("scenario3")
+    print("### The NMPC's preview (scenario 3, n30)\n")
+    print("| reference | preview | max abs phi [rad] | residual swing [rad] | settle x [s] | settle y [s] | "
+          "peak T [N] |\n|---|---|---|---|---|---|---|")
+    for sh in ("none", "zvd", "min-jerk"):
+        sc = base if sh == "none" else with_shaping(base, sh)
+        for preview in (True, False):
+            run_sc = sc if preview else dataclasses.replace(sc, reference=HeldOverHorizon(sc.reference))
+            m = sim.run(run_sc, "nmpc", preset="n30").metrics
+            t = m.get("target", m)
+            print(f"| {'step' if sh == 'none' else sh} | {'yes' if preview else 'no (held)'} | "
+                  f"{_fmt(m['max_abs_phi'], 3)} | {_fmt(t['residual_swing'], 3)} | {_fmt(t['settling_time']['x'])} | "
+                  f"{_fmt(t['settling_time']['y'])} | {_fmt(m['peak_T'], 1)} |")
+    print()
+    print("### A heavier swing weight in the NMPC's cost (scenario 3, n30, step)\n")
+    print("| Q (x, y, theta, phi, xd, yd, thetad, phid) | max abs phi [rad] | residual swing [rad] | settle x [s] | "
+          "settle y [s] | peak T [N] |\n|---|---|---|---|---|---|")
+    for Q in ([100, 100, 100, 100, 10, 10, 10, 10], [100, 100, 100, 1000, 10, 10, 10, 100]):
+        m = sim.run(base, "nmpc", preset="n30", overrides={"Q": Q}).metrics
+        print(f"| {Q} | {_fmt(m['max_abs_phi'], 3)} | {_fmt(m['residual_swing'], 3)} | "
+              f"{_fmt(m['settling_time']['x'])} | {_fmt(m['settling_time']['y'])} | {_fmt(m['peak_T'], 1)} |")
+    print()
+
+
 def main() -> None:
     """Parse the options and run the study."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the figures")
     ap.add_argument("--controllers", default="pole-placement,lqr,nmpc", help="comma-separated controllers")
+    ap.add_argument("--part", choices=["all", "shapers", "nmpc"], default="all",
+                    help="the shapers' study, the NMPC's (preview, swing weight), or both (default)")
     args = ap.parse_args()
-    study([c for c in args.controllers.split(",") if c], args.out)
+    if args.part in ("all", "shapers"):
+        study([c for c in args.controllers.split(",") if c], args.out)
+    if args.part in ("all", "nmpc"):
+        nmpc_study()
 
 
 if __name__ == "__main__":
