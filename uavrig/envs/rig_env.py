@@ -232,7 +232,9 @@ class RigEnv(gym.Env):
         return None
 
     def _frame(self) -> np.ndarray:
-        from uavrig.render import RenderBackendError, RenderSettings, RigRenderer, render_states
+        from uavrig.render import render_states
+        from uavrig.render_base import RenderBackendError, RenderSettings
+        from uavrig.render_scene import RigRenderer
 
         rig = self.rig
         s = RenderSettings(width=self.render_size[0], height=self.render_size[1])
