@@ -40,7 +40,9 @@ Two seams, each one method, are where models of a real rig go (subclass or repla
   Each entry goes through the plant's mixer and motor clip (counted).
 * :meth:`Rig.output_to_measurement`: where the true output becomes the measurement, once per sample,
   in sample order (the sensor model's noise draws come from the run's generator here). Measurement
-  delay (a buffer of past true outputs) and dropout (hold the last value) go here.
+  delay (a buffer of past true outputs) and dropout (hold the last value) go here. The true output it
+  is given is MuJoCo's sensor reading, which ``mj_step`` takes at the start of its last step: the
+  outputs one physics step (1 ms) before t_k, while ``true_state`` is the state at t_k.
 
 Speed: away from the travel limits each 10 ms fine-log chunk is one ``mj_step(m, d, nstep)`` call,
 checked once per sample from MuJoCo's counters; near a limit (or when a check fails) the sample is
