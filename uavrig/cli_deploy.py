@@ -136,10 +136,10 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
 
     try:
         result, _ = serve(sc, opts, on_listening=listening, log=log)
+    except TimeoutError as exc:  # (an OSError too: first) no client came
+        raise CLIError(str(exc)) from None
     except OSError as exc:
         raise CLIError(f"cannot listen on {args.host}:{args.port} ({exc.strerror or exc})") from None
-    except TimeoutError as exc:
-        raise CLIError(str(exc)) from None
     try:
         result.save(out)
     except OSError as exc:

@@ -55,7 +55,10 @@ def handshake(sock: socket.socket, name: str, timeout: float) -> wire.Setup:
         sock.settimeout(0.2)
         try:
             data = sock.recv(wire.MAX_DATAGRAM + 64)
-        except (TimeoutError, ConnectionRefusedError):  # nobody listening yet: try again
+        except TimeoutError:  # no answer yet: say HELLO again
+            continue
+        except ConnectionRefusedError:  # nobody listening yet (the kernel says so at once): wait, try again
+            time.sleep(0.2)
             continue
         try:
             msg = wire.decode(data)

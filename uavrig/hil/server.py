@@ -11,7 +11,8 @@ only moves its measurements and commands over the wire (docs/hil.md) and keeps t
   the plant as it would on the rig; a command that misses the sample is late and the last one holds.
 
 Sequence numbers detect lost, late, duplicated and out-of-order commands; each is counted, and the
-last good command is held. A watchdog: no fresh command for ``watchdog`` seconds of plant time ->
+last good command is held (hover thrust before the first). A watchdog, armed by the first command:
+no fresh command for ``watchdog`` seconds of plant time ->
 the failsafe input (``cut``: both propellers at 0 N, as an ESC's failsafe; ``hover``: hover thrust,
 no torque) until a fresh command arrives; each trip is logged. A client silent for ``give_up``
 seconds ends the run (``end_reason`` ``"link_lost"``); the run is saved either way.
@@ -48,7 +49,7 @@ class ServeOptions:
         give_up: Wall time [s] without any valid packet from the client that ends the run.
         wait: Wall time [s] to wait for the client's HELLO.
         drop: Test hook: the fraction of received commands thrown away (a lossy link), seeded by
-            ``drop_seed``.
+            ``drop_seed`` (from sample 1 on: sample 0 is the start-up handshake).
 
     """
 
@@ -154,7 +155,7 @@ def serve(
         client = _await_hello(sock, options.wait, stats, say)
         sock.sendto(setup, client)
         answered: set[int] = set()
-        last_fresh_k = -1  # the sample whose command was the last fresh one
+        last_fresh_k: int | None = None  # the sample whose command was the last fresh one; None: none yet
         last_heard = time.monotonic()
         in_failsafe = False
         held = rig.last_command
@@ -168,16 +169,22 @@ def serve(
                 sent = time.monotonic()
                 sock.sendto(wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r))), client)
                 stats.measurements_sent += 1
-                deadline = sent + (0.8 * Ts if options.realtime else options.command_timeout)
+                # the first sample waits for the client to be ready (it designs its controller after
+                # SETUP), re-sent every 0.5 s in case it was lost; the run's clock starts at its answer
+                first = k == 0
+                deadline = sent + (options.wait if first else 0.8 * Ts if options.realtime else options.command_timeout)
                 cmd, arrived, quit_ = None, 0.0, False
                 while cmd is None and not quit_:
                     left = deadline - time.monotonic()
                     if left <= 0:
                         break
-                    sock.settimeout(left)
+                    sock.settimeout(min(left, 0.5) if first else left)
                     try:
                         data, addr = sock.recvfrom(wire.MAX_DATAGRAM + 64)
                     except TimeoutError:
+                        if first and time.monotonic() < deadline:
+                            sock.sendto(wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r))), client)
+                            continue
                         break
                     except ConnectionResetError:  # an ICMP error from a client that went away
                         continue
@@ -202,7 +209,7 @@ def serve(
                     elif msg.type != wire.COMMAND:
                         stats.bad += 1
                         stats.event(t, "bad", f"{wire.NAMES[msg.type]} from the client")
-                    elif options.drop > 0 and rng.random() < options.drop:
+                    elif options.drop > 0 and not first and rng.random() < options.drop:
                         stats.dropped += 1
                     elif msg.seq == k:
                         motors = msg.fields[0]
@@ -225,14 +232,19 @@ def serve(
                     break
                 if cmd is not None:
                     answered.add(k)
-                    stats.latencies.append(arrived - sent)
+                    if first:
+                        t0 = arrived  # realtime: sample 1 is due Ts after the client's first answer
+                        last_heard = arrived
+                    else:  # the first round trip holds the client's start-up: not a latency
+                        stats.latencies.append(arrived - sent)
                     stats.commands_applied += 1
                     last_fresh_k = k
                     if in_failsafe:
                         stats.event(t, "recovered", "fresh command after the failsafe")
                         in_failsafe = False
                     u = coords.input_from_motors(np.array(cmd, dtype=float), a1)
-                    rig.arrival_steps = int(math.ceil((arrived - sent) / dt - 1e-9)) if options.realtime else 0
+                    rig.arrival_steps = (int(math.ceil((arrived - sent) / dt - 1e-9))
+                                         if options.realtime and not first else 0)
                     rig.arrival_steps = min(rig.arrival_steps, rig.substeps - 1)
                 else:
                     stats.missed += 1
@@ -243,7 +255,8 @@ def serve(
                         stats.event(t, "link_lost", "client silent")
                         say(f"link lost at t = {t:.2f} s: no packet from the client for {options.give_up:g} s")
                         break
-                    if (k - last_fresh_k) * Ts >= options.watchdog - 1e-12:
+                    # armed by the first command (as an ESC arms): until then the plant holds hover thrust
+                    if last_fresh_k is not None and (k - last_fresh_k) * Ts >= options.watchdog - 1e-12:
                         if not in_failsafe:
                             stats.watchdog_trips += 1
                             stats.event(t, "watchdog", f"no fresh command for {(k - last_fresh_k) * Ts:.3f} s: "

@@ -16,6 +16,7 @@
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <sys/types.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "uavrig_ctrl.h"
@@ -82,27 +83,33 @@ int main(int argc, char **argv)
     server.sin_port = htons((unsigned short)port);
     if (inet_pton(AF_INET, host, &server.sin_addr) != 1) { fprintf(stderr, "bad address %s\n", host); return 2; }
     if (connect(s, (struct sockaddr *)&server, sizeof server) < 0) { perror("connect"); return 1; }
-    tv.tv_sec = 1;
-    tv.tv_usec = 0;
-    setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
 
-    /* handshake: HELLO until SETUP (the server may not be up yet) */
+    /* handshake: HELLO every 0.2 s until SETUP, for up to 30 s (the server may not be up yet: then
+       the kernel reports the refused datagram at the next recv, which returns at once) */
     memset(out, 0, sizeof out);
     header(out, HELLO, 0);
     memcpy(out + HEADER_SIZE, "uavrig_ctrl C", 13);
-    for (tries = 0; tries < 30; ++tries) {
+    tv.tv_sec = 0;
+    tv.tv_usec = 200000;
+    setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    for (tries = 0; tries < 150; ++tries) {
         send(s, out, HELLO_SIZE, 0);
         n = recv(s, buf, sizeof buf, 0);
         if (n == SETUP_SIZE && memcmp(buf, "UVRG", 4) == 0 && buf[4] == VERSION && buf[5] == SETUP) break;
         if (n == BYE_SIZE && buf[5] == BYE) { fprintf(stderr, "refused by the server\n"); return 1; }
+        if (n < 0) {
+            struct timespec pause = {0, 200000000L};
+            nanosleep(&pause, NULL);
+        }
     }
-    if (tries == 30) { fprintf(stderr, "no SETUP from %s:%d\n", host, port); return 1; }
+    if (tries == 150) { fprintf(stderr, "no SETUP from %s:%d within 30 s\n", host, port); return 1; }
     {
         double Ts = get_f64(buf + HEADER_SIZE);
         if (Ts != uavrig_ctrl_Ts())
             fprintf(stderr, "warning: the server's Ts = %g s, this design's Ts = %g s\n", Ts, uavrig_ctrl_Ts());
     }
     tv.tv_sec = 10;
+    tv.tv_usec = 0;
     setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     uavrig_ctrl_init(&c);
 
