@@ -132,6 +132,8 @@ def run_client(
         ctrl.reset(ref)
         a1 = setup.a1
         sock.settimeout(idle_timeout)
+        last_seq: int | None = None
+        last_answer = b""
         try:
             while True:
                 try:
@@ -148,11 +150,16 @@ def run_client(
                     break
                 if msg.type != wire.MEASUREMENT:
                     continue
+                if last_seq is not None and msg.seq <= last_seq:
+                    if msg.seq == last_seq:  # sent again (our answer may be lost): the same answer
+                        sock.send(last_answer)
+                    continue  # an older one, overtaken: nothing to do
                 t, y, r = msg.fields
                 ref.value = np.array(r, dtype=float)
                 u = np.asarray(ctrl.step(t, np.array(y, dtype=float)), dtype=float)
                 m = coords.motors_from_input(u, a1)
-                sock.send(wire.command(msg.seq, (float(m[0]), float(m[1]))))
+                last_seq, last_answer = msg.seq, wire.command(msg.seq, (float(m[0]), float(m[1])))
+                sock.send(last_answer)
                 report.answered += 1
         except KeyboardInterrupt:
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))

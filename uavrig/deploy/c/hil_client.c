@@ -73,6 +73,7 @@ int main(int argc, char **argv)
     uavrig_ctrl c;
     uavrig_real y[4], r[2], motors[2];
     long answered = 0;
+    uint32_t seq, last_seq = 0;
     int s, i, tries, started = 0;
     ssize_t n;
 
@@ -119,11 +120,17 @@ int main(int argc, char **argv)
         if (n < HEADER_SIZE || memcmp(buf, "UVRG", 4) != 0 || buf[4] != VERSION) continue;
         if (buf[5] == BYE) break;
         if (buf[5] != MEASUREMENT || n != MEASUREMENT_SIZE) continue;
+        seq = get_u32(buf + 8);
+        if (started && seq <= last_seq) {
+            if (seq == last_seq) send(s, out, COMMAND_SIZE, 0); /* sent again: the same answer */
+            continue;                                            /* older: overtaken */
+        }
+        last_seq = seq;
         for (i = 0; i < 4; ++i) y[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 8 + 8 * i);
         for (i = 0; i < 2; ++i) r[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 40 + 8 * i);
         if (!started) { uavrig_ctrl_reset(&c, r); started = 1; } else uavrig_ctrl_set_reference(&c, r);
         uavrig_ctrl_step(&c, y, motors);
-        header(out, COMMAND, get_u32(buf + 8));
+        header(out, COMMAND, seq);
         put_f64(out + HEADER_SIZE, (double)motors[0]);
         put_f64(out + HEADER_SIZE + 8, (double)motors[1]);
         send(s, out, COMMAND_SIZE, 0);
