@@ -2,12 +2,15 @@
 
     python tools/lab_table.py controllers [--scenario lab] [--json out/lab.json]
     python tools/lab_table.py sweep [--ctrl lqr --preset design2 --set anti_windup=none]
+    python tools/lab_table.py figures [--out docs/img]
 
 ``controllers`` runs each configuration of :data:`CONFIGS` on the scenario and prints a markdown table
-(travel margin, travel-limit steps, safety trips, settling times, peaks). ``sweep`` runs one
-configuration over a grid of the lab's conditions (the motors' map and lag, the delays, the trolley's
-mass and friction), each varied from the ideal rig towards the lab while the others stay ideal or at
-the lab's values, and prints where it leaves the travel, trips or diverges.
+(travel margin, travel-limit steps, safety trips, settling times, peaks). ``figures`` overlays the
+thesis's LQR (no anti-windup), LQR design2 and the survivors design1 and design3 on ``lab``
+(``lab_states.png``, ``lab_inputs.png``). ``sweep`` runs one configuration over a grid of the lab's
+conditions (the motors' map and lag, the delays, the trolley's mass and friction), each varied from
+the ideal rig towards the lab while the others stay ideal or at the lab's values, and prints where it
+leaves the travel or diverges (without the supervisor, which would stop it first).
 Runs are independent; NMPC configurations compile their solver once per parameter set (about a minute).
 """
 
@@ -33,7 +36,7 @@ CONFIGS: list[tuple[str, str, str, dict[str, Any]]] = [
     ("pole placement poles1, no anti-windup (the thesis's)", "pole-placement", "poles1", {"anti_windup": "none"}),
     ("pole placement poles1", "pole-placement", "poles1", {}),
     ("pole placement poles2", "pole-placement", "poles2", {}),
-    ("NMPC n30 (thesis box |T| <= 35 N)", "nmpc", "n30", {}),
+    ("NMPC n30 (the thesis's box, T up to 35 N)", "nmpc", "n30", {}),
     ("NMPC n30, motor polytope", "nmpc", "n30", {"input_set": "motors"}),
 ]
 
@@ -89,9 +92,10 @@ def controllers(scenario: str, json_path: str | None) -> None:
 #: The lab's conditions, one at a time: (label, changes to the lab scenario's raw mapping).
 def _sweep_cases(lab: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     ideal_params = {"params": {}}
-    ideal = {"actuators": None, "timing": None, "params": {}}
+    ideal = {"actuators": None, "timing": None, "params": {}, "sensors": {"quantization": "encoders"}}
     return [
-        ("ideal rig (Table 1, thesis motors 17.65 N, no lag, no delay)", ideal),
+        ("the thesis's simulation (no motor limit: thrust_max 100 N)", {**ideal, "params": {"thrust_max": 100.0}}),
+        ("ideal rig (Table 1, motors 17.65 N each, no lag, no delay)", ideal),
         ("+ eq. 18 map and limit only", {**ideal, "actuators": {"thrust_map": "eq18", "quantization_us": 1},
                                           "params": {"thrust_max": lab["params"]["thrust_max"]}}),
         ("+ motor lag 40 ms only", {**ideal, "actuators": {"motor_tau": 0.04}}),
@@ -111,7 +115,9 @@ def _sweep_cases(lab: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
 def sweep(scenario: str, ctrl: str, preset: str, over: dict[str, Any]) -> None:
     """One configuration over the lab's conditions."""
     base = dict(load_scenario(scenario).raw)
-    print(f"| condition ({ctrl} {preset} {over or ''}) | end | min travel margin [m] | limit steps | safety trips "
+    base.pop("safety", None)  # no supervisor: where does the design itself leave the travel or diverge?
+    label = " ".join([ctrl, preset, *(f"{k}={v}" for k, v in over.items())])
+    print(f"| condition ({label}) | end | min travel margin [m] | limit steps | safety trips "
           "| settle x [s] | settle y [s] | max abs theta [rad] | saturated |")
     print("|---|---|---|---|---|---|---|---|---|")
     for label, change in _sweep_cases(base):
@@ -128,10 +134,34 @@ def sweep(scenario: str, ctrl: str, preset: str, over: dict[str, Any]) -> None:
               f"{_fmt(r['max_abs_theta'], 2)} | {_fmt(r['saturated_fraction'], 2)} |", flush=True)
 
 
+FIGURE_CONFIGS = [("design2, no anti-windup", "lqr", "design2", {"anti_windup": "none"}),
+                  ("design2", "lqr", "design2", {}), ("design1", "lqr", "design1", {}),
+                  ("design3", "lqr", "design3", {})]
+
+
+def figures(scenario: str, out: str) -> None:
+    """The states and inputs figures of docs/lab.md."""
+    from pathlib import Path
+
+    from uavrig.plots import plot_inputs, plot_states
+
+    runs = []
+    for label, ctrl, preset, over in FIGURE_CONFIGS:
+        r = sim.run(scenario, ctrl, preset=preset, overrides=over or None)
+        trips = r.metrics["safety_trips"]
+        tripped = f", supervisor tripped at {r.meta['realism']['trips'][0]['t']:g} s" if trips else ""
+        r.meta["preset"] = label + tripped  # the figure's legend
+        runs.append(r)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    print(plot_states(runs, Path(out) / "lab_states.png", title=f"States on {scenario}: LQR presets"))
+    print(plot_inputs(runs, Path(out) / "lab_inputs.png", title=f"Inputs on {scenario}: LQR presets"))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("controllers", "sweep"))
+    ap.add_argument("what", choices=("controllers", "sweep", "figures"))
+    ap.add_argument("--out", default="docs/img", help="folder of the figures")
     ap.add_argument("--scenario", default="lab")
     ap.add_argument("--json", default=None, help="also write the controller table as JSON here")
     ap.add_argument("--ctrl", default="lqr")
@@ -140,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.what == "controllers":
         controllers(a.scenario, a.json)
+    elif a.what == "figures":
+        figures(a.scenario, a.out)
     else:
         over: dict[str, Any] = {}
         for kv in a.set:
