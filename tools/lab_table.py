@@ -7,7 +7,7 @@
 ``controllers`` runs each configuration of :data:`CONFIGS` on the scenario and prints a markdown table
 (travel margin, travel-limit steps, safety trips, settling times, peaks). ``figures`` overlays the
 thesis's LQR (no anti-windup), LQR design2 and the survivors design1 and design3 on ``lab``
-(``lab_states.png``, ``lab_inputs.png``). ``sweep`` runs one configuration over a grid of the lab's
+(``lab_states.png``; ``lab_inputs.png`` without the first). ``sweep`` runs one configuration over a grid of the lab's
 conditions (the motors' map and lag, the delays, the trolley's mass and friction), each varied from
 the ideal rig towards the lab while the others stay ideal or at the lab's values, and prints where it
 leaves the travel or diverges (without the supervisor, which would stop it first).
@@ -154,7 +154,9 @@ def figures(scenario: str, out: str) -> None:
         runs.append(r)
     Path(out).mkdir(parents=True, exist_ok=True)
     print(plot_states(runs, Path(out) / "lab_states.png", title=f"States on {scenario}: LQR presets"))
-    print(plot_inputs(runs, Path(out) / "lab_inputs.png", title=f"Inputs on {scenario}: LQR presets"))
+    # without the wound-up command of the first (thousands of N), which would hide the others' inputs
+    print(plot_inputs(runs[1:], Path(out) / "lab_inputs.png", title=f"Inputs on {scenario}: LQR presets with "
+                                                                      "anti-windup"))
 
 
 def main(argv: list[str] | None = None) -> int:
