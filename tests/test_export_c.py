@@ -103,3 +103,28 @@ def test_export_c_output_path_checked_before_work(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
     assert main(["export-c", "--ctrl", "lqr", "--out", "/proc/uavrig-c"]) == 2
     assert capsys.readouterr().err.startswith("uavrig: error: cannot write")
+
+
+@pytest.mark.slow  # CasADi generates ~0.7 MB of C and gcc compiles it: 20-60 s
+def test_generated_nmpc_step_follows_the_python_nmpc(tmp_path):
+    from uavrig.deploy.nmpc_c import GeneratedRTI, build
+    from uavrig.nmpc.ocp import OCP
+    from uavrig.registry import load_controller_class, resolve_settings
+    from uavrig.rig import Rig
+
+    sc = Scenario.from_dict({**yaml.safe_load((scenarios_dir() / "scenario3.yaml").read_text()), "duration": 4.0},
+                            source="scenario3, 4 s")
+    design = sim.make_design(sc)
+    cls = load_controller_class("nmpc")
+    _, settings = resolve_settings(cls, "n8", {"estimator": "truth"})
+    ocp = OCP(design.params, cls(design, settings).ocp_settings, compile=False)
+    gen, rig = GeneratedRTI(ocp, build(ocp, tmp_path / "nmpc")), Rig(sc)
+    while not rig.done:
+        r = ocp.reference_vector(sc.reference, rig.t)
+        rig.advance(gen.step(rig.true_state, r, ocp.reference_vector(sc.reference, rig.t + sc.Ts)))
+    ours = rig.result({})
+    ref = sim.run(sc, "nmpc", preset="n8", overrides={"estimator": "truth"})
+    assert ours.complete and ref.metrics["budget_overruns"] == 0  # a fallback step would make them differ
+    # two QP solvers (qrqp active set, HPIPM interior point) at their default tolerances on the same
+    # QPs: the closed loops agree to ~1e-9 (7e-10 measured on scenario 3, n30); 1e-6 m or rad of margin
+    np.testing.assert_allclose(ours.x, ref.x, rtol=0, atol=1e-6)
