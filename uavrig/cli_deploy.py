@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uavrig.cli import CLIError
+from uavrig.cli_common import (
+    CLIError,
+    add_rig_options,
+    add_settings_option,
+    parse_assignments,
+    rig_parameter_hint,
+    rig_params,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,11 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "hardware-in-the-loop client (hil_client.c). Build with `make -C DIR`.")
     p.add_argument("--ctrl", metavar="NAME", required=True, help="a linear controller (pole-placement, lqr, ...)")
     p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
-                   help="override a controller setting, e.g. --set anti_windup=none (repeatable)")
-    p.add_argument("--params", metavar="FILE", help="YAML file of rig parameter overrides")
+    add_settings_option(p)
+    add_rig_options(p)
     p.add_argument("--Ts", type=float, default=0.05, help="sample period [s] (default %(default)s)")
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; replaced if it exists)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
     p.set_defaults(func=cmd_export_c)
 
     hil = sub.add_parser("hil", help="hardware in the loop: the plant and a controller on two ends of a UDP link",
@@ -62,8 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "server names, and answer every measurement with a command.")
     p.add_argument("--ctrl", metavar="NAME", required=True, help="registered name or path/to/file.py:Class")
     p.add_argument("--preset", metavar="P", help="controller preset")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[], dest="settings",
-                   help="override a controller setting (repeatable)")
+    add_settings_option(p)
     p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
     p.add_argument("--scenario", metavar="S", help="design for this scenario (default: the one the server names)")
@@ -118,9 +123,9 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise CLIError(str(exc)) from None
     out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
-    from uavrig.cli_sim import metrics_table
     from uavrig.hil.server import ServeOptions, serve
     from uavrig.results import to_jsonable
+    from uavrig.tables import metrics_table
 
     opts = ServeOptions(host=args.host, port=args.port, realtime=args.realtime, watchdog=args.watchdog,
                         failsafe=args.failsafe, command_timeout=args.command_timeout, give_up=args.give_up,
@@ -168,10 +173,8 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
     """``uavrig hil client --ctrl NAME``."""
     import sys
 
-    from uavrig.cli_sim import parse_settings
-
     _check_port(args.port, allow_zero=False)
-    settings = parse_settings(args.settings)
+    settings = parse_assignments(args.settings, "--set")
     from uavrig.hil.client import HILClientError, run_client
     from uavrig.registry import RegistryError
     from uavrig.scenario import ScenarioError
@@ -188,22 +191,16 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
 
 def cmd_export_c(args: argparse.Namespace) -> int:
     """``uavrig export-c --ctrl NAME --out DIR``."""
-    from uavrig.cli_sim import parse_settings
-
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
     out = _output_folder(args.out, "library folder")
-    settings = parse_settings(args.settings)
+    settings = parse_assignments(args.settings, "--set")
+    p = rig_params(args)
     from uavrig.controller import DesignModel
     from uavrig.deploy.export_c import ExportError, write_library
     from uavrig.linearize import linearize
-    from uavrig.params import Params, ParamsError
     from uavrig.registry import RegistryError, build_controller, load_controller_class
 
-    try:
-        p = Params.from_yaml(args.params) if args.params else Params()
-    except ParamsError as exc:
-        raise CLIError(str(exc)) from None
     try:
         cls = load_controller_class(args.ctrl)
         if not cls.implements("export"):
@@ -213,7 +210,8 @@ def cmd_export_c(args: argparse.Namespace) -> int:
                                 overrides=settings)
         files = write_library({**ctrl.export(), "params": p.to_dict()}, out)
     except (RegistryError, ExportError, ValueError) as exc:
-        raise CLIError(str(exc)) from None
+        hint = rig_parameter_hint(settings)
+        raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from None
     except OSError as exc:
         raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
     data = ctrl.export()
