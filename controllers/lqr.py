@@ -1,24 +1,12 @@
 """LQR with integral action and a steady-state Kalman filter (thesis sec. 2.9.4 and 2.10).
 
-Design (pure functions in :mod:`controllers._linear`):
-
-* K (2, 10), P (10, 10) by ``control.dlqr(A_aug, B_aug, Q, R)`` on the augmented model (eq. 35),
-  minimising sum xa' Q xa + du' R du (eq. 44) with xa = [dx; x_I]; presets (Q1, R1)..(Q3, R3) of
-  eq. 52-59.
-* L (8, 4) the steady-state Kalman gain of x+ = A_d x + B_d u + G w, y = C_d x + v with
-  Cov(w) = Q_e = 10 I, Cov(v) = R_e = 0.001 I (4 x 4) (eq. 50) and, by default, G = I (8 x 8)
-  (``noise_input: all``): the thesis gives Q_e as a multiple of the identity on the whole state and
-  computed the filter with the regulator's function (dlqr(A', C', Q_e, R_e), which is G = I). With
-  noise on the position rows as large as that, position differences carry almost no velocity
-  information: the filter trusts the measured positions (four observer poles at 0) and lets the
-  velocity errors decay nearly at the open-loop rate (poles 0.91-0.95). ``noise_input: velocities``
-  (G = [0; I], Q_e 4 x 4: noise enters as accelerations) gives observer poles around 0.06 +- 0.17i.
-  ``control.dlqe`` returns the predictor-form gain L = A_d P C' (C P C' + R_e)^-1 (P the
-  a-priori covariance). The filter runs like the Luenberger observer (see :mod:`controllers._linear`):
-  the prediction x_pred[k+1] = A_d x_pred[k] + B_d du[k] + L (y[k] - C_d x_pred[k]), and by default
-  the feedback uses the current (filtered) estimate x_pred[k] + M (y[k] - C_d x_pred[k]) with
-  M = A_d^-1 L = P C' (C P C' + R_e)^-1, the Kalman filter's measurement-update gain
-  (``observer_form: predictor`` feeds back x_pred[k] instead).
+K (2, 10) by ``control.dlqr`` on the augmented model (eq. 35) with the weights of eq. 52-59
+(presets design1..3); L (8, 4) the steady-state Kalman gain (``control.dlqe``, predictor form) for
+process noise Q_e and measurement noise R_e (eq. 50), the noise entering every state (``noise_input:
+all``, the thesis's) or only the velocities. The design functions are in
+:mod:`controllers._linear_design`; the filter runs like the Luenberger observer
+(:mod:`controllers._linear_law`). What each choice does to the observer poles is in
+``docs/controllers.md``.
 """
 
 from __future__ import annotations

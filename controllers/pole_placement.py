@@ -1,23 +1,10 @@
 """Output feedback with integral action by pole placement, and a Luenberger observer (thesis sec. 2.9).
 
-Design (pure functions in :mod:`controllers._linear`):
-
-* K (2, 10) by ``control.place`` on the augmented model (eq. 35) so that eig(A_aug - B_aug K) =
-  ``poles`` (ten poles; presets p_CL1..3 of eq. 38, 40, 42).
-* L (8, 4) by duality, ``control.place(A_d', C_d', p_E)'``, with p_E = ``observer_factor`` x the first
-  eight of ``poles`` (eq. 39, 41, 43), unless ``observer_poles`` lists eight poles explicitly. The
-  observer estimates the 8 plant states only (the integrator state is known exactly), so eight of
-  the ten poles are needed. The thesis lists the integrator's two poles (0, 0) last; the first eight
-  are therefore the eight non-integrator poles, and the two dropped ones would have given observer
-  poles at 0 again (deadbeat modes that take a single sample's measurement at face value).
-  Explicit observer poles at 0 are allowed (a deadbeat observer; fine without noise, noisy with it).
-
-Repeated poles: p_CL2 has 0.9, 0.91 and 0 twice each, so its observer set has 0.18 and 0.182 twice.
-``control.place`` (Tits-Yang) places a pole up to rank(B) times, i.e. twice for K (two inputs) and
-four times for L (four outputs), so the thesis's poles go through unchanged; a pole repeated more
-often than that is split by a relative 1e-3 per extra copy (:func:`controllers._linear.split_repeated`).
-Every design checks that the achieved eigenvalues are within 1e-5 of the requested ones (the thesis
-presets land within about 1e-9).
+K (2, 10) places the ten closed-loop poles of the augmented model (eq. 35; presets p_CL1..3 of
+eq. 38, 40, 42); L (8, 4) places the observer poles, by default ``observer_factor`` times the first
+eight closed-loop poles (eq. 39, 41, 43). The design functions are in
+:mod:`controllers._linear_design`; how repeated poles are handled, why the first eight poles, and
+how well the presets are placed is described in ``docs/controllers.md``.
 """
 
 from __future__ import annotations

@@ -1,0 +1,183 @@
+"""The law every linear design runs in the loop: observer, integrator, state feedback (thesis Fig. 17).
+
+:class:`LinearLaw` is built from the arrays of a :class:`LinearDesign` (the gains that the pure
+functions of :mod:`controllers._linear_design` computed); it needs numpy only. The recursion, the
+observer forms, the initialisation and the anti-windup rule are described in
+``docs/controllers.md``; :data:`EXPORTED_LAW` writes the same law out for a real-time
+implementation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uavrig import coords
+
+N_INT = 2  # integrator states (x and y position errors)
+N_AUG = coords.NX + N_INT  # 10
+
+ANTI_WINDUP_MODES: tuple[str, ...] = ("conditional", "none")
+OBSERVER_INITS: tuple[str, ...] = ("measurement", "zero")
+OBSERVER_FORMS: tuple[str, ...] = ("current", "predictor")
+
+
+def augment(A_d: np.ndarray, B_d: np.ndarray, C_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Augmented model of thesis eq. 35.
+
+    Args:
+        A_d: Discrete state matrix (8, 8).
+        B_d: Discrete input matrix (8, 2).
+        C_d: Output matrix (4, 8); its first two rows (x and y) are integrated.
+
+    Returns:
+        A_aug (10, 10) = [[A_d, 0], [-C_I, I]], B_aug (10, 2) = [B_d; 0], E_r (10, 2) = [0; I]
+        (how the reference r enters).
+
+    """
+    A_d, B_d, C_d = (np.asarray(a, dtype=float) for a in (A_d, B_d, C_d))
+    n, m = B_d.shape
+    C_I = C_d[:N_INT]
+    A_aug = np.block([[A_d, np.zeros((n, N_INT))], [-C_I, np.eye(N_INT)]])
+    B_aug = np.vstack([B_d, np.zeros((N_INT, m))])
+    E_r = np.vstack([np.zeros((n, N_INT)), np.eye(N_INT)])
+    return A_aug, B_aug, E_r
+
+
+def applied_input(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarray, bool]:
+    """What the motors give for the command u = [T, M] (2,), and whether a motor saturates.
+
+    The plant's own rule (:func:`uavrig.coords.clip_motors`): mix, clip each motor to 0..thrust_max, mix back.
+    """
+    _, applied, saturated = coords.clip_motors(u, a1, thrust_max)
+    return applied, saturated
+
+
+@dataclass(frozen=True)
+class LinearDesign:
+    """Gains and model of one linear design (arrays computed by :mod:`controllers._linear_design`).
+
+    Attributes:
+        A_d, B_d, C_d: Discrete model (8, 8), (8, 2), (4, 8) in deviations from hover.
+        K: State-feedback gain (2, 10) on [x_hat; x_I].
+        L: Predictor-form observer gain (8, 4).
+        u_e: Hover input (2,).
+        x_e: Operating state (8,).
+        a1: Mixer arm [m]. thrust_max: Motor limit [N].
+
+    """
+
+    A_d: np.ndarray
+    B_d: np.ndarray
+    C_d: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    u_e: np.ndarray
+    x_e: np.ndarray
+    a1: float
+    thrust_max: float
+
+    def augmented(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A_aug (10, 10), B_aug (10, 2)) of this design."""
+        A_aug, B_aug, _ = augment(self.A_d, self.B_d, self.C_d)
+        return A_aug, B_aug
+
+    def poles(self) -> dict[str, np.ndarray]:
+        """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
+        A_aug, B_aug = self.augmented()
+        return {
+            "closed loop": np.linalg.eigvals(A_aug - B_aug @ self.K),
+            "observer": np.linalg.eigvals(self.A_d - self.L @ self.C_d),
+        }
+
+
+class LinearLaw:
+    """Observer + integrator + state feedback of thesis Fig. 17, with hover feed-forward and anti-windup.
+
+    Args:
+        design: The gains and model.
+        anti_windup: "conditional" (hold the integrator while a motor saturates) or "none".
+        observer_init: "measurement" (x_pred[0] positions from y[0]) or "zero".
+        observer_form: "current" (feedback on the current estimate, uses y[k]) or "predictor"
+            (feedback on the one-step prediction, thesis eq. 34).
+
+    """
+
+    def __init__(
+        self,
+        design: LinearDesign,
+        *,
+        anti_windup: str = "conditional",
+        observer_init: str = "measurement",
+        observer_form: str = "current",
+    ) -> None:
+        self.d = design
+        self.anti_windup = anti_windup
+        self.observer_init = observer_init
+        self.observer_form = observer_form
+        self._y_e = design.C_d @ design.x_e
+        # Current-estimate gain M = A_d^-1 L (A_d = expm(A_c Ts) is always invertible).
+        self.current_gain = np.linalg.solve(design.A_d, design.L)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the estimate and the integrator; the next :meth:`step` initialises the estimate."""
+        self.x_pred = np.zeros(coords.NX)
+        self.x_int = np.zeros(N_INT)
+        self._started = False
+
+    def step(self, r: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+        """One sample.
+
+        Args:
+            r: Position reference [x_ref, y_ref] (2,) (absolute).
+            y: Measurement [x, y, theta, phi] (4,).
+
+        Returns:
+            The command u = u_e + du (2,) (not clipped; the plant clips) and a dict with the estimate
+            ``x_hat`` (8,, absolute) and integrator ``x_int`` (2,) used for u, the ``saturated`` flag
+            (the command drives a motor outside its range) and the ``integrating`` flag (whether the
+            integrator advanced this step).
+
+        """
+        d = self.d
+        dy = np.asarray(y, dtype=float) - self._y_e
+        if not self._started:
+            self.x_pred = np.zeros(coords.NX)
+            if self.observer_init == "measurement":
+                self.x_pred[: dy.size] = np.linalg.lstsq(d.C_d[:, : dy.size], dy, rcond=None)[0]
+            self._started = True
+        x_pred, x_int = self.x_pred, self.x_int
+        innovation = dy - d.C_d @ x_pred
+        x_hat = x_pred + self.current_gain @ innovation if self.observer_form == "current" else x_pred
+        du = -d.K @ np.concatenate([x_hat, x_int])
+        u = d.u_e + du
+        u_app, saturated = applied_input(u, d.a1, d.thrust_max)
+        dr = np.asarray(r, dtype=float) - d.x_e[:N_INT]
+        integrate = not (saturated and self.anti_windup == "conditional")
+        # Next prediction and integrator state (eq. 33 and 35).
+        self.x_pred = d.A_d @ x_pred + d.B_d @ (u_app - d.u_e) + d.L @ innovation
+        if integrate:
+            self.x_int = x_int + dr - dy[:N_INT]
+        log = {
+            "x_hat": x_hat + d.x_e,
+            "x_int": x_int.copy(),
+            "saturated": saturated,
+            "integrating": integrate,
+        }
+        return u, log
+
+
+#: The loop law of every linear design, per sample k with measurement y (4,) and reference r (2,), as
+#: exported for a real-time implementation (:meth:`controllers._linear.LinearController.export`).
+EXPORTED_LAW: tuple[str, ...] = (
+    "start: x_pred = 0, x_I = 0; with observer_init 'measurement' the first x_pred[:4] = y - C_d x_e",
+    "e = (y - C_d x_e) - C_d x_pred  (innovation)",
+    "xh = x_pred + M_current e if observer_form is 'current', else xh = x_pred",
+    "u = u_e - K [xh; x_I]  (command [T, M], sent to the motors through the mixer)",
+    "m = clip([(T - M/a1)/2, (T + M/a1)/2], 0, thrust_max); ua = [m_l + m_r, a1 (m_r - m_l)]",
+    "x_pred <- A_d x_pred + B_d (ua - u_e) + L e",
+    "x_I <- x_I + (r - x_e[:2]) - (y[:2] - x_e[:2]), except when anti_windup is 'conditional' and m was clipped",
+)
