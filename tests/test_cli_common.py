@@ -99,3 +99,16 @@ def test_progress_draws_only_on_a_terminal():
     with Progress(10, "job", stream=off, enabled=False) as bar:
         bar.update(3)
     assert off.getvalue() == ""
+
+
+def test_one_metric_table_formatter():
+    from uavrig import tables
+
+    m = {"final_error": {"x": 0.00142, "y": None}, "rise_time": {"x": 0.46, "y": 0.5}, "peak_T": 21.74,
+         "saturated_fraction": 0.024, "diverged": False}
+    md = tables.markdown_table([(["lqr / design2", tables.status(m)], m)], ["run", "status"], pair_axes=True)
+    head, rule, row = md.strip().splitlines()
+    assert "final error x / y [mm]" in head and "| lqr / design2 | complete | 0.46 / 0.50 |" in row
+    assert "| 1.42 / - |" in row and "| 21.7 |" in row and "| 2.4 |" in row  # m -> mm, fraction -> %
+    assert head.count("|") == rule.count("|") == row.count("|")
+    assert tables.status({"diverged": True}) == "diverged"

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from uavrig.cli import main
-from uavrig.compare import TABLE_COLUMNS, metrics_markdown, saved_run_matches
+from uavrig.compare import metrics_markdown, saved_run_matches
 from uavrig.results import RunResult
 from uavrig.video import read_video
 
@@ -78,7 +78,9 @@ def test_markdown_table_shape(compared):
     runs = [RunResult.load(out / "runs" / f"short3_{c}") for c in ("pole-placement", "lqr")]
     lines = [ln for ln in metrics_markdown(runs).splitlines() if ln.startswith("|")]
     assert len(lines) == 4  # header, rule, two rows
-    assert all(ln.count("|") == len(TABLE_COLUMNS) + 3 for ln in lines)
+    from uavrig.tables import headers
+
+    assert all(ln.count("|") == len(headers()) + 3 for ln in lines)
     assert np.isfinite(runs[1].metrics["peak_T"])
 
 

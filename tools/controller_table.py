@@ -44,38 +44,21 @@ def _metrics(scenario: str, ctrl: str, preset: str, overrides: tuple[tuple[str, 
     return run(scenario, ctrl, preset=preset, overrides=dict(overrides) or None).metrics
 
 
-def _f(v: Any, fmt: str = ".2f", scale: float = 1.0) -> str:
-    return "-" if v is None else format(v * scale, fmt)
-
-
-def _pair(d: dict[str, Any] | None, fmt: str = ".2f", scale: float = 1.0) -> str:
-    d = d or {}
-    return f"{_f(d.get('x'), fmt, scale)} / {_f(d.get('y'), fmt, scale)}"
-
-
 def metrics_table(progress: bool = True) -> str:
-    """Markdown table of the default loop's metrics, every preset on scenarios 1-3."""
-    head = (
-        "| controller | preset | scenario | rise x / y [s] | settling x / y [s] | overshoot x / y [%] "
-        "| final error x / y [mm] | max abs theta [rad] | max abs phi [rad] | residual swing [rad] "
-        "| peak T cmd / applied [N] | peak abs M cmd / applied [N m] | saturated [%] | diverged |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
-    )
+    """Markdown table of the default loop's metrics, every preset on scenarios 1-3 (the columns of
+    uavrig.tables.COLUMNS, x and y paired, without the step times: they depend on the machine).
+    """
+    from uavrig import tables
+
+    columns = [c for c in tables.COLUMNS if not c.key.startswith("compute_time_ms")]
     rows = []
     for ctrl, preset in CASES:
         for sc in SCENARIOS:
             m = _metrics(sc, ctrl, preset)
             if progress:
                 print(f"{ctrl} {preset} {sc}", file=sys.stderr)
-            rows.append(
-                f"| {ctrl} | {preset} | {sc} | {_pair(m['rise_time'])} | {_pair(m['settling_time'])} "
-                f"| {_pair(m['overshoot_pct'], '.1f')} | {_pair(m['final_error'], '.3f', 1e3)} "
-                f"| {_f(m['max_abs_theta'], '.3f')} | {_f(m['max_abs_phi'], '.3f')} | {_f(m['residual_swing'], '.3f')} "
-                f"| {_f(m['peak_T_cmd'], '.1f')} / {_f(m['peak_T'], '.1f')} "
-                f"| {_f(m['peak_abs_M_cmd'], '.2f')} / {_f(m['peak_abs_M'], '.2f')} "
-                f"| {_f(m['saturated_fraction'], '.1f', 100)} | {'yes' if m['diverged'] else 'no'} |"
-            )
-    return head + "\n".join(rows) + "\n"
+            rows.append(([ctrl, preset, sc, tables.status(m)], m))
+    return tables.markdown_table(rows, ["controller", "preset", "scenario", "status"], columns, pair_axes=True)
 
 
 def variants_table(progress: bool = True) -> str:

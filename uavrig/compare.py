@@ -127,45 +127,6 @@ def run_or_reuse(
 
 
 # -- metrics table ---------------------------------------------------------------------------------
-def _fmt(v: Any, scale: float = 1.0, digits: int = 2) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, (int, float)):
-        return f"{v * scale:.{digits}f}"
-    return str(v)
-
-
-def _get(m: dict[str, Any], path: str) -> Any:
-    cur: Any = m
-    for key in path.split("."):
-        if not isinstance(cur, dict):
-            return None
-        cur = cur.get(key)
-    return cur
-
-
-#: (column title, metrics key path, scale, digits) of the markdown table.
-TABLE_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
-    ("rise x [s]", "rise_time.x", 1.0, 2),
-    ("rise y [s]", "rise_time.y", 1.0, 2),
-    ("settle x [s]", "settling_time.x", 1.0, 2),
-    ("settle y [s]", "settling_time.y", 1.0, 2),
-    ("overshoot x [%]", "overshoot_pct.x", 1.0, 1),
-    ("overshoot y [%]", "overshoot_pct.y", 1.0, 1),
-    ("final err x [mm]", "final_error.x", 1e3, 1),
-    ("final err y [mm]", "final_error.y", 1e3, 1),
-    ("max abs phi [rad]", "max_abs_phi", 1.0, 3),
-    ("residual swing [rad]", "residual_swing", 1.0, 4),
-    ("peak T [N]", "peak_T", 1.0, 1),
-    ("peak abs M [N m]", "peak_abs_M", 1.0, 2),
-    ("saturated [%]", "saturated_fraction", 100.0, 1),
-    ("step median [ms]", "compute_time_ms.median", 1.0, 2),
-    ("step p95 [ms]", "compute_time_ms.p95", 1.0, 2),
-)
-
-
 def _label(result: Any) -> str:
     """"controller / preset" of a run, as its video tile shows it."""
     from uavrig.render import run_label
@@ -174,18 +135,14 @@ def _label(result: Any) -> str:
 
 
 def metrics_markdown(results: Sequence[Any], *, title: str = "") -> str:
-    """Metrics of several runs as a markdown table (one row per run; "-" where undefined)."""
-    head = ["controller / preset", "status"] + [c[0] for c in TABLE_COLUMNS]
-    lines = ([f"## {title}", ""] if title else []) + [
-        "| " + " | ".join(head) + " |",
-        "|" + "|".join(["---"] * len(head)) + "|",
-    ]
-    for r in results:
-        m = r.metrics
-        status = "diverged" if m.get("diverged") else ("complete" if m.get("complete", True) else "incomplete")
-        cells = [_label(r), status] + [_fmt(_get(m, key), scale, d) for _, key, scale, d in TABLE_COLUMNS]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
+    """Metrics of several runs as a markdown table (one row per run; "-" where undefined), columns
+    from :data:`uavrig.tables.COLUMNS`.
+    """
+    from uavrig import tables
+
+    rows = [([_label(r), tables.status(r.metrics)], r.metrics) for r in results]
+    lines = [f"## {title}", ""] if title else []
+    lines.append(tables.markdown_table(rows, ["controller / preset", "status"]))
     lines.append("Rise time 10-90 %, settling time 2 % band; metrics of the true state (see uavrig/metrics.py).")
     return "\n".join(lines) + "\n"
 

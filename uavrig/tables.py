@@ -1,11 +1,129 @@
-"""Metric tables of runs: the one place that says which metrics a table shows, their units and format.
+"""Metric tables of runs: the one place that says which metrics a table shows, with their units and format.
 
-:func:`metrics_table` is the text block ``uavrig sim`` and ``uavrig demo`` print for one run.
+* :data:`COLUMNS` is the one list of tabulated metrics (key path in the metrics, display unit and
+  scale, digits); :func:`markdown_table` formats runs with it, one row per run (``uavrig compare``,
+  ``tools/controller_table.py``), an x/y metric as two columns or as one "x / y" column.
+* :func:`metrics_table` is the text block that ``uavrig sim`` and ``uavrig demo`` print for one run.
+
+Metrics are stored in SI units (lengths in m, ``final_error`` too); a table converts for display and
+says the unit in its header ("final error x [mm]").
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
+
+
+@dataclass(frozen=True)
+class Column:
+    """One tabulated metric.
+
+    Attributes:
+        title: Column title without the unit ("final error").
+        key: Path in the metrics mapping, dotted for nested keys ("compute_time_ms.median").
+        unit: Unit shown in the header ("mm"); "" for none.
+        scale: Factor from the stored value to the shown one (1e3 for m -> mm).
+        digits: Digits after the decimal point.
+        axes: The metric is a mapping {"x": ..., "y": ...} (one value per axis).
+        long: The longer label of the one-run text table ("settling time (2 %)"); ``title`` if "".
+
+    """
+
+    title: str
+    key: str
+    unit: str = ""
+    scale: float = 1.0
+    digits: int = 2
+    axes: bool = False
+    long: str = ""
+
+    def header(self, axis: str = "") -> str:
+        """The column's header: "final error x [mm]" (``axis`` "x / y" for a paired column)."""
+        unit = f" [{self.unit}]" if self.unit else ""
+        return f"{self.title}{' ' + axis if axis else ''}{unit}"
+
+
+#: The metrics every run table shows, in order (see uavrig/metrics.py for their definitions).
+COLUMNS: tuple[Column, ...] = (
+    Column("rise", "rise_time", "s", axes=True, long="rise time (10-90 %)"),
+    Column("settle", "settling_time", "s", axes=True, long="settling time (2 %)"),
+    Column("overshoot", "overshoot_pct", "%", digits=1, axes=True),
+    Column("final error", "final_error", "mm", 1e3, 2, axes=True),
+    Column("max abs theta", "max_abs_theta", "rad", digits=3),
+    Column("max abs phi", "max_abs_phi", "rad", digits=3),
+    Column("residual swing", "residual_swing", "rad", digits=4),
+    Column("peak T", "peak_T", "N", digits=1),
+    Column("peak T cmd", "peak_T_cmd", "N", digits=1),
+    Column("peak abs M", "peak_abs_M", "N m", digits=2),
+    Column("saturated", "saturated_fraction", "%", 100.0, 1),
+    Column("step median", "compute_time_ms.median", "ms", digits=2),
+    Column("step p95", "compute_time_ms.p95", "ms", digits=2),
+)
+
+
+def lookup(metrics: Mapping[str, Any], path: str) -> Any:
+    """The value at a dotted ``path`` of ``metrics`` (None when a key is missing)."""
+    cur: Any = metrics
+    for key in path.split("."):
+        if not isinstance(cur, Mapping):
+            return None
+        cur = cur.get(key)
+    return cur
+
+
+def value_text(v: Any, scale: float = 1.0, digits: int = 2) -> str:
+    """A cell: "-" for None, yes/no for a boolean, a number scaled and rounded, else its text."""
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (int, float)):
+        return f"{v * scale:.{digits}f}"
+    return str(v)
+
+
+def headers(columns: Sequence[Column] = COLUMNS, *, pair_axes: bool = False) -> list[str]:
+    """The headers of ``columns``: an x/y metric as two columns, or as one "x / y" column with ``pair_axes``."""
+    out: list[str] = []
+    for c in columns:
+        if not c.axes:
+            out.append(c.header())
+        elif pair_axes:
+            out.append(c.header("x / y"))
+        else:
+            out += [c.header("x"), c.header("y")]
+    return out
+
+
+def cells(metrics: Mapping[str, Any], columns: Sequence[Column] = COLUMNS, *, pair_axes: bool = False) -> list[str]:
+    """The cells of one run's ``metrics`` under :func:`headers`."""
+    out: list[str] = []
+    for c in columns:
+        if not c.axes:
+            out.append(value_text(lookup(metrics, c.key), c.scale, c.digits))
+            continue
+        vals = [value_text(lookup(metrics, f"{c.key}.{ax}"), c.scale, c.digits) for ax in ("x", "y")]
+        out += [" / ".join(vals)] if pair_axes else vals
+    return out
+
+
+def markdown_table(rows: Sequence[tuple[Sequence[str], Mapping[str, Any]]], lead: Sequence[str],
+                   columns: Sequence[Column] = COLUMNS, *, pair_axes: bool = False) -> str:
+    """A markdown table: one row per (leading cells, metrics), the leading columns titled ``lead``."""
+    head = list(lead) + headers(columns, pair_axes=pair_axes)
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
+    for first, metrics in rows:
+        lines.append("| " + " | ".join(list(first) + cells(metrics, columns, pair_axes=pair_axes)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def status(metrics: Mapping[str, Any]) -> str:
+    """"diverged", "complete" or "incomplete"."""
+    if metrics.get("diverged"):
+        return "diverged"
+    return "complete" if metrics.get("complete", True) else "incomplete"
 
 
 def bounds_text() -> str:
@@ -38,22 +156,18 @@ def metrics_table(result: Any) -> str:
     if m.get("diverged"):
         lines.append(f"DIVERGED: {meta.get('message', '')}")
     lines.append(f"  {'':<22}{'x':>12}{'y':>12}")
-    rows = (
-        ("final error", "final_error", ".2f", " mm", 1e3),
-        ("settling time (2 %)", "settling_time", ".2f", " s", 1.0),
-        ("rise time (10-90 %)", "rise_time", ".2f", " s", 1.0),
-        ("overshoot", "overshoot_pct", ".1f", " %", 1.0),
-    )
-    for label, key, fmt, unit, scale in rows:
-        v = m.get(key) or {}
+    for c in COLUMNS:
+        if not c.axes:
+            continue
+        v = m.get(c.key) or {}
         cells = []
         for ax in ("x", "y"):
             val = v.get(ax)
-            if key == "settling_time" and val is None and m.get("step", {}).get(ax) is not None:
+            if c.key == "settling_time" and val is None and (m.get("step") or {}).get(ax) is not None:
                 cells.append("not settled")
             else:
-                cells.append(_f(val, fmt, unit, scale))
-        lines.append(f"  {label:<22}{cells[0]:>12}{cells[1]:>12}")
+                cells.append(_f(val, f".{c.digits}f", f" {c.unit}", c.scale))
+        lines.append(f"  {c.long or c.title:<22}{cells[0]:>12}{cells[1]:>12}")
     lines.append(f"  max |theta| {_f(m.get('max_abs_theta'), '.3f', ' rad')}, max |phi| "
                  f"{_f(m.get('max_abs_phi'), '.3f', ' rad')}, "
                  f"residual swing {_f(m.get('residual_swing'), '.4f', ' rad')}")
@@ -82,4 +196,5 @@ def metrics_table(result: Any) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["metrics_table", "bounds_text"]
+__all__ = ["Column", "COLUMNS", "lookup", "value_text", "headers", "cells", "markdown_table", "status",
+           "metrics_table", "bounds_text"]
