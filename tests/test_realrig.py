@@ -165,3 +165,21 @@ def test_level_action_keeps_the_torque_inside_the_motors():
     motors = coords.motors_from_input(np.array([T, M]), 0.2)
     assert np.all(motors >= -1e-12) and np.all(motors <= 11.0 + 1e-12)  # no motor clipped: the torque is kept
     assert M == pytest.approx(-1.0 * 0.5 - 0.15 * 5.0)
+
+
+def test_make_plant_and_the_environment_use_the_lab_models():
+    from uavrig.realrig import make_plant
+    from uavrig.scenario import load_scenario
+
+    sc = load_scenario("lab")
+    plant = make_plant(sc)
+    assert plant.model.na == 2  # the motor lag's two activations
+    assert isinstance(make_rig(sc, plant), RealRig)
+    with pytest.raises(ValueError, match="motor lag"):
+        make_rig(sc, make_plant("scenario3"))
+    pytest.importorskip("gymnasium")
+    from uavrig.envs.rig_env import RigEnv
+
+    env = RigEnv("lab")
+    env.reset(seed=0)
+    assert isinstance(env._rig, RealRig)  # the environment runs the real rig's models too

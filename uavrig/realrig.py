@@ -169,15 +169,22 @@ class RealRig(Rig):
         return super().result({**(meta or {}), "realism": self.realism_meta()})
 
 
+def make_plant(scenario: Scenario | str) -> Plant:
+    """The MuJoCo plant for a scenario, with its motor lag (rig only, no scene)."""
+    sc = load_scenario(scenario)
+    return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False,
+                 motor_tau=realism_of(sc).motor_tau)
+
+
 def make_rig(scenario: Scenario | str, plant: Plant | None = None) -> Rig:
     """The rig for a scenario: a plain :class:`Rig` when its realism settings are all default, else a RealRig."""
     sc = load_scenario(scenario)
     rz = realism_of(sc)
     if rz.is_default:
         return Rig(sc, plant)
-    if plant is not None and rz.motor_tau > 0 and plant.model.na == 0:
-        raise ValueError("the scenario has a motor lag but the given plant was built without one")
+    if plant is not None and (rz.motor_tau > 0) != bool(plant.model.na):
+        raise ValueError("the plant's motor lag does not match the scenario's (build it with make_plant)")
     return RealRig(sc, rz, plant)
 
 
-__all__ = ["CommandDelay", "RealRig", "make_rig", "realism_of"]
+__all__ = ["CommandDelay", "RealRig", "make_plant", "make_rig", "realism_of"]

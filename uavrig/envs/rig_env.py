@@ -147,17 +147,17 @@ class RigEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         """Start an episode (see the class docstring; ``seed`` seeds the randomization and the noise)."""
         super().reset(seed=seed)
-        from uavrig.plant import Plant
-        from uavrig.rig import Rig
+        from uavrig.realrig import make_plant, make_rig
 
         sc = self._episode_scenario(seed)
         self._scenario = sc
-        if self._rig is None or sc.params != self._plant_params:
-            plant = Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False)
-            self._plant_params = sc.params
+        plant_key = (sc.params, sc.realism.motor_tau)
+        if self._rig is None or plant_key != self._plant_params:
+            plant = make_plant(sc)  # with the scenario's motor lag, if any
+            self._plant_params = plant_key
         else:
             plant = self._rig.plant
-        self._rig = Rig(sc, plant)
+        self._rig = make_rig(sc, plant)  # the real rig's models when the scenario has realism keys
         self._prev = self.input_to_action(self._rig.hover_input)
         self._limit_steps = 0
         self._result = None
