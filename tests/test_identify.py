@@ -105,3 +105,74 @@ def test_experiment_refuses_unknown_settings_before_running(tmp_path, capsys):
     assert main(["experiment", "nope", "--out", str(tmp_path / "d.csv")]) == 2
     assert "unknown experiment 'nope'" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def _recover(name, truth, names, seed=1):
+    run, doc = lab.run_experiment(name, truth, seed=seed)
+    r = fit([lab.to_dataset(run, doc)], names)
+    assert r.converged and not r.warnings, r.warnings
+    p = Params()
+    out = {}
+    for n in names:
+        true = truth.get(n, getattr(p, n))
+        lo, hi = r.ci95[n]
+        assert lo < true < hi, (n, r.estimates[n], r.ci95[n], true)
+        out[n] = r.estimates[n] / true - 1
+    return out
+
+
+def test_recovery_c_y_halved_from_drag_y():
+    """c_y x 0.5 through drag-y (noise + quantization): within 1 % (measured 2e-4..1.6e-3 over seeds 0-2)."""
+    rel = _recover("drag-y", {"c_y": 0.15}, ["c_y"])
+    assert abs(rel["c_y"]) < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "truth", "names", "tol"), [
+    # tolerances: about 3-5x the relative errors measured over seeds 0-2 (docs/identify.md)
+    ("pendulum-decay", {"c_phi": 0.026}, ["c_phi"], 0.005),            # c_phi x 2
+    ("pendulum-decay", {"l": 0.735}, ["c_phi", "l"], {"c_phi": 0.01, "l": 5e-4}),  # l + 5 %
+    ("pendulum-decay", {"I_S1": 0.0732}, ["c_phi", "I_S1"], {"c_phi": 0.01, "I_S1": 5e-4}),  # I_S1 + 20 %
+    ("quad-decay", {"c_theta": 0.026, "I_S2": 0.024}, ["c_theta", "I_S2"], {"c_theta": 0.03, "I_S2": 0.005}),
+    ("drag-x", {"c_x": 0.08}, ["c_x"], 0.01),                          # c_x x 2
+])
+def test_recovery_from_the_virtual_lab(name, truth, names, tol):
+    rel = _recover(name, truth, names)
+    for n, e in rel.items():
+        assert abs(e) < (tol[n] if isinstance(tol, dict) else tol), (n, e)
+
+
+@pytest.mark.slow
+def test_two_experiments_fitted_together_share_their_parameters():
+    """pendulum-decay and quad-decay at once: c_phi, c_theta and I_S2 (c_phi seen by both)."""
+    truth = {"c_phi": 0.02, "c_theta": 0.02, "I_S2": 0.025}
+    sets = [lab.to_dataset(*lab.run_experiment(n, truth, seed=2)) for n in ("pendulum-decay", "quad-decay")]
+    r = fit(sets, ["c_phi", "c_theta", "I_S2"])
+    assert r.converged and set(r.fit_percent) == {"pendulum-decay:phi", "theta", "quad-decay:phi"}
+    for n, v in truth.items():
+        lo, hi = r.ci95[n]
+        assert lo < v < hi and abs(r.estimates[n] / v - 1) < 0.03, (n, r.estimates[n], r.ci95[n])
+
+
+def test_thrust_stand_recovers_the_map_and_writes_a_table_the_actuators_read(tmp_path, capsys):
+    """Coefficients 10 % off eq. 18 in a, fitted back by linear least squares (0.02 N noise, 1 g steps):
+    each inside its 95 % interval and a within 0.5 % (its interval is about +-0.2 %)."""
+    from uavrig.actuators import TableThrustMap
+
+    d = tmp_path / "stand.csv"
+    assert main(["experiment", "thrust-stand", "--set", "thrust_a=-1.0864e-4", "--set", "cmd_stop=135",
+                 "--out", str(d)]) == 0
+    capsys.readouterr()
+    out = tmp_path / "map.yaml"
+    assert main(["identify", str(tmp_path / "stand.yaml"), "--fit", "thrust_a,thrust_b,thrust_d", "--json",
+                 "--out", str(out)]) == 0
+    r = json.loads(capsys.readouterr().out)
+    truth = {"thrust_a": -1.0864e-4, "thrust_b": 0.02879, "thrust_d": -0.8069}
+    for n, v in truth.items():
+        lo, hi = r["ci95"][n]
+        assert lo < v < hi, (n, r["estimates"][n], r["ci95"][n])
+    assert abs(r["estimates"]["thrust_a"] / truth["thrust_a"] - 1) < 0.005
+    assert any("thrust_a and thrust_b are strongly correlated" in w for w in r["warnings"])
+    assert Params.from_yaml(out).thrust_max == pytest.approx(r["thrust_map"]["peak_thrust_N"])
+    table = TableThrustMap.from_csv(d)  # the record is also a thrust-stand table
+    assert table.command_range == (35.0, 135.0)

@@ -36,6 +36,7 @@ def test_a_good_file_reads_with_its_columns(tmp_path):
     ("t,phi,T\n0,0.1,1\n", "d.csv: line 1, column 'T': the input column 'T' needs 'M' too"),
     ("t,phi,T,M,T_l,T_r\n0,0.1,1,0,1,1\n", "d.csv: line 1: two inputs given (T/M and T_l/T_r)"),
     ("t,phi\n0,0.1\n", "d.csv: 1 data line(s); at least 2 samples are needed"),
+    ("t,command\n0,40\n0.1,50\n", "d.csv: line 1, column 'command': a thrust-stand record needs 'thrust_N' too"),
     ("", "d.csv: empty file"),
 ])
 def test_bad_csv_is_refused_with_line_and_column(tmp_path, text, message):

@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "experiment", help="run a built-in identification experiment in the virtual lab (writes CSV + YAML)",
         description="Run a built-in identification experiment on the MuJoCo plant with joints locked and the "
                     "rig's sensor model (noise, encoder quantization); write the data CSV and, beside it, its "
-                    "experiment YAML. Experiments: pendulum-decay, quad-decay, drag-x, drag-y.",
+                    "experiment YAML. Experiments: pendulum-decay, quad-decay, drag-x, drag-y, thrust-stand.",
     )
     e.add_argument("name", metavar="NAME", nargs="?", help="experiment name (see --list)")
     e.add_argument("--set", action="append", default=[], metavar="P=V", dest="settings",
@@ -46,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     i.add_argument("--locked", metavar="J1,J2|J=V,...",
                    help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given")
     i.add_argument("--offsets", metavar="O1,O2", help="outputs with an unknown constant offset to fit as well")
+    i.add_argument("--thrust-map", metavar="eq18|TABLE.csv", default="eq18",
+                   help="map for ESC command columns cmd_l/cmd_r: the thesis's eq. 18 (default) or a thrust-stand "
+                        "table (columns command, thrust_N/thrust_kgf/thrust_g)")
     i.add_argument("--params", type=Path, metavar="base.yaml",
                    help="starting values and the fixed parameters (default Table 1)")
     i.add_argument("--out", type=Path, metavar="fitted.yaml", help="write the fitted parameters (a --params file)")
@@ -82,6 +85,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.list:
         rows = {n: {"description": e.description, "settings": dict(e.settings), "identifies": list(e.fit_hint),
                     "locked": sorted(e.locked(e.settings))} for n, e in lab.EXPERIMENTS.items()}
+        rows["thrust-stand"] = {"description": lab.THRUST_STAND_DESCRIPTION, "settings": lab.THRUST_STAND_SETTINGS,
+                                "identifies": list(lab.THRUST_COEFFICIENTS), "locked": []}
         if args.json:
             print(json.dumps(rows, indent=2))
         else:
@@ -99,8 +104,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     values = parse_settings(args.settings)
     base = _base_params(args.params)
     try:
-        lab.split_settings(args.name, values, base)  # everything checked before the run
-        run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
+        if args.name == "thrust-stand":
+            run, doc = lab.run_thrust_stand(values, seed=args.seed)
+        else:
+            lab.split_settings(args.name, values, base)  # everything checked before the run
+            run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
     except lab.LabError as exc:
         raise CLIError(str(exc)) from exc
     csv_path, yml = lab.write_run(args.out, run, doc)
@@ -122,6 +130,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             _check_writable(path, kind, what)
     base = _base_params(args.params)
     names = _split_list(args.fit)
+    tmap = _thrust_map(args.thrust_map)
     try:
         locked = parse_locked(args.locked, "--locked") if args.locked is not None else None
         datasets = []
@@ -135,7 +144,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
                 datasets.append(fitmod.apply_locked(read_csv(path), locked or {}))
             else:
                 raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
-        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets))
+        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap)
     except (DataError, fitmod.FitError) as exc:
         raise CLIError(str(exc)) from exc
     if args.out is not None:
@@ -151,6 +160,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
     for w in result.warnings:
         print(f"uavrig: warning: {w}", file=sys.stderr)
     return 0
+
+
+def _thrust_map(spec: str) -> Any:
+    from uavrig.actuators import TableThrustMap, ThrustMapError, eq18
+
+    if spec == "eq18":
+        return eq18()
+    try:
+        return TableThrustMap.from_csv(spec)
+    except ThrustMapError as exc:
+        raise CLIError(f"--thrust-map: {exc}") from exc
 
 
 def report_text(result: Any) -> str:

@@ -7,7 +7,8 @@ CSV (one header line; lines starting with ``#`` are comments):
 - measured outputs ``x``, ``y`` [m], ``theta``, ``phi`` [rad] (any subset; a missing column is not measured);
 - the input as ``T``, ``M`` [N, N m], or as motor thrusts ``T_l``, ``T_r`` [N], or as ESC commands
   ``cmd_l``, ``cmd_r`` (converted with a thrust map); no input columns means the motors were off;
-- ``thrust`` [N]: a scale's reading (the thrust stand), for the thrust map fits.
+- a thrust stand's record: ``command`` (one motor's raw ESC command) and ``thrust_N`` (the scale's
+  reading [N]); such a file is also a table :meth:`uavrig.actuators.TableThrustMap.from_csv` reads.
 
 Bad data is refused with the line and the column (:class:`DataError`).
 """
@@ -29,10 +30,10 @@ from uavrig.params import yaml_problem
 
 #: Columns of the data format, in the order they are written.
 INPUT_GROUPS: dict[str, tuple[str, str]] = {"u": ("T", "M"), "motors": ("T_l", "T_r"), "cmd": ("cmd_l", "cmd_r")}
-COLUMNS: tuple[str, ...] = ("t", *OUTPUT_NAMES, "T", "M", "T_l", "T_r", "cmd_l", "cmd_r", "thrust")
+COLUMNS: tuple[str, ...] = ("t", *OUTPUT_NAMES, "T", "M", "T_l", "T_r", "cmd_l", "cmd_r", "command", "thrust_N")
 UNITS: dict[str, str] = {
     "t": "s", "x": "m", "y": "m", "theta": "rad", "phi": "rad", "T": "N", "M": "N m", "T_l": "N", "T_r": "N",
-    "cmd_l": "ESC command", "cmd_r": "ESC command", "thrust": "N",
+    "cmd_l": "ESC command", "cmd_r": "ESC command", "command": "ESC command", "thrust_N": "N",
 }
 #: Plausibility limits: a value beyond them is a unit mistake (degrees, millimetres), not a measurement.
 LIMITS: dict[str, float] = {"theta": 2 * math.pi, "phi": 2 * math.pi, "x": 10.0, "y": 10.0}
@@ -68,6 +69,11 @@ class Dataset:
     def outputs(self) -> list[str]:
         """Measured outputs present in the data, in the order x, y, theta, phi."""
         return [n for n in OUTPUT_NAMES if n in self.columns]
+
+    @property
+    def is_thrust_stand(self) -> bool:
+        """True for a thrust-stand record (columns ``command`` and ``thrust_N``)."""
+        return "thrust_N" in self.columns
 
     @property
     def input_kind(self) -> str | None:
@@ -118,6 +124,10 @@ def read_csv(path: str | Path) -> Dataset:
         if not (a in names and b in names):
             have, miss = (a, b) if a in names else (b, a)
             raise DataError(f"{_where(src, header_line, have)}: the input column '{have}' needs '{miss}' too")
+    stand = [n for n in ("command", "thrust_N") if n in names]
+    if len(stand) == 1:
+        miss = "thrust_N" if stand[0] == "command" else "command"
+        raise DataError(f"{_where(src, header_line, stand[0])}: a thrust-stand record needs '{miss}' too")
     if len(present) > 1:
         groups = " and ".join("/".join(INPUT_GROUPS[k]) for k in present)
         raise DataError(f"{src}: line {header_line}: two inputs given ({groups}): keep one")

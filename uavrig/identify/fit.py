@@ -69,27 +69,39 @@ class FitResult:
     params: Params | None = None
     simulated: list[tuple[list[str], np.ndarray]] = field(default_factory=list)
     nfev: int = 0
+    thrust_map: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The JSON report (keys: estimates, std, ci95, fit_percent, correlation, converged, warnings, cost)."""
-        return {
+        out = {
             "estimates": self.estimates, "std": self.std, "ci95": self.ci95, "fit_percent": self.fit_percent,
             "correlation": self.correlation, "converged": self.converged, "warnings": self.warnings,
             "cost": self.cost, "nuisance": self.nuisance, "nfev": self.nfev,
         }
+        if self.thrust_map is not None:
+            out["thrust_map"] = self.thrust_map
+        return out
 
 
-def dataset_input(ds: Dataset, p: Params) -> np.ndarray:
-    """The input [T, M] (K, 2) of a dataset (zero when it has no input columns)."""
+def dataset_input(ds: Dataset, p: Params, thrust_map: Any = None) -> np.ndarray:
+    """The input [T, M] (K, 2) of a dataset (zero when it has no input columns).
+
+    ESC commands (``cmd_l``, ``cmd_r``) become thrusts through ``thrust_map`` (a
+    :class:`uavrig.actuators.ThrustMap`; the thesis's eq. 18 when None), then T, M through the mixer.
+    """
     kind = ds.input_kind
     if kind is None:
         return np.zeros((len(ds), 2))
     if kind == "u":
         return np.column_stack([ds.columns["T"], ds.columns["M"]])
     if kind == "motors":
-        return (input_from_motors(np.vstack([ds.columns["T_l"], ds.columns["T_r"]]), p.a1)).T
-    raise FitError(f"{ds.source}: ESC command columns cmd_l/cmd_r need a thrust map, which this fit does not "
-                   "have: convert them to T_l/T_r first")
+        motors = np.vstack([ds.columns["T_l"], ds.columns["T_r"]])
+    else:
+        from uavrig.actuators import eq18
+
+        tmap = thrust_map or eq18()
+        motors = np.vstack([tmap.thrust(ds.columns["cmd_l"]), tmap.thrust(ds.columns["cmd_r"])])
+    return (input_from_motors(motors, p.a1)).T
 
 
 @dataclass
@@ -119,7 +131,8 @@ def _initial_state(ds: Dataset, free: Sequence[str]) -> np.ndarray:
     return np.array(q0 + v0)
 
 
-def _blocks(datasets: Sequence[Dataset], base: Params, fit: tuple[str, ...], offsets: Sequence[str]) -> list[_Block]:
+def _blocks(datasets: Sequence[Dataset], base: Params, fit: tuple[str, ...], offsets: Sequence[str],
+            thrust_map: Any = None) -> list[_Block]:
     blocks = []
     for ds in datasets:
         lm = LockedModel(base, fit, tuple(sorted(ds.locked.items())))
@@ -128,7 +141,7 @@ def _blocks(datasets: Sequence[Dataset], base: Params, fit: tuple[str, ...], off
             raise FitError(f"{ds.source}: no measured output of a free joint (measured: {ds.outputs or 'none'}; "
                            f"locked: {sorted(ds.locked) or 'none'})")
         y = np.column_stack([ds.columns[o] for o in outs])
-        blocks.append(_Block(ds, lm, outs, dataset_input(ds, base), y, [o for o in offsets if o in outs],
+        blocks.append(_Block(ds, lm, outs, dataset_input(ds, base, thrust_map), y, [o for o in offsets if o in outs],
                              _initial_state(ds, lm.free_names)))
     return blocks
 
@@ -144,7 +157,8 @@ def _names(blocks: Sequence[_Block], fit: Sequence[str]) -> list[str]:
 
 
 def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | None = None, *,
-        offsets: Sequence[str] = (), max_step: float = DEFAULT_MAX_STEP, max_nfev: int = 200) -> FitResult:
+        offsets: Sequence[str] = (), max_step: float = DEFAULT_MAX_STEP, max_nfev: int = 200,
+        thrust_map: Any = None) -> FitResult:
     """Fit ``fit_names`` (Params names) to the datasets by output error.
 
     Args:
@@ -154,6 +168,10 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
         offsets: Outputs that get a constant offset per dataset (a sensor zero error) as nuisance.
         max_step: Largest RK4 step of the fitting model [s].
         max_nfev: Largest number of model evaluations of each least-squares stage.
+        thrust_map: The map for ESC command columns (eq. 18 when None).
+
+    Thrust-stand records (columns ``command``, ``thrust_N``) are fitted on their own, for the map's
+    coefficients ``thrust_a``, ``thrust_b``, ``thrust_d`` (:func:`fit_thrust_map`).
 
     Raises:
         FitError: an unknown or unfittable parameter, or too few samples for the unknowns.
@@ -163,13 +181,19 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
     fit = tuple(dict.fromkeys(fit_names))
     if not fit:
         raise FitError("--fit: name at least one parameter")
+    stands = [d for d in datasets if d.is_thrust_stand]
+    if stands:
+        if len(stands) != len(datasets):
+            raise FitError("thrust-stand records and rig experiments cannot be fitted together: fit the map first, "
+                           "then the rig (its cmd_l/cmd_r go through --thrust-map)")
+        return fit_thrust_map(datasets, fit, base)
     for n in fit:
         if n not in MODEL_PARAMS:
             raise FitError(f"--fit: '{n}' is not a parameter of the model (fittable: {', '.join(MODEL_PARAMS)})")
     for o in offsets:
         if o not in OUTPUT_NAMES:
             raise FitError(f"--offsets: unknown output '{o}' (outputs: {', '.join(OUTPUT_NAMES)})")
-    blocks = _blocks(datasets, base, fit, offsets)
+    blocks = _blocks(datasets, base, fit, offsets, thrust_map)
     names = _names(blocks, fit)
     m = sum(b.y.size for b in blocks)
     if m < MIN_RESIDUALS_PER_UNKNOWN * len(names):
@@ -355,6 +379,75 @@ def _report(res: Any, fit: tuple[str, ...], names: list[str], blocks: Sequence[_
                      simulated, nfev)
 
 
+THRUST_COEFFICIENTS: tuple[str, ...] = ("thrust_a", "thrust_b", "thrust_d")
+
+
+def fit_thrust_map(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params) -> FitResult:
+    """Least squares for T[kgf] = thrust_a c^2 + thrust_b c + thrust_d through thrust-stand records.
+
+    The model is linear in the coefficients, so the least-squares solution is exact (no iterations). Names
+    not fitted keep the thesis's eq. 18 values. The result's ``params`` has ``thrust_max`` set to the largest
+    thrust of the fitted map over the measured commands; ``thrust_map`` has the coefficients (kgf).
+    """
+    from uavrig.actuators import EQ18_COEFFICIENTS, KGF, QuadraticThrustMap, ThrustMapError
+
+    bad = [n for n in fit_names if n not in THRUST_COEFFICIENTS]
+    if bad:
+        raise FitError(f"--fit: '{bad[0]}' is not a thrust-map coefficient; a thrust-stand record fits "
+                       f"{', '.join(THRUST_COEFFICIENTS)}")
+    c = np.concatenate([d.columns["command"] for d in datasets])
+    y = np.concatenate([d.columns["thrust_N"] for d in datasets]) / KGF
+    fixed = dict(zip(THRUST_COEFFICIENTS, EQ18_COEFFICIENTS, strict=True))
+    cols = {"thrust_a": c**2, "thrust_b": c, "thrust_d": np.ones_like(c)}
+    names = list(fit_names)
+    if len(y) < MIN_RESIDUALS_PER_UNKNOWN * len(names):
+        raise FitError(f"too few samples: {len(y)} thrust readings for {len(names)} coefficients")
+    rhs = y - sum(fixed[n] * cols[n] for n in THRUST_COEFFICIENTS if n not in names)
+    A = np.column_stack([cols[n] for n in names])
+    coef, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+    r = rhs - A @ coef
+    dof = max(len(y) - len(names), 1)
+    s2 = float(r @ r) / dof
+    scale = np.linalg.norm(A, axis=0)
+    As = A / scale
+    sv = np.linalg.svd(As, compute_uv=False)
+    warnings_: list[str] = []
+    if sv[-1] < RANK_TOL * sv[0]:
+        warnings_.append("rank-deficient: the commands do not span enough values to tell apart " + ", ".join(names))
+    cov = s2 * np.linalg.pinv(A.T @ A)
+    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    d = np.where(std > 0, std, 1.0)
+    corr = cov / np.outer(d, d)
+    tq = float(stats.t.ppf(0.975, dof))
+    est = {n: float(v) for n, v in zip(names, coef, strict=True)}
+    full = {**fixed, **est}
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            if abs(corr[i, j]) > CORRELATION_LIMIT:
+                warnings_.append(f"{names[i]} and {names[j]} are strongly correlated (corr = {corr[i, j]:+.3f}): "
+                                 "usual for a polynomial in an uncentred command; the thrust it predicts is still "
+                                 "well determined")
+    try:
+        tmap = QuadraticThrustMap(full["thrust_a"], full["thrust_b"], full["thrust_d"], unit="kgf")
+        peak = float(np.max(tmap.thrust(np.linspace(c.min(), c.max(), 512))))
+    except ThrustMapError as exc:
+        warnings_.append(f"the fitted curve is not a usable thrust map: {exc}")
+        peak = base.thrust_max
+    y_fit = A @ coef + (y - rhs)
+    fitp = {"thrust_N": nrmse_fit(y, y_fit)}
+    bounds = np.cumsum([0] + [len(d) for d in datasets])
+    sims = [(["thrust_N"], (y_fit[bounds[i]:bounds[i + 1]] * KGF)[:, None]) for i in range(len(datasets))]
+    return FitResult(
+        estimates=est, std={n: float(s) for n, s in zip(names, std, strict=True)},
+        ci95={n: [float(v - tq * s), float(v + tq * s)] for n, v, s in zip(names, coef, std, strict=True)},
+        correlation={a: {b: float(corr[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)},
+        fit_percent=fitp, converged=True, warnings=warnings_, cost=0.5 * float(r @ r),
+        params=base.replace(thrust_max=peak), simulated=sims,
+        thrust_map={"form": "T[kgf] = thrust_a c^2 + thrust_b c + thrust_d", **full, "unit": "kgf",
+                    "peak_thrust_N": peak},
+    )
+
+
 def nrmse_fit(y: np.ndarray, y_sim: np.ndarray) -> float:
     """Fit [%] as MATLAB's ``compare`` reports it: 100 (1 - ||y - y_sim|| / ||y - mean(y)||)."""
     den = float(np.linalg.norm(y - np.mean(y)))
@@ -371,6 +464,15 @@ def params_yaml(result: FitResult, *, sources: Sequence[str] = ()) -> str:
              "# fitted values carry their standard error and 95 % interval; the others were kept"]
     for key, value in result.params.to_dict().items():
         text = yaml.safe_dump({key: value}, default_flow_style=True).strip().strip("{}")
+        if key == "thrust_max" and result.thrust_map is not None:
+            m = result.thrust_map
+            lines.append(f"thrust_max: {value!r}  # the fitted map's peak over the measured commands [N]")
+            lines.append(f"# thrust map {m['form']}: thrust_a = {m['thrust_a']!r}, thrust_b = {m['thrust_b']!r}, "
+                         f"thrust_d = {m['thrust_d']!r}")
+            for n in result.estimates:
+                s, ci = result.std[n], result.ci95[n]
+                lines.append(f"#   {n}: +- {s:.3g} (1 sigma), 95 % CI [{ci[0]:.6g}, {ci[1]:.6g}]")
+            continue
         if key in result.estimates:
             s, ci = result.std[key], result.ci95[key]
             note = (f"fitted: +- {s:.3g} (1 sigma), 95 % CI [{ci[0]:.6g}, {ci[1]:.6g}]" if s is not None and ci

@@ -122,10 +122,74 @@ EXPERIMENTS: dict[str, Experiment] = {
 }
 SENSOR_SETTINGS = ("noise_x", "noise_y", "noise_theta", "noise_phi", "quantization")
 
+#: The thrust stand (not a rig experiment: one motor on a scale). Its truth is a quadratic map in the
+#: thesis's eq. 18 form, T[kgf] = thrust_a c^2 + thrust_b c + thrust_d, evaluated by uavrig.actuators.
+THRUST_STAND_SETTINGS: dict[str, float] = {
+    "cmd_start": 35.0, "cmd_stop": 145.0, "cmd_step": 5.0, "hold": 2.0, "dt": 0.1,
+    "noise_thrust": 0.02, "scale_resolution": 0.001 * 9.80665, "quantization": 1.0,
+}
+THRUST_COEFFICIENTS: tuple[str, ...] = ("thrust_a", "thrust_b", "thrust_d")
+THRUST_STAND_DESCRIPTION = ("one motor on a scale: the ESC command stepped from cmd_start to cmd_stop, held 'hold' s "
+                            "per step, the static thrust read every dt (noise_thrust [N], 1 g scale steps) "
+                            "(the thrust map)")
+
 
 def experiment_names() -> list[str]:
-    """Names of the built-in experiments."""
+    """Names of the built-in experiments on the rig (the thrust stand is :func:`run_thrust_stand`)."""
     return list(EXPERIMENTS)
+
+
+def thrust_stand_settings(values: Mapping[str, Any]) -> tuple[dict[str, float], tuple[float, float, float]]:
+    """Check ``--set`` values of the thrust stand: (settings, the true coefficients a, b, d in kgf)."""
+    from uavrig.actuators import EQ18_COEFFICIENTS
+
+    settings = dict(THRUST_STAND_SETTINGS)
+    coef = dict(zip(THRUST_COEFFICIENTS, EQ18_COEFFICIENTS, strict=True))
+    for key, value in values.items():
+        if key == "quantization" and isinstance(value, bool):
+            settings[key] = float(value)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+            raise LabError(f"--set {key}: expected a finite number, got {value!r}")
+        if key in settings:
+            settings[key] = float(value)
+        elif key in coef:
+            coef[key] = float(value)
+        else:
+            raise LabError(f"--set {key}: not a setting of 'thrust-stand' ({', '.join([*settings, *coef])})")
+    steps = (settings["cmd_stop"] - settings["cmd_start"]) / max(settings["cmd_step"], 1e-12)
+    if steps * settings["hold"] / max(settings["dt"], 1e-12) > 1e6:
+        raise LabError("--set: more than a million thrust readings")
+    if not (settings["cmd_step"] > 0 and settings["cmd_stop"] > settings["cmd_start"] and settings["hold"] > 0
+            and 0 < settings["dt"] <= settings["hold"]):
+        raise LabError("--set: the thrust stand needs cmd_step > 0, cmd_stop > cmd_start and 0 < dt <= hold")
+    if settings["noise_thrust"] < 0 or settings["scale_resolution"] < 0:
+        raise LabError("--set noise_thrust/scale_resolution: expected values >= 0")
+    return settings, (coef["thrust_a"], coef["thrust_b"], coef["thrust_d"])
+
+
+def run_thrust_stand(values: Mapping[str, Any] | None = None, seed: int = 0) -> tuple[Dataset, dict]:
+    """The thrust-stand experiment: a static map with scale noise and the scale's resolution."""
+    from uavrig.actuators import QuadraticThrustMap, ThrustMapError
+
+    settings, (a, b, d) = thrust_stand_settings(values or {})
+    try:
+        tmap = QuadraticThrustMap(a, b, d, unit="kgf")
+    except ThrustMapError as exc:
+        raise LabError(str(exc)) from exc
+    steps = np.arange(settings["cmd_start"], settings["cmd_stop"] + 1e-9, settings["cmd_step"])
+    per = max(1, int(round(settings["hold"] / settings["dt"])))
+    cmd = np.repeat(steps, per)
+    t = np.arange(len(cmd)) * settings["dt"]
+    rng = np.random.default_rng(seed)
+    thrust = tmap.thrust(cmd) + rng.standard_normal(len(cmd)) * settings["noise_thrust"]
+    res = settings["scale_resolution"]
+    if settings["quantization"] and res > 0:
+        thrust = np.round(thrust / res) * res
+    doc = {"name": "thrust-stand", "description": THRUST_STAND_DESCRIPTION, "locked": {}, "settings": settings,
+           "truth": {"thrust_a": a, "thrust_b": b, "thrust_d": d, "unit": "kgf"}, "seed": int(seed)}
+    ds = Dataset(t=t, columns={"command": cmd, "thrust_N": thrust}, name="thrust-stand", meta=doc)
+    return ds, doc
 
 
 def split_settings(name: str, values: Mapping[str, Any], base: Params | None = None
@@ -137,7 +201,7 @@ def split_settings(name: str, values: Mapping[str, Any], base: Params | None = N
 
     """
     if name not in EXPERIMENTS:
-        raise LabError(f"unknown experiment '{name}' (built in: {', '.join(EXPERIMENTS)})")
+        raise LabError(f"unknown experiment '{name}' (built in: {', '.join(EXPERIMENTS)}, thrust-stand)")
     exp = EXPERIMENTS[name]
     settings = dict(exp.settings)
     sensors: dict[str, float] = {f"noise_{k}": v for k, v in LAB_NOISE.items()} | {"quantization": 1.0}
@@ -318,10 +382,10 @@ def to_dataset(run: LabRun, doc: Mapping[str, Any]) -> Dataset:
     return Dataset(t=run.t, columns=cols, locked=dict(run.locked), name=str(doc["name"]), meta=dict(doc))
 
 
-def write_run(out_csv: str | Path, run: LabRun, doc: Mapping[str, Any]) -> tuple[Path, Path]:
+def write_run(out_csv: str | Path, run: LabRun | Dataset, doc: Mapping[str, Any]) -> tuple[Path, Path]:
     """Write the CSV and, beside it with the same stem, the experiment YAML; returns both paths."""
     out_csv = Path(out_csv)
-    ds = to_dataset(run, doc)
+    ds = run if isinstance(run, Dataset) else to_dataset(run, doc)
     write_csv(out_csv, ds.t, ds.columns, comments=[f"uavrig experiment {doc['name']} (seed {doc['seed']})"])
     yml = out_csv.with_suffix(".yaml")
     write_experiment(yml, {**doc, "data": [out_csv.name]})

@@ -25,8 +25,8 @@ def plot_fit(path: str | Path, datasets: Sequence[Dataset], result: object) -> N
         fit = 100.0 * (1.0 - np.linalg.norm(y - Y[:, j]) / max(np.linalg.norm(y - y.mean()), 1e-300))
         ax.plot(d.t, y, ".", ms=2, color="0.4", label="measured")
         ax.plot(d.t, Y[:, j], "-", lw=1.2, color="C0", label=f"simulated (fit {fit:.1f} %)")
-        unit = "m" if o in ("x", "y") else "rad"
-        ax.set_ylabel(f"{o} [{unit}]")
+        unit = {"x": "m", "y": "m", "thrust_N": "N"}.get(o, "rad")
+        ax.set_ylabel(f"{o.removesuffix('_N')} [{unit}]")
         ax.set_title(f"{d.name or d.source}: {o}", fontsize=9)
         ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("t [s]")
