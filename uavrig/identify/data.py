@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from uavrig.coords import OUTPUT_NAMES
-from uavrig.params import yaml_problem
+from uavrig.validate import yaml_problem
 
 #: Columns of the data format, in the order they are written.
 INPUT_GROUPS: dict[str, tuple[str, str]] = {"u": ("T", "M"), "motors": ("T_l", "T_r"), "cmd": ("cmd_l", "cmd_r")}

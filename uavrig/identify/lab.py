@@ -22,7 +22,7 @@ from uavrig.coords import OUTPUT_NAMES
 from uavrig.identify.data import Dataset, write_csv, write_experiment
 from uavrig.params import Params, param_names
 from uavrig.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
-from uavrig.scenario import ENCODER_RESOLUTIONS, SensorModel
+from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 
 #: Sensor noise of the virtual lab (the standard deviation per output, m or rad), beside the encoders'
 #: quantization: half a millimetre on x and y, 2 mrad on the angles (the noisy built-in scenario's values).
