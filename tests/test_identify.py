@@ -176,3 +176,30 @@ def test_thrust_stand_recovers_the_map_and_writes_a_table_the_actuators_read(tmp
     assert Params.from_yaml(out).thrust_max == pytest.approx(r["thrust_map"]["peak_thrust_N"])
     table = TableThrustMap.from_csv(d)  # the record is also a thrust-stand table
     assert table.command_range == (35.0, 135.0)
+
+
+def test_rig_parameters_come_from_param_and_params_too(tmp_path, capsys):
+    """`--param K=V` (every command's rig option) sets the lab's rig like `--set`; `identify --params` starts there."""
+    d = tmp_path / "d.csv"
+    assert main(["experiment", "drag-y", "--param", "c_y=0.2", "--set", "duration=4", "--out", str(d)]) == 0
+    assert "c_y: 0.2" in (tmp_path / "d.yaml").read_text()
+    base = tmp_path / "base.yaml"
+    base.write_text("c_y: 0.25\n")
+    capsys.readouterr()
+    assert main(["identify", str(tmp_path / "d.yaml"), "--fit", "c_y", "--params", str(base), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    lo, hi = r["ci95"]["c_y"]
+    assert lo < 0.2 < hi and hi - lo < 0.04  # a 4 s climb: c_y to about +-10 %
+
+
+@pytest.mark.slow
+def test_recovery_from_the_excitation_experiment():
+    """All joints free in closed loop (LQR, reference steps, PRBS), 60 s: four dampings and I_S2 at once,
+    each inside its interval and within 2 % (measured 0.01-0.3 % on seed 0)."""
+    truth = {"c_theta": 0.026, "I_S2": 0.024, "c_x": 0.04, "c_y": 0.3, "c_phi": 0.013}
+    ds, _ = lab.run_excitation({"c_theta": 0.026, "I_S2": 0.024}, seed=0)
+    r = fit([ds], list(truth), max_step=0.01)
+    assert r.converged
+    for n, v in truth.items():
+        lo, hi = r.ci95[n]
+        assert lo < v < hi and abs(r.estimates[n] / v - 1) < 0.02, (n, r.estimates[n], r.ci95[n])

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli import CLIError
+from uavrig.cli_common import CLIError, add_rig_options, check_output, parse_assignments, rig_params
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,13 +21,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "experiment", help="run a built-in identification experiment in the virtual lab (writes CSV + YAML)",
         description="Run a built-in identification experiment on the MuJoCo plant with joints locked and the "
                     "rig's sensor model (noise, encoder quantization); write the data CSV and, beside it, its "
-                    "experiment YAML. Experiments: pendulum-decay, quad-decay, drag-x, drag-y, thrust-stand.",
+                    "experiment YAML. Experiments: pendulum-decay, quad-decay, drag-x, drag-y, excitation, "
+                    "thrust-stand.",
     )
     e.add_argument("name", metavar="NAME", nargs="?", help="experiment name (see --list)")
     e.add_argument("--set", action="append", default=[], metavar="P=V", dest="settings",
                    help="an experiment setting (duration, dt, phi0, ...; noise_x.., quantization) or a rig "
                         "parameter (c_phi=0.03, l=0.735, ...); repeatable")
-    e.add_argument("--params", type=Path, metavar="FILE.yaml", help="rig parameters to start from (default Table 1)")
+    add_rig_options(e)
     e.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     e.add_argument("--out", type=Path, metavar="DATA.csv", help="the data file to write (its YAML goes beside it)")
     e.add_argument("--list", action="store_true", help="list the experiments and their settings")
@@ -49,42 +50,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     i.add_argument("--thrust-map", metavar="eq18|TABLE.csv", default="eq18",
                    help="map for ESC command columns cmd_l/cmd_r: the thesis's eq. 18 (default) or a thrust-stand "
                         "table (columns command, thrust_N/thrust_kgf/thrust_g)")
-    i.add_argument("--params", type=Path, metavar="base.yaml",
-                   help="starting values and the fixed parameters (default Table 1)")
+    add_rig_options(i)  # --params base.yaml (starting values and the fixed parameters), --param K=V
     i.add_argument("--out", type=Path, metavar="fitted.yaml", help="write the fitted parameters (a --params file)")
     i.add_argument("--plot", type=Path, metavar="fig.png", help="figure of measured vs simulated outputs")
     i.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    i.add_argument("--max-step", type=float, default=0.005, metavar="S",
+                   help="largest RK4 step of the fitting model [s] (default 0.005)")
     i.set_defaults(func=cmd_identify)
-
-
-def _base_params(path: Path | None) -> Any:
-    from uavrig.params import Params, ParamsError
-
-    if path is None:
-        return Params()
-    try:
-        return Params.from_yaml(path)
-    except ParamsError as exc:
-        raise CLIError(str(exc).replace("\n", "; ")) from exc
-
-
-def _check_writable(path: Path, kind: str, what: str) -> None:
-    from uavrig.outputs import OutputPathError, check_writable
-
-    try:
-        check_writable(path, kinds=kind, what=what)
-    except OutputPathError as exc:
-        raise CLIError(str(exc)) from exc
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     """Run ``uavrig experiment``."""
-    from uavrig.cli_sim import parse_settings
     from uavrig.identify import lab
 
     if args.list:
         rows = {n: {"description": e.description, "settings": dict(e.settings), "identifies": list(e.fit_hint),
                     "locked": sorted(e.locked(e.settings))} for n, e in lab.EXPERIMENTS.items()}
+        rows["excitation"] = {"description": lab.EXCITATION_DESCRIPTION, "settings": lab.EXCITATION_SETTINGS,
+                              "identifies": ["c_x", "c_y", "c_theta", "c_phi", "I_S1", "I_S2"], "locked": []}
         rows["thrust-stand"] = {"description": lab.THRUST_STAND_DESCRIPTION, "settings": lab.THRUST_STAND_SETTINGS,
                                 "identifies": list(lab.THRUST_COEFFICIENTS), "locked": []}
         if args.json:
@@ -100,12 +83,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise CLIError("experiment: --out DATA.csv is required")
     if args.out.suffix.lower() != ".csv":
         raise CLIError(f"--out {args.out}: expected a .csv file name (the experiment YAML is written beside it)")
-    _check_writable(args.out, "file", "data file")
-    values = parse_settings(args.settings)
-    base = _base_params(args.params)
+    check_output(args.out, "file", "data file")
+    values = parse_assignments(args.settings)
+    base = rig_params(args)
     try:
         if args.name == "thrust-stand":
             run, doc = lab.run_thrust_stand(values, seed=args.seed)
+        elif args.name == "excitation":
+            run, doc = lab.run_excitation(values, seed=args.seed, base=base)
         else:
             lab.split_settings(args.name, values, base)  # everything checked before the run
             run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
@@ -127,8 +112,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     for path, kind, what in ((args.out, "file", "parameter file"), (args.plot, "figure", "figure")):
         if path is not None:
-            _check_writable(path, kind, what)
-    base = _base_params(args.params)
+            check_output(path, kind, what)
+    base = rig_params(args)
     names = _split_list(args.fit)
     tmap = _thrust_map(args.thrust_map)
     try:
@@ -144,7 +129,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
                 datasets.append(fitmod.apply_locked(read_csv(path), locked or {}))
             else:
                 raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
-        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap)
+        if not 0 < args.max_step <= 0.1:
+            raise CLIError(f"--max-step: expected 0 < S <= 0.1 s, got {args.max_step}")
+        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap,
+                            max_step=args.max_step)
     except (DataError, fitmod.FitError) as exc:
         raise CLIError(str(exc)) from exc
     if args.out is not None:

@@ -122,6 +122,14 @@ EXPERIMENTS: dict[str, Experiment] = {
 }
 SENSOR_SETTINGS = ("noise_x", "noise_y", "noise_theta", "noise_phi", "quantization")
 
+#: The excitation experiment: every joint free, the rig stabilized by the LQR (its default preset), random
+#: steps of +-ref_amp on the x and y references every ref_period s, and a PRBS of +-thrust_amp [N] and
+#: +-torque_amp [N m] added to the controller's command, switching every prbs_period s.
+EXCITATION_SETTINGS: dict[str, float] = {"duration": 60.0, "dt": 0.05, "ref_amp": 0.1, "ref_period": 5.0,
+                                         "thrust_amp": 0.5, "torque_amp": 0.03, "prbs_period": 0.2}
+EXCITATION_DESCRIPTION = ("all joints free, stabilized by the LQR; random reference steps and a PRBS on the input "
+                          "(every parameter the model has, dampings and inertias best)")
+
 #: The thrust stand (not a rig experiment: one motor on a scale). Its truth is a quadratic map in the
 #: thesis's eq. 18 form, T[kgf] = thrust_a c^2 + thrust_b c + thrust_d, evaluated by uavrig.actuators.
 THRUST_STAND_SETTINGS: dict[str, float] = {
@@ -168,6 +176,65 @@ def thrust_stand_settings(values: Mapping[str, Any]) -> tuple[dict[str, float], 
     return settings, (coef["thrust_a"], coef["thrust_b"], coef["thrust_d"])
 
 
+class _ExcitedLQR:
+    """Mixin: the LQR's command plus a PRBS (class attributes set per run)."""
+
+    excitation: np.ndarray = np.zeros((1, 2))
+    samples_per_bit: int = 1
+    sample_time: float = 0.05
+
+    def step(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The controller's command with this sample's PRBS value added."""
+        u = super().step(t, y)  # type: ignore[misc]
+        k = int(round(t / self.sample_time)) // self.samples_per_bit
+        return u + self.excitation[min(k, len(self.excitation) - 1)]
+
+
+def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
+                   base: Params | None = None) -> tuple[Dataset, dict]:
+    """The excitation experiment, run in closed loop by :func:`uavrig.sim.run` (the loop every run uses)."""
+    from controllers.lqr import LQRController
+    from uavrig.references import StepReference, Waypoint
+    from uavrig.scenario import Scenario
+    from uavrig.sim import run
+
+    s, sensors, p = split_settings("excitation", values or {}, base)
+    if not (s["ref_period"] > 0 and s["prbs_period"] >= s["dt"] and s["ref_amp"] >= 0 and s["thrust_amp"] >= 0
+            and s["torque_amp"] >= 0):
+        raise LabError("--set: excitation needs ref_period > 0, prbs_period >= dt and amplitudes >= 0")
+    if abs(round(s["dt"] / DEFAULT_TIMESTEP) * DEFAULT_TIMESTEP - s["dt"]) > 1e-12:
+        raise LabError(f"--set dt: {s['dt']} s is not a whole number of physics steps of {DEFAULT_TIMESTEP} s")
+    rng = np.random.default_rng([seed, 1])  # the excitation's own stream; the sensor noise uses the run's seed
+    n_ref = int(s["duration"] // s["ref_period"])
+    steps = tuple(Waypoint(float(i * s["ref_period"]), *(rng.choice([-1.0, 1.0], 2) * s["ref_amp"]).tolist())
+                  for i in range(1, max(n_ref, 1) + 1) if i * s["ref_period"] < s["duration"])
+    n_bits = int(math.ceil(s["duration"] / s["prbs_period"])) + 1
+    exc = rng.choice([-1.0, 1.0], (n_bits, 2)) * np.array([s["thrust_amp"], s["torque_amp"]])
+    cls = type("ExcitedLQR", (_ExcitedLQR, LQRController),
+               {"name": "lqr+prbs", "excitation": exc, "sample_time": s["dt"],
+                "samples_per_bit": max(1, int(round(s["prbs_period"] / s["dt"])))})
+    ref = StepReference(steps) if steps else StepReference((Waypoint(0.0, 0.0, 0.0),))
+    sc = Scenario(name="excitation", duration=s["duration"], reference=ref, sensors=sensor_model(sensors), params=p,
+                  seed=int(seed), Ts=s["dt"])
+    res = run(sc, cls)
+    if res.meta.get("end_reason") != "completed":
+        raise LabError(f"the excitation run did not complete ({res.meta.get('end_reason')}: "
+                       f"{res.meta.get('message', '')}); lower ref_amp, thrust_amp or torque_amp")
+    # The measurements: the sensor model applied to the true state logged at each sample. (The loop's own
+    # measurement reads MuJoCo's sensors, which mj_step evaluates before it integrates: one physics step
+    # old. The controller does not mind; an output-error fit would see it as a 1 ms delay.)
+    sens = sensor_model(sensors)
+    mrng = np.random.default_rng([seed, 2])
+    y = np.array([sens.measure(xk[:4], mrng) for xk in np.asarray(res.x, float)])
+    cols = {n: y[:, i] for i, n in enumerate(OUTPUT_NAMES)}
+    cols["T"], cols["M"] = res.u_applied[:, 0], res.u_applied[:, 1]
+    truth = _truth(p)
+    doc = {"name": "excitation", "description": EXCITATION_DESCRIPTION, "locked": {}, "settings": s,
+           "sensors": {k: (bool(v) if k == "quantization" else v) for k, v in sensors.items()}, "truth": truth,
+           "seed": int(seed)}
+    return Dataset(t=np.asarray(res.t, float), columns=cols, name="excitation", meta=doc), doc
+
+
 def run_thrust_stand(values: Mapping[str, Any] | None = None, seed: int = 0) -> tuple[Dataset, dict]:
     """The thrust-stand experiment: a static map with scale noise and the scale's resolution."""
     from uavrig.actuators import QuadraticThrustMap, ThrustMapError
@@ -200,10 +267,9 @@ def split_settings(name: str, values: Mapping[str, Any], base: Params | None = N
         LabError: an unknown experiment or key, or a value that is not a finite number.
 
     """
-    if name not in EXPERIMENTS:
-        raise LabError(f"unknown experiment '{name}' (built in: {', '.join(EXPERIMENTS)}, thrust-stand)")
-    exp = EXPERIMENTS[name]
-    settings = dict(exp.settings)
+    if name not in EXPERIMENTS and name != "excitation":
+        raise LabError(f"unknown experiment '{name}' (built in: {', '.join(EXPERIMENTS)}, excitation, thrust-stand)")
+    settings = dict(EXCITATION_SETTINGS if name == "excitation" else EXPERIMENTS[name].settings)
     sensors: dict[str, float] = {f"noise_{k}": v for k, v in LAB_NOISE.items()} | {"quantization": 1.0}
     overrides: dict[str, float] = {}
     pnames = set(param_names()) - {"phi_damping"}
@@ -362,7 +428,7 @@ def run_experiment(name: str, values: Mapping[str, Any] | None = None, seed: int
     locked = exp.locked(settings)
     run = run_locked(p, locked, exp.start(settings, p), exp.input(settings, p), settings["duration"],
                      settings["dt"], sensor_model(sensors), np.random.default_rng(seed))
-    truth = {k: v for k, v in p.to_dict().items() if k in (values or {})}
+    truth = _truth(p)
     doc = {
         "name": name,
         "description": exp.description,
@@ -373,6 +439,12 @@ def run_experiment(name: str, values: Mapping[str, Any] | None = None, seed: int
         "seed": int(seed),
     }
     return run, doc
+
+
+def _truth(p: Params) -> dict[str, Any]:
+    """The parameters of the lab's rig that differ from Table 1 (what a fit should find)."""
+    table1 = Params().to_dict()
+    return {k: v for k, v in p.to_dict().items() if v != table1[k]}
 
 
 def to_dataset(run: LabRun, doc: Mapping[str, Any]) -> Dataset:
