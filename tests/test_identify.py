@@ -203,3 +203,22 @@ def test_recovery_from_the_excitation_experiment():
     for n, v in truth.items():
         lo, hi = r.ci95[n]
         assert lo < v < hi and abs(r.estimates[n] / v - 1) < 0.02, (n, r.estimates[n], r.ci95[n])
+
+
+def test_offset_nuisance_and_the_figure(tmp_path, capsys):
+    """A 0.02 rad zero error on phi: --offsets phi finds it (to 1 mrad: 2 mrad noise on 800 samples) and
+    c_phi stays right; --plot writes the figure."""
+    run, doc = lab.run_experiment("pendulum-decay", {"duration": 8.0})
+    ds = lab.to_dataset(run, doc)
+    ds.columns["phi"] = ds.columns["phi"] + 0.02
+    from uavrig.identify.data import write_csv
+
+    f = tmp_path / "off.csv"
+    write_csv(f, ds.t, ds.columns)
+    png = tmp_path / "fit.png"
+    assert main(["identify", str(f), "--locked", "x,y,theta", "--fit", "c_phi", "--offsets", "phi", "--json",
+                 "--plot", str(png)]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["nuisance"]["off"]["offset_phi"] == pytest.approx(0.02, abs=1e-3)
+    assert r["estimates"]["c_phi"] == pytest.approx(0.013, rel=0.02)
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
