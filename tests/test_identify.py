@@ -46,6 +46,8 @@ def test_pendulum_decay_round_trip_recovers_c_phi_within_2_percent(tmp_path, cap
     lo, hi = r["ci95"]["c_phi"]
     assert lo < 0.03 < hi and r["converged"] and r["warnings"] == []
     assert r["fit_percent"]["phi"] > 90  # quantization + 2 mrad noise on a 0.4 rad swing
+    (quick,) = r["closed_form"]  # the damped-cosine check beside the fit: c_phi within 1 % too
+    assert quick["c_phi"] == pytest.approx(0.03, rel=0.01)
     fitted = Params.from_yaml(out)  # the file is a --params file
     assert fitted.c_phi == pytest.approx(est, rel=1e-12) and fitted.l == Params().l
     assert "95 % CI" in out.read_text()

@@ -78,5 +78,5 @@ def test_experiment_file_names_its_data_and_locks(tmp_path):
     assert ds.locked == {"x": 0.0, "y": 0.0, "theta": 0.0} and ds.name == "decay"
     assert ds.columns["T"].tolist() == [0.0, 0.0, 0.0]
     bad = write(tmp_path, "data: d.csv\nlockd: [x]\n", "bad.yaml")
-    with pytest.raises(DataError, match="bad.yaml: unknown key 'lockd'"):
+    with pytest.raises(DataError, match="bad.yaml: lockd: unknown key"):
         load_experiment(bad)

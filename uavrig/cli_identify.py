@@ -135,6 +135,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
                             max_step=args.max_step)
     except (DataError, fitmod.FitError) as exc:
         raise CLIError(str(exc)) from exc
+    quick = closed_form_checks(datasets, base)
     if args.out is not None:
         fitmod.write_params_yaml(args.out, result, sources=[str(f) for f in args.files])
     if args.plot is not None:
@@ -142,12 +143,36 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
         plot_fit(args.plot, datasets, result)
     if args.json:
-        print(json.dumps(result.to_json(), indent=2))
+        print(json.dumps({**result.to_json(), "closed_form": quick}, indent=2))
     else:
         print(report_text(result))
+        for q in quick:
+            print(f"closed form ({q['source']}): decay {q['sigma']:.4g} 1/s, {q['omega']:.4g} rad/s -> c_phi = "
+                  f"{q['c_phi']:.4g} +- {q['c_phi_std']:.2g} N m s, I_S1 from the frequency {q['I_S1_from_omega']:.4g}")
     for w in result.warnings:
         print(f"uavrig: warning: {w}", file=sys.stderr)
     return 0
+
+
+def closed_form_checks(datasets: Any, base: Any) -> list[dict[str, Any]]:
+    """The thesis's quick method beside the fit: a damped-cosine fit of every record in which only phi
+    moves (x, y, theta locked), read as the compound pendulum of ``base`` (see docs/identify.md).
+    """
+    from uavrig.identify import closed_forms
+
+    out = []
+    for d in datasets:
+        if set(d.locked) != {"x", "y", "theta"} or "phi" not in d.columns:
+            continue
+        try:
+            fitd = closed_forms.decay_fit(d.t, d.columns["phi"])
+        except ValueError:
+            continue
+        r = closed_forms.pendulum_from_decay(fitd.sigma, fitd.omega, base)
+        out.append({"source": d.source, "sigma": fitd.sigma.value, "omega": fitd.omega.value,
+                    "c_phi": r.c_phi.value, "c_phi_std": r.c_phi.std, "I_S1_from_omega": r.I_S1_from_omega.value,
+                    "fit_percent": fitd.fit_percent})
+    return out
 
 
 def _thrust_map(spec: str) -> Any:

@@ -236,12 +236,12 @@ def load_experiment(path: str | Path) -> list[Dataset]:
         raise DataError(f"{src}: cannot read the experiment file ({exc.strerror or exc})") from exc
     except yaml.YAMLError as exc:
         raise DataError(f"{src}: not valid YAML ({yaml_problem(exc)})") from exc
-    if not isinstance(doc, Mapping):
-        raise DataError(f"{src}: expected a mapping with at least the key 'data'")
-    unknown = sorted(set(doc) - set(EXPERIMENT_KEYS))
-    if unknown:
-        raise DataError(f"{src}: unknown key '{unknown[0]}' (known: {', '.join(EXPERIMENT_KEYS)})")
-    files = doc.get("data")
+    from uavrig.validate import Checker, Number
+
+    c = Checker(src)
+    doc = c.mapping(doc, "", required=("data",), optional=[k for k in EXPERIMENT_KEYS if k != "data"])
+    c.raise_if_any(DataError, sep="; ")
+    files = doc["data"]
     if isinstance(files, str):
         files = [files]
     if not files or not isinstance(files, list) or not all(isinstance(f, str) for f in files):
@@ -249,11 +249,10 @@ def load_experiment(path: str | Path) -> list[Dataset]:
     locked = parse_locked(doc.get("locked"), f"{src}: locked")
     const_input = doc.get("input")
     if const_input is not None:
-        if not isinstance(const_input, Mapping) or set(const_input) - {"T", "M"}:
-            raise DataError(f"{src}: input: expected a mapping {{T: N, M: N m}}, got {const_input!r}")
-        for k, v in const_input.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DataError(f"{src}: input.{k}: expected a finite number, got {v!r}")
+        const_input = c.mapping(const_input, "input", optional=("T", "M"))
+        for k in list(const_input):
+            const_input[k] = c.get(const_input, k, "input", Number(what="N or N m"))
+        c.raise_if_any(DataError, sep="; ")
     meta = {k: doc[k] for k in ("description", "settings", "truth", "seed", "sensors", "params") if k in doc}
     out = []
     for f in files:
