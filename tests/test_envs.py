@@ -125,6 +125,7 @@ def test_bad_options_are_refused():
                           ({"randomize": {"mass": {"uniform": [1, 2]}}}, "randomize.mass"),
                           ({"randomize": {"m1": {"gamma": [1, 2]}}}, "unknown distribution"),
                           ({"randomize": {"m1": {"uniform": [2, 1]}}}, "low <= high"),
+                          ({"randomize": {"m1": {"uniform": [-1, 0]}}}, "randomize.m1: -1"),
                           ({"initial_phi": (0.5, 0.1)}, "initial_phi"),
                           ({"render_mode": "ascii"}, "render_mode")):
         with pytest.raises(ValueError, match=words):

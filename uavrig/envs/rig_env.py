@@ -360,6 +360,15 @@ def _check_randomize(spec: Mapping[str, Any], params: Any) -> dict[str, Any]:
             if not b >= 0:
                 raise ValueError(f"{where}.lognormal: expected [mu, sigma] of the log, sigma >= 0, got {list(arg)}")
             out[name] = lambda rng, a=a, b=b: rng.lognormal(a, b)
+    # values a draw can certainly take must be valid rig parameters: refuse them now, not at reset()
+    for name, dist in spec.items():
+        (kind, arg), = dist.items()
+        sure = [arg] if kind == "fixed" else list(arg) if kind in ("uniform", "choice") else []
+        for v in sure:
+            try:
+                params.with_overrides({name: float(v)}, source="randomize")
+            except ValueError as exc:
+                raise ValueError(f"randomize.{name}: {v!r} is not a valid value ({exc})") from None
     return out
 
 
