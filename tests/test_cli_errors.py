@@ -3,6 +3,8 @@
 import os
 import sys
 
+import pytest
+
 from uavrig.cli import main
 
 TYPO_SCENARIO = """\
@@ -57,3 +59,19 @@ def test_python_m_uavrig_cli_reports_user_errors_like_the_command():
                           capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 2 and proc.stderr.startswith("uavrig: error: unknown scenario 'nope'"), proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("argv", [
+    ["sim", "scenario3"],                                  # a required flag missing
+    ["sim", "scenario3", "--ctrl", "lqr", "--fps", "-5"],  # a bad value for a typed flag
+    ["sim", "scenario3", "--ctrl", "lqr", "--shaping", "nope"],
+    ["sim", "scenario3", "--ctrl", "lqr", "--bogus"],      # an unknown flag
+    ["hil", "serve", "scenario3", "--port", "abc"],
+    ["no-such-command"],
+])
+def test_usage_errors_are_one_line_with_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "--help" in err[0], err

@@ -19,6 +19,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import NoReturn
 
 from uavrig import __version__
 from uavrig.cli_common import (
@@ -43,12 +44,22 @@ COMMAND_MODULES: tuple[str, ...] = (
 __all__ = ["CLIError", "build_parser", "main"]
 
 EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad input, 3 the controller raised, "
-          "130 interrupted. 'uavrig COMMAND --help' describes a command; docs/cli.md all of them.")
+          "4 hil serve: the link was lost, 130 interrupted. 'uavrig COMMAND --help' describes a command; "
+          "docs/cli.md all of them.")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a usage error as one line, like every other bad input (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+        sys.stderr.write(f"uavrig: error: {self.prog.removeprefix('uavrig').strip() or 'uavrig'}: {message} "
+                         f"(see {self.prog} --help)\n")
+        sys.exit(2)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
-    parser = argparse.ArgumentParser(prog="uavrig", description=__doc__.splitlines()[0], epilog=EPILOG)
+    parser = _Parser(prog="uavrig", description=__doc__.splitlines()[0], epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"uavrig {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:

@@ -90,7 +90,7 @@ def _output_folder(path: str, what: str) -> Path:
     try:
         check_writable(out.parent, kinds="folder", what=what)
     except OutputPathError as exc:
-        raise CLIError(str(exc)) from None
+        raise CLIError(f"cannot write the {what} {out}: {str(exc).rpartition(': ')[2]}") from None
     return out
 
 

@@ -168,6 +168,14 @@ def metrics_table(result: Any) -> str:
             else:
                 cells.append(_f(val, f".{c.digits}f", f" {c.unit}", c.scale))
         lines.append(f"  {c.long or c.title:<22}{cells[0]:>12}{cells[1]:>12}")
+    tgt = m.get("target")
+    if tgt:  # a shaped reference: the rows above are against what the controller followed
+        st, fe = tgt.get("settling_time") or {}, tgt.get("final_error") or {}
+        shaping = (meta.get("reference_shaping") or {}).get("type", "shaped")
+        lines.append(f"  against the unshaped target ({shaping} reference): settling x "
+                     f"{_f(st.get('x'), '.2f', ' s')}, y {_f(st.get('y'), '.2f', ' s')}; final error x "
+                     f"{_f(fe.get('x'), '.1f', ' mm', 1e3)}, y {_f(fe.get('y'), '.1f', ' mm', 1e3)}; residual swing "
+                     f"{_f(tgt.get('residual_swing'), '.4f', ' rad')}")
     lines.append(f"  max |theta| {_f(m.get('max_abs_theta'), '.3f', ' rad')}, max |phi| "
                  f"{_f(m.get('max_abs_phi'), '.3f', ' rad')}, "
                  f"residual swing {_f(m.get('residual_swing'), '.4f', ' rad')}")

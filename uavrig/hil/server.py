@@ -219,7 +219,8 @@ def serve(
                             continue
                         cmd, arrived = motors, now
                     elif msg.seq in answered:
-                        stats.duplicate += 1
+                        if msg.seq != 0:  # answers to the first measurement's re-sends are expected
+                            stats.duplicate += 1
                     elif msg.seq < k:
                         stats.late += 1
                         answered.add(msg.seq)
@@ -265,7 +266,8 @@ def serve(
                             in_failsafe = True
                         u = failsafe_u
                 rig._held = held
-                rig.advance(u, compute_time=(arrived - sent) if cmd is not None else math.nan)
+                # the round trip as the step's compute time (not the first: it holds the client's start-up)
+                rig.advance(u, compute_time=(arrived - sent) if cmd is not None and not first else math.nan)
                 held = rig.last_command
         except KeyboardInterrupt:
             rig.stop("interrupted", "the server was interrupted")
