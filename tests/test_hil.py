@@ -238,3 +238,16 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, words, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uavrig: error:") and words in err[0]
+
+
+def test_lockstep_with_the_realism_models_equals_sim():
+    lab = load_scenario("lab")  # motor lag, thrust map, delays, sensor faults, the supervisor
+    sc = Scenario.from_dict({**lab.raw, "duration": 3.0, "name": "lab-short"}, source="lab, shortened")
+    srv = Server(sc)
+    run_client("lqr", port=srv.port, scenario=sc, preset="design1")
+    res = srv.join()
+    ref = sim.run(sc, "lqr", preset="design1")
+    assert type(srv.result).__name__ == "RunResult" and res.meta["end_reason"] == ref.meta["end_reason"]
+    # the same rig models on both paths; only the thrusts' mixing round trip differs (~1e-15 N)
+    np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
+    assert res.metrics["command_delay_s"] == ref.metrics["command_delay_s"] > 0

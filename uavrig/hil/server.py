@@ -30,6 +30,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.hil import protocol as wire
+from uavrig.realrig import RealRig, realism_of
 from uavrig.rig import Rig
 from uavrig.scenario import Scenario, load_scenario
 
@@ -104,16 +105,31 @@ class LinkStats:
         }
 
 
-class _LinkRig(Rig):
-    """The rig with a command that takes effect part-way through the sample (realtime arrivals)."""
+class _Arrival:
+    """A rig whose command takes effect part-way through the sample (realtime arrivals)."""
 
     arrival_steps = 0  # physics steps into the sample at which this sample's command arrived
+    _held: np.ndarray | None = None  # what the plant had before it
 
     def input_plan(self, u_cmd: np.ndarray) -> list[tuple[int, np.ndarray]]:
-        plan = list(super().input_plan(u_cmd))
-        if self.arrival_steps <= 0:
+        plan = list(super().input_plan(u_cmd))  # type: ignore[misc]
+        if self.arrival_steps <= 0 or self._held is None:
             return plan
         return [(0, self._held)] + [(off + self.arrival_steps, u) for off, u in plan]
+
+
+class _LinkRig(_Arrival, Rig):
+    """The plain rig (every realism key at its default) on the link."""
+
+
+class _RealLinkRig(_Arrival, RealRig):
+    """The rig with the scenario's actuator, sensor, timing and safety models on the link."""
+
+
+def _link_rig(sc: Scenario) -> Rig:
+    """The rig :func:`uavrig.realrig.make_rig` would build for ``sc``, with realtime arrivals."""
+    rz = realism_of(sc)
+    return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
 
 
 def serve(
@@ -141,7 +157,7 @@ def serve(
     say = log or (lambda text: None)
     stats = LinkStats()
     rng = np.random.default_rng(options.drop_seed)
-    rig = _LinkRig(sc)
+    rig = _link_rig(sc)
     a1, Ts, dt = sc.params.a1, sc.Ts, rig.dt
     failsafe_u = np.zeros(2) if options.failsafe == "cut" else rig.hover_input
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
