@@ -38,6 +38,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "uavrig.cli_render",  # render, compare, demo
     "uavrig.cli_identify",  # experiment, identify
     "uavrig.cli_deploy",  # export-c, hil
+    "uavrig.cli_sweep",  # sweep (run, report, show)
 )
 
 

@@ -1,0 +1,392 @@
+"""Running a sweep: plan the tasks, check them before any run, execute them on a backend, keep the rows.
+
+Backends (both run :func:`uavrig.sweep.worker.run_tasks` on chunks of tasks, one chunk = every
+controller of one sample, so a row never depends on where it ran):
+
+* ``local``: a process pool over the machine's cores (``concurrent.futures``; on POSIX the workers are
+  forks of a server that imported MuJoCo and the controllers once, elsewhere each worker imports them
+  when it starts);
+* ``ray``: the same chunks as Ray tasks, on a running cluster (``address``: ``auto`` or
+  ``ray://host:10001``) or on a local Ray started for the sweep (no address). Ray is the optional extra
+  ``cluster`` (``pip install 'uavrig[cluster]'``).
+
+Rows are appended to the sweep folder's log as each chunk finishes (see :mod:`uavrig.sweep.store`);
+``resume=True`` runs only the (sample, controller) pairs missing from it, after checking that the sweep
+file and the code are those of the runs already there.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uavrig.sweep import store
+from uavrig.sweep.sampling import sample_scenario, sample_values
+from uavrig.sweep.spec import Sweep, SweepError, describe_sweep
+from uavrig.sweep.worker import Task, run_tasks, warm_up
+
+BACKENDS: tuple[str, ...] = ("local", "ray")
+
+
+class SweepInterruptedError(Exception):
+    """The sweep was stopped (Ctrl-C) before every run finished; what finished is kept."""
+
+    def __init__(self, done: int, total: int) -> None:
+        super().__init__(f"interrupted: {done} of {total} runs done and kept; run again with --resume")
+        self.done = done
+        self.total = total
+
+
+@dataclass
+class Plan:
+    """The tasks of a sweep and what decides them."""
+
+    sweep: Sweep
+    tasks: list[Task]
+    values: list[dict[str, Any]]
+    choice_keys: list[str]
+    fingerprint: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def total(self) -> int:
+        """Number of runs (samples x controllers)."""
+        return len(self.tasks)
+
+
+@dataclass
+class Outcome:
+    """What :func:`run_sweep` did."""
+
+    folder: Path
+    total: int
+    ran: int
+    reused: int
+    elapsed_s: float
+    workers: int
+    backend: str
+    setup_s: float = 0.0
+
+
+# --- planning and checking ------------------------------------------------------------------------------
+
+
+def _choice_key(spec: str) -> str:
+    from uavrig.registry import is_file_spec, load_controller_class
+
+    if not is_file_spec(spec):
+        return spec
+    cls = load_controller_class(spec)
+    return cls.name or cls.__name__
+
+
+def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
+    """Every task of the sweep, after checking each sample's scenario and each controller variant.
+
+    Raises:
+        SweepError: a sample that is not a valid scenario (naming the sample, the key path and its
+            value), an unknown controller or preset, or settings the controller refuses.
+
+    """
+    from uavrig.registry import RegistryError
+    from uavrig.scenario import Scenario, ScenarioError
+
+    values = sample_values(sweep)
+    problems: list[str] = []
+    for k, vals in enumerate(values):
+        try:
+            Scenario.from_dict(sample_scenario(sweep, k, vals), source=f"{sweep.source}: sample {k}")
+        except ScenarioError as exc:
+            shown = ", ".join(f"{p} = {_fmt(x)}" for p, x in vals.items())
+            problems.append(f"{str(exc).splitlines()[0]} (sampled {shown}; narrow the distribution or add a clip)")
+            if len(problems) >= 5:
+                break
+    if problems:
+        raise SweepError("\n".join(problems))
+    keys: list[str] = []
+    for i, variant in enumerate(sweep.controllers):
+        try:
+            keys.append(_choice_key(variant.controller))
+        except RegistryError as exc:
+            raise SweepError(f"{sweep.source}: controllers[{_index(sweep, i)}].controller: {exc}") from exc
+    if check_controllers and values:
+        _check_controllers(sweep, values[0], keys)
+    tasks = [Task(sample=k, variant=j, label=variant.label, controller=variant.controller,
+                  scenario=sample_scenario(sweep, k, vals, variant, choice_key=keys[j]), values=vals)
+             for k, vals in enumerate(values) for j, variant in enumerate(sweep.controllers)]
+    return Plan(sweep=sweep, tasks=tasks, values=values, choice_keys=keys, fingerprint=fingerprint(sweep))
+
+
+def _index(sweep: Sweep, variant: int) -> int:
+    """The entry of ``controllers`` that variant ``variant`` came from (a grid makes several)."""
+    raw = list(sweep.raw.get("controllers") or [])
+    label = sweep.controllers[variant]
+    for i, item in enumerate(raw):
+        name = item if isinstance(item, str) else (item or {}).get("controller")
+        if name == label.controller:
+            return i
+    return variant
+
+
+def _check_controllers(sweep: Sweep, vals: dict[str, Any], keys: list[str]) -> None:
+    """Build each controller variant once on sample 0's design: a bad preset or setting is refused now."""
+    from uavrig import sim
+    from uavrig.registry import RegistryError
+    from uavrig.scenario import Scenario
+
+    for j, variant in enumerate(sweep.controllers):
+        where = f"{sweep.source}: controllers[{_index(sweep, j)}]"
+        sc = Scenario.from_dict(sample_scenario(sweep, 0, vals, variant, choice_key=keys[j]), source=where)
+        try:
+            sc, cls, _name, _preset, settings = sim.resolve(sc, variant.controller)
+        except RegistryError as exc:
+            raise SweepError(f"{where}.preset: {exc}") from exc
+        try:
+            ctrl = cls(sim.make_design(sc), settings)
+        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
+            raise SweepError(f"{where}.settings ({variant.label}): {exc}") from exc
+        ctrl.close()
+
+
+def _fmt(x: Any) -> str:
+    return f"{x:.6g}" if isinstance(x, float) else repr(x)
+
+
+def fingerprint(sweep: Sweep) -> dict[str, str]:
+    """What decides the sweep's rows: ``sweep`` (the resolved base scenario, controllers, quantities,
+    sampling and sample count) and ``code`` (uavrig's sources and any controller plugin file).
+    """
+    spec = {
+        "base": sweep.base,
+        "controllers": [{"label": c.label, "controller": c.controller, "preset": c.preset,
+                         "settings": dict(c.settings)} for c in sweep.controllers],
+        "quantities": [{"path": q.path, "dist": q.dist, "args": dict(q.args)} for q in sweep.quantities],
+        "method": sweep.method, "draws": sweep.samples, "seed": sweep.seed, "seeds": sweep.seeds,
+    }
+    from uavrig import provenance
+
+    code = {"source": provenance.source_digest(), "libraries": provenance.library_versions(),
+            "controllers": {spec: provenance.controller_code(spec) for spec in sorted({c.controller
+                                                                                       for c in sweep.controllers})}}
+    return {"sweep": provenance.digest(spec)[:16], "code": provenance.digest(code)[:16]}
+
+
+# --- execution ----------------------------------------------------------------------------------------------
+
+
+def _chunks(tasks: Sequence[Task]) -> list[list[Task]]:
+    """Tasks grouped by sample (the controllers of one sample run together, in one worker)."""
+    out: dict[int, list[Task]] = {}
+    for t in tasks:
+        out.setdefault(t.sample, []).append(t)
+    return list(out.values())
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _local(chunks: list[list[Task]], workers: int) -> Iterator[list[dict[str, Any]]]:
+    """Rows of each chunk as it finishes, from a pool of ``workers`` processes (in this process if 1)."""
+    if workers <= 1:
+        for chunk in chunks:
+            yield run_tasks(chunk)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init)
+    try:
+        pending = {ex.submit(run_tasks, c) for c in chunks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield f.result()
+    finally:
+        procs = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:  # stop the runs in flight at once (after Ctrl-C or an error)
+            with contextlib.suppress(Exception):
+                proc.terminate()
+
+
+def _mp_context() -> Any:
+    """``forkserver`` where there is one (POSIX): the server imports the loop once and every worker is a
+    fork of it, so a worker's set-up is not a second import; ``spawn`` elsewhere (each worker imports).
+    """
+    import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["uavrig.sweep.worker", "uavrig.sim", "uavrig.registry"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def _worker_init() -> None:
+    """A pool worker: Ctrl-C is the parent's to handle (it stops the pool); import the loop once."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm_up()
+
+
+def _ray(chunks: list[list[Task]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
+    """Rows of each chunk as it finishes, from Ray tasks (a local Ray with ``workers`` CPUs without an address)."""
+    try:
+        import ray
+    except ImportError as exc:
+        raise SweepError("the ray backend needs Ray: pip install 'uavrig[cluster]'") from exc
+    started = not ray.is_initialized()
+    if started:
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address:
+            kwargs["address"] = address
+        else:
+            kwargs["num_cpus"] = workers
+        try:
+            ray.init(**kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise SweepError(f"cannot connect to the Ray cluster at {address!r}: {exc}") from exc
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_tasks)
+    limit = max(2 * int(ray.cluster_resources().get("CPU", workers)), 2)
+    todo = list(chunks)
+    inflight: list[Any] = []
+    try:
+        while todo or inflight:
+            while todo and len(inflight) < limit:
+                inflight.append(remote.remote(todo.pop(0)))
+            done, inflight = ray.wait(inflight, num_returns=1)
+            for ref in done:
+                yield ray.get(ref)
+    finally:
+        for ref in inflight:
+            with contextlib.suppress(Exception):
+                ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
+
+
+def execute(chunks: list[list[Task]], *, backend: str, workers: int, address: str | None) -> Iterator[list[dict]]:
+    """Rows of each chunk as it finishes, on ``backend``."""
+    if backend == "local":
+        return _local(chunks, workers)
+    if backend == "ray":
+        return _ray(chunks, workers, address)
+    raise SweepError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
+
+
+# --- the sweep ---------------------------------------------------------------------------------------------
+
+
+def manifest_of(p: Plan) -> dict[str, Any]:
+    """The manifest written into the sweep's folder."""
+    from uavrig import __version__
+
+    return {
+        "format": store.FORMAT,
+        "sweep": describe_sweep(p.sweep),
+        "sweep_file": _jsonable(p.sweep.raw),
+        "base": _jsonable(p.sweep.base),
+        "fingerprint": p.fingerprint,
+        "tasks": p.total,
+        "controllers": [c.label for c in p.sweep.controllers],
+        "quantities": [q.path for q in p.sweep.quantities],
+        "report": dict(p.sweep.report),
+        "uavrig_version": __version__,
+    }
+
+
+def _jsonable(data: Any) -> Any:
+    return json.loads(json.dumps(data, default=str))
+
+
+def prepare_folder(p: Plan, folder: Path, *, resume: bool) -> set[tuple[int, str]]:
+    """Check the folder against the plan; returns the (sample, controller) pairs already done.
+
+    Raises:
+        SweepError: a fresh sweep into a folder that holds one, ``resume`` without a sweep there, or a
+            resume whose sweep file or code changed since the rows were made.
+
+    """
+    old = store.read_manifest(folder)
+    has_rows = store.rows_path(folder).exists()
+    if not resume:
+        if old is not None or has_rows:
+            raise SweepError(f"{folder} already holds a sweep: add --resume to finish it, or choose another folder")
+        store.write_manifest(folder, manifest_of(p))
+        return set()
+    if old is None:
+        raise SweepError(f"--resume: {folder} holds no sweep (no {store.MANIFEST}); run without --resume first")
+    was, now = old.get("fingerprint", {}), p.fingerprint
+    if was.get("sweep") != now["sweep"]:
+        raise SweepError(f"--resume: the sweep changed since {folder} was started (sweep file, base scenario or "
+                         f"--samples: fingerprint {was.get('sweep')} then, {now['sweep']} now); its rows would "
+                         "not be comparable: start it in another folder")
+    if was.get("code") != now["code"]:
+        raise SweepError(f"--resume: uavrig's code changed since {folder} was started (code fingerprint "
+                         f"{was.get('code')} then, {now['code']} now): the rows there would not be those of this "
+                         "code; start the sweep in another folder")
+    store.repair(folder)
+    labels = {c.label for c in p.sweep.controllers}
+    return {(int(r["sample"]), str(r["controller"])) for r in store.read_rows(folder)
+            if r.get("controller") in labels and int(r.get("sample", -1)) < len(p.values)}
+
+
+def run_sweep(
+    p: Plan,
+    folder: str | Path,
+    *,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> Outcome:
+    """Run the plan's missing tasks, appending each finished chunk's rows to ``folder``'s log.
+
+    Raises:
+        SweepError: a bad folder or resume (see :func:`prepare_folder`), or an unavailable backend.
+        SweepInterruptedError: on Ctrl-C; every finished run is kept.
+
+    """
+    from uavrig.outputs import check_writable, folder_lock
+    from uavrig.progress import Progress
+
+    out = Path(folder)
+    check_writable(out, kinds="folder", what="sweep folder")
+    n_workers = int(workers or default_workers())
+    with folder_lock(out, what="sweep folder"):
+        done = prepare_folder(p, out, resume=resume)
+        todo = [t for t in p.tasks if (t.sample, t.label) not in done]
+        t0 = time.perf_counter()
+        ran = 0
+        label = f"sweep {p.sweep.name} ({backend}, {n_workers} worker{'s' * (n_workers != 1)})"
+        with Progress(total=p.total, label=label, unit="run", enabled=progress) as bar, \
+                store.RowWriter(out) as writer:
+            bar.update(len(done))
+            try:
+                for rows in execute(_chunks(todo), backend=backend, workers=n_workers, address=address):
+                    writer.write(rows)
+                    ran += len(rows)
+                    bar.update(len(done) + ran)
+                    if on_rows is not None:
+                        on_rows(rows)
+            except KeyboardInterrupt:
+                bar.note("interrupted")
+                raise SweepInterruptedError(len(done) + ran, p.total) from None
+        return Outcome(folder=out, total=p.total, ran=ran, reused=len(done), elapsed_s=time.perf_counter() - t0,
+                       workers=n_workers, backend=backend)
+
+
+__all__ = ["plan", "Plan", "run_sweep", "Outcome", "SweepInterruptedError", "fingerprint", "BACKENDS", "execute",
+           "default_workers"]
