@@ -3,9 +3,9 @@
 Backends (both run :func:`uavrig.sweep.worker.run_tasks` on chunks of tasks, one chunk = every
 controller of one sample, so a row never depends on where it ran):
 
-* ``local``: a process pool over the machine's cores (``concurrent.futures``; on POSIX the workers are
-  forks of a server that imported MuJoCo and the controllers once, elsewhere each worker imports them
-  when it starts);
+* ``local``: a process pool over the machine's cores (``concurrent.futures``; on Linux the workers
+  are forks of this process, which has imported MuJoCo and the controllers already, see
+  :func:`_mp_context`);
 * ``ray``: the same chunks as Ray tasks, on a running cluster (``address``: ``auto`` or
   ``ray://host:10001``) or on a local Ray started for the sweep (no address). Ray is the optional extra
   ``cluster`` (``pip install 'uavrig[cluster]'``).
@@ -77,9 +77,12 @@ class Outcome:
 
 
 def _choice_key(spec: str) -> str:
-    from uavrig.registry import is_file_spec, load_controller_class
+    from uavrig.registry import RegistryError, is_file_spec, load_controller_class, registered
 
     if not is_file_spec(spec):
+        if spec not in registered():
+            raise RegistryError(f"unknown controller '{spec}'; registered controllers: "
+                                f"{', '.join(sorted(registered()))} (or path/to/file.py:ClassName)")
         return spec
     cls = load_controller_class(spec)
     return cls.name or cls.__name__
@@ -196,16 +199,24 @@ def default_workers() -> int:
 
 
 def _local(chunks: list[list[Task]], workers: int) -> Iterator[list[dict[str, Any]]]:
-    """Rows of each chunk as it finishes, from a pool of ``workers`` processes (in this process if 1)."""
+    """Rows of each chunk as it finishes, from a pool of ``workers`` processes (in this process if 1).
+
+    The pool is started here, at once (not at the first ``next``), before anything else of the sweep
+    starts a thread: see :func:`_mp_context`.
+    """
     if workers <= 1:
-        for chunk in chunks:
-            yield run_tasks(chunk)
-        return
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        return (run_tasks(chunk) for chunk in chunks)
+    from concurrent.futures import ProcessPoolExecutor
 
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init)
+    pending = {ex.submit(run_tasks, c) for c in chunks}
+    return _drain(ex, pending)
+
+
+def _drain(ex: Any, pending: set[Any]) -> Iterator[list[dict[str, Any]]]:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
     try:
-        pending = {ex.submit(run_tasks, c) for c in chunks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in done:
@@ -219,12 +230,21 @@ def _local(chunks: list[list[Task]], workers: int) -> Iterator[list[dict[str, An
 
 
 def _mp_context() -> Any:
-    """``forkserver`` where there is one (POSIX): the server imports the loop once and every worker is a
-    fork of it, so a worker's set-up is not a second import; ``spawn`` elsewhere (each worker imports).
+    """How the workers start.
+
+    ``fork`` on Linux while this process has no other thread: a worker is then a copy of this process,
+    which has imported the loop already, so its set-up costs next to nothing. Otherwise
+    ``forkserver`` where there is one (a server imports the loop once; every worker is a fork of it),
+    else ``spawn`` (each worker imports the loop when it starts).
     """
     import multiprocessing
+    import sys
+    import threading
 
-    if "forkserver" in multiprocessing.get_all_start_methods():
+    methods = multiprocessing.get_all_start_methods()
+    if sys.platform.startswith("linux") and "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    if "forkserver" in methods:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(["uavrig.sweep.worker", "uavrig.sim", "uavrig.registry"])
         return ctx
@@ -371,19 +391,25 @@ def run_sweep(
         t0 = time.perf_counter()
         ran = 0
         label = f"sweep {p.sweep.name} ({backend}, {n_workers} worker{'s' * (n_workers != 1)})"
-        with Progress(total=p.total, label=label, unit="run", enabled=progress) as bar, \
-                store.RowWriter(out) as writer:
-            bar.update(len(done))
-            try:
-                for rows in execute(_chunks(todo), backend=backend, workers=n_workers, address=address):
-                    writer.write(rows)
-                    ran += len(rows)
-                    bar.update(len(done) + ran)
-                    if on_rows is not None:
-                        on_rows(rows)
-            except KeyboardInterrupt:
-                bar.note("interrupted")
-                raise SweepInterruptedError(len(done) + ran, p.total) from None
+        rows_in = execute(_chunks(todo), backend=backend, workers=n_workers, address=address)  # workers start
+        try:
+            with Progress(total=p.total, label=label, unit="run", enabled=progress) as bar, \
+                    store.RowWriter(out) as writer:
+                bar.update(len(done))
+                try:
+                    for rows in rows_in:
+                        writer.write(rows)
+                        ran += len(rows)
+                        bar.update(len(done) + ran)
+                        if on_rows is not None:
+                            on_rows(rows)
+                except KeyboardInterrupt:
+                    bar.note("interrupted")
+                    raise SweepInterruptedError(len(done) + ran, p.total) from None
+        finally:
+            close = getattr(rows_in, "close", None)
+            if close is not None:
+                close()  # stops the pool (or the Ray tasks) whatever ended the loop
         return Outcome(folder=out, total=p.total, ran=ran, reused=len(done), elapsed_s=time.perf_counter() - t0,
                        workers=n_workers, backend=backend)
 

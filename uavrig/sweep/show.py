@@ -19,6 +19,9 @@ def sweep_from_manifest(manifest: dict[str, Any]) -> Sweep:
     raw = dict(manifest["sweep_file"])
     raw["scenario"] = manifest["base"]
     raw.pop("set", None)  # already applied to the stored base
+    order = list(manifest.get("quantities") or [])
+    if isinstance(raw.get("uncertain"), dict) and order:  # file order decides each quantity's coordinate
+        raw["uncertain"] = {q: raw["uncertain"][q] for q in order if q in raw["uncertain"]}
     raw.setdefault("sampling", {})
     raw["sampling"] = {**dict(raw["sampling"] or {}), "samples": int(manifest["sweep"]["draws"])}
     return Sweep.from_dict(raw, source=manifest["sweep"].get("source", "<sweep>"),

@@ -73,7 +73,9 @@ class Quantity:
             return tuple(self.args["values"])
         import numpy as np
 
-        return tuple(float(x) for x in np.linspace(self.args["low"], self.args["high"], int(self.args["num"])))
+        # 12 significant digits: 0.3, not linspace's 0.30000000000000004 (a value as a user would write it)
+        a = self.args
+        return tuple(float(f"{x:.12g}") for x in np.linspace(a["low"], a["high"], int(a["num"])))
 
     def value(self, u: float) -> Any:
         """The quantity's value for the unit coordinate ``u`` in [0, 1) (random quantities)."""

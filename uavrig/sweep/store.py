@@ -48,7 +48,8 @@ def write_manifest(folder: str | Path, manifest: Mapping[str, Any]) -> None:
     """Write the manifest atomically."""
     from uavrig.outputs import atomic_write_text
 
-    atomic_write_text(manifest_path(folder), json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    # key order kept: the order of the uncertain quantities decides which coordinate each one takes
+    atomic_write_text(manifest_path(folder), json.dumps(manifest, indent=2) + "\n")
 
 
 def _good_lines(data: bytes) -> tuple[list[dict[str, Any]], int]:

@@ -1,0 +1,113 @@
+"""Sweep speed: 64 samples of scenario 3 with LQR, sequentially in this process and as a sweep.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/sweep.py [--samples 64] [--workers N] [--json]
+
+The same tasks (the robust-load quantities: m1, c_y, thrust_max; LQR design2; 20 s each) run
+
+1. sequentially, one after the other in this process (``sequential_s``; the process has imported the
+   loop already, as any caller of uavrig.sim.run has);
+2. as a sweep on the local backend (``local_s``): from the call to the last row, starting the worker
+   processes and their set-up (imports, MuJoCo model, linearization, controller design) included;
+3. on a local Ray started for it, when Ray is installed (``ray_s``, Ray's own start-up included).
+
+``parallel_efficiency_local`` = sequential_s / (local_s x workers), likewise for Ray. The rows of each
+backend are compared with the sequential ones, every metric bit for bit (``rows_identical_*``).
+The load average before and after is printed beside the figures: on a shared machine they move.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def _key(r: dict) -> tuple[int, str]:
+    return (r["sample"], r["controller"])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=64)
+    ap.add_argument("--workers", type=int, default=None, help="default: the cores available")
+    ap.add_argument("--no-ray", action="store_true", help="skip the Ray backend even when installed")
+    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    args = ap.parse_args()
+
+    from uavrig.sweep import plan, run_sweep, store
+    from uavrig.sweep.run import default_workers
+    from uavrig.sweep.spec import Sweep
+    from uavrig.sweep.worker import TIMING_PREFIXES, run_task
+
+    workers = args.workers or default_workers()
+    sweep = Sweep.from_dict({
+        "name": "bench", "scenario": "scenario3",
+        "controllers": [{"controller": "lqr", "preset": "design2"}],
+        "uncertain": {
+            "params.m1": {"dist": "uniform", "low": 0.1, "high": 0.8},
+            "params.c_y": {"dist": "lognormal", "median": 0.3, "sigma": 0.5, "clip": [0.05, 2.0]},
+            "params.thrust_max": {"dist": "uniform", "low": 15.89, "high": 17.65},
+        },
+        "sampling": {"method": "sobol", "samples": args.samples, "seed": 1},
+    }, name="bench")
+    p = plan(sweep)
+
+    def det(r: dict) -> dict:
+        return {k: v for k, v in r.items() if not k.startswith(TIMING_PREFIXES)}
+
+    load_before = os.getloadavg()
+    t0 = time.perf_counter()
+    seq = [run_task(t) for t in p.tasks]
+    sequential_s = time.perf_counter() - t0
+    # rows as the sweep stores them (JSON) so that float values compare exactly as written
+    seq_rows = {_key(r): det(json.loads(json.dumps(r))) for r in seq}
+
+    out: dict = {"samples": args.samples, "controller": "lqr/design2", "scenario": "scenario3", "workers": workers,
+                 "sequential_s": sequential_s}
+    with tempfile.TemporaryDirectory() as tmp:
+        first: list[float] = []
+        t0 = time.perf_counter()
+        run_sweep(p, Path(tmp) / "local", workers=workers, progress=False,
+                  on_rows=lambda rows: first.append(time.perf_counter() - t0) if not first else None)
+        out["local_s"] = time.perf_counter() - t0
+        out["local_first_rows_s"] = first[0] if first else None
+        raw_local = store.read_rows(Path(tmp) / "local")
+        local_rows = {_key(r): det(r) for r in raw_local}
+        # the share of the workers' wall time spent inside runs (the rest: start-up, hand-over, idle)
+        out["local_busy_fraction"] = sum(r["run_s"] for r in raw_local) / (out["local_s"] * workers)
+        out["rows_identical_local"] = local_rows == seq_rows
+        out["parallel_efficiency_local"] = sequential_s / (out["local_s"] * workers)
+        out["ray_s"] = out["parallel_efficiency_ray"] = out["rows_identical_ray"] = None
+        try:
+            import ray  # noqa: F401
+            have_ray = not args.no_ray
+        except ImportError:
+            have_ray = False
+        if have_ray:
+            t0 = time.perf_counter()
+            run_sweep(p, Path(tmp) / "ray", backend="ray", workers=workers, progress=False)
+            out["ray_s"] = time.perf_counter() - t0
+            ray_rows = {_key(r): det(r) for r in store.read_rows(Path(tmp) / "ray")}
+            out["rows_identical_ray"] = ray_rows == seq_rows
+            out["parallel_efficiency_ray"] = sequential_s / (out["ray_s"] * workers)
+    out["per_run_s"] = sequential_s / len(p.tasks)
+    out["load_average_before"] = [round(x, 2) for x in load_before]
+    out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    out["cpus"] = os.cpu_count()
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k:28s} {v:.3f}" if isinstance(v, float) else f"{k:28s} {v}")
+    ok = out["rows_identical_local"] and out["rows_identical_ray"] in (None, True)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,356 @@
+"""Sweeps: the file's checks, sampling, rows equal to plain runs, the report, resume, show -> sim."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uavrig import sim
+from uavrig.cli import main
+from uavrig.scenario import Scenario
+from uavrig.sweep import SweepError, load_sweep, make_report, plan, run_sweep, store
+from uavrig.sweep.paths import PathError, parse_path, set_path
+from uavrig.sweep.sampling import sample_values
+from uavrig.sweep.spec import Sweep
+from uavrig.sweep.worker import TIMING_PREFIXES
+
+# A short sweep: 1.0 s of scenario 3 (20 samples of the loop), fast enough for the default suite.
+SMALL = {
+    "name": "small",
+    "scenario": "scenario3",
+    "set": {"duration": 1.0},
+    # LQR only: a pole-placement design takes about a second here (scipy's place_poles), a run of 1 s less
+    "controllers": [{"controller": "lqr", "preset": "design2"}, {"controller": "lqr", "preset": "design1"}],
+    "uncertain": {
+        "params.m1": {"dist": "uniform", "low": 0.2, "high": 0.6},
+        "initial_state[3]": {"dist": "normal", "mean": 0.0, "std": 0.05, "clip": [-0.2, 0.2]},
+        "sensors.noise_std.x": {"dist": "choice", "values": [0.0, 0.001]},
+    },
+    "sampling": {"method": "random", "samples": 3, "seed": 4},
+}
+
+
+def write_sweep(tmp_path: Path, data: dict, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def deterministic(row: dict) -> dict:
+    """A row without the wall-clock columns (those depend on the machine's load, not on the run)."""
+    return {k: v for k, v in row.items() if not k.startswith(TIMING_PREFIXES)}
+
+
+# --- the file --------------------------------------------------------------------------------------------
+
+
+def test_key_paths_parse_and_set():
+    assert parse_path("reference.steps[0].x") == ("reference", "steps", 0, "x")
+    d = {"initial_state": [0.0] * 8}
+    set_path(d, "initial_state[3]", 0.1)
+    set_path(d, "sensors.noise_std.x", 0.002)  # missing mappings are made
+    assert d["initial_state"][3] == 0.1 and d["sensors"] == {"noise_std": {"x": 0.002}}
+    with pytest.raises(PathError, match="address its entries by index"):
+        set_path(d, "initial_state.phi", 0.1)
+    with pytest.raises(PathError, match="malformed"):
+        parse_path("params..m1")
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"uncertain": {"params.m9": {"dist": "fixed", "value": 1.0}}}, r"params: unknown key 'm9'"),
+    ({"uncertain": {"params.m1": {"dist": "uniform", "low": 0.5, "high": 0.1}}},
+     r"uncertain\.params\.m1\.high: expected a number > low"),
+    ({"uncertain": {"params.m1": {"dist": "gauss", "mean": 1}}}, r"uncertain\.params\.m1\.dist: expected one of"),
+    ({"uncertain": {"params.m1": {"dist": "normal", "mean": 0.3}}}, r"uncertain\.params\.m1\.std: missing"),
+    ({"uncertain": {"params.m1": {"dist": "normal", "mean": 0.3, "std": True}}},
+     r"uncertain\.params\.m1\.std: expected a finite number > 0, got a boolean"),
+    ({"uncertain": {"initial_state.phi": {"dist": "fixed", "value": 0.1}}},
+     r"uncertain\.initial_state\.phi: initial_state is a list"),
+    ({"sampling": {"method": "halton", "samples": 2}}, r"sampling\.method: expected one of"),
+    ({"sampling": {"samples": 0}}, r"sampling\.samples: expected an integer >= 1"),
+    ({"controllers": [{"controller": "lqr", "presett": "design2"}]}, r"controllers\[0\]\.presett: unknown key"),
+    ({"controllers": []}, r"controllers: expected at least one controller"),
+    ({"colour": "red"}, r"colour: unknown key"),
+    ({"set": {"duration": -1}}, r"duration: expected a finite number > 0"),
+    ({"report": {"map": ["params.m1", "params.l"]}}, r"report\.map\[1\]: expected one of the uncertain quantities"),
+])
+def test_bad_sweep_files_are_refused_with_the_key_path(tmp_path, change, message):
+    data = {**SMALL, **change}
+    with pytest.raises(SweepError, match=message):
+        load_sweep(write_sweep(tmp_path, data))
+
+
+def test_bad_controller_choices_are_refused_before_any_run(tmp_path):
+    data = {**SMALL, "controllers": [{"controller": "lqr", "preset": "nope"}]}
+    with pytest.raises(SweepError, match=r"controllers\[0\]\.preset: .*no preset 'nope'"):
+        plan(load_sweep(write_sweep(tmp_path, data)))
+    data = {**SMALL, "controllers": [{"controller": "no-such-controller"}]}
+    with pytest.raises(SweepError, match=r"controllers\[0\]\.controller"):
+        plan(load_sweep(write_sweep(tmp_path, data)))
+
+
+def test_a_sample_outside_what_scenarios_accept_is_refused_with_its_values(tmp_path):
+    data = {**SMALL, "uncertain": {"params.m1": {"dist": "normal", "mean": 0.05, "std": 0.2}},
+            "sampling": {"samples": 20, "seed": 0}}
+    with pytest.raises(SweepError, match=r"sample \d+: params: key 'm1' expected a positive value.*sampled params.m1"):
+        plan(load_sweep(write_sweep(tmp_path, data)))
+
+
+def test_cli_refuses_a_bad_file_in_one_line_with_exit_2(tmp_path, capsys):
+    p = write_sweep(tmp_path, {**SMALL, "uncertain": {"params.m1": {"dist": "uniform", "low": 1}}})
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uavrig: error: ") and "uncertain.params.m1.high: missing" in err
+    assert not (tmp_path / "o" / "rows.jsonl").exists()
+
+
+# --- sampling ---------------------------------------------------------------------------------------
+
+
+def test_sampling_is_seeded_and_a_smaller_count_keeps_the_first_samples():
+    sw = Sweep.from_dict(SMALL)
+    a, b = sample_values(sw), sample_values(sw)
+    assert a == b
+    assert sample_values(sw.with_samples(2)) == a[:2]
+    for vals in a:
+        assert 0.2 <= vals["params.m1"] <= 0.6
+        assert -0.2 <= vals["initial_state[3]"] <= 0.2
+        assert vals["sensors.noise_std.x"] in (0.0, 0.001)
+    sobol = Sweep.from_dict({**SMALL, "sampling": {"method": "sobol", "samples": 8, "seed": 1}})
+    assert sample_values(sobol.with_samples(4)) == sample_values(sobol)[:4]
+    lhs = Sweep.from_dict({**SMALL, "uncertain": {"params.m1": {"dist": "uniform", "low": 0.0, "high": 1.0}},
+                           "sampling": {"method": "lhs", "samples": 10, "seed": 1}})
+    # a Latin hypercube puts exactly one point in each tenth of the range
+    strata = sorted(int(v["params.m1"] * 10) for v in sample_values(lhs))
+    assert strata == list(range(10))
+
+
+def test_grid_quantities_cross_every_draw():
+    data = {**SMALL, "uncertain": {"params.m1": {"dist": "grid", "values": [0.2, 0.4]},
+                                   "params.c_y": {"dist": "grid", "low": 0.1, "high": 0.5, "num": 3},
+                                   "initial_state[3]": {"dist": "uniform", "low": -0.1, "high": 0.1}},
+            "sampling": {"samples": 2}}
+    sw = Sweep.from_dict(data)
+    vals = sample_values(sw)
+    assert sw.n_samples == len(vals) == 12
+    assert {(v["params.m1"], v["params.c_y"]) for v in vals[:6]} == {
+        (m, c) for m in (0.2, 0.4) for c in (0.1, 0.3, 0.5)}
+    assert len({v["initial_state[3]"] for v in vals[:6]}) == 1  # one draw per block of grid points
+
+
+def test_a_settings_grid_gives_one_controller_per_point():
+    sw = Sweep.from_dict({**SMALL, "controllers": [{"controller": "lqr", "preset": "design2",
+                                                    "grid": {"anti_windup": ["none", "conditional"]}}]})
+    assert [c.label for c in sw.controllers] == ["lqr/design2[anti_windup=none]",
+                                                 "lqr/design2[anti_windup=conditional]"]
+    assert sw.controllers[0].settings == {"anti_windup": "none"}
+
+
+# --- running --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """The small sweep run in this process (one worker), and its report."""
+    folder = tmp_path_factory.mktemp("sweep") / "out"
+    sw = Sweep.from_dict(SMALL)
+    p = plan(sw)
+    outcome = run_sweep(p, folder, workers=1, progress=False)
+    summary = make_report(folder, with_figures=False)
+    return folder, p, outcome, summary
+
+
+def test_every_sample_and_controller_has_one_row_equal_to_a_plain_run(small_run):
+    folder, p, outcome, _ = small_run
+    rows = store.read_rows(folder)
+    assert outcome.ran == len(rows) == p.total == 6
+    assert sorted((r["sample"], r["controller"]) for r in rows) == sorted((t.sample, t.label) for t in p.tasks)
+    # the row of sample 1 with LQR is the run uavrig.sim.run makes of its scenario, every metric exactly
+    task = next(t for t in p.tasks if t.sample == 1 and t.controller == "lqr")
+    row = next(r for r in rows if r["sample"] == 1 and r["controller"] == task.label)
+    result = sim.run(Scenario.from_dict(dict(task.scenario)), "lqr")
+    assert result.metrics["settling_time"]["x"] == row["settling_time.x"]
+    assert result.metrics["final_error"]["y"] == row["final_error.y"]
+    assert result.metrics["max_abs_phi"] == row["max_abs_phi"]
+    assert result.metrics["peak_T"] == row["peak_T"]
+    assert row["value.params.m1"] == task.values["params.m1"]
+    assert result.params.m1 == task.values["params.m1"]
+
+
+def test_the_table_is_read_by_pandas_with_one_row_per_run(small_run):
+    pd = pytest.importorskip("pandas")
+    folder, p, _, _ = small_run
+    for name in (store.TABLE_CSV, store.TABLE_PARQUET):
+        df = pd.read_csv(folder / name) if name.endswith(".csv") else pd.read_parquet(folder / name)
+        assert len(df) == p.total
+        assert {"sample", "controller", "status", "reason", "value.params.m1", "settling_time.x",
+                "peak_T", "saturated_fraction"} <= set(df.columns)
+    assert len(pd.read_json(folder / store.ROWS, lines=True)) == p.total
+
+
+def test_report_json_keys_and_statistics(small_run):
+    folder, p, _, summary = small_run
+    assert set(summary["controllers"]) == {"lqr/design2", "lqr/design1"}
+    rows = store.read_rows(folder)
+    for label, entry in summary["controllers"].items():
+        assert entry["runs"] == 3
+        assert 0.0 <= entry["success_rate"] <= 1.0
+        assert set(entry["metrics"]) == {"settling_time", "final_error", "max_abs_phi", "peak_T", "saturated_fraction"}
+        for s in entry["metrics"].values():
+            assert set(s) >= {"mean", "median", "p95", "cvar90"}
+        # peak thrust over 3 runs: the mean of the worst ceil(0.3) = 1 value is the largest
+        peaks = [r["peak_T"] for r in rows if r["controller"] == label]
+        assert entry["metrics"]["peak_T"]["cvar90"] == max(peaks)
+        assert entry["metrics"]["peak_T"]["mean"] == pytest.approx(np.mean(peaks), rel=1e-12)  # float sum order
+    assert summary["worst"] and {"sample", "controller", "values", "status"} <= set(summary["worst"][0])
+    assert json.loads((folder / "report.json").read_text())["controllers"].keys() == summary["controllers"].keys()
+
+
+def test_a_failing_design_is_a_row_with_its_reason(tmp_path):
+    # an LQR weight the design refuses: every sample raises inside sim.run
+    data = {**SMALL, "controllers": [{"controller": "lqr", "settings": {"R": [1.0, -1.0]}}],
+            "sampling": {"samples": 1}}
+    sw = Sweep.from_dict(data)
+    p = plan(sw, check_controllers=False)  # the check would refuse it up front; here: the row's reason
+    run_sweep(p, tmp_path / "o", workers=1, progress=False)
+    (row,) = store.read_rows(tmp_path / "o")
+    assert row["status"] == "error" and row["reason"]
+
+
+def test_resume_runs_only_what_is_missing_and_skips_a_torn_line(small_run, tmp_path):
+    folder, p, _, _ = small_run
+    rows = store.read_rows(folder)
+    copy = tmp_path / "resumed"
+    copy.mkdir()
+    (copy / store.MANIFEST).write_text((folder / store.MANIFEST).read_text())
+    kept = rows[:4]
+    torn = json.dumps(rows[4])[:40]  # what a crash mid-write leaves
+    (copy / store.ROWS).write_text("".join(json.dumps(r) + "\n" for r in kept) + torn)
+    assert len(store.read_rows(copy)) == 4
+    outcome = run_sweep(p, copy, workers=1, progress=False, resume=True)
+    assert outcome.ran == 2 and outcome.reused == 4
+    again = store.read_rows(copy)
+    assert len(again) == 6
+    assert sorted((r["sample"], r["controller"]) for r in again) == sorted((r["sample"], r["controller"]) for r in rows)
+    by_key = {(r["sample"], r["controller"]): deterministic(r) for r in rows}
+    assert all(deterministic(r) == by_key[(r["sample"], r["controller"])] for r in again)
+
+
+def test_resume_is_refused_when_the_sweep_changed_and_a_fresh_run_into_a_used_folder(small_run, tmp_path):
+    folder, p, _, _ = small_run
+    with pytest.raises(SweepError, match="already holds a sweep"):
+        run_sweep(p, folder, workers=1, progress=False)
+    changed = plan(Sweep.from_dict({**SMALL, "sampling": {**SMALL["sampling"], "seed": 5}}))
+    with pytest.raises(SweepError, match="--resume: the sweep changed"):
+        run_sweep(changed, folder, workers=1, progress=False, resume=True)
+    with pytest.raises(SweepError, match="holds no sweep"):
+        run_sweep(p, tmp_path / "empty", workers=1, progress=False, resume=True)
+
+
+def test_resume_is_refused_when_the_code_changed(small_run, tmp_path):
+    folder, p, _, _ = small_run
+    copy = tmp_path / "c"
+    copy.mkdir()
+    manifest = json.loads((folder / store.MANIFEST).read_text())
+    manifest["fingerprint"]["code"] = "0" * 16  # as if made by other sources
+    (copy / store.MANIFEST).write_text(json.dumps(manifest))
+    with pytest.raises(SweepError, match="code changed"):
+        run_sweep(p, copy, workers=1, progress=False, resume=True)
+
+
+def test_show_prints_a_scenario_that_sim_reproduces_exactly(small_run, tmp_path, capsys):
+    folder, p, _, _ = small_run
+    row = next(r for r in store.read_rows(folder) if r["sample"] == 2 and r["controller"] == "lqr/design1")
+    assert main(["sweep", "show", str(folder), "--sample", "2", "--controller", "lqr/design1"]) == 0
+    text = capsys.readouterr().out
+    scenario_file = tmp_path / "sample2.yaml"
+    scenario_file.write_text(text)
+    assert main(["sim", str(scenario_file), "--ctrl", "lqr", "--json", "--quiet",
+                 "--out", str(tmp_path / "run")]) in (0, 1)
+    metrics = json.loads(capsys.readouterr().out)
+    for key in ("settling_time", "final_error", "rise_time", "overshoot_pct"):
+        for ax in ("x", "y"):
+            assert metrics[key][ax] == row[f"{key}.{ax}"], (key, ax)
+    for key in ("max_abs_phi", "max_abs_theta", "peak_T", "peak_abs_M", "saturated_fraction", "motor_clips"):
+        assert metrics[key] == row[key], key
+    assert main(["sweep", "show", str(folder), "--sample", "99"]) == 2
+    assert "samples 0 to 2" in capsys.readouterr().err
+
+
+def test_report_cli_json(small_run, capsys):
+    folder, _, _, _ = small_run
+    assert main(["sweep", "report", str(folder), "--json", "--no-figures"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"controllers", "worst"}
+    lqr = out["controllers"]["lqr/design2"]
+    assert set(lqr) >= {"runs", "success_rate", "metrics"}
+    assert math.isfinite(lqr["metrics"]["peak_T"]["p95"])
+
+
+def test_builtin_sweeps_load():
+    sw = load_sweep("robust-load")
+    assert {c.controller for c in sw.controllers} == {"pole-placement", "lqr", "nmpc"}
+    assert {q.path for q in sw.quantities} >= {"params.m1", "params.c_y"}
+
+
+# --- interrupt and resume, other backends (slow: they start processes) -------------------------------
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_every_finished_row_and_resume_adds_the_rest(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    data = {**SMALL, "set": {"duration": 2.0}, "controllers": [{"controller": "lqr", "preset": "design2"}],
+            "sampling": {"method": "random", "samples": 60, "seed": 2}}
+    path = write_sweep(tmp_path, data)
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "uavrig.cli", "sweep", str(path), "--out", str(out), "--workers", "2", "--json",
+           "--no-figures"]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and len(store.read_rows(out)) < 3:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted" in err
+    first = store.read_rows(out)
+    before = (out / store.ROWS).read_bytes()
+    assert 3 <= len(first) < 60
+    done = subprocess.run([*cmd, "--resume"], capture_output=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr.decode()
+    rows = store.read_rows(out)
+    keys = [(r["sample"], r["controller"]) for r in rows]
+    assert len(keys) == len(set(keys)) == 60  # nothing repeated, nothing lost
+    assert (out / store.ROWS).read_bytes().startswith(before[: before.rfind(b"\n") + 1])
+    report = json.loads(done.stdout)
+    assert report["controllers"]["lqr/design2"]["runs"] == 60 and report["run"]["reused"] == len(first)
+
+
+def test_two_local_workers_give_the_rows_of_one(small_run, tmp_path):
+    folder, p, _, _ = small_run
+    run_sweep(p, tmp_path / "two", workers=2, progress=False)
+    one = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(folder)}
+    two = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(tmp_path / "two")}
+    assert one == two
+
+
+@pytest.mark.slow
+def test_ray_gives_the_rows_of_the_local_backend(small_run, tmp_path):
+    pytest.importorskip("ray")
+    folder, p, _, _ = small_run
+    run_sweep(p, tmp_path / "ray", backend="ray", workers=2, progress=False)
+    local = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(folder)}
+    ray_rows = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(tmp_path / "ray")}
+    assert ray_rows == local  # every metric bit for bit (JSON floats round-trip exactly)
