@@ -354,3 +354,16 @@ def test_ray_gives_the_rows_of_the_local_backend(small_run, tmp_path):
     local = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(folder)}
     ray_rows = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(tmp_path / "ray")}
     assert ray_rows == local  # every metric bit for bit (JSON floats round-trip exactly)
+
+
+def test_cli_run_with_rig_parameters_and_json(tmp_path, capsys):
+    p = write_sweep(tmp_path, {**SMALL, "sampling": {**SMALL["sampling"], "samples": 1}})
+    out = tmp_path / "o"
+    assert main(["sweep", str(p), "--out", str(out), "--param", "m3=1.2", "--json", "--no-figures"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rows"] == report["tasks"] == 2 and report["run"]["ran"] == 2
+    assert store.read_manifest(out)["base"]["params"]["m3"] == 1.2
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o2"), "--param", "m3=-1"]) == 2
+    assert "m3" in capsys.readouterr().err
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o3"), "--address", "auto"]) == 2
+    assert "--backend ray" in capsys.readouterr().err

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli import CLIError
+from uavrig.cli_common import EXIT_INTERRUPTED, CLIError, add_rig_options, check_output_dir, rig_overrides
 
 _SUBCOMMANDS = ("report", "show")
 
@@ -66,6 +66,7 @@ def _run_parser() -> argparse.ArgumentParser:
                         "sweep file or the code changed)")
     p.add_argument("--json", action="store_true", help="no progress bar; print the report as JSON at the end")
     p.add_argument("--no-figures", action="store_true", help="write the table and report without the figures")
+    add_rig_options(p)
     return p
 
 
@@ -117,7 +118,7 @@ def _error(exc: Exception) -> CLIError:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig sweep SWEEP.yaml --out DIR ...``."""
-    from uavrig.outputs import OutputPathError, check_writable
+    from uavrig.outputs import OutputPathError
     from uavrig.sweep import SweepError, SweepInterruptedError, load_sweep, make_report, plan, run_sweep
 
     if args.address and args.backend != "ray":
@@ -127,17 +128,20 @@ def cmd_run(args: argparse.Namespace) -> int:
             import ray  # noqa: F401
         except ImportError:
             raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    check_output_dir(args.out)
+    rig, _where = rig_overrides(args)
     try:
-        check_writable(args.out, kinds="folder", what="sweep folder")
         sweep = load_sweep(args.sweep)
         if args.samples is not None:
             sweep = sweep.with_samples(args.samples)
+        if rig:
+            sweep = sweep.with_params(rig)
         p = plan(sweep)
         outcome = run_sweep(p, args.out, backend=args.backend, workers=args.workers, address=args.address,
                             resume=args.resume, progress=not args.json)
     except SweepInterruptedError as exc:
         print(f"uavrig: {exc}", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except (SweepError, OutputPathError) as exc:
         raise _error(exc) from exc
     summary = make_report(args.out, with_figures=not args.no_figures)

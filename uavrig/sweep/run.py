@@ -307,25 +307,6 @@ def execute(chunks: list[list[Task]], *, backend: str, workers: int, address: st
 # --- the sweep ---------------------------------------------------------------------------------------------
 
 
-class _NoBar:
-    """Stands in for :class:`uavrig.progress.Progress` where it is missing: shows nothing."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        pass
-
-    def update(self, done: int, **info: Any) -> None:
-        """Nothing."""
-
-    def note(self, text: str) -> None:
-        """Nothing."""
-
-    def __enter__(self) -> _NoBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        pass
-
-
 def manifest_of(p: Plan) -> dict[str, Any]:
     """The manifest written into the sweep's folder."""
     from uavrig import __version__
@@ -399,11 +380,7 @@ def run_sweep(
 
     """
     from uavrig.outputs import check_writable, folder_lock
-
-    try:
-        from uavrig.progress import Progress
-    except ImportError:  # the package's progress display is not part of this build yet: no bar
-        Progress = _NoBar  # noqa: N806
+    from uavrig.progress import Progress
 
     out = Path(folder)
     check_writable(out, kinds="folder", what="sweep folder")

@@ -184,6 +184,19 @@ class Sweep:
 
         return dataclasses.replace(self, samples=int(n))
 
+    def with_params(self, params: Mapping[str, Any]) -> Sweep:
+        """The same sweep on a base scenario whose ``params`` have these values (``--params``/``--param``);
+        uncertain ``params.*`` quantities still set theirs over them. Checked like the file.
+        """
+        import copy
+        import dataclasses
+
+        base = copy.deepcopy(dict(self.base))
+        base["params"] = {**dict(base.get("params") or {}), **dict(params)}
+        new = dataclasses.replace(self, base=base)
+        _check_against_scenario(new)
+        return new
+
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "<sweep>", name: str = "sweep", folder: Path | None = None) -> Sweep:
         """Build and check a sweep from a mapping; ``folder`` resolves a relative scenario path."""
