@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/sweep.py [--samples 64] [--workers N] [--json]
 
-The same tasks (the robust-load quantities: m1, c_y, thrust_max; LQR design2; 20 s each) run
+The same tasks (quantities m1, c_y and thrust_max; LQR design2; 20 s each) run
 
 1. sequentially, one after the other in this process (``sequential_s``; the process has imported the
    loop already, as any caller of uavrig.sim.run has);

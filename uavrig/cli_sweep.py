@@ -77,6 +77,8 @@ def _report_parser() -> argparse.ArgumentParser:
     p.add_argument("folder", type=Path, metavar="DIR", help="the sweep's folder (its --out)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--map", metavar="Q1,Q2", help="the success map's two swept quantities (key paths; default: the "
+                                                "file's report.map, else the first two)")
     return p
 
 
@@ -168,8 +170,15 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     if not args.folder.is_dir() or store.read_manifest(args.folder) is None:
         raise CLIError(f"{args.folder}: not a sweep folder (no {store.MANIFEST}); give the --out of `uavrig sweep`")
+    success_map = None
+    if args.map:
+        success_map = [q.strip() for q in args.map.split(",")]
+        known = store.read_manifest(args.folder).get("quantities") or []
+        if len(success_map) != 2 or any(q not in known for q in success_map):
+            raise CLIError(f"--map expects two of the sweep's quantities ({', '.join(known)}) as Q1,Q2, "
+                           f"got {args.map!r}")
     try:
-        summary = make_report(args.folder, with_figures=not args.no_figures)
+        summary = make_report(args.folder, with_figures=not args.no_figures, success_map=success_map)
     except OutputPathError as exc:
         raise _error(exc) from exc
     _print_report(summary, args.json, args.folder)

@@ -289,8 +289,11 @@ def figures(df: Any, folder: str | Path, *, labels: Sequence[str], success_map: 
     return out
 
 
-def make_report(folder: str | Path, *, with_figures: bool = True) -> dict[str, Any]:
-    """Build the table, ``report.json``, ``report.md`` and the figures of the sweep in ``folder``."""
+def make_report(folder: str | Path, *, with_figures: bool = True, success_map: Sequence[str] | None = None,
+                ) -> dict[str, Any]:
+    """Build the table, ``report.json``, ``report.md`` and the figures of the sweep in ``folder``
+    (``success_map``: the map's two quantities instead of the file's ``report.map``).
+    """
     from uavrig.outputs import atomic_write_text
     from uavrig.sweep import store
 
@@ -302,7 +305,8 @@ def make_report(folder: str | Path, *, with_figures: bool = True) -> dict[str, A
     written = store.write_table(folder, rows) if rows else []
     if with_figures and rows:
         labels = list((manifest or {}).get("controllers") or sorted(set(df["controller"])))
-        written += figures(df, folder, labels=labels, success_map=(manifest or {}).get("report", {}).get("map"))
+        chosen = success_map or (manifest or {}).get("report", {}).get("map")
+        written += figures(df, folder, labels=labels, success_map=chosen)
     summary["files"] = [str(p) for p in written]
     atomic_write_text(folder / "report.json", json.dumps(summary, indent=2) + "\n")
     atomic_write_text(folder / "report.md", markdown(summary))

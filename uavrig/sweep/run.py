@@ -127,13 +127,7 @@ def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
 
 def _index(sweep: Sweep, variant: int) -> int:
     """The entry of ``controllers`` that variant ``variant`` came from (a grid makes several)."""
-    raw = list(sweep.raw.get("controllers") or [])
-    label = sweep.controllers[variant]
-    for i, item in enumerate(raw):
-        name = item if isinstance(item, str) else (item or {}).get("controller")
-        if name == label.controller:
-            return i
-    return variant
+    return sweep.controllers[variant].entry
 
 
 def _check_controllers(sweep: Sweep, vals: dict[str, Any], keys: list[str]) -> None:

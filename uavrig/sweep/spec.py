@@ -120,6 +120,7 @@ class ControllerVariant:
         preset: Preset (None: the scenario's choice, else the controller's default).
         settings: Settings over the preset's.
         grid_point: The grid's settings of this variant (empty without a grid).
+        entry: The index of the ``controllers`` entry it came from (for messages).
 
     """
 
@@ -128,6 +129,7 @@ class ControllerVariant:
     preset: str | None
     settings: Mapping[str, Any]
     grid_point: Mapping[str, Any] = field(default_factory=dict)
+    entry: int = 0
 
 
 @dataclass(frozen=True)
@@ -394,7 +396,8 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
         for point in combos:
             tag = ",".join(f"{k}={_short(val)}" for k, val in point.items())
             out.append(ControllerVariant(label=f"{base_label}[{tag}]" if tag else base_label, controller=ctrl,
-                                         preset=preset, settings=_merge(dict(settings), point), grid_point=point))
+                                         preset=preset, settings=_merge(dict(settings), point), grid_point=point,
+                                         entry=i))
     labels = [o.label for o in out]
     for lab in sorted({x for x in labels if labels.count(x) > 1}):
         c.fail("controllers", f"two entries have the label '{lab}': give them different presets, or a 'label'")

@@ -16,4 +16,4 @@ uncertain:
   params.c_y: {dist: lognormal, median: 0.3, sigma: 0.5, clip: [0.05, 2.0]}
   actuators.thrust_scale: {dist: uniform, low: 0.9, high: 1.0}   # motors up to 10 % weaker than the design believes
 sampling: {method: sobol, samples: 256, seed: 1}
-report: {map: [params.m1, params.c_y]}
+report: {map: [actuators.thrust_scale, params.m1]}
