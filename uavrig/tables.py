@@ -186,6 +186,13 @@ def metrics_table(result: Any) -> str:
     lines.append(f"  control effort T {_f(eff.get('T'), '.2f', ' N^2 s')}, M {_f(eff.get('M'), '.4f', ' N^2 m^2 s')}")
     lines.append(f"  motor saturated {_f(m.get('saturated_fraction'), '.1f', ' %', 100)} of samples, "
                  f"travel-limit steps {m.get('travel_limit_steps', 0)}")
+    rz = meta.get("realism") or {}
+    if rz.get("supervisor") or m.get("safety_trips"):
+        trips = rz.get("trips") or []
+        first = f", the first at t = {trips[0]['t']:.2f} s ({trips[0]['reason']})" if trips else ""
+        took = " (the supervisor then held the rig: a run that tripped has not flown the scenario)" if trips else ""
+        lines.append(f"  SAFETY: {m.get('safety_trips', 0)} supervisor trip(s){first}{took}; smallest travel "
+                     f"margin {_f(m.get('min_travel_margin'), '.3f', ' m')}")
     lines.append(f"  outside the state bounds {_f(m.get('outside_bounds_fraction'), '.1f', ' %', 100)} of samples "
                  f"({bounds_text()}; thesis eq. 64)")
     ct = m.get("compute_time_ms") or {}

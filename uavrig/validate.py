@@ -552,6 +552,13 @@ def _loader() -> type:
                                                f"found duplicate key {key!r}", key_node.start_mark)
                 return super().construct_mapping(node, deep=deep)
 
+        # YAML 1.1 (PyYAML) reads 1e-3 and 2e1 as strings (it wants a dot: 1.0e-3); an engineer writes
+        # them as numbers, as YAML 1.2 and every other number parser here (--set, --param) do
+        import re
+
+        _UniqueKeyLoader.add_implicit_resolver(
+            "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+            list("-+0123456789"))
         _LOADER = _UniqueKeyLoader
     return _LOADER
 

@@ -230,10 +230,14 @@ def load_experiment(path: str | Path) -> list[Dataset]:
     """
     path = Path(path)
     src = str(path)
+    from uavrig.validate import load_yaml
+
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = load_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise DataError(f"{src}: cannot read the experiment file ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{src}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
     except yaml.YAMLError as exc:
         raise DataError(f"{src}: not valid YAML ({yaml_problem(exc)})") from exc
     from uavrig.validate import Checker, Number
