@@ -29,13 +29,14 @@ from controllers._linear import (
 )
 from uavrig import coords, validate
 from uavrig.controller import DesignModel
+from uavrig.sampling import TS_DEFAULT
 
 # Thesis eq. 38, 40, 42 (complex poles as strings so that presets stay JSON/YAML friendly).
 P_CL1 = [0.6, 0.61, "0.9+0.15j", "0.9-0.15j", 0.9, 0.91, "0.7+0.2j", "0.7-0.2j", 0.0, 0.0]
 P_CL2 = [0.9, 0.91, "0.95+0.25j", "0.95-0.25j", 0.9, 0.91, "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
 P_CL3 = ["0.7+0.3j", "0.7-0.3j", "0.9+0.25j", "0.9-0.25j", "0.9+0.1j", "0.9-0.1j", "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
 OBSERVER_FACTOR = 0.2  # eq. 39, 41, 43: observer five times faster
-POLES_TS = 0.05  # [s] the sample period the thesis chose its poles for
+POLES_TS = TS_DEFAULT  # [s] the sample period the thesis chose its poles for (0.05 s)
 
 
 def map_poles(poles: np.ndarray, ratio: float, key: str = "poles") -> np.ndarray:

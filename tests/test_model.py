@@ -76,9 +76,10 @@ def test_jacobians_mujoco_vs_analytic_at_hover(convention):
     p = Params(phi_damping=convention)
     A1, B1 = mujoco_jacobians(p)
     A2, B2 = analytic_jacobians(p)
-    # the issue's bound; centred differences of an exact Euler step reach ~1e-10
-    assert np.linalg.norm(A1 - A2) / np.linalg.norm(A2) <= 1e-5
-    assert np.linalg.norm(B1 - B2) / np.linalg.norm(B2) <= 1e-5
+    # relative Frobenius error of MuJoCo's centred differences, measured 1.3e-12 (A) and 1.6e-10 (B) for
+    # both conventions (mujoco 3.x/4.x): bounds about 10x above what is reached (docs/model.md)
+    assert np.linalg.norm(A1 - A2) / np.linalg.norm(A2) <= 1e-11
+    assert np.linalg.norm(B1 - B2) / np.linalg.norm(B2) <= 2e-9
 
 
 def test_jacobians_agree_away_from_hover(params):
@@ -86,8 +87,10 @@ def test_jacobians_agree_away_from_hover(params):
     u = np.array([22.0, 0.2])
     A1, B1 = mujoco_jacobians(params, x, u)
     A2, B2 = analytic_jacobians(params, x, u)
-    assert np.linalg.norm(A1 - A2) / np.linalg.norm(A2) <= 1e-5
-    assert np.linalg.norm(B1 - B2) / np.linalg.norm(B2) <= 1e-5
+    # measured 6.2e-9 (A) and 2.8e-9 (B) here (larger rates and angles: larger difference-quotient error);
+    # bounds about 10x above
+    assert np.linalg.norm(A1 - A2) / np.linalg.norm(A2) <= 1e-7
+    assert np.linalg.norm(B1 - B2) / np.linalg.norm(B2) <= 5e-8
 
 
 def test_conventions_differ_where_they_should():
@@ -99,7 +102,7 @@ def test_conventions_differ_where_they_should():
 
 
 def test_input_entries_match_the_thesis(params):
-    """Appendix B entries that the thesis's errors do not touch (model-notes.md)."""
+    """Appendix B entries that the thesis's errors do not touch (docs/model.md, "Errata of the thesis")."""
     _, B = analytic_jacobians(params)
     assert B[6, 1] == pytest.approx(44.44, abs=0.05)  # thetadd / M: printed to 2 decimals
     assert B[5, 0] == pytest.approx(1 / params.m123, rel=1e-12)  # ydd / T = 0.495 (printed 0.52)

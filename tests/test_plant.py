@@ -4,7 +4,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from uavrig import coords
 from uavrig.params import Params
 from uavrig.plant import Plant, build_model
 from uavrig.resources import rig_path, scene_path
@@ -42,14 +41,6 @@ def test_heavier_load_changes_the_plant():
     assert m.body("pendulum").mass[0] == 0.6
 
 
-def test_state_mapping_round_trip(rng):
-    for _ in range(20):
-        x = rng.normal(size=8)
-        qpos, qvel = coords.mujoco_from_state(x)
-        assert qpos[3] == pytest.approx(x[3] - x[2])  # relative hinge angle
-        np.testing.assert_allclose(coords.state_from_mujoco(qpos, qvel), x, atol=1e-14)  # one add and back: round-off
-
-
 def test_plant_state_and_sensors(rng, params):
     plant = Plant(params)
     x = np.array([0.1, -0.2, 0.3, -0.4, 0.5, 0.6, 0.7, 0.8])
@@ -57,13 +48,6 @@ def test_plant_state_and_sensors(rng, params):
     # through MuJoCo's relative hinge and its sensors: one subtraction and one addition, round-off only
     np.testing.assert_allclose(plant.state(), x, atol=1e-14)
     np.testing.assert_allclose(plant.measure(), x[:4], atol=1e-14)
-
-
-def test_mixer_round_trip(params):
-    u = np.array([20.0, 0.3])
-    m = coords.motors_from_input(u, params.a1)
-    np.testing.assert_allclose(coords.input_from_motors(m, params.a1), u, atol=1e-12)  # round-off only
-    assert m[1] > m[0]  # positive torque from the right motor
 
 
 def test_motor_clipping_is_counted(params):

@@ -17,11 +17,14 @@ def test_mixer_inverts(T, M, a1):
     m = coords.motors_from_input(np.array([T, M]), a1)
     # M / a1 and back: round-off of values up to ~40 N, far below 1e-9
     np.testing.assert_allclose(coords.input_from_motors(m, a1), [T, M], atol=1e-9)
+    assert m[1] >= m[0] if M > 0 else m[1] <= m[0]  # a positive torque comes from the right motor
 
 
 @given(st.lists(finite, min_size=8, max_size=8))
 def test_state_mapping_inverts(values):
     x = np.array(values)
+    qpos, _ = coords.mujoco_from_state(x)
+    assert qpos[3] == x[3] - x[2]  # MuJoCo's pendulum hinge is relative: exactly one subtraction
     # a product with a 0/1 matrix and its inverse: round-off of values up to 50, far below 1e-9
     np.testing.assert_allclose(coords.state_from_mujoco(*coords.mujoco_from_state(x)), x, atol=1e-9)
 

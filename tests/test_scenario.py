@@ -186,11 +186,12 @@ def test_from_dict_names_its_source() -> None:
         Scenario.from_dict({"duration": 0, "reference": {"steps": [{"t": 0, "x": 0, "y": 0}]}}, source="in code")
 
 
-def test_physics_defaults_and_choices_agree_with_the_plant() -> None:
-    """scenario.py repeats these (it must not import MuJoCo); they must not drift apart."""
-    from uavrig import linearize, plant, scenario
+def test_every_integrator_name_is_a_mujoco_integrator() -> None:
+    """uavrig.sampling names the integrators without importing MuJoCo; the plant maps each to MuJoCo's enum."""
+    import mujoco
 
-    assert set(scenario.INTEGRATORS) == set(plant.INTEGRATORS)
-    assert scenario.INTEGRATOR_DEFAULT == plant.DEFAULT_INTEGRATOR
-    assert scenario.PHYSICS_TIMESTEP_DEFAULT == plant.DEFAULT_TIMESTEP
-    assert scenario.TS_DEFAULT == linearize.TS_DEFAULT
+    from uavrig import plant, sampling
+
+    assert list(plant.INTEGRATORS) == list(sampling.INTEGRATORS)
+    assert plant.INTEGRATORS["RK4"] == int(mujoco.mjtIntegrator.mjINT_RK4)
+    assert sampling.INTEGRATOR_DEFAULT in sampling.INTEGRATORS

@@ -13,6 +13,7 @@ from uavrig.cli_common import (
     rig_parameter_hint,
     rig_params,
 )
+from uavrig.sampling import TS_DEFAULT
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
     add_settings_option(p)
     add_rig_options(p)
-    p.add_argument("--Ts", type=float, default=0.05, help="sample period [s] (default %(default)s)")
+    p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
     p.set_defaults(func=cmd_export_c)
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from uavrig.cli_common import CLIError, add_rig_options, check_output, rig_params
+from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
 
 if TYPE_CHECKING:
     import numpy as np
@@ -27,15 +28,14 @@ def params_from_args(args: argparse.Namespace) -> Params:
 
 
 def _physics_args(p: argparse.ArgumentParser) -> None:
-    # Literal defaults: building the parser must not import mujoco (uavrig.plant checks the values).
-    p.add_argument("--timestep", type=float, default=0.001, help="MuJoCo physics step [s] (default %(default)s)")
-    p.add_argument("--integrator", default="RK4",
-                   help="MuJoCo integrator: RK4 (default), Euler, implicit or implicitfast")
+    # uavrig.sampling holds the defaults and names without importing MuJoCo.
+    p.add_argument("--timestep", type=float, default=PHYSICS_TIMESTEP_DEFAULT,
+                   help="MuJoCo physics step [s] (default %(default)s)")
+    p.add_argument("--integrator", default=INTEGRATOR_DEFAULT,
+                   help=f"MuJoCo integrator: {', '.join(INTEGRATORS)} (default %(default)s)")
 
 
 def _check_physics(args: argparse.Namespace) -> None:
-    from uavrig.scenario import INTEGRATORS  # the plant's names, without importing MuJoCo
-
     if args.integrator not in INTEGRATORS:
         raise CLIError(f"--integrator: expected one of {sorted(INTEGRATORS)}, got '{args.integrator}'")
     if not args.timestep > 0:
@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_params_args(p)
     p.add_argument("--source", choices=["mujoco", "analytic"], default="mujoco",
                    help="linearize the MuJoCo model (default) or the analytic model")
-    p.add_argument("--Ts", type=float, default=0.05,
+    p.add_argument("--Ts", type=float, default=TS_DEFAULT,
                    help="sample period [s] of the discrete model (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the pole map (PNG/SVG/PDF)")
@@ -84,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="output .json file")
     p.add_argument("--ctrl", metavar="NAME", required=True, help="a linear controller (pole-placement, lqr, ...)")
     p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
-    p.add_argument("--Ts", type=float, default=0.05, help="sample period [s] (default %(default)s)")
+    p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
     p.set_defaults(func=cmd_export_controller)
 
     p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)",

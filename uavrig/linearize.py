@@ -13,15 +13,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-import control
 import mujoco
 import numpy as np
 
 from uavrig import coords, model
 from uavrig.params import Params
 from uavrig.plant import build_model
+from uavrig.sampling import TS_DEFAULT
 
-TS_DEFAULT = 0.05
 Source = Literal["mujoco", "analytic"]
 SOURCES: tuple[str, ...] = ("mujoco", "analytic")
 
@@ -102,13 +101,6 @@ class LinearModel:
     u_e: np.ndarray = field(default_factory=lambda: np.zeros(coords.NU))
     source: str = "mujoco"
 
-    def continuous(self) -> control.StateSpace:
-        """The continuous model as a python-control StateSpace."""
-        return control.ss(self.A_c, self.B_c, self.C_c, self.D_c)
-
-    def discrete(self) -> control.StateSpace:
-        """The discrete model as a python-control StateSpace with dt = Ts."""
-        return control.ss(self.A_d, self.B_d, self.C_d, self.D_d, self.Ts)
 
 
 def output_matrices() -> tuple[np.ndarray, np.ndarray]:
@@ -119,6 +111,8 @@ def output_matrices() -> tuple[np.ndarray, np.ndarray]:
 def discretize(A_c: np.ndarray, B_c: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretization (A_d, B_d) at sample period Ts [s] (python-control c2d)."""
     C, D = output_matrices()
+    import control  # here: importing python-control takes seconds
+
     sysd = control.c2d(control.ss(A_c, B_c, C, D), Ts, method="zoh")
     return np.asarray(sysd.A), np.asarray(sysd.B)
 

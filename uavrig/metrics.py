@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from uavrig.coords import STATE_BOUNDS, STATE_NAMES
+from uavrig.sampling import TS_DEFAULT
 
 if TYPE_CHECKING:
     from uavrig.results import RunResult
@@ -234,7 +235,7 @@ def _residual_swing(tf: np.ndarray, xf: np.ndarray, settle_end: list[float | Non
 def compute(result: RunResult) -> dict[str, Any]:
     """All metrics of a run (see the module docstring); JSON-compatible (None where undefined)."""
     meta = result.meta
-    Ts = float(meta.get("Ts", 0.05))
+    Ts = float(meta.get("Ts", TS_DEFAULT))
     t, ref = np.asarray(result.t), np.asarray(result.reference)
     tf, xf = np.asarray(result.t_fine), np.asarray(result.x_fine)
     rf = np.asarray(result.reference_fine)

@@ -15,18 +15,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from uavrig import coords
+from uavrig import coords, sampling
 from uavrig.params import Params
 from uavrig.resources import rig_path, scene_path
 
+#: MuJoCo's integrator enum for each name of :data:`uavrig.sampling.INTEGRATORS`.
 INTEGRATORS: dict[str, int] = {
-    "Euler": int(mujoco.mjtIntegrator.mjINT_EULER),
-    "RK4": int(mujoco.mjtIntegrator.mjINT_RK4),
-    "implicit": int(mujoco.mjtIntegrator.mjINT_IMPLICIT),
-    "implicitfast": int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
+    name: int(getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}")) for name in sampling.INTEGRATORS
 }
-DEFAULT_TIMESTEP = 0.001
-DEFAULT_INTEGRATOR = "RK4"
+DEFAULT_TIMESTEP = sampling.PHYSICS_TIMESTEP_DEFAULT
+DEFAULT_INTEGRATOR = sampling.INTEGRATOR_DEFAULT
 
 _WARNINGS: tuple[tuple[str, int], ...] = tuple(
     (k.removeprefix("mjWARN_"), int(v)) for k, v in mujoco.mjtWarning.__members__.items() if k.startswith("mjWARN_")

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from uavrig.render import run_label
+from uavrig.sampling import TS_DEFAULT
 
 _COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 DPI = 120
@@ -141,7 +142,7 @@ def plot_inputs(results: Any, path: str | Path | None = None, *, title: str | No
         t = np.asarray(r.t)
         if not t.size:
             continue
-        tt = np.append(t, t[-1] + float(r.meta.get("Ts", 0.05)))
+        tt = np.append(t, t[-1] + float(r.meta.get("Ts", TS_DEFAULT)))
 
         def held(a: np.ndarray) -> np.ndarray:
             return np.append(a, a[-1])

@@ -25,6 +25,7 @@ from uavrig import realism as _realism
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.resources import scenarios_dir
+from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.validate import MISSING as _MISSING
 from uavrig.validate import Checker, Choice, Integer, Number, String, describe, join_path, load_yaml, yaml_problem
@@ -37,12 +38,6 @@ __all__ = [
     "load_scenario",
 ]
 
-# The plant's and the linearization's defaults and choices, written again here so that reading a
-# scenario (``uavrig list``) does not import MuJoCo; tests/test_scenario.py checks that they agree.
-TS_DEFAULT = 0.05
-PHYSICS_TIMESTEP_DEFAULT = 0.001
-INTEGRATOR_DEFAULT = "RK4"
-INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 MAX_DURATION = 3600.0  # [s]; longer runs are almost certainly a unit mistake
 
 # Initial states are refused outside these (a start outside them is not a meaningful experiment).

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavrig.sampling import TS_DEFAULT
+
 SHAPERS: tuple[str, ...] = ("zv", "zvd", "ei")
 SHAPINGS: tuple[str, ...] = ("none", *SHAPERS, "min-jerk")
 MIN_JERK_V_MAX = 0.5  # [m/s] default velocity limit of a minimum-jerk move
@@ -168,7 +170,7 @@ def pendulum_mode(params) -> tuple[float, float]:
     return omega, params.c_phi / (2.0 * J * omega)
 
 
-def open_rig_mode(params, *, Ts: float = 0.05) -> tuple[float, float]:
+def open_rig_mode(params, *, Ts: float = TS_DEFAULT) -> tuple[float, float]:
     """(omega [rad/s], zeta) of the open rig's swing mode, from the linearization about hover.
 
     The lightly damped complex pair of A_c whose eigenvector moves phi the most relative to theta (with

@@ -17,6 +17,7 @@ from uavrig.coords import NX, NY
 from uavrig.nmpc import cache
 from uavrig.nmpc.ocp import stage_function
 from uavrig.params import Params
+from uavrig.sampling import TS_DEFAULT
 
 
 def default_process_noise(Ts: float, sigma_lin: float = 0.5, sigma_ang: float = 2.0) -> np.ndarray:
@@ -41,7 +42,7 @@ class EKFSettings:
 
     """
 
-    Ts: float = 0.05
+    Ts: float = TS_DEFAULT
     substeps: int = 2
     Q: tuple[float, ...] | None = None
     R: tuple[float, ...] = DEFAULT_R

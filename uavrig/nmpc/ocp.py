@@ -22,6 +22,7 @@ from uavrig.model import casadi_f as model_f
 from uavrig.model import discrete_model
 from uavrig.nmpc import cache
 from uavrig.params import Params
+from uavrig.sampling import TS_DEFAULT
 
 NX = coords.NX
 NV = coords.NU  # decision inputs per stage: u = [T, M] (box) or the motor thrusts [T_l, T_r] (motors)
@@ -51,7 +52,7 @@ class OCPSettings:
     """
 
     N: int = 30
-    Ts: float = 0.05
+    Ts: float = TS_DEFAULT
     Q: tuple[float, ...] = Q_THESIS
     R: tuple[float, ...] = R_THESIS
     gamma: float = 20.0
