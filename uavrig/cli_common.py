@@ -145,11 +145,11 @@ def _value(text: str, flag: str, key: str) -> Any:
     return value
 
 
-def parse_assignments(items: Iterable[str], flag: str = "--set") -> dict[str, Any]:
+def parse_assignments(items: Iterable[str], flag: str = "--set", *, rig: bool = False) -> dict[str, Any]:
     """``["a=1", "b.c=[1, 2]"]`` -> ``{"a": 1, "b": {"c": [1, 2]}}``: the one ``KEY=VALUE`` parser.
 
     Values are read as YAML (numbers, booleans, lists, strings; ``1e-3`` is a number); dotted keys
-    make nested mappings.
+    make nested mappings. ``rig``: the items are rig parameters (the error's example says so).
 
     Raises:
         CLIError: an item without ``=`` or with an empty key, a value that is not valid YAML, or a
@@ -161,7 +161,9 @@ def parse_assignments(items: Iterable[str], flag: str = "--set") -> dict[str, An
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key or any(not part for part in key.split(".")):
-            raise CLIError(f"{flag} expects KEY=VALUE (e.g. {flag} r=0.5 or {flag} solver.max_iter=3), got {item!r}")
+            example = (f"{flag} m1=0.5 or {flag} phi_damping=absolute" if rig  # rig parameters
+                       else f"{flag} r=0.5 or {flag} solver.max_iter=3")
+            raise CLIError(f"{flag} expects KEY=VALUE (e.g. {example}), got {item!r}")
         value = _value(text, flag, key)
         node = out
         parts = key.split(".")
@@ -235,7 +237,7 @@ def rig_overrides(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
         items = list(getattr(args, "rig_items", None) or [])
         if items:
             flags = [flag for flag, _ in items]
-            given = parse_assignments([text for _, text in items], _flags_text(flags))
+            given = parse_assignments([text for _, text in items], _flags_text(flags), rig=True)
             base.with_overrides(given, source=_flags_text(flags))
             merged.update(given)
             sources.append(_flags_text(flags) + " " + " ".join(text for _, text in items))
