@@ -7,7 +7,7 @@ failures and overruns, closed-loop final error, peak commanded thrust, and the s
 (baseline median / ours median, both n30).
 
     python benchmarks/nmpc.py                  # the table
-    python benchmarks/nmpc.py --json           # one JSON object (key speedup_vs_ipopt_cold)
+    python benchmarks/nmpc.py --json           # one JSON object (speedup_vs_ipopt_cold, step_ms, qp_ms, overhead_ratio)
     python benchmarks/nmpc.py --repeat 3 --baseline-steps 100
     python benchmarks/nmpc.py --compare        # NMPC / LQR / pole placement and the NMPC presets (no timing)
 
@@ -39,7 +39,9 @@ class Run:
     """What the table needs from one closed-loop run."""
 
     label: str
-    solve_ms: np.ndarray  # (K,) wall clock
+    solve_ms: np.ndarray  # (K,) wall clock: the OCP's preparation + QP
+    step_ms: np.ndarray  # (K,) the whole controller step (estimator, QP, preparation, logging)
+    qp_ms: np.ndarray  # (K,) the QP solver call alone
     cpu_ms: np.ndarray  # (K,) thread CPU time
     iterations: np.ndarray  # (K,)
     failures: int
@@ -70,6 +72,8 @@ def summarize(label: str, res: Any) -> Run:
     return Run(
         label=label,
         solve_ms=np.asarray(v["solve_time_ms"], float),
+        step_ms=np.asarray(v.get("step_time_ms", np.full(len(res.t), np.nan)), float),
+        qp_ms=np.asarray(v.get("qp_time_ms", np.full(len(res.t), np.nan)), float),
         cpu_ms=np.asarray(v.get("solve_cpu_ms", np.full(len(res.t), np.nan)), float),
         iterations=np.asarray(v["iterations"], float),
         failures=int(np.nansum(v["solver_failed"])),
@@ -86,7 +90,11 @@ def stats(runs: list[Run]) -> dict[str, Any]:
     s = np.concatenate([r.solve_ms for r in runs])
     it = np.concatenate([r.iterations for r in runs])
     c = np.concatenate([r.cpu_ms for r in runs])
+    st = np.concatenate([r.step_ms for r in runs])
+    qp = np.concatenate([r.qp_ms for r in runs])
     return {
+        "step_ms": {"median": float(np.median(st)), "p95": float(np.percentile(st, 95)), "max": float(np.max(st))},
+        "qp_ms": {"median": float(np.nanmedian(qp)) if np.any(np.isfinite(qp)) else None},
         "waits": int(np.sum(s - c > 5.0)),
         "cpu_median_ms": float(np.median(c)),
         "cpu_max_ms": float(np.max(c)),
@@ -188,6 +196,12 @@ def print_compare(rows: list[dict[str, Any]]) -> None:
         )
 
 
+def qp_med(row: dict[str, Any]) -> str:
+    """The QP median of a row for the table."""
+    v = row["qp_ms"]["median"]
+    return "-" if v is None else f"{v:.3f}"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="scenario3")
@@ -214,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
     overrides: dict[str, Any] = {"input_set": args.input_set}
     log = sys.stderr
-    load_start = os.getloadavg()[0]
+    load_start = os.getloadavg()
     steal_start = steal_seconds()
     builds = {}
     for p in presets:
@@ -238,7 +252,8 @@ def main(argv: list[str] | None = None) -> int:
             note = f"baseline ran the first {b.steps} samples only (its final error is not comparable)"
     out: dict[str, Any] = {
         "scenario": args.scenario,
-        "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
+        "load_average_1min": {"start": load_start[0], "end": os.getloadavg()[0]},
+        "load_average_1_5_15min": {"start": list(load_start), "end": list(os.getloadavg())},
         "steal_s": None if steal_start is None else (steal_seconds() or 0.0) - steal_start,
         "input_set": args.input_set,
         "machine": machine(),
@@ -248,12 +263,18 @@ def main(argv: list[str] | None = None) -> int:
     }
     if "ours n30" in rows and "IPOPT cold n30" in rows:
         out["speedup_vs_ipopt_cold"] = rows["IPOPT cold n30"]["median_ms"] / rows["ours n30"]["median_ms"]
+    if "ours n30" in rows:
         ours = rows["ours n30"]
+        out["step_ms"] = ours["step_ms"]
+        out["qp_ms"] = ours["qp_ms"]
+        out["overhead_ratio"] = ours["step_ms"]["median"] / ours["qp_ms"]["median"]
         out["targets"] = {
-            "median_le_2ms": ours["median_ms"] <= 2.0,
-            "max_le_10ms": ours["max_ms"] <= 10.0,
-            "speedup_ge_30": out["speedup_vs_ipopt_cold"] >= 30.0,
+            "step_median_le_0.6ms": ours["step_ms"]["median"] <= 0.6,
+            "step_max_le_3ms": ours["step_ms"]["max"] <= 3.0,
+            "overhead_ratio_le_2": out["overhead_ratio"] <= 2.0,
         }
+        if "speedup_vs_ipopt_cold" in out:
+            out["targets"]["speedup_ge_300"] = out["speedup_vs_ipopt_cold"] >= 300.0
     if args.json_out:
         with open(args.json_out, "w") as fh:
             json.dump(out, fh, indent=2)
@@ -262,12 +283,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     m = out["machine"]
     print(f"NMPC benchmark, {args.scenario}, input set {args.input_set}; {m.get('cpu', '?')}, nproc {m['nproc']}")
-    la = out["load_average_1min"]
-    print(f"load average (1 min) at start {la['start']:.2f}, at end {la['end']:.2f} (other work on the machine)")
+    la = out["load_average_1_5_15min"]
+    print(
+        "load average (1, 5, 15 min) at start " + ", ".join(f"{v:.2f}" for v in la["start"])
+        + "; at end " + ", ".join(f"{v:.2f}" for v in la["end"]) + " (other work on the machine)"
+    )
     if out["steal_s"] is not None:
         print(f"CPU time stolen by the hypervisor during the benchmark: {out['steal_s']:.1f} s")
     hdr = (
-        f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'iter med':>8} "
+        f"{'set-up':<16} {'steps':>5} {'median ms':>9} {'p95 ms':>7} {'max ms':>7} {'step med':>8} {'step p95':>8} "
+        f"{'step max':>8} {'qp med':>6} {'iter med':>8} "
         f"{'iter max':>8} {'fail':>4} {'overrun':>7} {'final err m':>11} {'peak T N':>8} {'cpu med':>7} "
         f"{'cpu max':>7} {'waits':>5}"
     )
@@ -276,18 +301,24 @@ def main(argv: list[str] | None = None) -> int:
     for name, r in rows.items():
         print(
             f"{name:<16} {r['steps'] * r['repeats']:>5} {r['median_ms']:>9.3f} {r['p95_ms']:>7.3f} "
-            f"{r['max_ms']:>7.3f} {r['iterations_median']:>8.0f} {r['iterations_max']:>8.0f} {r['failures']:>4} "
+            f"{r['max_ms']:>7.3f} {r['step_ms']['median']:>8.3f} {r['step_ms']['p95']:>8.3f} "
+            f"{r['step_ms']['max']:>8.3f} "
+            f"{qp_med(r):>6} {r['iterations_median']:>8.0f} {r['iterations_max']:>8.0f} {r['failures']:>4} "
             f"{r['overruns']:>7} {r['final_error_m']:>11.2e} {r['peak_T_N']:>8.2f} {r['cpu_median_ms']:>7.3f} "
             f"{r['cpu_max_ms']:>7.3f} {r['waits']:>5}"
         )
     if "speedup_vs_ipopt_cold" in out:
         print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
+    if "overhead_ratio" in out:
+        print(f"overhead ratio (whole step median / QP call median, n30): {out['overhead_ratio']:.2f}")
         print("targets: " + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in out["targets"].items()))
     print("build or load of the compiled functions [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in builds.items()))
     if "ours n30" in rows:
         print("ours n30 per-run medians [ms]: " + ", ".join(f"{v:.3f}" for v in rows["ours n30"]["run_medians_ms"]))
     if note:
         print("note: " + note)
+    print("median/p95/max: preparation + QP (the solve); 'step': the whole controller step (estimator, QP,")
+    print("preparation of the next sample, logging); 'qp med': the QP solver call alone (IPOPT: its solve)")
     print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
     print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock;")
     print("'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running);")

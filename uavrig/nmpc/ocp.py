@@ -150,7 +150,10 @@ HPIPM_STATUS: dict[int, str] = {
 
 
 #: HPIPM options of the real-time iteration (see docs/nmpc.md for the measurements behind them).
-HPIPM_DEFAULTS: dict[str, Any] = {"mode": "speed"}
+#: ``speed_abs`` skips the residuals, so its multipliers are not the QP's: :meth:`OCP.solve` (which
+#: returns them) uses :data:`HPIPM_ACCURATE` instead.
+HPIPM_DEFAULTS: dict[str, Any] = {"mode": "speed_abs", "mu0": 100.0}
+HPIPM_ACCURATE: dict[str, Any] = {"mode": "speed"}
 
 
 def qp_status_text(status: Any) -> str:
@@ -240,18 +243,31 @@ class OCP:
             fns, self.compiled = cache.compiled_many(fns, label=label)
         self.lin, self._prep, self._shift_prep, self._fix_x0 = fns
         self._a_sp = self.lin.sparsity_out(0)
-        self.qp_options: dict[str, Any] = {**HPIPM_DEFAULTS, **(qp_options or {})}
+        self._user_qp_options = dict(qp_options or {})
+        self.qp_options: dict[str, Any] = {**HPIPM_DEFAULTS, **self._user_qp_options}
+        self.qp = self._qp_solver(self.qp_options)
+        self._qp_accurate: ca.Function | None = None
+
+    def _qp_solver(self, hpipm_options: dict[str, Any]) -> ca.Function:
+        """CasADi's HPIPM interface for this OCP's stage-wise QP, with the given HPIPM options."""
+        N = self.N
         qp_opts: dict[str, Any] = {
             "N": N,
             "nx": [NX] * (N + 1),
             "nu": [NV] * N + [0],
             "ng": [0] * (N + 1),
-            "hpipm": self.qp_options,
+            "hpipm": hpipm_options,
             "error_on_fail": False,
             "print_problem": False,
             "print_time": False,
         }
-        self.qp = ca.conic("qp", "hpipm", {"h": self.H.sparsity(), "a": self._a_sp}, qp_opts)
+        return ca.conic("qp", "hpipm", {"h": self.H.sparsity(), "a": self._a_sp}, qp_opts)
+
+    def accurate_qp(self) -> ca.Function:
+        """The QP solver with the options of :data:`HPIPM_ACCURATE` (multipliers computed), made on first use."""
+        if self._qp_accurate is None:
+            self._qp_accurate = self._qp_solver({**HPIPM_ACCURATE, **self._user_qp_options})
+        return self._qp_accurate
 
     # ----- model and problem data -----
     def _build_bounds(self) -> None:
@@ -341,7 +357,7 @@ class OCP:
         ws = ca.vertcat(w[n : N * n], x_last, v_last, self.F(x_last, v_last))
         # the objective at w for the reference r_now (what the plan w costs; logged per step)
         r_now = ca.MX.sym("r_now", 2 * (N + 1))
-        e = w - ca.mtimes(ca.DM(self._E), r_now)
+        e = w - ca.mtimes(ca.DM(ca.sparsify(ca.DM(self._E))), r_now)
         cost = 0.5 * ca.bilin(self.H, e, e)
         shift_prep = ca.Function(
             "uavrig_nmpc_shift_prep",
@@ -445,14 +461,25 @@ class OCP:
         cost, ws, *data = self._shift_prep(w, r_now, r_next)
         return float(cost), ws, tuple(data)
 
-    def feedback(self, data: tuple[ca.DM, ...], w: np.ndarray | ca.DM, x0: np.ndarray | ca.DM) -> QPResult:
-        """Feedback phase: solve the QP of ``data`` (prepared at w (nw,)) with the initial state x0 (8,)."""
+    def feedback(
+        self,
+        data: tuple[ca.DM, ...],
+        w: np.ndarray | ca.DM,
+        x0: np.ndarray | ca.DM,
+        *,
+        qp: ca.Function | None = None,
+    ) -> QPResult:
+        """Feedback phase: solve the QP of ``data`` (prepared at w (nw,)) with the initial state x0 (8,).
+
+        ``qp`` is the QP solver to use (default :attr:`qp`, the real-time iteration's).
+        """
+        qp = self.qp if qp is None else qp
         A, g, b, lbx, ubx = data
         lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
         t0 = time.perf_counter()
-        sol = self.qp(h=self.H, g=g, a=A, lba=b, uba=b, lbx=lbx, ubx=ubx)
+        sol = qp(h=self.H, g=g, a=A, lba=b, uba=b, lbx=lbx, ubx=ubx)
         qp_time = time.perf_counter() - t0
-        st = self.qp.stats()
+        st = qp.stats()
         dx = sol["x"]
         # one reduction tells whether every entry is finite (a NaN or inf makes the sum of squares so)
         ok = bool(st.get("success", False)) and math.isfinite(float(ca.dot(dx, dx)))
@@ -471,6 +498,8 @@ class OCP:
     ) -> SolveResult:
         """Gauss-Newton SQP with full steps until the step's infinity norm is below ``tol``.
 
+        Each QP is solved by :meth:`accurate_qp`, so the multipliers returned are the QP's.
+
         Args:
             x0: Initial state (8,).
             r: Reference vector (2 (N + 1),), see :meth:`reference_vector`.
@@ -483,8 +512,9 @@ class OCP:
         w = self.initial_guess(x0) if w0 is None else np.array(w0, float)
         res = None
         step = math.inf
+        qp = self.accurate_qp()
         for it in range(1, max_iter + 1):
-            res = self.feedback(self.prepare(w, r), w, x0)
+            res = self.feedback(self.prepare(w, r), w, x0, qp=qp)
             if not res.ok:
                 return SolveResult(False, w, res.lam_g, res.lam_x, it, math.inf, time.perf_counter() - t0, res.status)
             w = w + res.dw
