@@ -31,7 +31,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small matric
 import numpy as np  # noqa: E402
 
 PRESETS = ("n30", "n4", "n8", "q1", "q2", "q3")
-BASELINE = "controllers.nmpc:IpoptBaselineController"
+#: The baseline controller (IPOPT via casadi.Opti, cold start each step), loaded from its file.
+BASELINE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "nmpc_baseline.py") + ":IpoptBaselineController"
 
 
 @dataclass

@@ -29,17 +29,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
 
 from controllers._linear import check_keys
-from uavrig import coords
+from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult
 
+ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
 _COMMON: dict[str, Any] = {"R": list(R_THESIS), "gamma": 20.0, "input_set": "box"}
 PRESETS: dict[str, dict[str, Any]] = {
     # eq. 66
@@ -52,19 +54,40 @@ PRESETS: dict[str, dict[str, Any]] = {
     "q3": {"N": 12, "Q": [80, 80, 200, 200, 20, 20, 20, 20], **_COMMON},
 }
 
-#: Settings beyond the OCP's own fields, with their defaults.
-CONTROLLER_DEFAULTS: dict[str, Any] = {
-    "estimator": "ekf",
-    "budget_fraction": 0.8,
-    "sqp_iterations": 1,
-    "sqp_tol": 1e-6,
-    "compile": True,
-    "qp_options": {},
-    "ekf": {},
-}
-_OCP_KEYS = ("N", "Q", "R", "gamma", "input_set", "substeps", "x_max", "T_max", "M_max")
-_EKF_KEYS = ("Q", "R", "p0_velocity")
-ESTIMATORS = ("ekf", "truth")
+_EKF_OWNER = "nmpc: ekf"
+
+
+class _AnyMapping(validate.Spec):
+    """A mapping of anything (HPIPM's own options are checked by CasADi)."""
+
+    expect = "a mapping"
+
+    def check(self, value: Any, path: str = "") -> dict[str, Any]:
+        """The mapping as a dict."""
+        if not isinstance(value, Mapping):
+            raise self.fail(path, value)
+        return dict(value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerSettings:
+    """The NMPC's settings beyond the OCP's (:class:`~uavrig.nmpc.ocp.OCPSettings`), limits declared once."""
+
+    estimator: str = validate.setting("ekf", validate.Choice(ESTIMATORS))
+    budget_fraction: float = validate.setting(0.8, validate.Number(lo=0, lo_open=True, what="of Ts"))
+    sqp_iterations: int = validate.setting(1, validate.Integer(lo=1))
+    sqp_tol: float = validate.setting(1e-6, validate.Number(lo=0, lo_open=True))
+    compile: bool = validate.setting(True, validate.Boolean())
+    qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+
+    def __post_init__(self) -> None:
+        validate.check_fields(self, owner="nmpc")
+
+
+#: The settings the OCP takes from the user (its sample period is the design's).
+_OCP_KEYS: tuple[str, ...] = tuple(k for k in validate.setting_names(OCPSettings) if k != "Ts")
+_OWN_KEYS: tuple[str, ...] = validate.setting_names(ControllerSettings)
 
 
 class NMPCController(Controller):
@@ -93,33 +116,24 @@ class NMPCController(Controller):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        check_keys(self.settings, (*_OCP_KEYS, *CONTROLLER_DEFAULTS), self.name)
-        cfg = {**CONTROLLER_DEFAULTS, **self.settings}
-        ocp_kw = {k: cfg[k] for k in _OCP_KEYS if k in cfg}
-        self.ocp_settings = OCPSettings(Ts=design.Ts, **ocp_kw)
-        if cfg["estimator"] not in ESTIMATORS:
-            raise ValueError(f"nmpc: setting 'estimator' must be one of {ESTIMATORS}, got {cfg['estimator']!r}")
-        self.estimator: str = cfg["estimator"]
-        bf = cfg["budget_fraction"]
-        if isinstance(bf, bool) or not (isinstance(bf, int | float) and 0 < bf and math.isfinite(bf)):
-            raise ValueError(f"nmpc: setting 'budget_fraction' must be a positive number, got {bf!r}")
-        self.budget_s = float(bf) * design.Ts
-        it = cfg["sqp_iterations"]
-        if isinstance(it, bool) or not (isinstance(it, int) and it >= 1):
-            raise ValueError(f"nmpc: setting 'sqp_iterations' must be a positive integer, got {it!r}")
-        self.sqp_iterations = it
-        tol = cfg["sqp_tol"]
-        if isinstance(tol, bool) or not (isinstance(tol, int | float) and 0 < tol and math.isfinite(tol)):
-            raise ValueError(f"nmpc: setting 'sqp_tol' must be a positive number, got {tol!r}")
-        self.sqp_tol = float(tol)
-        if not isinstance(cfg["qp_options"], Mapping):
-            raise ValueError(f"nmpc: setting 'qp_options' must be a mapping, got {cfg['qp_options']!r}")
-        ekf_cfg = cfg["ekf"]
-        if not isinstance(ekf_cfg, Mapping) or set(ekf_cfg) - set(_EKF_KEYS):
-            raise ValueError(f"nmpc: setting 'ekf' must be a mapping with keys among {_EKF_KEYS}, got {ekf_cfg!r}")
+        check_keys(self.settings, (*_OCP_KEYS, *_OWN_KEYS), self.name)
+        own = validate.settings_from(
+            ControllerSettings, {k: v for k, v in self.settings.items() if k in _OWN_KEYS}, owner=self.name
+        )
+        self.ocp_settings = validate.settings_from(
+            OCPSettings, {k: v for k, v in self.settings.items() if k in _OCP_KEYS}, owner=self.name, Ts=design.Ts
+        )
+        ekf_settings = validate.settings_from(
+            EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=design.Ts, substeps=self.ocp_settings.substeps
+        )
+        self.config = own
+        self.estimator: str = own.estimator
+        self.budget_s = own.budget_fraction * design.Ts
+        self.sqp_iterations = own.sqp_iterations
+        self.sqp_tol = own.sqp_tol
         p = design.params
-        self.ocp = OCP(p, self.ocp_settings, compile=bool(cfg["compile"]), qp_options=dict(cfg["qp_options"]))
-        self.ekf = EKF(p, EKFSettings(Ts=design.Ts, substeps=self.ocp_settings.substeps, **dict(ekf_cfg)))
+        self.ocp = OCP(p, self.ocp_settings, compile=own.compile, qp_options=own.qp_options)
+        self.ekf = EKF(p, ekf_settings, compile=own.compile)
         self.wants_true_state = self.estimator == "truth"
         self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
@@ -129,7 +143,6 @@ class NMPCController(Controller):
         # (time, reference vector, warm start, QP data) prepared for the next sample
         self._prepared: tuple[float, np.ndarray, Any, tuple[Any, ...]] | None = None
         self._a1, self._thrust_max = p.a1, p.thrust_max
-        self._hover_v = self.ocp.v_from_u(np.array(p.u_hover))
         self.failures = 0
         self.overruns = 0
 
@@ -268,29 +281,3 @@ class NMPCController(Controller):
         if self._guess is None:
             return None
         return self.ocp.states(self._guess), self.ocp.inputs(self._guess)
-
-
-class IpoptBaselineController(NMPCController):
-    """The baseline of the benchmark: the same OCP solved by IPOPT through ``casadi.Opti``, cold-started.
-
-    Each step solves eq. 65 from scratch (initial guess: the estimate held with the hover input), as
-    the thesis's code did; same model, discretization, bounds, estimator and fallback logic as
-    :class:`NMPCController`. Not registered as a plugin (use ``controllers.nmpc:IpoptBaselineController``).
-    Its default time budget is unlimited (``budget_fraction`` 1e9) so that the pure solve times are
-    measured; IPOPT's iteration count is logged as ``iterations``.
-    """
-
-    name: ClassVar[str] = "nmpc-ipopt-baseline"
-    description: ClassVar[str] = "NMPC baseline: IPOPT via casadi.Opti, cold start each step"
-    _prepares: ClassVar[bool] = False
-
-    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
-        settings = {"budget_fraction": 1e9, "compile": False, **dict(settings)}
-        super().__init__(design, settings)
-        self.baseline = self.ocp.ipopt_baseline()
-
-    def _solve(
-        self, x0: Any, r: np.ndarray, guess: Any, data: tuple[Any, ...]
-    ) -> tuple[bool, Any, int, int, str, float]:
-        ok, w, iters, dt = self.baseline.solve(np.asarray(x0, dtype=float).ravel(), r)
-        return (not ok), ca.DM(w), iters, 0, ("" if ok else "IPOPT failed"), dt

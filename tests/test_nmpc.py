@@ -6,6 +6,10 @@ are then shared through the cache by every test here. The long horizons run in t
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
 import numpy as np
 import pytest
 
@@ -14,7 +18,7 @@ from uavrig import coords, sim
 from uavrig.controller import DesignModel, Status
 from uavrig.linearize import linearize
 from uavrig.nmpc import cache
-from uavrig.nmpc.ekf import EKF
+from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult
 from uavrig.params import Params
 from uavrig.plant import Plant
@@ -65,6 +69,16 @@ def test_motor_set_keeps_each_motor_in_range(params: Params) -> None:
     assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3  # as in the box test
 
 
+def _baseline() -> ModuleType:
+    """The benchmark's IPOPT baseline module (benchmarks/nmpc_baseline.py), loaded from its file."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "nmpc_baseline.py"
+    spec = importlib.util.spec_from_file_location("uavrig_test_nmpc_baseline", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _kkt_case(ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
     x0 = np.array([0.1, -0.05, 0.1, -0.15, 0.2, 0.0, 0.3, -0.2])
     r = ocp.reference_vector(lambda t: np.array([0.5, 0.5]), 0.0)
@@ -84,7 +98,7 @@ def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set:
     assert kkt["feasibility"] < 1e-9  # the gaps close to machine precision at a converged SQP
     assert kkt["bounds"] == 0.0
     assert kkt["complementarity"] < 1e-6
-    ipopt = ocp.ipopt_baseline(ipopt_options={"ipopt.tol": 1e-10})
+    ipopt = _baseline().IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10})
     ok, w_ip, _, _ = ipopt.solve(x0, r)
     assert ok
     # IPOPT's interior point keeps ~1e-7 away from active bounds (the thrust sits at 35 N), so the
@@ -234,6 +248,25 @@ def test_settings_are_validated(design: DesignModel) -> None:
         _controller(design, sqp_tol="abc")
     with pytest.raises(ValueError, match="'sqp_iterations'"):
         _controller(design, sqp_iterations=True)
+    # Booleans are not numbers (YAML's true is not 1), and the EKF's limits hold inside 'ekf'.
+    with pytest.raises(ValueError, match="setting 'N': expected an integer >= 1, got a boolean"):
+        _controller(design, N=True)
+    with pytest.raises(ValueError, match="setting 'gamma': expected a finite number > 0, got a boolean"):
+        _controller(design, gamma=True)
+    with pytest.raises(ValueError, match="ekf: setting 'p0_velocity': expected a finite number > 0"):
+        _controller(design, ekf={"p0_velocity": -3})
+    with pytest.raises(ValueError, match="setting 'substeps': expected an integer >= 1, got 0"):
+        EKFSettings(substeps=0)
+    with pytest.raises(ValueError, match="setting 'p0_velocity'"):
+        EKFSettings(p0_velocity=-3)
+
+
+def test_cli_refuses_a_boolean_horizon_naming_the_key(capsys: pytest.CaptureFixture[str]) -> None:
+    from uavrig.cli import main
+
+    assert main(["sim", "scenario3", "--ctrl", "nmpc", "--set", "N=true"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error:") and "setting 'N'" in err[0], err
 
 
 def test_presets_match_the_thesis() -> None:
@@ -302,7 +335,7 @@ def test_n30_ocp_kkt_against_ipopt(params: Params) -> None:
     assert sol.ok
     kkt = ocp.kkt_residual(sol.w, r, sol.lam_g, sol.lam_x)
     assert kkt["stationarity"] < 1e-6 and kkt["feasibility"] < 1e-9  # as in the N = 4 test
-    ok, w_ip, _, _ = ocp.ipopt_baseline(ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
+    ok, w_ip, _, _ = _baseline().IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
     assert ok
     np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)  # as in the N = 4 test
 

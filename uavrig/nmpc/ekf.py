@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from uavrig import validate
 from uavrig.coords import NX, NY
 from uavrig.nmpc import cache
 from uavrig.nmpc.ocp import stage_function
@@ -31,7 +32,7 @@ DEFAULT_R: tuple[float, ...] = (1e-6, 1e-6, 1e-6, 1e-6)
 
 @dataclass(frozen=True, kw_only=True)
 class EKFSettings:
-    """EKF tuning.
+    """EKF tuning; each field's limits are declared with it (:mod:`uavrig.validate`).
 
     Attributes:
         Ts: Sample period [s].
@@ -42,23 +43,18 @@ class EKFSettings:
 
     """
 
-    Ts: float = TS_DEFAULT
-    substeps: int = 2
-    Q: tuple[float, ...] | None = None
-    R: tuple[float, ...] = DEFAULT_R
-    p0_velocity: float = 0.5
+    Ts: float = validate.setting(TS_DEFAULT, validate.Number(lo=0, lo_open=True, what="s"))
+    substeps: int = validate.setting(2, validate.Integer(lo=1))
+    Q: tuple[float, ...] | None = validate.setting(
+        None, validate.Optional(validate.Sequence(validate.Number(lo=0), length=NX, what="finite numbers >= 0"))
+    )
+    R: tuple[float, ...] = validate.setting(
+        DEFAULT_R, validate.Sequence(validate.Number(lo=0, lo_open=True), length=NY, what="finite numbers > 0")
+    )
+    p0_velocity: float = validate.setting(0.5, validate.Number(lo=0, lo_open=True, what="m/s, rad/s"))
 
     def __post_init__(self) -> None:
-        for name, n in (("Q", NX), ("R", NY)):
-            val = getattr(self, name)
-            if val is None:
-                continue
-            arr = np.asarray(val, dtype=float).ravel()
-            if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ValueError(f"EKF setting '{name}' must be {n} finite non-negative numbers, got {val!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
-        if np.any(np.asarray(self.R) <= 0):
-            raise ValueError(f"EKF setting 'R' must be positive, got {self.R!r}")
+        validate.check_fields(self)
 
 
 class EKF:

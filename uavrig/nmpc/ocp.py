@@ -17,7 +17,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uavrig import coords
+from uavrig import coords, validate
 from uavrig.model import casadi_f as model_f
 from uavrig.model import discrete_model
 from uavrig.nmpc import cache
@@ -33,9 +33,13 @@ Q_THESIS: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.
 R_THESIS: tuple[float, float] = (0.001, 0.001)
 
 
+def _weights(n: int) -> validate.Sequence:
+    return validate.Sequence(validate.Number(lo=0), length=n, what="finite numbers >= 0")
+
+
 @dataclass(frozen=True, kw_only=True)
 class OCPSettings:
-    """Everything that defines the OCP.
+    """Everything that defines the OCP; each field's limits are declared with it (:mod:`uavrig.validate`).
 
     Attributes:
         N: Horizon (number of intervals).
@@ -51,37 +55,19 @@ class OCPSettings:
 
     """
 
-    N: int = 30
-    Ts: float = TS_DEFAULT
-    Q: tuple[float, ...] = Q_THESIS
-    R: tuple[float, ...] = R_THESIS
-    gamma: float = 20.0
-    input_set: str = "box"
-    substeps: int = 2
-    x_max: tuple[float, ...] = X_MAX
-    T_max: float = 35.0
-    M_max: float = 1.0
+    N: int = validate.setting(30, validate.Integer(lo=1), doc="horizon")
+    Ts: float = validate.setting(TS_DEFAULT, validate.Number(lo=0, lo_open=True, what="s"))
+    Q: tuple[float, ...] = validate.setting(Q_THESIS, _weights(NX))
+    R: tuple[float, ...] = validate.setting(R_THESIS, _weights(2))
+    gamma: float = validate.setting(20.0, validate.Number(lo=0, lo_open=True))
+    input_set: str = validate.setting("box", validate.Choice(INPUT_SETS))
+    substeps: int = validate.setting(2, validate.Integer(lo=1))
+    x_max: tuple[float, ...] = validate.setting(X_MAX, _weights(NX))
+    T_max: float = validate.setting(35.0, validate.Number(lo=0, lo_open=True, what="N"))
+    M_max: float = validate.setting(1.0, validate.Number(lo=0, lo_open=True, what="N m"))
 
     def __post_init__(self) -> None:
-        def tup(name: str, n: int) -> None:
-            val = tuple(float(v) for v in np.asarray(getattr(self, name), dtype=float).ravel())
-            if len(val) != n or not all(math.isfinite(v) and v >= 0 for v in val):
-                raise ValueError(f"NMPC setting '{name}' must be {n} finite non-negative numbers, got {val}")
-            object.__setattr__(self, name, val)
-
-        tup("Q", NX)
-        tup("R", 2)
-        tup("x_max", NX)
-        if not (isinstance(self.N, int | np.integer) and self.N >= 1):
-            raise ValueError(f"NMPC setting 'N' must be a positive integer, got {self.N!r}")
-        if not (isinstance(self.substeps, int | np.integer) and self.substeps >= 1):
-            raise ValueError(f"NMPC setting 'substeps' must be a positive integer, got {self.substeps!r}")
-        if self.input_set not in INPUT_SETS:
-            raise ValueError(f"NMPC setting 'input_set' must be one of {INPUT_SETS}, got {self.input_set!r}")
-        for name in ("Ts", "gamma", "T_max", "M_max"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"NMPC setting '{name}' must be a positive number, got {v!r}")
+        validate.check_fields(self, owner="nmpc")
 
 
 @dataclass
@@ -540,64 +526,3 @@ class OCP:
         dist = np.where(lam_x < 0, w - self.lbw, self.ubw - w)
         comp = float(np.max(np.abs(lam_x[NX:]) * np.abs(dist[NX:])))
         return {"stationarity": stat, "feasibility": feas, "bounds": bnd, "complementarity": comp}
-
-    # ----- the baseline -----
-    def ipopt_baseline(self, *, ipopt_options: dict[str, Any] | None = None) -> IpoptOCP:
-        """The same problem written with ``casadi.Opti`` and IPOPT (the thesis's way)."""
-        return IpoptOCP(self, ipopt_options=ipopt_options)
-
-
-class IpoptOCP:
-    """The OCP of an :class:`OCP` as a ``casadi.Opti`` problem solved by IPOPT, cold-started each call.
-
-    Cold start: the initial guess holds x0 over the horizon with the hover input, as a fresh solve
-    with no memory of the previous step would.
-    """
-
-    def __init__(self, ocp: OCP, *, ipopt_options: dict[str, Any] | None = None) -> None:
-        self.ocp = ocp
-        N, s = ocp.N, ocp.s
-        opti = ca.Opti()
-        X = opti.variable(NX, N + 1)
-        V = opti.variable(NV, N)
-        x0 = opti.parameter(NX)
-        r = opti.parameter(2, N + 1)
-        Qm = ca.diag(ca.DM(s.Q))
-        Rv = ca.DM(ocp.G.T @ np.diag(s.R) @ ocp.G)
-        J = 0
-        for k in range(N + 1):
-            e = X[:, k] - ca.vertcat(r[:, k], ca.DM.zeros(NX - 2))
-            J += (s.gamma if k == N else 1.0) * ca.bilin(Qm, e, e)
-            if k < N:
-                J += ca.bilin(Rv, V[:, k], V[:, k])
-                opti.subject_to(X[:, k + 1] == ocp.F(X[:, k], V[:, k]))
-        opti.minimize(J)
-        opti.subject_to(X[:, 0] == x0)
-        xm = np.array(s.x_max)
-        opti.subject_to(opti.bounded(-xm, X[:, 1:], xm))
-        opti.subject_to(opti.bounded(ocp.v_lo, V, ocp.v_hi))
-        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
-        opts.update(ipopt_options or {})
-        opti.solver("ipopt", opts)
-        self.opti, self.X, self.V, self.x0, self.r = opti, X, V, x0, r
-
-    def solve(self, x0: np.ndarray, r: np.ndarray) -> tuple[bool, np.ndarray, int, float]:
-        """Cold-started solve from x0 (8,) for reference r: (success, w (nw,), IPOPT iterations, seconds)."""
-        ocp = self.ocp
-        opti = self.opti
-        opti.set_value(self.x0, x0)
-        opti.set_value(self.r, np.asarray(r, float).reshape(ocp.N + 1, 2).T)
-        w0 = ocp.initial_guess(x0)  # x0 held over the horizon with the hover input
-        opti.set_initial(self.X, ocp.states(w0).T)
-        opti.set_initial(self.V, ocp.decision_inputs(w0).T)
-        t0 = time.perf_counter()
-        try:
-            sol = opti.solve()
-            ok = True
-            X, V = sol.value(self.X), sol.value(self.V)
-        except RuntimeError:
-            ok = False
-            X, V = opti.debug.value(self.X), opti.debug.value(self.V)
-        dt = time.perf_counter() - t0
-        iters = int(opti.stats().get("iter_count", 0))
-        return ok, ocp.pack(np.array(X).reshape(NX, ocp.N + 1).T, np.array(V).reshape(NV, ocp.N).T), iters, dt

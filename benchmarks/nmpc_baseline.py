@@ -1,0 +1,103 @@
+"""The NMPC benchmark's baseline: the same OCP written with ``casadi.Opti`` and solved by IPOPT, cold-started.
+
+This is the anchor the speed of the real-time iteration is measured against (``benchmarks/nmpc.py``),
+kept as the thesis's code solved it: the OCP of an :class:`uavrig.nmpc.ocp.OCP` (same model,
+discretization, bounds, weights), a fresh IPOPT solve every sample from the estimate held over the
+horizon with the hover input. Load it as ``benchmarks/nmpc_baseline.py:IpoptBaselineController``
+(a controller file) or import the file (the tests do).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+from controllers.nmpc import NMPCController
+from uavrig.controller import DesignModel
+from uavrig.nmpc.ocp import NV, NX, OCP
+
+
+class IpoptOCP:
+    """The OCP of an :class:`OCP` as a ``casadi.Opti`` problem solved by IPOPT, cold-started each call.
+
+    Cold start: the initial guess holds x0 over the horizon with the hover input, as a fresh solve
+    with no memory of the previous step would.
+    """
+
+    def __init__(self, ocp: OCP, *, ipopt_options: dict[str, Any] | None = None) -> None:
+        self.ocp = ocp
+        N, s = ocp.N, ocp.s
+        opti = ca.Opti()
+        X = opti.variable(NX, N + 1)
+        V = opti.variable(NV, N)
+        x0 = opti.parameter(NX)
+        r = opti.parameter(2, N + 1)
+        Qm = ca.diag(ca.DM(s.Q))
+        Rv = ca.DM(ocp.G.T @ np.diag(s.R) @ ocp.G)
+        J = 0
+        for k in range(N + 1):
+            e = X[:, k] - ca.vertcat(r[:, k], ca.DM.zeros(NX - 2))
+            J += (s.gamma if k == N else 1.0) * ca.bilin(Qm, e, e)
+            if k < N:
+                J += ca.bilin(Rv, V[:, k], V[:, k])
+                opti.subject_to(X[:, k + 1] == ocp.F(X[:, k], V[:, k]))
+        opti.minimize(J)
+        opti.subject_to(X[:, 0] == x0)
+        xm = np.array(s.x_max)
+        opti.subject_to(opti.bounded(-xm, X[:, 1:], xm))
+        opti.subject_to(opti.bounded(ocp.v_lo, V, ocp.v_hi))
+        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+        opts.update(ipopt_options or {})
+        opti.solver("ipopt", opts)
+        self.opti, self.X, self.V, self.x0, self.r = opti, X, V, x0, r
+
+    def solve(self, x0: np.ndarray, r: np.ndarray) -> tuple[bool, np.ndarray, int, float]:
+        """Cold-started solve from x0 (8,) for reference r: (success, w (nw,), IPOPT iterations, seconds)."""
+        ocp = self.ocp
+        opti = self.opti
+        opti.set_value(self.x0, x0)
+        opti.set_value(self.r, np.asarray(r, float).reshape(ocp.N + 1, 2).T)
+        w0 = ocp.initial_guess(x0)  # x0 held over the horizon with the hover input
+        opti.set_initial(self.X, ocp.states(w0).T)
+        opti.set_initial(self.V, ocp.decision_inputs(w0).T)
+        t0 = time.perf_counter()
+        try:
+            sol = opti.solve()
+            ok = True
+            X, V = sol.value(self.X), sol.value(self.V)
+        except RuntimeError:
+            ok = False
+            X, V = opti.debug.value(self.X), opti.debug.value(self.V)
+        dt = time.perf_counter() - t0
+        iters = int(opti.stats().get("iter_count", 0))
+        return ok, ocp.pack(np.array(X).reshape(NX, ocp.N + 1).T, np.array(V).reshape(NV, ocp.N).T), iters, dt
+
+
+class IpoptBaselineController(NMPCController):
+    """The baseline of the benchmark: the same OCP solved by IPOPT through ``casadi.Opti``, cold-started.
+
+    Each step solves eq. 65 from scratch (initial guess: the estimate held with the hover input), as
+    the thesis's code did; same model, discretization, bounds, estimator and fallback logic as
+    :class:`NMPCController`. Not registered as a plugin (``benchmarks/nmpc_baseline.py:IpoptBaselineController``).
+    Its default time budget is unlimited (``budget_fraction`` 1e9) so that the pure solve times are
+    measured; IPOPT's iteration count is logged as ``iterations``.
+    """
+
+    name: ClassVar[str] = "nmpc-ipopt-baseline"
+    description: ClassVar[str] = "NMPC baseline: IPOPT via casadi.Opti, cold start each step"
+    _prepares: ClassVar[bool] = False
+
+    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
+        settings = {"budget_fraction": 1e9, "compile": False, **dict(settings)}
+        super().__init__(design, settings)
+        self.baseline = IpoptOCP(self.ocp)
+
+    def _solve(
+        self, x0: Any, r: np.ndarray, guess: Any, data: tuple[Any, ...]
+    ) -> tuple[bool, Any, int, int, str, float]:
+        ok, w, iters, dt = self.baseline.solve(np.asarray(x0, dtype=float).ravel(), r)
+        return (not ok), ca.DM(w), iters, 0, ("" if ok else "IPOPT failed"), dt
