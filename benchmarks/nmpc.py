@@ -43,7 +43,7 @@ class Run:
     solve_ms: np.ndarray  # (K,) wall clock: the OCP's preparation + QP
     step_ms: np.ndarray  # (K,) the whole controller step (estimator, QP, preparation, logging)
     qp_ms: np.ndarray  # (K,) the QP solver call alone
-    cpu_ms: np.ndarray  # (K,) thread CPU time
+    cpu_ms: np.ndarray  # (K,) the whole step on the thread's CPU clock
     iterations: np.ndarray  # (K,)
     failures: int
     overruns: int
@@ -96,7 +96,7 @@ def stats(runs: list[Run]) -> dict[str, Any]:
     return {
         "step_ms": {"median": float(np.median(st)), "p95": float(np.percentile(st, 95)), "max": float(np.max(st))},
         "qp_ms": {"median": float(np.nanmedian(qp)) if np.any(np.isfinite(qp)) else None},
-        "waits": int(np.sum(s - c > 5.0)),
+        "waits": int(np.sum(st - c > 5.0)),
         "cpu_median_ms": float(np.median(c)),
         "cpu_max_ms": float(np.max(c)),
         "median_ms": float(np.median(s)),
@@ -321,8 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     print("median/p95/max: preparation + QP (the solve); 'step': the whole controller step (estimator, QP,")
     print("preparation of the next sample, logging); 'qp med': the QP solver call alone (IPOPT: its solve)")
     print("iterations: ours = SQP iterations (1 = real-time iteration); IPOPT = interior-point iterations")
-    print("solve times are wall clock; 'cpu' columns: the same solves on the thread's CPU clock;")
-    print("'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running);")
+    print("times are wall clock; 'cpu' columns: the whole step on the thread's CPU clock (ours; IPOPT: its")
+    print("step too); 'waits': steps whose wall time exceeded their CPU time by > 5 ms (the process was not running);")
     print("time stolen by the hypervisor counts as CPU time in a virtual machine, so it shows in both")
     return 0
 

@@ -1,27 +1,10 @@
 """Nonlinear MPC (thesis sec. 2.10.1, eq. 61-67) with an EKF, solved as a real-time iteration.
 
-Per sample: the EKF corrects its prediction with y_k (or, for studies only, the true state is used);
-the OCP of eq. 65 (:mod:`uavrig.nmpc.ocp`) is linearized at the previous solution shifted by one
-stage (preparation) and one Gauss-Newton QP is solved by HPIPM with x_0 fixed to the estimate
-(feedback): the real-time iteration. ``sqp_iterations`` > 1 repeats the two phases up to that many
-times (stopping when the step is below ``sqp_tol``). The first input of the plan is applied; the
-EKF then predicts with the input the motors will actually give (the mixer's 0..thrust_max clip,
-which the controller knows).
-
-Time budget and fallback: the step's computing time (estimator + OCP) is measured against
-``budget_fraction`` x Ts. When the QP fails (solver status, non-finite step, exception) or the step
-runs over the budget, the controller applies the next input of the previous plan (the first input of
-the shifted plan; once a plan is exhausted its last input is held) and reports Status.FALLBACK; the
-events are logged per step as ``solver_failed`` and ``budget_overrun`` and summed by the metrics.
-A late but successful solution is still used as the next warm start.
-
-Logged per step (StepInfo.values): ``solve_time_ms`` (OCP preparation + feedback, wall clock; the
-budget is on wall time), ``solve_cpu_ms`` (the same on this thread's CPU clock: it leaves out the time
-the process waited for a core on a busy machine, but not time the hypervisor took from a virtual
-CPU, which a guest counts as the thread's), ``step_time_ms``
-(with the estimator), ``iterations`` (SQP iterations), ``qp_iterations`` (HPIPM's), ``solver_failed``,
-``budget_overrun``, ``cost`` (objective at the new plan), ``state_bound_excess`` (how far the
-estimate lies outside the eq. 64 bounds, 0 inside; the bounds are hard in the OCP).
+Per sample: feedback (the EKF's estimate from y_k, one HPIPM QP on the data prepared during the
+previous sample, the plan's first input), then the preparation of the next sample's QP (the EKF's
+prediction with the input the motors will give, the plan shifted one stage, the linearization).
+A failed QP or a late input falls back to the previous plan's next input (Status.FALLBACK). The
+formulation, the time budget, the logged values and the measurements are in docs/nmpc.md.
 """
 
 from __future__ import annotations
@@ -170,6 +153,7 @@ class NMPCController(Controller):
         """
         if self._reference is None:
             raise RuntimeError("nmpc: step() called before reset(reference)")
+        c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
         ocp = self.ocp
         if self.estimator == "truth":
@@ -190,7 +174,6 @@ class NMPCController(Controller):
             data = ocp.prepare(guess, r)
         self._prepared = None
         t0 = time.perf_counter()
-        c0 = time.thread_time()
         try:
             failed, w, iterations, qp_iters, message, qp_time = self._solve(x0, r, guess, data)
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
@@ -224,13 +207,14 @@ class NMPCController(Controller):
         else:
             cost, self._guess = ocp.cost(plan, r), ca.DM(ocp.shift(plan))
         t_end = time.perf_counter()
+        cpu = time.thread_time() - c_start
         excess = float(np.max(np.abs(x_hat) - self._x_max))
         self._info = StepInfo(
             status=status,
             x_hat=np.array(x_hat, dtype=float),
             values={
                 "solve_time_ms": 1e3 * (t1 - t0 + (t_end - t2 if self._prepares else 0.0)),
-                "solve_cpu_ms": 1e3 * (time.thread_time() - c0),
+                "solve_cpu_ms": 1e3 * cpu,
                 "step_time_ms": 1e3 * (t_end - t_start),
                 "feedback_time_ms": 1e3 * feedback_time,
                 "qp_time_ms": 1e3 * qp_time,

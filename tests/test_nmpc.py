@@ -17,9 +17,10 @@ from controllers.nmpc import PRESETS, NMPCController
 from uavrig import coords, sim
 from uavrig.controller import DesignModel, Status
 from uavrig.linearize import linearize
+from uavrig.model import discrete_model
 from uavrig.nmpc import cache
 from uavrig.nmpc.ekf import EKF, EKFSettings
-from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult
+from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult, stage_function
 from uavrig.params import Params
 from uavrig.plant import Plant
 
@@ -120,6 +121,27 @@ def test_compiled_and_uncompiled_functions_agree(params: Params) -> None:
     r = rng.normal(size=2 * 5)
     for ma, mb in zip(a.lin(w, r), b.lin(w, r), strict=True):
         np.testing.assert_allclose(np.array(ma), np.array(mb), rtol=1e-12, atol=1e-12)  # same C maths
+
+
+def test_stage_jacobian_equals_ad_of_the_rk4_step(params: Params) -> None:
+    """The variational RK4 / implicit model Jacobian is the derivative CasADi's AD gives of F itself."""
+    import casadi as ca
+
+    G = coords.mixer_matrix(params.a1)
+    for gm in (None, G):
+        FJ = stage_function(params, 0.05, 2, gm)
+        F = discrete_model(params, 0.05, 2, gm)
+        x, v = ca.SX.sym("x", 8), ca.SX.sym("v", 2)
+        xn = F(x, v)
+        AD = ca.Function("AD", [x, v], [xn, ca.jacobian(xn, ca.vertcat(x, v))])
+        rng = np.random.default_rng(3)
+        for _ in range(5):
+            xv = rng.uniform(-1, 1, 8) * np.array(X_MAX) * 0.8
+            vv = (np.array(params.u_hover) if gm is None else np.full(2, 0.5 * params.u_hover[0])) + rng.normal(size=2)
+            (x1, J1), (x2, J2) = FJ(xv, vv), AD(xv, vv)
+            # Same maths, other operation order: round-off only (entries are O(1); 6e-15 seen).
+            np.testing.assert_allclose(np.array(x1), np.array(x2), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(np.array(J1), np.array(J2), rtol=0, atol=1e-12)
 
 
 def test_reference_is_previewed_over_the_horizon(params: Params) -> None:

@@ -102,6 +102,11 @@ def _terms(q: Any, qd: Any, p: Params, b: _Backend) -> tuple[Any, Any, Any, Any]
     return M, h, Q, L
 
 
+def casadi_terms(q: ca.SX, qd: ca.SX, p: Params) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """Symbolic M(q) (4, 4), h(q, qd) (4,), Q(q) (4,), L(q) (4, 2) (CasADi SX): the terms of :func:`casadi_f`."""
+    return _terms(q, qd, p, _CASADI)
+
+
 def terms(q: np.ndarray, qd: np.ndarray, p: Params) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Numeric M(q) (4, 4), centrifugal h(q, qd) (4,), gravity Q(q) (4,), input matrix L(q) (4, 2)."""
     return _terms(np.asarray(q, float), np.asarray(qd, float), p, _NUMPY)

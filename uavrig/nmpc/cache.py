@@ -1,7 +1,6 @@
 """Compiled CasADi functions, cached on disk and keyed by a hash of their generated C code.
 
-The NMPC's per-step work is a handful of CasADi function calls; run through CasADi's virtual machine
-they cost several times what the same functions cost compiled. :func:`compiled` generates C for a
+:func:`compiled` (or :func:`compiled_many`, several functions in one library) generates C for a
 function, hashes the source together with the CasADi version, the compiler and its flags, and looks
 for a shared library of that hash in the cache directory. Only a miss pays the build (tens of seconds
 for a long horizon); a message on stderr says when one is under way. The generated C contains every
@@ -14,7 +13,7 @@ Compiler: ``$CC`` if set, else the first of ``gcc``, ``cc``, ``clang`` on PATH; 
 file), else ``-O2``. The key then also holds the CPU's identity (``-march=native`` code may not run on
 another CPU sharing the cache directory). With none (or with
 ``UAVRIG_NO_COMPILE=1``) the functions run uncompiled in CasADi's virtual machine: everything works,
-about 3-10 times slower, and a note on stderr says so once.
+slower (docs/nmpc.md), and a note on stderr says so once.
 """
 
 from __future__ import annotations
