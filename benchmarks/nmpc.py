@@ -264,6 +264,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     if "ours n30" in rows and "IPOPT cold n30" in rows:
         out["speedup_vs_ipopt_cold"] = rows["IPOPT cold n30"]["median_ms"] / rows["ours n30"]["median_ms"]
+        # the same on the thread's CPU clock, whole step against whole step: on a loaded machine a long
+        # IPOPT solve is preempted many times while a sub-millisecond step mostly is not, so the
+        # wall-clock ratio then flatters ours; this one does not
+        out["speedup_vs_ipopt_cold_cpu"] = rows["IPOPT cold n30"]["cpu_median_ms"] / rows["ours n30"]["cpu_median_ms"]
     if "ours n30" in rows:
         ours = rows["ours n30"]
         out["step_ms"] = ours["step_ms"]
@@ -310,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     if "speedup_vs_ipopt_cold" in out:
         print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
+        print(f"the same on the CPU clock (whole steps): {out['speedup_vs_ipopt_cold_cpu']:.1f}x")
     if "overhead_ratio" in out:
         print(f"overhead ratio (whole step median / QP call median, n30): {out['overhead_ratio']:.2f}")
         print("targets: " + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in out["targets"].items()))
