@@ -45,3 +45,28 @@ def test_figures_are_returned_without_a_file(tmp_path):
         assert isinstance(fig, Figure)
         assert fn([res, res], tmp_path / f"{fn.__name__}.png") is not None
         assert (tmp_path / f"{fn.__name__}.png").stat().st_size > 10_000
+
+
+def test_the_inputs_figure_zooms_on_the_transient_and_names_its_lines():
+    from matplotlib.colors import to_hex
+
+    from uavrig import plots
+
+    res = _result(401)  # 4 s at 10 ms
+    u = np.tile([9.0, 0.0], (401, 1))
+    u[:30, 0] = np.linspace(30.0, 9.0, 30)  # all the action in the first 0.3 s
+    u[:30, 1] = 0.5 * np.sin(np.linspace(0, 6, 30))
+    res.u_applied = res.u_cmd = u
+    res.motors = np.stack([(u[:, 0] - u[:, 1] / 0.2) / 2, (u[:, 0] + u[:, 1] / 0.2) / 2], axis=1)
+    fig = plots.plot_inputs(res, None)
+    assert len(fig.axes) == 6  # a second column: the transient
+    zoom = fig.axes[1]
+    assert zoom.get_xlim()[1] <= 2.0 and zoom.get_xlim()[1] >= 0.3
+    labels = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+    assert any("T limit" in s for s in labels) and "hover thrust" in labels and "left motor" in labels
+    motors = fig.axes[4]
+    colours = {line.get_label(): to_hex(line.get_color()) for line in motors.get_lines()}
+    assert colours["left motor"] != colours["right motor"]
+    # a run whose action is spread over its whole time gets no zoomed column
+    res.u_applied = res.u_cmd = np.stack([9.0 + np.sin(np.linspace(0, 20, 401)), np.zeros(401)], axis=1)
+    assert len(plots.plot_inputs(res, None).axes) == 3

@@ -119,9 +119,39 @@ def plot_states(results: Any, path: str | Path | None = None, *, title: str | No
     return _finish(fig, axes, path, title, _title(runs, "States response"))
 
 
+def transient_window(runs: Sequence[Any], *, share: float = 0.9) -> float | None:
+    """End [s] of the runs' transient: 1.5 times the time by which ``share`` of the applied thrust's
+    and torque's total variation has happened (the latest run decides), at least 0.5 s; None when
+    that is more than half the time axis (then a zoomed panel would show nothing new).
+    """
+    ends, span = [], 0.0
+    for r in runs:
+        t, u = np.asarray(r.t), np.asarray(r.u_applied, dtype=float)
+        if t.size < 3 or not np.all(np.isfinite(u)):
+            continue
+        span = max(span, float(t[-1]))
+        du = np.abs(np.diff(u, axis=0))
+        var = du / np.maximum(du.sum(axis=0), 1e-12)  # each input's variation, normalised
+        cum = np.cumsum(var.sum(axis=1)) / max(float(var.sum()), 1e-12)
+        ends.append(float(t[1:][int(np.searchsorted(cum, share))]) if cum[-1] > 0 else 0.0)
+    if not ends or span <= 0:
+        return None
+    end = max(0.5, 1.5 * max(ends))
+    return end if end <= 0.5 * span else None
+
+
+#: The motors' colours for a single run: those of the propellers in the rendered rig (left red, right green).
+MOTOR_COLOURS = ("#d62728", "#2ca02c")
+
+
 def plot_inputs(results: Any, path: str | Path | None = None, *, title: str | None = None) -> Any:
-    """Control actions: thrust T, torque M (applied solid, commanded dotted) and the two motor thrusts
-    with their limits 0..thrust_max.
+    """Control actions: thrust T, torque M (applied solid, commanded dotted) and the two motor thrusts,
+    with the thrust limit, the hover thrust and the motors' limits in the legends. When the action
+    happens early (a step response), a second column zooms on the transient.
+
+    The two motors are drawn in distinct colours for one run (red left, green right, as the
+    propellers in the video); for several runs each run keeps its colour, left motor solid, right
+    dash-dotted.
 
     Args:
         results: One RunResult or a sequence of them (overlaid).
@@ -132,44 +162,64 @@ def plot_inputs(results: Any, path: str | Path | None = None, *, title: str | No
         The ``matplotlib.figure.Figure``.
 
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     runs = _as_list(results)
     many = len({r.meta.get("scenario") for r in runs}) > 1
-    fig, axes = _figure(3, 1, (10.0, 8.5))
+    zoom = transient_window(runs)
+    fig = Figure(figsize=(13.0 if zoom else 10.0, 8.5), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    cols = 2 if zoom else 1
+    grid = fig.subplots(3, cols, sharex="col", squeeze=False,
+                        gridspec_kw={"width_ratios": [1.7, 1.0]} if zoom else None)
     limits: set[float] = set()
     hovers: set[float] = set()
-    for i, r in enumerate(runs):
-        c = _COLOURS[i % len(_COLOURS)]
-        t = np.asarray(r.t)
-        if not t.size:
-            continue
-        tt = np.append(t, t[-1] + float(r.meta.get("Ts", TS_DEFAULT)))
+    single = len(runs) == 1
+    for col in range(cols):
+        axes = grid[:, col]
+        for i, r in enumerate(runs):
+            c = _COLOURS[i % len(_COLOURS)]
+            t = np.asarray(r.t)
+            if not t.size:
+                continue
+            tt = np.append(t, t[-1] + float(r.meta.get("Ts", TS_DEFAULT)))
 
-        def held(a: np.ndarray) -> np.ndarray:
-            return np.append(a, a[-1])
+            def held(a: np.ndarray) -> np.ndarray:
+                return np.append(a, a[-1])
 
-        ua, uc, mot = np.asarray(r.u_applied), np.asarray(r.u_cmd), np.asarray(r.motors)
-        label = _label(r, many)
-        axes[0].step(tt, held(ua[:, 0]), where="post", color=c, lw=1.4, label=label)
-        axes[0].step(tt, held(uc[:, 0]), where="post", color=c, lw=0.9, ls=":")
-        axes[1].step(tt, held(ua[:, 1]), where="post", color=c, lw=1.4)
-        axes[1].step(tt, held(uc[:, 1]), where="post", color=c, lw=0.9, ls=":")
-        axes[2].step(tt, held(mot[:, 0]), where="post", color=c, lw=1.3, label="left motor" if i == 0 else None)
-        axes[2].step(tt, held(mot[:, 1]), where="post", color=c, lw=1.3, ls="-.",
-                     label="right motor" if i == 0 else None)
-        p = r.params
-        limits.add(p.thrust_max)
-        hovers.add(p.hover_thrust)
-    for lim in sorted(limits):
-        axes[0].axhline(2 * lim, color="0.4", ls="--", lw=0.8)
-        axes[2].axhline(lim, color="0.4", ls="--", lw=0.8, label="motor limits" if lim == min(limits) else None)
-    axes[2].axhline(0.0, color="0.4", ls="--", lw=0.8)
-    for h in sorted(hovers):
-        axes[0].axhline(h, color="0.6", ls=(0, (1, 3)), lw=0.8)
-    axes[0].plot([], [], color="0.3", lw=0.9, ls=":", label="commanded (before clipping)")
-    axes[0].set_ylabel("T [N]")
-    axes[1].set_ylabel("M [N m]")
-    axes[2].set_ylabel("motor thrust [N]")
-    axes[2].set_xlabel("t [s]")
-    axes[0].legend(loc="best", fontsize=8)
-    axes[2].legend(loc="best", fontsize=8)
-    return _finish(fig, axes, path, title, _title(runs, "Control actions"))
+            ua, uc, mot = np.asarray(r.u_applied), np.asarray(r.u_cmd), np.asarray(r.motors)
+            label = _label(r, many) if col == 0 else None
+            axes[0].step(tt, held(ua[:, 0]), where="post", color=c, lw=1.4, label=label)
+            axes[0].step(tt, held(uc[:, 0]), where="post", color=c, lw=0.9, ls=":")
+            axes[1].step(tt, held(ua[:, 1]), where="post", color=c, lw=1.4)
+            axes[1].step(tt, held(uc[:, 1]), where="post", color=c, lw=0.9, ls=":")
+            cl, cr = MOTOR_COLOURS if single else (c, c)
+            first = i == 0 and col == 0
+            axes[2].step(tt, held(mot[:, 0]), where="post", color=cl, lw=1.3, label="left motor" if first else None)
+            axes[2].step(tt, held(mot[:, 1]), where="post", color=cr, lw=1.3, ls="-" if single else "-.",
+                         label="right motor" if first else None)
+            p = r.params
+            limits.add(p.thrust_max)
+            hovers.add(p.hover_thrust)
+        for k, lim in enumerate(sorted(limits)):
+            lbl = col == 0 and k == 0
+            axes[0].axhline(2 * lim, color="0.35", ls="--", lw=0.9,
+                            label="T limit (both motors at max)" if lbl else None)
+            axes[2].axhline(lim, color="0.35", ls="--", lw=0.9, label="motor limits (0, thrust_max)" if lbl else None)
+        axes[2].axhline(0.0, color="0.35", ls="--", lw=0.9)
+        for k, h in enumerate(sorted(hovers)):
+            axes[0].axhline(h, color="0.5", ls=(0, (1, 2)), lw=1.0,
+                            label="hover thrust" if col == 0 and k == 0 else None)
+        if zoom and col == 1:
+            axes[0].set_xlim(0.0, zoom)
+            axes[0].set_title(f"the transient: first {zoom:.2g} s", fontsize=10)
+        axes[2].set_xlabel("t [s]")
+    left = grid[:, 0]
+    left[0].plot([], [], color="0.3", lw=0.9, ls=":", label="commanded (before clipping)")
+    left[0].set_ylabel("T [N]")
+    left[1].set_ylabel("M [N m]")
+    left[2].set_ylabel("motor thrust [N]")
+    left[0].legend(loc="best", fontsize=8)
+    left[2].legend(loc="best", fontsize=8)
+    return _finish(fig, grid.ravel(), path, title, _title(runs, "Control actions"))
