@@ -114,9 +114,7 @@ def test_the_graph_sees_imports_of_every_kind() -> None:
 
 
 #: Cycles known to be on their way out; any other cycle fails test_no_new_import_cycles at once.
-KNOWN_CYCLES: list[list[str]] = [
-    ["uavrig.provenance", "uavrig.sim"],  # provenance.run_description calls sim.resolve; sim stamps runs
-]
+KNOWN_CYCLES: list[list[str]] = []
 
 
 def _text(found: list[list[str]]) -> str:

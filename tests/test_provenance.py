@@ -7,8 +7,9 @@ import shutil
 from pathlib import Path
 
 from uavrig import provenance
-from uavrig.provenance import canonical, controller_code, run_fingerprint
+from uavrig.provenance import canonical, controller_code
 from uavrig.scenario import Scenario, StepReference, Waypoint, load_scenario
+from uavrig.sim import run_fingerprint
 
 TOY = Path(__file__).with_name("toy_controller.py")
 

@@ -111,3 +111,4 @@ def test_a_still_shows_the_target_the_trail_and_the_strip_chart(tmp_path):
     assert near(view, CHART_BACKGROUND, 12) < 0.05 * view.shape[0] * view.shape[1]  # not over the view
     assert near(view, TARGET_COLOUR) > 20  # the reference target's ring
     assert near(view, TRAIL_COLOUR) > 20  # the load's recent path
+

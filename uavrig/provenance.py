@@ -17,9 +17,10 @@ A run is decided by
   uavrig) that module's file too. A class that has no source file (typed into a notebook) gets a
   fingerprint of its own that matches nothing, so its runs are never reused.
 
-:func:`run_fingerprint` gives the hex digest (stored as ``meta["fingerprint"]`` of every run, with a
-digest per part in ``meta["fingerprint_parts"]``, so that a message can say what changed) and
-:func:`run_description` the canonical data it hashes. Helper
+:func:`stamp_resolved` gives the hex digest (stored as ``meta["fingerprint"]`` of every run, with a
+digest per part in ``meta["fingerprint_parts"]``, so that a message can say what changed) from
+what :func:`uavrig.sim.resolve` returns; :func:`uavrig.sim.run_fingerprint` from a scenario and a
+controller name (this module does not import the closed loop: the loop imports it). Helper
 modules that a plugin file imports from beside it are not followed: a change there is seen only when
 the run is made with ``--fresh``.
 """
@@ -164,7 +165,7 @@ def _inside_package(path: Path) -> bool:
 
 
 def controller_code(spec: Any, cls: type | None = None) -> dict[str, Any]:
-    """What identifies a controller's code outside uavrig's own sources (part of :func:`run_fingerprint`).
+    """What identifies a controller's code outside uavrig's own sources (part of a run's fingerprint).
 
     Args:
         spec: How the controller was named: a registered name, ``path/to/file.py:Class``,
@@ -217,7 +218,7 @@ def scenario_description(scenario: Any) -> dict[str, Any]:
 def describe_resolved(
     scenario: Any, cls: type, *, name: str, spec: Any, preset: str | None, settings: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """The data :func:`run_fingerprint` hashes, from what :func:`uavrig.sim.resolve` returned."""
+    """The data a run's fingerprint hashes, from what :func:`uavrig.sim.resolve` returned."""
     params = getattr(scenario, "params", None)
     return {
         "recipe": RECIPE,
@@ -265,33 +266,21 @@ def fingerprint_of_parts(parts: Mapping[str, str]) -> str:
 def fingerprint_resolved(
     scenario: Any, cls: type, *, name: str, spec: Any, preset: str | None, settings: Mapping[str, Any],
 ) -> str:
-    """:func:`run_fingerprint` from what :func:`uavrig.sim.resolve` returned (no second resolution)."""
+    """A run's fingerprint from what :func:`uavrig.sim.resolve` returned (no second resolution)."""
     desc = describe_resolved(scenario, cls, name=name, spec=spec, preset=preset, settings=settings)
     return fingerprint_of_parts(fingerprint_parts(desc))
 
 
-def run_description(
-    scenario: Any, controller: Any, *, preset: str | None = None, overrides: Mapping[str, Any] | None = None,
+def stamp_resolved(
+    scenario: Any, cls: type, *, name: str, spec: Any, preset: str | None, settings: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """The canonical data of a run's fingerprint (see :func:`run_fingerprint`), before hashing."""
-    from uavrig.sim import resolve
-
-    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
-    return describe_resolved(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
-
-
-def run_fingerprint(
-    scenario: Any, controller: Any, *, preset: str | None = None, overrides: Mapping[str, Any] | None = None,
-) -> str:
-    """Fingerprint (SHA-256 hex) of everything that decides a run of ``controller`` on ``scenario``.
-
-    Arguments as for :func:`uavrig.sim.run`. Two runs with equal fingerprints compute the same
-    result (bit for bit, up to the wall-clock timings); a change of the scenario (any field, the seed
-    included), the preset, a setting, a parameter, uavrig's code, a plugin's file or a library
-    version changes it.
+    """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run: what
+    :func:`uavrig.sim.run` stores in every run's meta (and :func:`uavrig.sim.run_fingerprint` gives
+    from a scenario and a controller name).
     """
-    return fingerprint_of_parts(fingerprint_parts(run_description(scenario, controller, preset=preset,
-                                                                  overrides=overrides)))
+    parts = fingerprint_parts(describe_resolved(scenario, cls, name=name, spec=spec, preset=preset,
+                                                settings=settings))
+    return {"fingerprint": fingerprint_of_parts(parts), "fingerprint_parts": parts}
 
 
 __all__ = [
@@ -304,8 +293,7 @@ __all__ = [
     "digest",
     "fingerprint_resolved",
     "library_versions",
-    "run_description",
-    "run_fingerprint",
+    "stamp_resolved",
     "scenario_description",
     "source_digest",
 ]

@@ -146,9 +146,32 @@ def provenance_stamp(sc: Scenario, cls: type[Controller], *, name: str, spec: An
     """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run (see :mod:`uavrig.provenance`)."""
     from uavrig import provenance
 
-    parts = provenance.fingerprint_parts(
-        provenance.describe_resolved(sc, cls, name=name, spec=spec, preset=preset, settings=settings))
-    return {"fingerprint": provenance.fingerprint_of_parts(parts), "fingerprint_parts": parts}
+    return provenance.stamp_resolved(sc, cls, name=name, spec=spec, preset=preset, settings=settings)
+
+
+def run_description(
+    scenario: Scenario | str, controller: str | type[Controller], *, preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The canonical data of a run's fingerprint (see :func:`run_fingerprint`), before hashing."""
+    from uavrig import provenance
+
+    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
+    return provenance.describe_resolved(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
+
+
+def run_fingerprint(
+    scenario: Scenario | str, controller: str | type[Controller], *, preset: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> str:
+    """Fingerprint (SHA-256 hex) of everything that decides a run of ``controller`` on ``scenario``
+    (:mod:`uavrig.provenance`); arguments as for :func:`run`, whose result stores the same value in
+    ``meta["fingerprint"]``. Equal fingerprints compute the same result (up to wall-clock timings);
+    a change of the scenario (any field, the seed included), the preset, a setting, a parameter,
+    uavrig's code, a plugin's file or a library version changes it.
+    """
+    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
+    return provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)["fingerprint"]
 
 
 def run(
@@ -292,4 +315,4 @@ def _controller_error(rig: Rig, meta: dict[str, Any], name: str, phase: str, exc
     }
 
 
-__all__ = ["run", "drive", "resolve", "make_plant", "make_design"]
+__all__ = ["run", "drive", "resolve", "make_plant", "make_design", "run_fingerprint", "run_description"]
