@@ -29,3 +29,13 @@ def test_identify_refuses_a_non_utf8_experiment_file(tmp_path, capsys):
     assert main(["identify", str(f), "--fit", "c_phi"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not a UTF-8 text file" in err[0]
+
+
+def test_every_yaml_file_refuses_non_utf8_in_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(b"\xff\xfe: x\n")
+    for argv in (["sim", str(bad), "--ctrl", "lqr"], ["check", "--params", str(bad)],
+                 ["sweep", str(bad), "--out", str(tmp_path / "s")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "not a UTF-8 text file" in err[0], (argv, err)

@@ -14,8 +14,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from uavrig import validate
 from uavrig.validate import yaml_problem  # noqa: F401 - re-exported for older imports
 
@@ -119,14 +117,7 @@ class Params:
 
         """
         path = Path(path)
-        try:
-            data = validate.load_yaml(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise ParamsError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
-        except UnicodeDecodeError as exc:
-            raise ParamsError(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
-        except yaml.YAMLError as exc:
-            raise ParamsError(f"{path}: not valid YAML ({yaml_problem(exc)})") from exc
+        data = validate.read_yaml(path, what="parameter", error=ParamsError)
         if data is None:
             data = {}
         return (base or cls()).with_overrides(data, source=str(path))

@@ -18,8 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from uavrig import coords
 from uavrig import realism as _realism
 from uavrig.params import Params, ParamsError, hover_problem
@@ -28,7 +26,16 @@ from uavrig.resources import scenarios_dir
 from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.validate import MISSING as _MISSING
-from uavrig.validate import Checker, Choice, Integer, Number, String, describe, join_path, load_yaml, yaml_problem
+from uavrig.validate import (
+    Checker,
+    Choice,
+    Integer,
+    Number,
+    String,
+    describe,
+    join_path,
+    read_yaml,
+)
 from uavrig.validate import Sequence as ValSequence
 
 # Re-exported: these lived here before the references and the sensor model got their own modules.
@@ -206,16 +213,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
             )
         path = builtins[text]
     source = _display(path)
-    try:
-        data = load_yaml(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ScenarioError(f"{source}: scenario file not found") from exc
-    except OSError as exc:
-        raise ScenarioError(f"{source}: cannot read scenario file ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{source}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: not valid YAML ({yaml_problem(exc)})") from exc
+    data = read_yaml(path, what="scenario", error=ScenarioError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem)
 
 

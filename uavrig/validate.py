@@ -59,9 +59,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable, Iterable
 from collections.abc import Mapping as _MappingABC
 from collections.abc import Sequence as _SequenceABC
+from pathlib import Path
 from typing import Any as _AnyT
 
 __all__ = [
@@ -561,6 +563,35 @@ def _loader() -> type:
             list("-+0123456789"))
         _LOADER = _UniqueKeyLoader
     return _LOADER
+
+
+def read_yaml(path: str | os.PathLike[str], *, what: str, error: type[Exception], source: str | None = None,
+              not_found: bool = False) -> _AnyT:
+    """Read and parse a YAML file (:func:`load_yaml`); every way it can fail is one line ``error``.
+
+    Args:
+        path: The file.
+        what: How the messages name the file ("scenario", "parameter", "sweep", ...).
+        error: The exception type raised, with the message as its only argument.
+        source: How the messages name the path (default: the path as given).
+        not_found: Word a missing file as "<what> file not found" instead of the OS's reason.
+
+    """
+    import yaml
+
+    src = str(path) if source is None else source
+    try:
+        return load_yaml(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        if not_found:
+            raise error(f"{src}: {what} file not found") from exc
+        raise error(f"{src}: cannot read {what} file ({exc.strerror or exc})") from exc
+    except OSError as exc:
+        raise error(f"{src}: cannot read {what} file ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{src}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
+    except yaml.YAMLError as exc:
+        raise error(f"{src}: not valid YAML ({yaml_problem(exc)})") from exc
 
 
 def load_yaml(text: str | bytes) -> _AnyT:

@@ -26,7 +26,6 @@ import numpy as np
 import yaml
 
 from uavrig.coords import OUTPUT_NAMES
-from uavrig.validate import yaml_problem
 
 #: Columns of the data format, in the order they are written.
 INPUT_GROUPS: dict[str, tuple[str, str]] = {"u": ("T", "M"), "motors": ("T_l", "T_r"), "cmd": ("cmd_l", "cmd_r")}
@@ -230,16 +229,9 @@ def load_experiment(path: str | Path) -> list[Dataset]:
     """
     path = Path(path)
     src = str(path)
-    from uavrig.validate import load_yaml
+    from uavrig.validate import read_yaml
 
-    try:
-        doc = load_yaml(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise DataError(f"{src}: cannot read the experiment file ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{src}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
-    except yaml.YAMLError as exc:
-        raise DataError(f"{src}: not valid YAML ({yaml_problem(exc)})") from exc
+    doc = read_yaml(path, what="the experiment", error=DataError, source=src)
     from uavrig.validate import Checker, Number
 
     c = Checker(src)

@@ -237,14 +237,7 @@ def load_sweep(spec: str | Path) -> Sweep:
                              "(or give a path to a YAML file)")
         path = builtins[text]
     source = _display(path)
-    try:
-        data = v.load_yaml(path.read_text())
-    except FileNotFoundError as exc:
-        raise SweepError(f"{source}: sweep file not found") from exc
-    except OSError as exc:
-        raise SweepError(f"{source}: cannot read sweep file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise SweepError(f"{source}: not valid YAML ({v.yaml_problem(exc)})") from exc
+    data = v.read_yaml(path, what="sweep", error=SweepError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
 
 
