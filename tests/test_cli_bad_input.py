@@ -164,3 +164,18 @@ def test_help_texts():
     for cmd in ("compare", "demo"):
         assert "--png" not in help_of(cmd if cmd == "demo" else "compare"), cmd
     assert "--camera" in help_of("sim") and "--antialias" in help_of("sim") and "--param" in help_of("sim")
+
+
+def test_a_bad_linear_controller_setting_is_refused_before_the_design(monkeypatch):
+    # the declared settings (settings_class) are checked before the plant is built and the design made
+    import pytest as _pytest
+
+    from uavrig import sim
+
+    def no_design(*_a, **_k):
+        raise AssertionError("the design was built before the settings were checked")
+
+    monkeypatch.setattr(sim, "make_design", no_design)
+    monkeypatch.setattr(sim, "make_rig", no_design)
+    with _pytest.raises(sim.ControllerSetupError, match="unknown setting"):
+        sim.run("scenario3", "lqr", overrides={"nosuch": 1})

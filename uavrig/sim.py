@@ -203,6 +203,24 @@ def run(
 
     """
     sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
+
+    def setup_error(exc: Exception) -> ControllerSetupError:
+        sources = [f"preset '{preset_name}'"] if preset_name else []
+        key = next((k for k in (name, cls.name) if k and sc.choice(k).settings), None)
+        if key is not None:
+            sources.append(f"{sc.source}: controllers.{key}.settings")
+        if overrides:
+            sources.append("--set / overrides")
+        label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
+        return ControllerSetupError(f"{label}: {exc}")
+
+    if cls.settings_class is not None:  # declared settings are checked before the plant and the design
+        from uavrig import validate
+
+        try:
+            validate.settings_from(cls.settings_class, settings, owner=cls.name or cls.__name__)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise setup_error(exc) from exc
     stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
     rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realrig)
     design = make_design(sc)
@@ -220,14 +238,7 @@ def run(
     try:
         ctrl = build_controller(cls, design, preset=preset_name, settings=settings)
     except (ValueError, TypeError, KeyError, ArithmeticError) as exc:  # bad settings, or a failed design
-        sources = [f"preset '{preset_name}'"] if preset_name else []
-        key = next((k for k in (name, cls.name) if k and sc.choice(k).settings), None)
-        if key is not None:
-            sources.append(f"{sc.source}: controllers.{key}.settings")
-        if overrides:
-            sources.append("--set / overrides")
-        label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
-        raise ControllerSetupError(f"{label}: {exc}") from exc
+        raise setup_error(exc) from exc
     except Exception as exc:  # noqa: BLE001 - any other failure of a plugin is reported, not propagated
         _controller_error(rig, meta, name, "__init__()", exc)
         return rig.result(meta)
