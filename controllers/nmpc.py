@@ -97,18 +97,29 @@ class NMPCController(Controller):
     description: ClassVar[str] = ("nonlinear MPC over N samples with input and state bounds (thesis eq. 65), "
                                   "RTI + HPIPM, EKF estimator")
 
-    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
-        super().__init__(design, settings)
-        check_keys(self.settings, (*_OCP_KEYS, *_OWN_KEYS), self.name)
+    @classmethod
+    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings]:
+        """(own settings, OCPSettings, EKFSettings) from the merged settings; ValueError naming a bad key."""
+        check_keys(settings, (*_OCP_KEYS, *_OWN_KEYS), cls.name)
         own = validate.settings_from(
-            ControllerSettings, {k: v for k, v in self.settings.items() if k in _OWN_KEYS}, owner=self.name
+            ControllerSettings, {k: v for k, v in settings.items() if k in _OWN_KEYS}, owner=cls.name
         )
-        self.ocp_settings = validate.settings_from(
-            OCPSettings, {k: v for k, v in self.settings.items() if k in _OCP_KEYS}, owner=self.name, Ts=design.Ts
+        ocp_settings = validate.settings_from(
+            OCPSettings, {k: v for k, v in settings.items() if k in _OCP_KEYS}, owner=cls.name, Ts=Ts
         )
         ekf_settings = validate.settings_from(
-            EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=design.Ts, substeps=self.ocp_settings.substeps
+            EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=Ts, substeps=ocp_settings.substeps
         )
+        return own, ocp_settings, ekf_settings
+
+    @classmethod
+    def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
+        """The settings checked without a design (so ``--set N=true`` is refused at once)."""
+        cls._checked(dict(settings), Ts)
+
+    def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
+        super().__init__(design, settings)
+        own, self.ocp_settings, ekf_settings = self._checked(self.settings, design.Ts)
         self.config = own
         self.estimator: str = own.estimator
         self.budget_s = own.budget_fraction * design.Ts

@@ -179,3 +179,17 @@ def test_a_bad_linear_controller_setting_is_refused_before_the_design(monkeypatc
     monkeypatch.setattr(sim, "make_rig", no_design)
     with _pytest.raises(sim.ControllerSetupError, match="unknown setting"):
         sim.run("scenario3", "lqr", overrides={"nosuch": 1})
+
+
+def test_a_bad_nmpc_setting_is_refused_before_the_design(monkeypatch):
+    import pytest as _pytest
+
+    from uavrig import sim
+
+    def no_design(*_a, **_k):
+        raise AssertionError("the design was built before the settings were checked")
+
+    monkeypatch.setattr(sim, "make_design", no_design)
+    monkeypatch.setattr(sim, "make_rig", no_design)
+    with _pytest.raises(sim.ControllerSetupError, match="'N'"):
+        sim.run("scenario3", "nmpc", overrides={"N": True})

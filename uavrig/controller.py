@@ -159,6 +159,19 @@ class Controller(ABC):
                                                  owner=self.name or type(self).__name__)
 
     @classmethod
+    def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
+        """Check the settings before the plant and the design are built (so a bad one is refused at once).
+
+        Called by the closed loop with the merged settings and the sample period. The default checks the
+        declared ``settings_class``; a controller with settings of its own kind overrides it. Raise
+        ``ValueError`` (or ``TypeError``/``KeyError``) naming the bad key; the constructor checks again.
+        """
+        if cls.settings_class is not None:
+            from uavrig import validate
+
+            validate.settings_from(cls.settings_class, dict(settings), owner=cls.name or cls.__name__)
+
+    @classmethod
     def implements(cls, hook: str) -> bool:
         """True when this class overrides the optional method ``hook`` (one of :data:`OPTIONAL_HOOKS`)."""
         if hook not in OPTIONAL_HOOKS:

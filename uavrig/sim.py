@@ -214,13 +214,10 @@ def run(
         label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
         return ControllerSetupError(f"{label}: {exc}")
 
-    if cls.settings_class is not None:  # declared settings are checked before the plant and the design
-        from uavrig import validate
-
-        try:
-            validate.settings_from(cls.settings_class, settings, owner=cls.name or cls.__name__)
-        except (ValueError, TypeError, KeyError) as exc:
-            raise setup_error(exc) from exc
+    try:  # the settings are checked before the plant and the design are built (a second to save)
+        cls.check_settings(settings, Ts=sc.Ts)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise setup_error(exc) from exc
     stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
     rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realrig)
     design = make_design(sc)
