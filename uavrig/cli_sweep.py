@@ -22,24 +22,23 @@ from uavrig.cli_common import EXIT_INTERRUPTED, CLIError, add_rig_options, check
 _SUBCOMMANDS = ("report", "show")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return n
+def _int_at_least(lo: int, what: str) -> Any:
+    """An argparse type: a whole number >= ``lo`` (``what`` names it in the message)."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = lo - 1
+        if n < lo:
+            raise argparse.ArgumentTypeError(f"expected {what} (a whole number >= {lo}), got {text!r}")
+        return n
+
+    return parse
 
 
-def _sample_index(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a sample index (a whole number >= 0), got {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected a sample index (a whole number >= 0), got {text!r}")
-    return n
+_positive_int = _int_at_least(1, "a count")
+_sample_index = _int_at_least(0, "a sample index")
 
 
 def _run_parser() -> argparse.ArgumentParser:

@@ -6,6 +6,7 @@ under ``uavrig/_data/`` (see ``[tool.hatch.build.targets.wheel.force-include]`` 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
@@ -39,3 +40,12 @@ def scene_path() -> Path:
 def rig_path() -> Path:
     """The MJCF rig (model only)."""
     return models_dir() / "rig.xml"
+
+
+def display_path(path: Path) -> str:
+    """How messages show a file: relative to the working folder when it is below it, else as given."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return rel if not rel.startswith("..") else str(path)

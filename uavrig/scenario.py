@@ -22,7 +22,7 @@ from uavrig import coords
 from uavrig import realism as _realism
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
-from uavrig.resources import scenarios_dir
+from uavrig.resources import display_path, scenarios_dir
 from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.validate import MISSING as _MISSING
@@ -184,14 +184,6 @@ def list_scenarios() -> list[tuple[str, str]]:
     return out
 
 
-def _display(path: Path) -> str:
-    try:
-        rel = os.path.relpath(path)
-    except ValueError:
-        return str(path)
-    return rel if not rel.startswith("..") else str(path)
-
-
 def load_scenario(spec: str | Path | Scenario) -> Scenario:
     """A scenario from a built-in name (``scenario3``), a path to a YAML file, or a Scenario (returned as is).
 
@@ -212,7 +204,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
                 "(or give a path to a YAML file)"
             )
         path = builtins[text]
-    source = _display(path)
+    source = display_path(path)
     data = read_yaml(path, what="scenario", error=ScenarioError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem)
 

@@ -31,6 +31,7 @@ from typing import Any
 import yaml
 
 from uavrig import validate as v
+from uavrig.resources import display_path
 from uavrig.sweep.paths import PathError, parse_path, set_path, with_values
 
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "fixed", "grid")
@@ -213,14 +214,6 @@ def builtin_sweeps() -> dict[str, Path]:
     return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.yaml"))}
 
 
-def _display(path: Path) -> str:
-    try:
-        rel = os.path.relpath(path)
-    except ValueError:
-        return str(path)
-    return rel if not rel.startswith("..") else str(path)
-
-
 def load_sweep(spec: str | Path) -> Sweep:
     """A sweep from a built-in name (``robust-load``) or a YAML path.
 
@@ -236,7 +229,7 @@ def load_sweep(spec: str | Path) -> Sweep:
             raise SweepError(f"unknown sweep '{text}'; built-in sweeps: {', '.join(builtins) or 'none'} "
                              "(or give a path to a YAML file)")
         path = builtins[text]
-    source = _display(path)
+    source = display_path(path)
     data = v.read_yaml(path, what="sweep", error=SweepError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
 
@@ -338,13 +331,13 @@ def _parse_base(c: v.Checker, value: Any, folder: Path) -> tuple[dict[str, Any],
     try:
         data = v.load_yaml(path.read_text())
     except OSError as exc:
-        c.fail("scenario", f"cannot read the scenario file {_display(path)} ({exc.strerror})")
+        c.fail("scenario", f"cannot read the scenario file {display_path(path)} ({exc.strerror})")
         return {}, ""
     except yaml.YAMLError as exc:
-        c.fail("scenario", f"{_display(path)}: not valid YAML ({v.yaml_problem(exc)})")
+        c.fail("scenario", f"{display_path(path)}: not valid YAML ({v.yaml_problem(exc)})")
         return {}, ""
     if not isinstance(data, Mapping):
-        c.fail("scenario", f"{_display(path)}: expected a scenario mapping, got {v.describe(data)}")
+        c.fail("scenario", f"{display_path(path)}: expected a scenario mapping, got {v.describe(data)}")
         return {}, ""
     data = dict(data)
     data.setdefault("name", path.stem)
