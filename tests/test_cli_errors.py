@@ -67,6 +67,8 @@ def test_python_m_uavrig_cli_reports_user_errors_like_the_command():
     ["sim", "scenario3", "--ctrl", "lqr", "--shaping", "nope"],
     ["sim", "scenario3", "--ctrl", "lqr", "--bogus"],      # an unknown flag
     ["hil", "serve", "scenario3", "--port", "abc"],
+    ["sweep", "robust-load", "--out", "out/x", "--workers", "0"],  # the sweep command's own parser
+    ["sweep", "report"],
     ["no-such-command"],
 ])
 def test_usage_errors_are_one_line_with_exit_2(argv, capsys):

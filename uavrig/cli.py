@@ -19,7 +19,6 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import NoReturn
 
 from uavrig import __version__
 from uavrig.cli_common import (
@@ -29,6 +28,7 @@ from uavrig.cli_common import (
     EXIT_USAGE,
     CLIError,
     ControllerRaised,
+    OneLineParser,
 )
 
 # Modules that contribute subcommands (each has register(subparsers)).
@@ -49,18 +49,9 @@ EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad inp
           "docs/cli.md all of them.")
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with a usage error as one line, like every other bad input (exit code 2)."""
-
-    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
-        sys.stderr.write(f"uavrig: error: {self.prog.removeprefix('uavrig').strip() or 'uavrig'}: {message} "
-                         f"(see {self.prog} --help)\n")
-        sys.exit(2)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand."""
-    parser = _Parser(prog="uavrig", description=__doc__.splitlines()[0], epilog=EPILOG)
+    parser = OneLineParser(prog="uavrig", description=__doc__.splitlines()[0], epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"uavrig {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:

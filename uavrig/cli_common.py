@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 # --- exit codes and errors -------------------------------------------------------------------------------
 EXIT_OK = 0
@@ -46,6 +47,15 @@ class ControllerRaised(Exception):  # noqa: N818 - it names what happened, as th
 #: Largest video or image size accepted on the command line [px] (8K UHD; larger frames exhaust the
 #: offscreen buffer and memory long after the simulation has run).
 MAX_SIZE = (7680, 4320)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with a usage error as one line, like every other bad input (exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+        sys.stderr.write(f"uavrig: error: {self.prog.removeprefix('uavrig').strip() or 'uavrig'}: {message} "
+                         f"(see {self.prog} --help)\n")
+        sys.exit(2)
 
 
 def size_arg(text: str) -> tuple[int, int]:

@@ -17,7 +17,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli_common import EXIT_INTERRUPTED, CLIError, add_rig_options, check_output_dir, rig_overrides
+from uavrig.cli_common import (
+    EXIT_INTERRUPTED,
+    CLIError,
+    OneLineParser,
+    add_rig_options,
+    check_output_dir,
+    rig_overrides,
+)
 
 _SUBCOMMANDS = ("report", "show")
 
@@ -42,7 +49,7 @@ _sample_index = _int_at_least(0, "a sample index")
 
 
 def _run_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="uavrig sweep",
         description="Run a sweep: every sample of the uncertain quantities with every controller, on the local "
                     "cores or a Ray cluster; rows are written to DIR as they arrive, then the report. "
@@ -70,7 +77,7 @@ def _run_parser() -> argparse.ArgumentParser:
 
 
 def _report_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="uavrig sweep report",
+    p = OneLineParser(prog="uavrig sweep report",
                                 description="Summarize a sweep's rows per controller; write the table (Parquet and "
                                             "CSV), report.json, report.md and the figures into DIR.")
     p.add_argument("folder", type=Path, metavar="DIR", help="the sweep's folder (its --out)")
@@ -82,7 +89,7 @@ def _report_parser() -> argparse.ArgumentParser:
 
 
 def _show_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="uavrig sweep show",
+    p = OneLineParser(prog="uavrig sweep show",
                                 description="Print sample K of a sweep as a scenario YAML; `uavrig sim FILE --ctrl "
                                             "NAME` runs it to the row's metrics.")
     p.add_argument("results", type=Path, metavar="RESULTS", help="the sweep's folder (or a file in it)")
