@@ -87,3 +87,26 @@ def test_random_controls_give_no_mujoco_warning(rng, params):
         mujoco.mj_step(m, d)
     assert all(int(w.number) == 0 for w in d.warning), [int(w.number) for w in d.warning]
     assert np.all(np.isfinite(d.qpos))
+
+
+def test_clip_motors_is_the_numpy_mix_and_clip_rule_bit_for_bit():
+    """The scalar mixer-and-clip equals np.clip on the mixed motors and the mixer matrix product exactly
+    (tolerance 0: every run's pinned hash depends on these bits), NaN and infinities included."""
+    from uavrig import coords
+
+    def reference(u, a1, tmax):
+        motors = coords.motors_from_input(u, a1)
+        clipped = np.clip(motors, 0.0, tmax)
+        return clipped, coords.input_from_motors(clipped, a1), bool(np.any(clipped != motors))
+
+    rng = np.random.default_rng(3)
+    cases = [np.array(c, dtype=float) for c in
+             ([np.nan, 0.0], [np.inf, 0.0], [-np.inf, 1.0], [0.0, 0.0], [-0.0, -0.0], [1e-300, 0.0])]
+    cases += list(rng.normal(size=(3000, 2)) * [15.0, 3.0] + [18.0, 0.0])
+    for a1, tmax in ((0.2, 12.0), (0.1575, 12.66)):
+        for u in cases:
+            got, want = coords.clip_motors(u, a1, tmax), reference(u, a1, tmax)
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+            assert np.array_equal(np.signbit(got[1]), np.signbit(want[1]))
+            assert got[2] == want[2]

@@ -10,6 +10,8 @@ Input u = [T, M] (total thrust [N], torque [N m]); motors = [T_l, T_r] [N], with
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 NX = 8
@@ -62,13 +64,29 @@ def input_from_motors(motors: np.ndarray, a1: float) -> np.ndarray:
     return mixer_matrix(a1) @ np.asarray(motors, dtype=float)
 
 
+@functools.lru_cache(maxsize=32)
+def _mixer_readonly(a1: float) -> np.ndarray:
+    """:func:`mixer_matrix` made once per arm length (read-only: it is shared)."""
+    g = mixer_matrix(a1)
+    g.flags.writeable = False
+    return g
+
+
 def clip_motors(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarray, np.ndarray, bool]:
     """What the motors do with the command u = [T, M] (2,): the one mixer-and-clip rule.
 
     Returns:
         (motor thrusts clipped to 0..thrust_max (2,), the input [T, M] they give (2,), whether a motor
         command was outside its range).
+
+    It runs twice per sample (in the controller and at the plant), so it works on Python floats; the
+    result is bit for bit that of ``np.clip(motors_from_input(u, a1), 0, thrust_max)`` and
+    ``input_from_motors`` (the same products, the same matrix product for [T, M]; NaN stays NaN and
+    counts as clipped, as ``np.clip`` and ``!=`` have it).
     """
-    motors = motors_from_input(u, a1)
-    clipped = np.clip(motors, 0.0, thrust_max)
-    return clipped, input_from_motors(clipped, a1), bool(np.any(clipped != motors))
+    T, M = float(u[0]), float(u[1])
+    left, right = 0.5 * (T - M / a1), 0.5 * (T + M / a1)
+    lc = 0.0 if left < 0.0 else (thrust_max if left > thrust_max else left)
+    rc = 0.0 if right < 0.0 else (thrust_max if right > thrust_max else right)
+    clipped = np.array([lc, rc])
+    return clipped, _mixer_readonly(float(a1)) @ clipped, bool(lc != left or rc != right)

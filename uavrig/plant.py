@@ -252,7 +252,7 @@ class Plant:
             The input [T, M] (2,) that the clipped motors actually give.
 
         """
-        if not np.all(np.isfinite(u)):
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             raise DivergenceError(f"non-finite input command u = {np.asarray(u).tolist()}")
         clipped, applied, was_clipped = coords.clip_motors(u, self.params.a1, self.params.thrust_max)
         if was_clipped:
