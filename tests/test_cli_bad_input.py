@@ -25,6 +25,8 @@ def _bad_inputs(tmp: Path) -> list[tuple[list[str], str]]:
     latin1.write_bytes("name: caf\xe9\n".encode("latin-1") + SHORT.encode())
     blocker = tmp / "file"
     blocker.write_text("")
+    huge = tmp / "huge.yaml"
+    huge.write_text("l: 1e9\n")
     return [
         (["sim", "nope", "--ctrl", "lqr"], "unknown scenario 'nope'"),
         (["sim", "scenario1", "--ctrl", "nope"], "unknown controller 'nope'"),
@@ -36,8 +38,12 @@ def _bad_inputs(tmp: Path) -> list[tuple[list[str], str]]:
         (["sim", "scenario1", "--ctrl", "lqr", "--params", str(latin1)], "UTF-8"),
         (["sim", str(latin1), "--ctrl", "lqr"], "UTF-8"),
         (["check", "--set", "m1=3"], "cannot hover"),
+        (["sim", "scenario1", "--ctrl", "lqr", "--param", "l=1e9"],
+         "key 'l' expected a positive value <= 5 (m), got 1e+09"),
+        (["check", "--params", str(huge)], "huge.yaml: key 'l' expected a positive value <= 5 (m), got 1e+09"),
+        (["sim", "scenario1", "--ctrl", "lqr", "--param", "c_y=1e4"], "key 'c_y' expected a value >= 0 and <= 100"),
         (["check", "--params", str(latin1)], "UTF-8"),
-        (["analyze", "--param", "m1=1000"], "cannot hover"),
+        (["analyze", "--param", "m1=40"], "cannot hover"),
         (["analyze", "--plot", str(tmp / "p.xyz")], "not a supported file type"),
         (["analyze", "--plot", "/proc/p.png"], "cannot write the pole map"),
         (["analyze", "--ctrl", "nope"], "unknown controller 'nope'"),

@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from uavrig.params import Params, ParamsError
+from uavrig.params import Params, ParamsError, limits, param_names
 
 
 def test_defaults_are_table_1(params):
@@ -64,3 +64,57 @@ def test_constructor_validates():
         Params(m2=0.0)
     with pytest.raises(ParamsError, match="unknown parameter"):
         Params().replace(mass=1.0)
+
+
+@pytest.mark.parametrize(("key", "value", "expect"), [
+    ("l", 1e9, "key 'l' expected a positive value <= 5 (m), got 1e+09"),
+    ("m3", 51, "key 'm3' expected a positive value <= 50 (kg), got 51.0"),
+    ("I_S2", 101, "key 'I_S2' expected a positive value <= 100 (kg m^2)"),
+    ("c_x", 100.5, "key 'c_x' expected a value >= 0 and <= 100 (N s/m), got 100.5"),
+    ("c_theta", 11, "key 'c_theta' expected a value >= 0 and <= 10 (N m s)"),
+    ("g", 31, "key 'g' expected a positive value <= 30 (m/s^2)"),
+    ("thrust_max", 1001, "key 'thrust_max' expected a positive value <= 1000 (N)"),
+    ("travel", 1001, "key 'travel' expected a positive value <= 1000 (m)"),
+])
+def test_values_above_the_upper_limits_are_refused_with_the_range(key, value, expect):
+    with pytest.raises(ParamsError) as exc:
+        Params().with_overrides({key: value}, source="--param")
+    assert str(exc.value) == f"--param: {expect}" or str(exc.value).startswith(f"--param: {expect}")
+    lo, hi = limits(key)
+    assert Params().with_overrides({key: hi}).to_dict()[key] == hi  # the limit itself is accepted
+
+
+def test_every_value_the_project_uses_is_inside_the_limits():
+    # the scenarios' params, the sweeps' distributions (their bounds or clips) and the travel the
+    # free-response checks use must not be refused
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    for f in sorted((root / "scenarios").glob("*.yaml")):
+        Params().with_overrides(yaml.safe_load(f.read_text()).get("params") or {}, source=str(f))
+    for f in sorted((root / "uavrig" / "sweep" / "builtin").glob("*.yaml")) + [root / "docs/sweeps/start-4s.yaml"]:
+        for key, dist in (yaml.safe_load(f.read_text()).get("uncertain") or {}).items():
+            if key.startswith("params."):
+                ends = [dist[k] for k in ("low", "high") if k in dist] + list(dist.get("clip", []))
+                for v in ends:
+                    Params().with_overrides({key.removeprefix("params."): v}, source=f"{f}: {key}")
+    Params().replace(travel=1e3)
+
+
+def test_the_docs_table_states_table_1_and_the_limits():
+    # docs/model.md's parameter table is what Params declares (defaults and accepted ranges)
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "model.md").read_text()
+    rows = {m[1]: (m[2], m[3]) for m in re.finditer(r"^\| `(\w+)` \|[^|]+\| ([^|]+) \|[^|]*\| ([^|]+) \|$",
+                                                     text, re.M)}
+    p = Params()
+    for name in param_names():
+        assert name in rows, name
+        default, accepted = rows[name]
+        if name == "phi_damping":
+            assert default.strip() == p.phi_damping
+            continue
+        assert float(default) == pytest.approx(getattr(p, name), abs=5e-4), name  # printed to 3 decimals
+        lo, hi = limits(name)
+        assert re.match(rf"(>|>=) {lo:g} and <= {hi:g}\b", accepted.strip()), (name, accepted)

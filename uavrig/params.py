@@ -25,9 +25,29 @@ class ParamsError(ValueError):
     """A parameter file or override is malformed; the message names the source, key and expectation."""
 
 
-# What each parameter must be, declared once on its field (``validate.setting``).
-_POSITIVE = validate.Number(0.0, lo_open=True, expect="a positive value", type_expect="a number")
-_NON_NEGATIVE = validate.Number(0.0, expect="a value >= 0", type_expect="a number")
+# What each parameter must be, declared once on its field (``validate.setting``). The upper limits are
+# what a lab rig of this kind can physically be (docs/model.md, "Parameters and their limits"): far beyond
+# every value the scenarios, sweeps and identification use, and well short of the values (a 1e9 m rope)
+# that make MuJoCo's mass matrix singular.
+MAX_MASS = 50.0  # [kg] each body
+MAX_LENGTH = 5.0  # [m] lever arms and the rope
+MAX_INERTIA = 100.0  # [kg m^2] about a body's own centre (50 kg spread over 5 m: m L^2 / 12 ~ 100)
+MAX_LINEAR_DAMPING = 100.0  # [N s/m] (the rig's c_y is 0.3; the lab scenario's 1.0; sweeps clip at 2)
+MAX_ROTARY_DAMPING = 10.0  # [N m s] (Table 1's 0.013)
+MAX_G = 30.0  # [m/s^2] (any planet's surface but a gas giant's; Earth 9.81)
+MAX_THRUST = 1000.0  # [N] per propeller (enough to lift three 50 kg bodies)
+MAX_TRAVEL = 1000.0  # [m] the half-range of the end stops (the free-response checks use 1000 m: no stops)
+
+
+def _positive(hi: float, unit: str) -> validate.Number:
+    """A value in (0, hi] with its unit, worded for the messages ("a positive value <= 5 (m)")."""
+    return validate.Number(0.0, hi, lo_open=True, expect=f"a positive value <= {hi:g} ({unit})",
+                           type_expect="a number")
+
+
+def _non_negative(hi: float, unit: str) -> validate.Number:
+    """A value in [0, hi] with its unit ("a value >= 0 and <= 100 (N s/m)")."""
+    return validate.Number(0.0, hi, expect=f"a value >= 0 and <= {hi:g} ({unit})", type_expect="a number")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,23 +77,23 @@ class Params:
 
     """
 
-    m1: float = validate.setting(0.3, _POSITIVE)
-    m2: float = validate.setting(0.72, _POSITIVE)
-    m3: float = validate.setting(1.0, _POSITIVE)
-    m4: float = validate.setting(0.4, _POSITIVE)
-    a1: float = validate.setting(0.225, _POSITIVE)
-    a2: float = validate.setting(0.07, _NON_NEGATIVE)
-    a3: float = validate.setting(0.066, _NON_NEGATIVE)
-    l: float = validate.setting(0.7, _POSITIVE)  # noqa: E741 - the thesis's symbol for the rope length
-    I_S1: float = validate.setting(0.061, _POSITIVE)
-    I_S2: float = validate.setting(0.02, _POSITIVE)
-    c_x: float = validate.setting(0.04, _NON_NEGATIVE)
-    c_y: float = validate.setting(0.3, _NON_NEGATIVE)
-    c_theta: float = validate.setting(0.013, _NON_NEGATIVE)
-    c_phi: float = validate.setting(0.013, _NON_NEGATIVE)
-    g: float = validate.setting(9.81, _POSITIVE)
-    thrust_max: float = validate.setting(1.8 * 9.80665, _POSITIVE)
-    travel: float = validate.setting(1.0, _POSITIVE)
+    m1: float = validate.setting(0.3, _positive(MAX_MASS, "kg"))
+    m2: float = validate.setting(0.72, _positive(MAX_MASS, "kg"))
+    m3: float = validate.setting(1.0, _positive(MAX_MASS, "kg"))
+    m4: float = validate.setting(0.4, _positive(MAX_MASS, "kg"))
+    a1: float = validate.setting(0.225, _positive(MAX_LENGTH, "m"))
+    a2: float = validate.setting(0.07, _non_negative(MAX_LENGTH, "m"))
+    a3: float = validate.setting(0.066, _non_negative(MAX_LENGTH, "m"))
+    l: float = validate.setting(0.7, _positive(MAX_LENGTH, "m"))  # noqa: E741 - the thesis's symbol for the rope length
+    I_S1: float = validate.setting(0.061, _positive(MAX_INERTIA, "kg m^2"))
+    I_S2: float = validate.setting(0.02, _positive(MAX_INERTIA, "kg m^2"))
+    c_x: float = validate.setting(0.04, _non_negative(MAX_LINEAR_DAMPING, "N s/m"))
+    c_y: float = validate.setting(0.3, _non_negative(MAX_LINEAR_DAMPING, "N s/m"))
+    c_theta: float = validate.setting(0.013, _non_negative(MAX_ROTARY_DAMPING, "N m s"))
+    c_phi: float = validate.setting(0.013, _non_negative(MAX_ROTARY_DAMPING, "N m s"))
+    g: float = validate.setting(9.81, _positive(MAX_G, "m/s^2"))
+    thrust_max: float = validate.setting(1.8 * 9.80665, _positive(MAX_THRUST, "N"))
+    travel: float = validate.setting(1.0, _positive(MAX_TRAVEL, "m"))
     phi_damping: DampingConvention = validate.setting("relative", validate.Choice(DAMPING_CONVENTIONS))
 
     def __post_init__(self) -> None:
@@ -174,3 +194,11 @@ def validate_values(values: Mapping[str, Any], *, only: Mapping[str, Any] | None
     for key, value in check.items():
         c.check(value, key, specs.get(key) or validate.Number(type_expect="a number"))
     return c.errors
+
+
+def limits(name: str) -> tuple[float, float]:
+    """The accepted range ``(lo, hi)`` of a numeric parameter (a closed or open end as its spec says)."""
+    spec = {f.name: validate.spec_of(f) for f in fields(Params)}.get(name)
+    if not isinstance(spec, validate.Number):
+        raise ParamsError(f"'{name}' is not a numeric parameter (known: {', '.join(param_names())})")
+    return (float("-inf") if spec.lo is None else spec.lo, float("inf") if spec.hi is None else spec.hi)

@@ -190,8 +190,15 @@ class Number(Spec):
             raise self.fail(path, value, self.type_expect)
         v = float(value)
         if not math.isfinite(v) or not _in_range(v, self.lo, self.hi, self.lo_open, self.hi_open):
-            raise BadValueError(path, f"expected {self.expect}, got {value!r}")
+            raise BadValueError(path, f"expected {self.expect}, got {_number_text(value)}")
         return v
+
+
+def _number_text(value: _AnyT) -> str:
+    """A number as written back in a message: ``1e+09``, not ``1000000000.0``; otherwise its repr."""
+    if isinstance(value, float) and value.is_integer() and abs(value) >= 1e6:
+        return f"{value:g}"
+    return repr(value)
 
 
 def _is_np_real(value: _AnyT) -> bool:

@@ -23,7 +23,7 @@ from scipy import optimize, stats
 from uavrig.coords import OUTPUT_NAMES, input_from_motors
 from uavrig.identify.data import DataError, Dataset
 from uavrig.identify.simulate import DEFAULT_MAX_STEP, MODEL_PARAMS, LockedModel, Simulator
-from uavrig.params import Params
+from uavrig.params import Params, limits
 
 #: |correlation| above which two estimates are reported as not separable by the data.
 CORRELATION_LIMIT = 0.95
@@ -206,6 +206,8 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
     z = np.concatenate([p0 / pscale] + [np.concatenate([b.x0_guess, np.zeros(len(b.offsets))]) for b in blocks])
     lower = np.full(z.size, -np.inf)
     lower[: len(fit)] = 1e-9  # physical parameters stay positive (dampings may reach ~0)
+    upper = np.full(z.size, np.inf)  # ... and within the limits Params accepts (docs/model.md)
+    upper[: len(fit)] = [limits(n)[1] / s for n, s in zip(fit, pscale, strict=True)]
     # weights: first the outputs' own scales, then the residuals' (one noise level per output and dataset)
     sigma = [np.maximum(np.ptp(b.y, axis=0), 1e-12) * 0.01 for b in blocks]
 
@@ -278,7 +280,7 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
                 rb = r[i:i + k * len(b.outputs)].reshape(len(b.outputs), k) * sigma[bi][:, None]
                 sigma[bi] = np.maximum(np.sqrt(np.mean(rb**2, axis=1)), 1e-12)
                 i += rb.size
-        res = optimize.least_squares(fun, z, jac=jacf, bounds=(lower, np.full(z.size, np.inf)), method="trf",
+        res = optimize.least_squares(fun, z, jac=jacf, bounds=(lower, upper), method="trf",
                                      x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=max_nfev)
         z = res.x
         total_nfev += res.nfev
