@@ -12,14 +12,15 @@ checked), discrete LQR and the steady-state Kalman gain, on the augmented model 
 from __future__ import annotations
 
 import warnings
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
 
 from controllers._linear_law import augment
 
-__all__ = ["POLE_TOL", "REPEAT_SPLIT", "augment", "kalman_gain", "lqr_gain", "match_poles", "observer_gain_place",
-           "place_poles", "split_repeated"]
+__all__ = ["POLE_TOL", "REPEAT_SPLIT", "augment", "clear_place_cache", "kalman_gain", "lqr_gain", "match_poles",
+           "observer_gain_place", "place_cache_info", "place_poles", "split_repeated"]
 
 # Largest distance between a requested and an achieved pole that a design accepts. Tits-Yang gives a
 # pole repeated up to rank(B) times independent eigenvectors (well-conditioned: the thesis presets land
@@ -29,6 +30,11 @@ POLE_TOL = 1e-5
 # Relative spacing used to split a pole repeated more often than the input rank allows (see place_poles):
 # 0.1 %, e.g. 0.9 -> 0.9009, small for the dynamics yet large enough to keep the cluster well-conditioned.
 REPEAT_SPLIT = 1e-3
+# Placements kept per process (see _place): a sweep's worker designs the same (model, poles) for every
+# sample whose rig parameters are those of the last one; a few dozen entries of a 2 x 10 gain are nothing.
+PLACE_CACHE_SIZE = 64
+_place_cache: OrderedDict[tuple, np.ndarray] = OrderedDict()
+_place_stats = {"hits": 0, "misses": 0}
 
 
 def match_poles(achieved: np.ndarray, requested: np.ndarray) -> float:
@@ -84,7 +90,8 @@ def place_poles(A: np.ndarray, B: np.ndarray, poles: Sequence[complex], *, what:
     inputs, so the thesis's double poles 0, 0 and 0.9, 0.9 go through unchanged); copies beyond that
     are split by :func:`split_repeated` (0.1 % per extra copy). Its "convergence was not reached" warning concerns the
     robustness measure it optimizes (eigenvector conditioning), not where the poles land, so it is
-    silenced here and the achieved eigenvalues are checked instead.
+    silenced here and the achieved eigenvalues are checked instead. The same arrays are placed once
+    per process (a copy of the first result is returned again: see :func:`_place`).
 
     Args:
         A: State matrix (n, n).
@@ -106,18 +113,58 @@ def place_poles(A: np.ndarray, B: np.ndarray, poles: Sequence[complex], *, what:
         raise ValueError(f"{what}: expected {A.shape[0]} poles, got {p.size}")
     rank = int(np.linalg.matrix_rank(B))
     p_used = split_repeated(p, rank)
+    K = _place(A, B, p_used, what)
+    err = match_poles(np.linalg.eigvals(A - B @ K), p_used)
+    if not err <= POLE_TOL:
+        raise ValueError(f"{what}: placed eigenvalues are {err:.2e} away from the requested poles")
+    return K
+
+
+def _array_key(a: np.ndarray) -> tuple:
+    """Everything about an array that the placement sees: dtype, shape, memory order and every bit."""
+    return (a.dtype.str, a.shape, a.flags.c_contiguous, a.flags.f_contiguous, a.tobytes(order="A"))
+
+
+def _place(A: np.ndarray, B: np.ndarray, p: np.ndarray, what: str) -> np.ndarray:
+    """``control.place(A, B, p)``, computed once per process for the same arrays (bit for bit).
+
+    scipy's Tits-Yang stops at its iteration limit (30) on the rig's models without meeting its own
+    tolerance, and its result depends on the number of iterations, so the gain cannot be had with fewer
+    of them; but it is a pure function of the arrays, so a placement asked for again (every sample of a
+    sweep whose parameters are those of the one before, every run of ``uavrig sim`` in one process) is
+    the gain computed the first time. The key holds every bit, the shape, dtype and memory order of A, B
+    and the poles; python-control and scipy cannot change inside a process. A copy is returned.
+    """
+    key = (_array_key(A), _array_key(B), _array_key(p))
+    hit = _place_cache.get(key)
+    if hit is not None:
+        _place_cache.move_to_end(key)
+        _place_stats["hits"] += 1
+        return hit.copy()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Convergence was not reached")
         try:
             import control  # here, not at the top: importing python-control takes seconds
 
-            K = np.asarray(control.place(A, B, p_used), dtype=float)
+            K = np.asarray(control.place(A, B, p), dtype=float)
         except ValueError as exc:
             raise ValueError(f"{what}: pole placement failed ({exc})") from exc
-    err = match_poles(np.linalg.eigvals(A - B @ K), p_used)
-    if not err <= POLE_TOL:
-        raise ValueError(f"{what}: placed eigenvalues are {err:.2e} away from the requested poles")
+    _place_stats["misses"] += 1
+    _place_cache[key] = K.copy()
+    while len(_place_cache) > PLACE_CACHE_SIZE:
+        _place_cache.popitem(last=False)
     return K
+
+
+def clear_place_cache() -> None:
+    """Forget every placement kept by :func:`place_poles` (and reset the counts of :func:`place_cache_info`)."""
+    _place_cache.clear()
+    _place_stats.update(hits=0, misses=0)
+
+
+def place_cache_info() -> dict[str, int]:
+    """``hits``, ``misses`` (placements computed) and ``size`` of :func:`place_poles`'s per-process cache."""
+    return {**_place_stats, "size": len(_place_cache)}
 
 
 def observer_gain_place(A: np.ndarray, C: np.ndarray, poles: Sequence[complex]) -> np.ndarray:

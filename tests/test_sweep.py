@@ -24,7 +24,8 @@ SMALL = {
     "name": "small",
     "scenario": "scenario3",
     "set": {"duration": 1.0},
-    # LQR only: a pole-placement design takes about a second here (scipy's place_poles), a run of 1 s less
+    # LQR only: a pole-placement design takes 0.3 s here (scipy's place_poles; m1 differs per sample, so
+    # nothing is reused), a run of 1 s less
     "controllers": [{"controller": "lqr", "preset": "design2"}, {"controller": "lqr", "preset": "design1"}],
     "uncertain": {
         "params.m1": {"dist": "uniform", "low": 0.2, "high": 0.6},
