@@ -223,7 +223,17 @@ def test_a_failing_design_is_a_row_with_its_reason(tmp_path):
     assert row["status"] == "error" and row["reason"]
 
 
-def test_resume_runs_only_what_is_missing_and_skips_a_torn_line(small_run, tmp_path):
+def test_resume_runs_only_what_is_missing_and_skips_a_torn_line(small_run, tmp_path, monkeypatch):
+    from uavrig import progress
+
+    bars = []
+
+    class Recorded(progress.Progress):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            bars.append(kwargs)
+
+    monkeypatch.setattr(progress, "Progress", Recorded)
     folder, p, _, _ = small_run
     rows = store.read_rows(folder)
     copy = tmp_path / "resumed"
@@ -235,11 +245,34 @@ def test_resume_runs_only_what_is_missing_and_skips_a_torn_line(small_run, tmp_p
     assert len(store.read_rows(copy)) == 4
     outcome = run_sweep(p, copy, workers=1, progress=False, resume=True)
     assert outcome.ran == 2 and outcome.reused == 4
+    assert bars[-1]["initial"] == 4  # the rows found count in the bar's position, not in its rate
     again = store.read_rows(copy)
     assert len(again) == 6
     assert sorted((r["sample"], r["controller"]) for r in again) == sorted((r["sample"], r["controller"]) for r in rows)
     by_key = {(r["sample"], r["controller"]): deterministic(r) for r in rows}
     assert all(deterministic(r) == by_key[(r["sample"], r["controller"])] for r in again)
+
+
+def test_a_resumed_bar_rates_only_the_units_run_since_it_started():
+    import io
+    import time
+
+    from uavrig.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty = Tty()
+    with Progress(1000, "job", unit="run", stream=tty, initial=990) as bar:
+        assert "990/1000" in tty.getvalue()
+        time.sleep(0.25)  # past the bar's minimum redraw interval, so that the update sets its rate
+        bar.update(1000)
+        d = bar._bar.format_dict
+        # tqdm's rate is (units since the last redraw) / (time since it): 10 units here, over about the
+        # whole elapsed time, so rate x elapsed is near 10; counting the 990 found would make it ~1000
+        assert d["initial"] == 990 and d["n"] == 1000
+        assert d["rate"] is not None and d["rate"] * d["elapsed"] < 100
 
 
 def test_resume_is_refused_when_the_sweep_changed_and_a_fresh_run_into_a_used_folder(small_run, tmp_path):
@@ -368,3 +401,26 @@ def test_cli_run_with_rig_parameters_and_json(tmp_path, capsys):
     assert "m3" in capsys.readouterr().err
     assert main(["sweep", str(p), "--out", str(tmp_path / "o3"), "--address", "auto"]) == 2
     assert "--backend ray" in capsys.readouterr().err
+
+
+def _nap(seconds: float) -> float:
+    import time
+
+    time.sleep(seconds)
+    return seconds
+
+
+def test_the_local_pool_stops_its_runs_in_flight_when_the_sweep_stops():
+    # what Ctrl-C or an error in the sweep does to the pool: the loop over the results ends (here by
+    # closing it after the first result) and the workers still running are stopped, not waited for
+    import multiprocessing
+
+    from uavrig.sweep.run import _pool_results
+
+    before = set(multiprocessing.active_children())
+    results = _pool_results(_nap, [0.0, 60.0, 60.0, 60.0], 2)
+    workers = [p for p in multiprocessing.active_children() if p not in before]
+    assert len(workers) == 2
+    assert next(results) == 0.0
+    results.close()  # the runs of 60 s in flight are terminated, the last one never starts
+    assert not any(p.is_alive() for p in workers)

@@ -41,23 +41,27 @@ class Progress:
         unit: Name of one unit ("step", "frame", "run").
         enabled: False to show nothing whatever the stream is.
         stream: Where to draw (default ``sys.stderr``).
+        initial: Units already done when the bar starts (a resumed job): shown in the count, left out
+            of the rate and the time left.
 
     """
 
     def __init__(self, total: int, label: str = "", *, unit: str = "it", enabled: bool = True,
-                 stream: IO[str] | None = None) -> None:
+                 stream: IO[str] | None = None, initial: int = 0) -> None:
         self.total = max(int(total), 1)
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = bool(enabled) and is_terminal(self.stream)
-        self.done = 0
+        self.done = min(max(int(initial), 0), self.total)
         self._note = ""
         self._bar: Any = None
         if self.enabled:
             from tqdm import tqdm
 
+            # initial: units done before this bar started (a resumed job) count in the position, not in
+            # the rate or the time left (tqdm's rate is (n - initial) / elapsed)
             self._bar = tqdm(total=self.total, desc=label, unit=unit, file=self.stream, mininterval=0.2,
-                             dynamic_ncols=True, leave=True)
+                             dynamic_ncols=True, leave=True, initial=self.done)
 
     def update(self, done: int, **info: Any) -> None:
         """Show that ``done`` units of ``total`` are finished; ``info`` (e.g. ``t="1.25 s"``) goes after the bar."""

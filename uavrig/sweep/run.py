@@ -200,14 +200,30 @@ def _local(chunks: list[list[Task]], workers: int) -> Iterator[list[dict[str, An
     """
     if workers <= 1:
         return (run_tasks(chunk) for chunk in chunks)
+    return _pool_results(run_tasks, chunks, workers)
+
+
+def _pool_results(fn: Callable[[Any], Any], items: Sequence[Any], workers: int) -> Iterator[Any]:
+    """``fn(item)`` for every item, in the order they finish, from a pool of ``workers`` processes started now."""
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    before = set(multiprocessing.active_children())
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init)
-    pending = {ex.submit(run_tasks, c) for c in chunks}
-    return _drain(ex, pending)
+    pending = {ex.submit(fn, c) for c in items}
+    # the pool starts its workers as the work is submitted (all of them for this many chunks): they are
+    # this process's children that were not there before (multiprocessing.active_children, public API)
+    procs = [p for p in multiprocessing.active_children() if p not in before]
+    return _drain(ex, pending, procs)
 
 
-def _drain(ex: Any, pending: set[Any]) -> Iterator[list[dict[str, Any]]]:
+def _drain(ex: Any, pending: set[Any], procs: Sequence[Any] = ()) -> Iterator[list[dict[str, Any]]]:
+    """Results as they finish; at the end, whatever ended it (Ctrl-C, an error), the pool is stopped at once.
+
+    ``shutdown(wait=False, cancel_futures=True)`` drops the chunks not started; the runs in flight are
+    stopped by terminating the workers: ``terminate_workers()`` where the pool has it (Python 3.14), else
+    the worker processes ``procs`` (``multiprocessing.Process.terminate``).
+    """
     from concurrent.futures import FIRST_COMPLETED, wait
 
     try:
@@ -216,11 +232,19 @@ def _drain(ex: Any, pending: set[Any]) -> Iterator[list[dict[str, Any]]]:
             for f in done:
                 yield f.result()
     finally:
-        procs = list((getattr(ex, "_processes", None) or {}).values())
+        unfinished = any(not f.done() for f in pending)
         ex.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:  # stop the runs in flight at once (after Ctrl-C or an error)
-            with contextlib.suppress(Exception):
-                proc.terminate()
+        if unfinished:  # stop the runs in flight at once (after Ctrl-C or an error)
+            terminate = getattr(ex, "terminate_workers", None)
+            if terminate is not None:
+                with contextlib.suppress(Exception):
+                    terminate()
+            for proc in procs:
+                with contextlib.suppress(Exception):
+                    proc.terminate()
+            for proc in procs:
+                with contextlib.suppress(Exception):
+                    proc.join(timeout=5)
 
 
 def _mp_context() -> Any:
@@ -387,9 +411,9 @@ def run_sweep(
         label = f"sweep {p.sweep.name} ({backend}, {n_workers} worker{'s' * (n_workers != 1)})"
         rows_in = execute(_chunks(todo), backend=backend, workers=n_workers, address=address)  # workers start
         try:
-            with Progress(total=p.total, label=label, unit="run", enabled=progress) as bar, \
+            # the rows already there count in the bar's position, not in its rate or time left
+            with Progress(total=p.total, label=label, unit="run", enabled=progress, initial=len(done)) as bar, \
                     store.RowWriter(out) as writer:
-                bar.update(len(done))
                 try:
                     for rows in rows_in:
                         writer.write(rows)
