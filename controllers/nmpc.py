@@ -61,6 +61,7 @@ class ControllerSettings:
     sqp_iterations: int = validate.setting(1, validate.Integer(lo=1))
     sqp_tol: float = validate.setting(1e-6, validate.Number(lo=0, lo_open=True))
     compile: bool = validate.setting(True, validate.Boolean())
+    parametric: bool = validate.setting(True, validate.Boolean())
     qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
     ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
 
@@ -85,6 +86,9 @@ class NMPCController(Controller):
         sqp_iterations: Gauss-Newton SQP iterations per step (1: real-time iteration).
         sqp_tol: Stop iterating when max |dw| is below this.
         compile: Compile the OCP functions to C (cached); False runs them uncompiled.
+        parametric: The rig parameters as a runtime input of the compiled functions (True, default:
+            one library serves every parameter set of the same structure, so a sweep over the
+            parameters compiles once); False folds them into the code as constants.
         qp_options: HPIPM options (for example ``{"iter_max": 30}``).
         ekf: EKF tuning, keys Q (8), R (4), p0_velocity (see :mod:`uavrig.nmpc.ekf`).
     """
@@ -126,8 +130,9 @@ class NMPCController(Controller):
         self.sqp_iterations = own.sqp_iterations
         self.sqp_tol = own.sqp_tol
         p = design.params
-        self.ocp = OCP(p, self.ocp_settings, compile=own.compile, qp_options=own.qp_options)
-        self.ekf = EKF(p, ekf_settings, compile=own.compile)
+        self.ocp = OCP(p, self.ocp_settings, compile=own.compile, parametric=own.parametric,
+                       qp_options=own.qp_options)
+        self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric)
         self.wants_true_state = self.estimator == "truth"
         self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None

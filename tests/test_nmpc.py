@@ -7,6 +7,7 @@ are then shared through the cache by every test here. The long horizons run in t
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 
@@ -23,6 +24,7 @@ from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult, stage_function
 from uavrig.params import Params
 from uavrig.plant import Plant
+from uavrig.scenario import load_scenario
 
 FAST = "n4"
 # Slack on bounds: the QP's interior point stops within ~1e-9 of a bound and the controller clips
@@ -121,6 +123,65 @@ def test_compiled_and_uncompiled_functions_agree(params: Params) -> None:
     r = rng.normal(size=2 * 5)
     for ma, mb in zip(a.lin(w, r), b.lin(w, r), strict=True):
         np.testing.assert_allclose(np.array(ma), np.array(mb), rtol=1e-12, atol=1e-12)  # same C maths
+
+
+def _functions_of(ocp: OCP) -> list:
+    return [ocp._lin, ocp._prep, ocp._shift_prep, ocp._fix_x0]
+
+
+@pytest.mark.parametrize("input_set", ["box", "motors"])
+def test_parametric_build_serves_every_parameter_set(params: Params, input_set: str) -> None:
+    """One parametric library for two parameter sets, giving each set's own numbers.
+
+    The parameters are an input of the generated code, so its source (the cache key) is the same
+    for both sets; the compiled parametric functions evaluated with the other set's vector agree
+    with that set's constants-folded functions (uncompiled) to round-off: the same arithmetic, only
+    reordered or fused by the C compiler (1e-12 on entries of order 1-100, as compiled against
+    uncompiled above).
+    """
+    import casadi as ca
+
+    other = params.replace(m1=0.55, c_y=0.7, c_phi=0.02, I_S1=0.05, a1=0.2, thrust_max=19.0)
+    s = OCPSettings(N=4, input_set=input_set)
+    sources = {
+        cache.generated_source(_functions_of(OCP(p, s, compile=False, parametric=True))) for p in (params, other)
+    }
+    assert len(sources) == 1
+    absolute = params.replace(phi_damping="absolute")  # a structural entry: built into the code
+    assert cache.generated_source(_functions_of(OCP(absolute, s, compile=False, parametric=True))) not in sources
+    par = OCP(other, s, parametric=True)
+    baked = OCP(other, s, compile=False)
+    if not par.compiled:
+        pytest.skip("no C compiler here")
+    rng = np.random.default_rng(1)
+    w = baked.initial_guess(np.zeros(8)) + 0.1 * rng.normal(size=baked.nw)
+    r, r2 = rng.normal(size=10), rng.normal(size=10)
+    c1, w1, d1 = par.shift_prepare(w, r, r2)
+    c2, w2, d2 = baked.shift_prepare(w, r, r2)
+    assert abs(c1 - c2) <= 1e-12 * abs(c2)
+    for ma, mb in zip((w1, *d1, *par.lin(w, r)), (w2, *d2, *baked.lin(w, r)), strict=True):
+        np.testing.assert_allclose(np.array(ca.densify(ma)), np.array(ca.densify(mb)), rtol=1e-12, atol=1e-12)
+    e_par, e_baked = EKF(other, parametric=True), EKF(other, compile=False)
+    for e in (e_par, e_baked):
+        e.reset(np.array([0.1, -0.2, 0.05, 0.1, 0.3, 0.0, -0.2, 0.4]))
+    np.testing.assert_allclose(e_par.predict(np.array([14.0, 0.1])), e_baked.predict(np.array([14.0, 0.1])),
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(e_par.P, e_baked.P, rtol=1e-12, atol=1e-15)
+
+
+def test_parametric_closed_loop_equals_constants_folded(params: Params) -> None:
+    """Scenario 3 with the parametric build (the default) and with the parameters as constants.
+
+    Measured: the commands differ by 2.5e-12 N at most (n4; 6e-8 N for n30 on scenario 1, where
+    HPIPM's stopping point amplifies the round-off); 1e-6 (the bound tolerance above) leaves a wide
+    margin while any real difference of the model would be far above it.
+    """
+    sc = load_scenario("scenario3")
+    sc = replace(sc, duration=4.0)
+    a = sim.run(sc, "nmpc", preset=FAST)
+    b = sim.run(sc, "nmpc", preset=FAST, overrides={"parametric": False, "compile": False})
+    assert np.max(np.abs(a.u_cmd - b.u_cmd)) <= 1e-6
+    assert np.max(np.abs(a.x - b.x)) <= 1e-6
 
 
 def test_stage_jacobian_equals_ad_of_the_rk4_step(params: Params) -> None:

@@ -50,7 +50,7 @@ def step_function(ocp: Any, qp_solver: str = "qrqp", qp_options: dict[str, Any] 
     lb0, ub0 = ocp._fix_x0(lbx, ubx, w, x0)
     sol = qp(h=ocp.H, g=g, a=A, lba=b, uba=b, lbx=lb0, ubx=ub0)
     w_new = w + sol["x"]
-    _cost, w_s, A1, g1, b1, lbx1, ubx1 = ocp._shift_prep(w_new, r, r_next)
+    _cost, w_s, A1, g1, b1, lbx1, ubx1 = ocp._shift_prep(w_new, r, r_next, *ocp._pargs)  # a parametric OCP's p
     v0 = w_new[coords.NX : coords.NX + 2]
     ok = ca.MX(1)  # qrqp reports failure through its stats only; a non-finite plan is checked by the caller
     return ca.Function(STEP_NAME, [A, g, b, lbx, ubx, w, x0, r, r_next], [v0, w_s, A1, g1, b1, lbx1, ubx1, ok],

@@ -4,7 +4,8 @@
 function, hashes the source together with the CasADi version, the compiler and its flags, and looks
 for a shared library of that hash in the cache directory. Only a miss pays the build (tens of seconds
 for a long horizon); a message on stderr says when one is under way. The generated C contains every
-number of the problem (parameters, horizon, integrator, input set), so any change of those gives a
+number built into the problem (horizon, integrator, weights, input set; the rig parameters too unless
+they are an input of the functions, the NMPC's ``parametric`` build), so any change of those gives a
 new key and a stale artifact can never be picked up.
 
 Cache directory: ``$UAVRIG_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/uavrig``, else ``~/.cache/uavrig``.

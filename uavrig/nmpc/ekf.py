@@ -16,7 +16,7 @@ import numpy as np
 from uavrig import validate
 from uavrig.coords import NX, NY
 from uavrig.nmpc import cache
-from uavrig.nmpc.ocp import stage_function
+from uavrig.nmpc.ocp import SymbolicParams, param_vector, stage_function
 from uavrig.params import Params
 from uavrig.sampling import TS_DEFAULT
 
@@ -64,26 +64,36 @@ class EKF:
         params: Rig parameters.
         settings: Tuning.
         compile: Compile the filter's two steps to C (cached); False runs them in CasADi's VM.
+        parametric: The rig parameters as a runtime input of the prediction (one compiled library
+            for every parameter set), as :class:`uavrig.nmpc.ocp.OCP`'s ``parametric``.
 
     The estimate and its covariance are kept as CasADi matrices between the steps (no conversion
     per sample); :attr:`x` and :attr:`P` give them as numpy arrays.
     """
 
-    def __init__(self, params: Params, settings: EKFSettings | None = None, *, compile: bool = True) -> None:
+    def __init__(
+        self, params: Params, settings: EKFSettings | None = None, *, compile: bool = True, parametric: bool = False
+    ) -> None:
         self.settings = settings or EKFSettings()
+        self.parametric = parametric
+        self._pargs: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
         s = self.settings
         self.Q = np.diag(default_process_noise(s.Ts) if s.Q is None else np.array(s.Q))
         self.R = np.diag(np.array(s.R))
         fns = self._functions(params)
         self.compiled = False
         if compile:
-            fns, self.compiled = cache.compiled_many(fns, label=f"EKF RK4x{s.substeps}")
+            label = f"EKF RK4x{s.substeps}" + (", parametric" if parametric else "")
+            fns, self.compiled = cache.compiled_many(fns, label=label)
         self._update_fn, self._predict_fn = fns
         self._x: ca.DM | None = None
         self._P = ca.DM(NX, NX)
 
     def _functions(self, params: Params) -> list[ca.Function]:
-        """``update(x, P, y) -> (x, P)`` and ``predict(x, P, u) -> (x, P)`` as CasADi functions."""
+        """``update(x, P, y) -> (x, P)`` and ``predict(x, P, u) -> (x, P)`` as CasADi functions.
+
+        With ``parametric``, ``predict(x, P, u, p)`` takes the parameter vector as a last input.
+        """
         x, y, u = ca.SX.sym("x", NX), ca.SX.sym("y", NY), ca.SX.sym("u", 2)
         P = ca.SX.sym("P", NX, NX)
         R = ca.DM(self.R)
@@ -100,10 +110,14 @@ class EKF:
             ["x_u", "P_u"],
         )
         s = self.settings
-        xn, J = stage_function(params, s.Ts, s.substeps)(x, u)
+        sym = SymbolicParams(params) if self.parametric else None
+        pin = [] if sym is None else [sym.sym]
+        xn, J = stage_function(params if sym is None else sym, s.Ts, s.substeps)(x, u, *pin)
         A = J[:, :NX]
         P_p = ca.mtimes([A, P, A.T]) + ca.DM(self.Q)
-        predict = ca.Function("uavrig_ekf_predict", [x, P, u], [xn, P_p], ["x", "P", "u"], ["x_p", "P_p"])
+        predict = ca.Function(
+            "uavrig_ekf_predict", [x, P, u, *pin], [xn, P_p], ["x", "P", "u", *["p"] * len(pin)], ["x_p", "P_p"]
+        )
         return [update, predict]
 
     @property
@@ -158,4 +172,4 @@ class EKF:
         """:meth:`predict` without converting the result (the controller's path)."""
         if self._x is None:
             raise RuntimeError("EKF.predict called before the first update")
-        self._x, self._P = self._predict_fn(self._x, self._P, u)
+        self._x, self._P = self._predict_fn(self._x, self._P, u, *self._pargs)

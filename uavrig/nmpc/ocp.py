@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import casadi as ca
@@ -152,6 +152,103 @@ def qp_status_text(status: Any) -> str:
     return f"HPIPM status {code}: {text}" if text else f"HPIPM status {code}"
 
 
+#: The numeric entries of :class:`~uavrig.params.Params`, in declaration order: the runtime parameter
+#: vector p of a parametric build (:class:`OCP` with ``parametric=True``). The other entries (the
+#: damping convention) decide the generated code's structure and stay built in.
+PARAM_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Params) if isinstance(getattr(Params(), f.name), float))
+NP = len(PARAM_NAMES)
+
+
+def param_vector(params: Params) -> np.ndarray:
+    """The runtime parameter vector p (NP,) of ``params``, in the order of :data:`PARAM_NAMES`."""
+    return np.array([float(getattr(params, name)) for name in PARAM_NAMES])
+
+
+class SymbolicParams:
+    """A stand-in for :class:`~uavrig.params.Params` whose numeric entries are CasADi symbols.
+
+    The model's expressions (:func:`uavrig.model.casadi_terms`) read the parameters as attributes, so
+    they build on this object unchanged: their numbers then stay inputs of the generated code
+    instead of constants folded into it. The structural entries (``phi_damping``) are ``params``'s.
+
+    Args:
+        params: The parameters whose structural entries are used.
+        sym: Optional symbol vector (NP,); a new SX symbol ``p`` by default.
+
+    """
+
+    def __init__(self, params: Params, sym: ca.SX | None = None) -> None:
+        self.sym = ca.SX.sym("p", NP) if sym is None else sym
+        for f in fields(Params):
+            setattr(self, f.name, getattr(params, f.name))
+        for i, name in enumerate(PARAM_NAMES):
+            setattr(self, name, self.sym[i])
+
+    @property
+    def m123(self) -> ca.SX:
+        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
+        return self.m1 + self.m2 + self.m3
+
+
+AnyParams = Params | SymbolicParams
+
+
+def _p_inputs(params: AnyParams) -> list[ca.SX]:
+    """The extra function inputs of a parametric build: [p] for symbolic parameters, none for numbers."""
+    return [params.sym] if isinstance(params, SymbolicParams) else []
+
+
+def damping(params: AnyParams) -> ca.DM | ca.SX:
+    """:func:`uavrig.model.damping_matrix` as a CasADi matrix, symbolic for :class:`SymbolicParams`."""
+    if isinstance(params, Params):
+        return ca.DM(damping_matrix(params))
+    D = ca.SX(4, 4)
+    D[0, 0], D[1, 1], D[2, 2] = params.c_x, params.c_y, params.c_theta
+    c = params.c_phi
+    if params.phi_damping == "relative":
+        D[2, 2] += c
+        D[2, 3], D[3, 2], D[3, 3] = -c, -c, c
+    else:
+        D[3, 3] = c
+    return D
+
+
+def mixer(params: AnyParams) -> np.ndarray | ca.SX:
+    """The mixer G (2, 2), [T, M] = G [T_l, T_r] (:func:`uavrig.coords.mixer_matrix`), symbolic for symbols."""
+    if isinstance(params, Params):
+        return coords.mixer_matrix(params.a1)
+    a1 = params.a1
+    return ca.vertcat(ca.horzcat(1.0, 1.0), ca.horzcat(-a1, a1))
+
+
+def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None) -> ca.Function:
+    """:func:`uavrig.model.discrete_model` for numeric or symbolic parameters.
+
+    Numbers give exactly :func:`~uavrig.model.discrete_model` (``F(x, v)``); :class:`SymbolicParams`
+    the same RK4 expression with the parameter vector as a third input, ``F(x, v, p)``.
+    """
+    if isinstance(params, Params):
+        return discrete_model(params, Ts, substeps, None if G is None else np.asarray(G))
+    x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
+    D = damping(params)
+
+    def f(xk: ca.SX, u: ca.SX) -> ca.SX:  # as uavrig.model.casadi_f, on the symbolic parameters
+        q, qd = xk[:4], xk[4:]
+        M, h, Qg, L = model_terms(q, qd, params)
+        return ca.vertcat(qd, ca.solve(M, ca.mtimes(L, u) - ca.mtimes(D, qd) - h - Qg))
+
+    u = v if G is None else ca.mtimes(G, v)
+    h = Ts / substeps
+    xk = x
+    for _ in range(substeps):
+        k1 = f(xk, u)
+        k2 = f(xk + h / 2 * k1, u)
+        k3 = f(xk + h / 2 * k2, u)
+        k4 = f(xk + h * k3, u)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("F", [x, v, params.sym], [xk], ["x", "v", "p"], ["x_next"])
+
+
 def _cholesky_solver(M: ca.SX) -> Any:
     """``solve(b)`` = M^-1 b for a symmetric positive definite M (n, n), by one explicit Cholesky factor."""
     n = M.shape[0]
@@ -173,8 +270,10 @@ def _cholesky_solver(M: ca.SX) -> Any:
     return solve
 
 
-def model_jacobian(params: Params) -> ca.Function:
+def model_jacobian(params: AnyParams) -> ca.Function:
     """``Jf(x[8], u[2]) -> (xdot[8], d xdot / d[x, u] (8, 10))`` of the analytic model, by implicit differentiation.
+
+    For :class:`SymbolicParams` the parameter vector is a third input, ``Jf(x, u, p)``.
 
     With M(q) qdd = rhs(q, qd, u): d qdd = M^-1 (d rhs - (dM/dq dq) qdd), one Cholesky factor of the
     mass matrix serving qdd and its ten derivative columns: about 500 operations where CasADi's AD
@@ -183,7 +282,7 @@ def model_jacobian(params: Params) -> ca.Function:
     x, u = ca.SX.sym("x", NX), ca.SX.sym("u", 2)
     q, qd = x[:4], x[4:]
     M, h, Qg, L = model_terms(q, qd, params)
-    rhs = ca.mtimes(L, u) - ca.mtimes(ca.DM(damping_matrix(params)), qd) - h - Qg
+    rhs = ca.mtimes(L, u) - ca.mtimes(damping(params), qd) - h - Qg
     solve = _cholesky_solver(M)
     qdd = solve(rhs)
     z = ca.vertcat(x, u)
@@ -192,36 +291,40 @@ def model_jacobian(params: Params) -> ca.Function:
     B = ca.jacobian(rhs, z) - dM_qdd
     Jq = ca.horzcat(*[solve(B[:, j]) if B[:, j].nnz() else ca.SX(4, 1) for j in range(NX + 2)])
     J = ca.vertcat(ca.horzcat(ca.SX(4, 4), ca.SX.eye(4), ca.SX(4, 2)), Jq)
-    return ca.Function("Jf", [x, u], [ca.vertcat(qd, qdd), J], ["x", "u"], ["xdot", "J"])
+    pin = _p_inputs(params)
+    return ca.Function("Jf", [x, u, *pin], [ca.vertcat(qd, qdd), J], ["x", "u", *["p"] * len(pin)], ["xdot", "J"])
 
 
-def stage_function(params: Params, Ts: float, substeps: int, G: np.ndarray | None = None) -> ca.Function:
+def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -> ca.Function:
     """``FJ(x[8], v[2]) -> (x_next[8], J[8, 10])``: :func:`~uavrig.model.discrete_model` and its Jacobian.
 
     J = d x_next / d[x, v], by the chain rule through the RK4 stages (the scheme's variational
     equations: each stage's sensitivity is the model's Jacobian times the sensitivity of its
     argument), with the model's Jacobian from :func:`model_jacobian`. The same numbers as CasADi's
-    AD of the RK4 expression to round-off, in about a third of the operations.
+    AD of the RK4 expression to round-off, in about a third of the operations. For
+    :class:`SymbolicParams` (and G then, if given, from :func:`mixer` on them) the parameter vector is
+    a third input, ``FJ(x, v, p)``.
     """
     Jf = model_jacobian(params)
+    pin = _p_inputs(params)
     x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
-    Gm = ca.DM.eye(2) if G is None else ca.DM(G)
+    Gm = ca.DM.eye(2) if G is None else (G if isinstance(G, ca.SX) else ca.DM(G))
     u = ca.mtimes(Gm, v)
     E = ca.horzcat(ca.DM(2, NX), Gm)  # du / d[x, v]
     h = Ts / substeps
     xk, S = x, ca.horzcat(ca.DM.eye(NX), ca.DM(NX, NV))  # the state and d state / d[x, v]
     for _ in range(substeps):
-        k1, J1 = Jf(xk, u)
+        k1, J1 = Jf(xk, u, *pin)
         K1 = ca.mtimes(J1, ca.vertcat(S, E))
-        k2, J2 = Jf(xk + h / 2 * k1, u)
+        k2, J2 = Jf(xk + h / 2 * k1, u, *pin)
         K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, E))
-        k3, J3 = Jf(xk + h / 2 * k2, u)
+        k3, J3 = Jf(xk + h / 2 * k2, u, *pin)
         K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, E))
-        k4, J4 = Jf(xk + h * k3, u)
+        k4, J4 = Jf(xk + h * k3, u, *pin)
         K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E))
         xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
-    return ca.Function("FJ", [x, v], [xk, S], ["x", "v"], ["x_next", "J"])
+    return ca.Function("FJ", [x, v, *pin], [xk, S], ["x", "v", *["p"] * len(pin)], ["x_next", "J"])
 
 
 class OCP:
@@ -231,6 +334,10 @@ class OCP:
         params: Rig parameters (the analytic model).
         settings: The OCP's settings.
         compile: Compile the QP data functions to C (cached); False runs them in CasADi's VM.
+        parametric: Build the functions with the rig parameters as a runtime input (the vector
+            :func:`param_vector` of ``params``) instead of constants folded into the code, so that one
+            compiled library serves every parameter set of the same structure (a sweep over
+            ``params.*``); see docs/nmpc.md for what it costs per step.
         qp_options: Options for HPIPM (CasADi's ``hpipm`` dict, for example ``{"iter_max": 30}``),
             merged over the default :data:`HPIPM_DEFAULTS`.
 
@@ -249,9 +356,15 @@ class OCP:
         settings: OCPSettings,
         *,
         compile: bool = True,
+        parametric: bool = False,
         qp_options: dict[str, Any] | None = None,
     ) -> None:
         self.params = params
+        self.parametric = parametric
+        #: The parameters the functions are built on: numbers (folded in) or symbols (an input).
+        self._sym = SymbolicParams(params) if parametric else None
+        #: The extra arguments of the parametric functions: the parameter vector, or nothing.
+        self._pargs: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
         self.s = settings
         N = settings.N
         self.N = N
@@ -266,13 +379,21 @@ class OCP:
         self.compiled = False
         if compile:
             label = f"NMPC N={N}, {settings.input_set}, RK4x{settings.substeps}"
+            label += ", parametric" if parametric else ""
             fns, self.compiled = cache.compiled_many(fns, label=label)
-        self.lin, self._prep, self._shift_prep, self._fix_x0 = fns
-        self._a_sp = self.lin.sparsity_out(0)
+        self._lin, self._prep, self._shift_prep, self._fix_x0 = fns
+        self._a_sp = self._lin.sparsity_out(0)
+        #: ``lin(w, r) -> (A, g, b)`` for this OCP's parameters (see :meth:`_functions`).
+        self.lin: ca.Function = self._lin if not parametric else self._bound(self._lin, 2)
         self._user_qp_options = dict(qp_options or {})
         self.qp_options: dict[str, Any] = {**HPIPM_DEFAULTS, **self._user_qp_options}
         self.qp = self._qp_solver(self.qp_options)
         self._qp_accurate: ca.Function | None = None
+
+    def _bound(self, fn: ca.Function, n_in: int) -> ca.Function:
+        """``fn`` with its last input (the parameter vector) fixed to this OCP's parameters."""
+        args = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(n_in)]
+        return ca.Function(fn.name(), args, fn(*args, *self._pargs), fn.name_in()[:n_in], fn.name_out())
 
     def _qp_solver(self, hpipm_options: dict[str, Any]) -> ca.Function:
         """CasADi's HPIPM interface for this OCP's stage-wise QP, with the given HPIPM options."""
@@ -341,6 +462,26 @@ class OCP:
         self._E = E
         self._HE = ca.DM(ca.sparsify(ca.DM(self._H_np @ E)))
 
+    def _parametric_data(self) -> tuple[Any, ...]:
+        """The Hessian H and the bounds lbw, ubw on the symbolic parameters (what the motor set's depend on).
+
+        The box set's are constants; the motor set's input weight G' R G depends on a1 and its input
+        bounds on thrust_max.
+        """
+        assert self._sym is not None
+        H, lbw, ubw = ca.SX(self.H), ca.SX(ca.DM(self.lbw)), ca.SX(ca.DM(self.ubw))
+        if self.s.input_set == "motors":
+            G = mixer(self._sym)
+            Rv = ca.mtimes([G.T, ca.diag(ca.DM(self.s.R)), G])
+            for k in range(self.N):
+                i0 = k * (NX + NV) + NX
+                for i in range(NV):
+                    for j in range(NV):
+                        H[i0 + i, i0 + j] = 2 * Rv[i, j]
+            for i in self._v_idx:
+                ubw[int(i)] = self._sym.thrust_max
+        return H, lbw, ubw
+
     def _functions(self) -> list[ca.Function]:
         """The four QP-data functions, generated into one C library.
 
@@ -352,17 +493,36 @@ class OCP:
         reference r_now, the warm start w_s = :meth:`shift` (w) and ``prep(w_s, r)`` in one call: the
         real-time iteration's preparation phase for the next sample (reference r).
         ``fix_x0(lbx, ubx, w, x0) -> (lbx, ubx)``: the x_0 block of the step bounds set to x0 - w_0.
+
+        With ``parametric`` the first three take the parameter vector p (:data:`PARAM_NAMES`) as a
+        last input, and the generated code holds no parameter value.
         """
         N, n = self.N, NX + NV
         w = ca.MX.sym("w", self.nw)
         r = ca.MX.sym("r", 2 * (N + 1))
+        sym = self._sym
+        pm = [] if sym is None else [ca.MX.sym("p", NP)]
+        pnames = ["p"] * len(pm)
         Z = ca.reshape(w[: N * n], n, N)
         X, V = Z[:NX, :], Z[NX:, :]
         X_next = ca.horzcat(X[:, 1:], w[N * n :])
         # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon, placed in the
         # block-banded gap Jacobian [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k, x_{k+1}).
-        FJ = stage_function(self.params, self.s.Ts, self.s.substeps, self.G)
-        Xn, J = FJ.map(N)(X, V)
+        if sym is None:
+            FJ = stage_function(self.params, self.s.Ts, self.s.substeps, self.G)
+            Xn, J = FJ.map(N)(X, V)
+            F = self.F
+            H, lbw, ubw = self.H, ca.DM(self.lbw), ca.DM(self.ubw)
+        else:
+            G = mixer(sym) if self.s.input_set == "motors" else ca.DM(self.G)
+            FJ = stage_function(sym, self.s.Ts, self.s.substeps, G)
+            Xn, J = FJ.map("FJ_map", "serial", N, [2], [])(X, V, pm[0])  # p is shared, not mapped
+            F = discrete_dynamics(sym, self.s.Ts, self.s.substeps, G)
+            if self.s.input_set == "motors":
+                data = ca.Function("uavrig_nmpc_param_data", [sym.sym], list(self._parametric_data()))
+                H, lbw, ubw = data(pm[0])
+            else:
+                H, lbw, ubw = self.H, ca.DM(self.lbw), ca.DM(self.ubw)
         gaps = ca.vec(Xn - X_next)
         blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
         minus_I = ca.DM(ca.Sparsity(N * NX, self.nw))
@@ -370,26 +530,31 @@ class OCP:
             for i in range(NX):
                 minus_I[k * NX + i, (k + 1) * n + i] = -1.0
         A = ca.horzcat(blocks, ca.MX(N * NX, NX)) + minus_I
-        g = ca.mtimes(self.H, w) - ca.mtimes(self._HE, r)
-        lin = ca.Function("uavrig_nmpc_lin", [w, r], [A, g, -gaps], ["w", "r"], ["A", "g", "b"])
-        A1, g1, b1 = lin(w, r)
-        lbw, ubw = ca.DM(self.lbw), ca.DM(self.ubw)
+        g = ca.mtimes(H, w) - ca.mtimes(self._HE, r)
+        lin = ca.Function(
+            "uavrig_nmpc_lin", [w, r, *pm], [A, g, -gaps], ["w", "r", *pnames], ["A", "g", "b"]
+        )
+        A1, g1, b1 = lin(w, r, *pm)
         prep = ca.Function(
-            "uavrig_nmpc_prep", [w, r], [A1, g1, b1, lbw - w, ubw - w], ["w", "r"], ["A", "g", "b", "lbx", "ubx"]
+            "uavrig_nmpc_prep",
+            [w, r, *pm],
+            [A1, g1, b1, lbw - w, ubw - w],
+            ["w", "r", *pnames],
+            ["A", "g", "b", "lbx", "ubx"],
         )
         # shift: drop stage 0, keep the last input, propagate x_N by F with it
         v_last = w[(N - 1) * n + NX : N * n]
         x_last = w[N * n :]
-        ws = ca.vertcat(w[n : N * n], x_last, v_last, self.F(x_last, v_last))
+        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, *pm))
         # the objective at w for the reference r_now (what the plan w costs; logged per step)
         r_now = ca.MX.sym("r_now", 2 * (N + 1))
         e = w - ca.mtimes(ca.DM(ca.sparsify(ca.DM(self._E))), r_now)
-        cost = 0.5 * ca.bilin(self.H, e, e)
+        cost = 0.5 * ca.bilin(H, e, e)
         shift_prep = ca.Function(
             "uavrig_nmpc_shift_prep",
-            [w, r_now, r],
-            [cost, ws, *prep(ws, r)],
-            ["w", "r_now", "r"],
+            [w, r_now, r, *pm],
+            [cost, ws, *prep(ws, r, *pm)],
+            ["w", "r_now", "r", *pnames],
             ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
         )
         lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
@@ -474,7 +639,7 @@ class OCP:
     # ----- the QP and the SQP -----
     def prepare(self, w: np.ndarray | ca.DM, r: np.ndarray) -> tuple[ca.DM, ...]:
         """Preparation phase: the QP data (A, g, b, lbx, ubx) at the linearization point w (nw,)."""
-        return tuple(self._prep(w, r))
+        return tuple(self._prep(w, r, *self._pargs))
 
     def shift_prepare(
         self, w: np.ndarray | ca.DM, r_now: np.ndarray, r_next: np.ndarray
@@ -484,7 +649,7 @@ class OCP:
         Returns (the objective of the plan w for the reference r_now, the warm start = w shifted one
         stage as in :meth:`shift`, the QP data there for the next sample's reference r_next).
         """
-        cost, ws, *data = self._shift_prep(w, r_now, r_next)
+        cost, ws, *data = self._shift_prep(w, r_now, r_next, *self._pargs)
         return float(cost), ws, tuple(data)
 
     def feedback(

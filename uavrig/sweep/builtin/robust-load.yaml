@@ -8,9 +8,8 @@ scenario: scenario3
 controllers:
   - {controller: pole-placement, preset: poles1}
   - {controller: lqr, preset: design2}
-  # every sample has its own parameters: compiling the NMPC's functions for each would cost far more
-  # than running them uncompiled
-  - {controller: nmpc, preset: n30, settings: {compile: false}}
+  # compiled once for every sample: the NMPC's compiled functions take the rig parameters as an input
+  - {controller: nmpc, preset: n30}
 uncertain:
   params.m1: {dist: uniform, low: 0.1, high: 0.8}
   params.c_y: {dist: lognormal, median: 0.3, sigma: 0.5, clip: [0.05, 2.0]}
