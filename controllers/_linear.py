@@ -40,9 +40,10 @@ from controllers._linear_law import (  # noqa: F401 - re-exported
     LinearLaw,
     applied_input,
     augment,
+    quasi_steady_feedforward,
 )
 from uavrig import coords, validate
-from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo, reference_derivatives
 
 
 class Poles(validate.Spec):
@@ -171,6 +172,9 @@ class LinearSettings:
     """The settings every linear design shares (its subclasses add their design's own)."""
 
     anti_windup: str = validate.setting("conditional", validate.Choice(ANTI_WINDUP_MODES))
+    #: Use the reference's derivatives where it has them (minimum-jerk moves, waypoint ramps): a
+    #: reference state and an input feed-forward (:func:`~controllers._linear_law.quasi_steady_feedforward`).
+    feedforward: bool = validate.setting(False, validate.Boolean())
     observer_init: str = validate.setting("measurement", validate.Choice(OBSERVER_INITS))
     observer_form: str = validate.setting("current", validate.Choice(OBSERVER_FORMS))
 
@@ -197,6 +201,10 @@ class LinearController(Controller):
                              observer_init=self.config.observer_init, observer_form=observer_form)
         self._reference: Reference | None = None
         self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
+        #: (F_x (8, 4), F_u (2, 4)) of the reference feed-forward, or None when it is off.
+        self.feedforward_maps: tuple[np.ndarray, np.ndarray] | None = None
+        if self.config.feedforward:
+            self.feedforward_maps = quasi_steady_feedforward(design.linear.A_c, design.linear.B_c)
 
     def _design(self, design: DesignModel, config: Any) -> LinearDesign:
         raise NotImplementedError
@@ -221,6 +229,9 @@ class LinearController(Controller):
         The law is :data:`EXPORTED_LAW` (the same as :class:`LinearLaw`), listed in the export's
         ``law`` entry with the matrices, operating point, motor data and options it uses.
         """
+        if self.feedforward_maps is not None:
+            raise ValueError(f"{self.name}: the exported law has no reference feed-forward; "
+                             "export the design with feedforward off")
         d = self.linear_design
         law = self.law
         return {
@@ -260,14 +271,35 @@ class LinearController(Controller):
         if y.shape != (coords.NY,):
             raise ValueError(f"{self.name}: measurement must have shape (4,), got {y.shape}")
         r = np.asarray(self._reference(t), dtype=float).reshape(N_INT)
-        u, log = self.law.step(r, y)
-        self._info = StepInfo(
-            status=Status.OK,
-            x_hat=log["x_hat"],
-            x_int=log["x_int"],
-            values={"saturated": float(log["saturated"]), "integrator_held": float(not log["integrating"])},
-        )
+        if self.feedforward_maps is None:
+            u, log = self.law.step(r, y)
+            values = {"saturated": float(log["saturated"]), "integrator_held": float(not log["integrating"])}
+        else:
+            x_ref, u_ff = self._reference_state(t, r)
+            u, log = self.law.step(r, y, x_ref, u_ff)
+            values = {"saturated": float(log["saturated"]), "integrator_held": float(not log["integrating"]),
+                      "T_ff": float(u_ff[0]) if u_ff is not None else 0.0,
+                      "M_ff": float(u_ff[1]) if u_ff is not None else 0.0}
+        self._info = StepInfo(status=Status.OK, x_hat=log["x_hat"], x_int=log["x_int"], values=values)
         return u
+
+    def _reference_state(self, t: float, r: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(x_ref (8,), u_ff (2,)) as deviations from the operating point, from the reference's derivatives
+        at t; (None, None) when it has none (a step: the law is then the one without feed-forward).
+
+        An axis whose derivatives are NaN (a step on that axis) contributes nothing: its position stays
+        out of the reference state, as without feed-forward.
+        """
+        der = reference_derivatives(self._reference, t)
+        if der is None:
+            return None, None
+        der = der.reshape(3, N_INT)
+        have = ~np.isnan(der[0])
+        D = np.where(have, der[:2], 0.0).reshape(-1)  # [v_x, v_y, a_x, a_y]
+        F_x, F_u = self.feedforward_maps
+        x_ref = F_x @ D
+        x_ref[:N_INT] = np.where(have, r - self.linear_design.x_e[:N_INT], 0.0)
+        return x_ref, F_u @ D
 
 
 def linear_design(design: DesignModel, K: np.ndarray, L: np.ndarray) -> LinearDesign:

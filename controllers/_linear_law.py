@@ -55,6 +55,41 @@ def applied_input(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarr
     return applied, saturated
 
 
+def quasi_steady_feedforward(A_c: np.ndarray, B_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The reference state and the input feed-forward of a smooth position reference, from the model.
+
+    For a reference with velocity v and acceleration a (each (2,): x and y), the quadrotor and load
+    angles theta_r, phi_r and the input du_ff (deviation from hover) that hold the rig in quasi-steady
+    motion: the acceleration rows of the continuous model, A_c[4:8] x + B_c[4:8] u = [a, 0, 0] (the
+    angles at rest: no angular rate or acceleration), solved for (theta, phi, T, M). About hover this
+    is the familiar result: the load hangs along the apparent gravity, phi_r = -a_x / g, the quadrotor
+    tilts by -(m1 + m2 + m3 + m4) / ((m1 + m2 + m3) g) a_x to push all four masses, and the thrust is
+    (m1 + m2 + m3) a_y plus the guide's damping c_y v_y above hover.
+
+    The angles' rates (the time derivative of theta_r, phi_r, which needs the jerk) are left out of
+    the reference state: a minimum-jerk move's jerk jumps at both ends of the move, and a rate
+    reference that jumps kicks the quadrotor (pole placement poles1 flipped it on a 2 m/s^2 move).
+
+    Args:
+        A_c: Continuous state matrix (8, 8), thesis state order.
+        B_c: Continuous input matrix (8, 2).
+
+    Returns:
+        F_x (8, 4), F_u (2, 4): the reference state's deviation from the operating point (rows 0-1,
+        the positions, are zero: they come from the reference itself) and du_ff, as linear maps of
+        D = [v_x, v_y, a_x, a_y].
+
+    """
+    A_c, B_c = np.asarray(A_c, dtype=float), np.asarray(B_c, dtype=float)
+    M4 = np.hstack([A_c[4:8, 2:4], B_c[4:8, :]])  # the unknowns (theta, phi, dT, M) in the acceleration rows
+    E_a = np.vstack([np.eye(2), np.zeros((2, 2))])
+    Z = np.hstack([np.linalg.solve(M4, -A_c[4:8, 4:6]), np.linalg.solve(M4, E_a)])  # (4, 4) from D
+    F_x = np.zeros((coords.NX, 4))
+    F_x[2:4] = Z[:2]
+    F_x[4:6, 0:2] = np.eye(2)
+    return F_x, Z[2:4].copy()
+
+
 @dataclass(frozen=True)
 class LinearDesign:
     """Gains and model of one linear design (arrays computed by :mod:`controllers._linear_design`).
@@ -128,12 +163,17 @@ class LinearLaw:
         self.x_int = np.zeros(N_INT)
         self._started = False
 
-    def step(self, r: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    def step(self, r: np.ndarray, y: np.ndarray, x_ref: np.ndarray | None = None,
+             u_ff: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """One sample.
 
         Args:
             r: Position reference [x_ref, y_ref] (2,) (absolute).
             y: Measurement [x, y, theta, phi] (4,).
+            x_ref: A reference state (8,) as a deviation from the operating point, or None (the
+                thesis's law: the reference enters through the integrator alone). Given, the state
+                feedback acts on the estimate's deviation from it, u = u_e + u_ff - K [xh - x_ref; x_I].
+            u_ff: The input feed-forward (2,) (deviation from hover) that goes with ``x_ref``.
 
         Returns:
             The command u = u_e + du (2,) (not clipped; the plant clips) and a dict with the estimate
@@ -152,7 +192,10 @@ class LinearLaw:
         x_pred, x_int = self.x_pred, self.x_int
         innovation = dy - d.C_d @ x_pred
         x_hat = x_pred + self.current_gain @ innovation if self.observer_form == "current" else x_pred
-        du = -d.K @ np.concatenate([x_hat, x_int])
+        if x_ref is None:
+            du = -d.K @ np.concatenate([x_hat, x_int])
+        else:
+            du = -d.K @ np.concatenate([x_hat - x_ref, x_int]) + (0.0 if u_ff is None else u_ff)
         u = d.u_e + du
         u_app, saturated = applied_input(u, d.a1, d.thrust_max)
         dr = np.asarray(r, dtype=float) - d.x_e[:N_INT]

@@ -164,10 +164,10 @@ def test_shaping_in_a_scenario_uses_the_pendulum_mode_by_default():
     assert _scenario3("none").reference.kind == "steps"
 
 
-def test_zvd_on_scenario3_with_lqr_cuts_the_swing_to_a_quarter():
+def test_zvd_on_scenario3_with_lqr_cuts_the_swing_to_a_quarter(step_lqr):
     from uavrig import sim
 
-    step = sim.run("scenario3", "lqr", preset="design2")
+    step = step_lqr
     shaped = sim.run(_scenario3("zvd"), "lqr", preset="design2")
     assert "target" not in step.metrics
     m, t = shaped.metrics, shaped.metrics["target"]
@@ -178,3 +178,118 @@ def test_zvd_on_scenario3_with_lqr_cuts_the_swing_to_a_quarter():
     assert t["step"]["x"] == {"t": 0.0, "from": 0.0, "to": 0.5}
     assert t["residual_swing"] < step.metrics["max_abs_phi"] / 4
     assert shaped.meta["reference_shaping"]["type"] == "zvd"
+
+
+# --- derivatives, per-axis generators ---------------------------------------------------------------
+
+
+def test_min_jerk_reference_derivatives_are_those_of_its_positions():
+    ref = StepReference((Waypoint(0.0, 0.5, 0.5), Waypoint(4.0, -0.3, 0.2)))
+    mj = shaping.MinJerkReference(ref, v_max=0.4, a_max=0.8)
+    h = 1e-4
+    t = np.arange(0.0, 10.0, h)
+    d = mj.derivatives(t)
+    assert d.shape == (t.size, 3, 2) and mj.derivatives(1.0).shape == (3, 2)
+    v = np.gradient(mj(t), h, axis=0)
+    a = np.gradient(d[:, 0], h, axis=0)
+    j = np.gradient(d[:, 1], h, axis=0)
+    # central differences on a 1e-4 s grid: O(h^2) error ~1e-7 of the O(1) values. The samples astride
+    # a move's corners (the jerk jumps there, so the acceleration has a kink) and the grid's two
+    # ends (one-sided differences) are left out of the acceleration and jerk checks
+    np.testing.assert_allclose(d[:, 0], v, atol=1e-6)
+    corners = np.zeros(t.size, bool)
+    corners[[0, -1]] = True
+    for t0, T in mj.moves:
+        corners |= (np.abs(t - t0) < 3 * h) | (np.abs(t - t0 - T) < 3 * h)
+    np.testing.assert_allclose(d[~corners, 1], a[~corners], atol=1e-5)
+    np.testing.assert_allclose(d[~corners, 2], j[~corners], atol=1e-4)
+    np.testing.assert_allclose(mj.derivatives(9.9), 0.0, atol=0)  # at rest after the last move
+
+
+def test_waypoint_derivatives_are_the_ramps_velocities():
+    from uavrig.references import WaypointReference
+
+    ref = WaypointReference((Waypoint(2.0, 0.4, 0.0), Waypoint(4.0, 0.4, 0.3)))
+    d = ref.derivatives(np.array([1.0, 3.0, 5.0]))
+    np.testing.assert_allclose(d[:, 0], [[0.2, 0.0], [0.0, 0.15], [0.0, 0.0]], atol=EXACT)
+    np.testing.assert_allclose(d[:, 1:], 0.0, atol=0)
+    # shaped waypoints: the convolution of the velocities; shaped steps have none
+    zvd = shaping.zvd(3.0, 0.0)
+    sd = shaping.ShapedReference(ref, zvd).derivatives(np.array([1.0, 3.0]))
+    np.testing.assert_allclose(sd[0, 0], [0.2 * sum(a for a, ti in zip(zvd.amplitudes, zvd.times, strict=True)
+                                                      if ti < 1.0), 0.0],
+                               atol=EXACT)
+    steps = StepReference((Waypoint(0.0, 0.5, 0.5),))
+    assert shaping.ShapedReference(steps, zvd).derivatives(1.0) is None
+
+
+def test_per_axis_scenario_shapes_x_and_moves_y_on_its_own():
+    from uavrig.params import Params
+
+    sc = _scenario3({"x": "zvd", "y": {"type": "min-jerk", "thrust_margin": 0.6, "v_max": 2.0}})
+    ref = sc.reference
+    assert ref.kind == "per-axis" and sc.name == "scenario3-xzvd-ymin-jerk"
+    omega, zeta = shaping.pendulum_mode(Params())
+    t = np.linspace(0.0, 4.0, 401)
+    x_alone = shaping.ShapedReference(StepReference((Waypoint(0.0, 0.5, 0.0),)), shaping.zvd(omega, zeta))
+    np.testing.assert_allclose(ref(t)[:, 0], x_alone(t)[:, 0], atol=EXACT)
+    # y: a minimum-jerk move timed by y's 0.5 m alone, a_max = 0.6 of the climb acceleration
+    a_max = 0.6 * (2 * Params().thrust_max - Params().hover_thrust) / Params().m123
+    y_alone = shaping.MinJerkReference(StepReference((Waypoint(0.0, 0.0, 0.5),)), 2.0, a_max)
+    np.testing.assert_allclose(ref(t)[:, 1], y_alone(t)[:, 1], atol=EXACT)
+    assert ref.y.moves == [(0.0, pytest.approx(math.sqrt(shaping.MIN_JERK_PEAK_ACCELERATION * 0.5 / a_max), rel=EXACT))]
+    d = ref.derivatives(t)
+    assert np.isnan(d[:, :, 0]).all() and np.isfinite(d[:, :, 1]).all()  # x (steps) has none, y has
+    desc = shaping.describe(ref)
+    assert desc["type"] == "per-axis" and desc["per_axis"]["x"]["type"] == "zvd"
+    assert desc["per_axis"]["y"]["a_max"] == pytest.approx(a_max, rel=EXACT)
+    assert shaping.target_reference(desc)(1.0).tolist() == [0.5, 0.5]
+    # an axis left out follows the steps; both left as given is the plain reference
+    only_y = _scenario3({"y": "min-jerk"}).reference
+    np.testing.assert_allclose(only_y(t)[:, 0], 0.5, atol=0)
+    assert _scenario3({"x": "none"}).reference.kind == "steps"
+
+
+@pytest.mark.parametrize(("shaping_value", "message"), [
+    ({"x": "bogus"}, "reference.shaping.x.type: expected one of"),
+    ({"x": 3}, "reference.shaping.x: expected one of"),
+    ({"x": "zvd", "z": "zv"}, "reference.shaping.z: unknown key"),
+    ({"type": "zvd", "x": "zv"}, "reference.shaping.x: unknown key"),
+    ({"x": {"type": "zvd", "axes": ["x"]}}, "reference.shaping.x.axes: unknown key"),
+    ({"y": {"type": "min-jerk", "thrust_margin": 1.5}}, "reference.shaping.y.thrust_margin: expected"),
+    ({"y": {"type": "min-jerk", "thrust_margin": 0.5, "a_max": 2}}, "reference.shaping.y.thrust_margin: give a_max"),
+    ({"y": {"type": "zv", "omega": 0}}, "reference.shaping.y.omega: expected"),
+])
+def test_bad_per_axis_shaping_is_refused_with_its_key_path(shaping_value, message):
+    from uavrig.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        _scenario3(shaping_value)
+
+
+@pytest.fixture(scope="module")
+def step_lqr():
+    """Scenario 3, LQR design2, the plain step (shared by the done-means tests)."""
+    from uavrig import sim
+
+    return sim.run("scenario3", "lqr", preset="design2")
+
+
+def test_recommended_per_axis_reference_meets_the_swing_and_settling_goals(step_lqr):
+    """x input-shaped (ZVD), y a minimum-jerk move at 60 % of the climb acceleration, the LQR using
+    the move's derivatives: the swing at most a quarter of the step's, both axes settled sooner.
+    """
+    from uavrig import sim
+
+    sc = _scenario3({"x": "zvd", "y": {"type": "min-jerk", "thrust_margin": 0.6, "v_max": 2.0}})
+    r = sim.run(sc, "lqr", preset="design2", overrides={"feedforward": True})
+    step, m, t = step_lqr.metrics, r.metrics, r.metrics["target"]
+    assert r.complete and m["max_abs_phi"] <= step["max_abs_phi"] / 4
+    assert t["settling_time"]["x"] < step["settling_time"]["x"] and t["settling_time"]["y"] < step["settling_time"]["y"]
+    # the measured numbers (docs/shaping.md): 0.095 rad, x 3.12 s, y 0.70 s, peak T 30.6 N. The run
+    # is deterministic; the tolerances (0.005 rad, 0.05 s = 5 samples, 0.5 N) absorb a platform's
+    # round-off and a small change of the plant without hiding a change of the method
+    assert m["max_abs_phi"] == pytest.approx(0.095, abs=0.005)
+    assert t["settling_time"]["x"] == pytest.approx(3.12, abs=0.05)
+    assert t["settling_time"]["y"] == pytest.approx(0.70, abs=0.05)
+    assert m["peak_T"] == pytest.approx(30.6, abs=0.5) and m["saturated_fraction"] == 0.0

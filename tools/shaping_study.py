@@ -1,10 +1,13 @@
 """The anti-swing study in docs/shaping.md: its tables and figures, made from scratch.
 
     python tools/shaping_study.py [--out docs/img] [--controllers pole-placement,lqr,nmpc]
+                                  [--part all|shapers|nmpc|per-axis|feedforward]
 
 Runs scenarios 1-3 and `square` with the step (no shaping), ZV, ZVD, EI and minimum-jerk references
 for each controller; then scenario 3 with the load 30 % lighter and heavier while the shapers stay
-tuned to Table 1's load; and draws the shapers' sensitivity curves. Prints the markdown tables.
+tuned to Table 1's load; and draws the shapers' sensitivity curves. Then the NMPC's preview, the
+per-axis references on scenario 3 with LQR, and the linear controllers' feed-forward of the
+reference's derivatives. Prints the markdown tables.
 """
 
 from __future__ import annotations
@@ -171,18 +174,141 @@ def nmpc_study() -> None:
     print()
 
 
+#: Per-axis references tried for scenario 3 with LQR design2 (label, shaping, feedforward).
+PER_AXIS: tuple[tuple[str, object, bool], ...] = (
+    ("step", None, False),
+    ("zvd (both axes)", "zvd", False),
+    ("zvd on x, y a step", {"type": "zvd", "axes": ["x"]}, False),
+    ("min-jerk (both axes, defaults)", "min-jerk", False),
+    ("min-jerk (both axes, defaults)", "min-jerk", True),
+    *((f"x zvd, y min-jerk thrust_margin {f}", {"x": "zvd", "y": {"type": "min-jerk", "v_max": 2.0,
+                                                                  "thrust_margin": f}}, ff)
+      for f in (0.4, 0.6, 0.8) for ff in (False, True)),
+    *((f"x zvd, y min-jerk thrust_margin {f}", {"x": "zvd", "y": {"type": "min-jerk", "v_max": 2.0,
+                                                                  "thrust_margin": f}}, True)
+      for f in (0.5, 0.7)),
+    ("x zv, y min-jerk thrust_margin 0.6", {"x": "zv", "y": {"type": "min-jerk", "v_max": 2.0,
+                                                              "thrust_margin": 0.6}}, True),
+    ("x ei, y min-jerk thrust_margin 0.6", {"x": "ei", "y": {"type": "min-jerk", "v_max": 2.0,
+                                                              "thrust_margin": 0.6}}, True),
+    ("x min-jerk, y min-jerk thrust_margin 0.6", {"x": "min-jerk", "y": {"type": "min-jerk", "v_max": 2.0,
+                                                                         "thrust_margin": 0.6}}, True),
+)
+
+
+def per_axis_study() -> None:
+    """Scenario 3, LQR design2: which per-axis reference meets 'max |phi| <= 1/4 of the step's and x and y
+    settle sooner than after the step'.
+    """
+    base = load_scenario("scenario3")
+    step = sim.run(base, "lqr", preset="design2").metrics
+    phi_lim = step["max_abs_phi"] / 4
+    st0 = step["settling_time"]
+    print(f"### Per-axis references (scenario 3, LQR design2; goal: max abs phi <= {phi_lim:.3f} rad, settle x < "
+          f"{st0['x']:.2f} s, y < {st0['y']:.2f} s)\n")
+    print("| reference | feedforward | max abs phi [rad] | residual swing [rad] | settle x [s] | settle y [s] | "
+          "peak T [N] | saturated [%] | goal met |\n|---|---|---|---|---|---|---|---|---|")
+    for label, sh, ff in PER_AXIS:
+        sc = base if sh is None else with_shaping(base, sh)
+        m = sim.run(sc, "lqr", preset="design2", overrides={"feedforward": True} if ff else None).metrics
+        t = m.get("target", m)
+        st = t["settling_time"]
+        met = (m["max_abs_phi"] <= phi_lim and st["x"] is not None and st["x"] < st0["x"]
+               and st["y"] is not None and st["y"] < st0["y"])
+        print(f"| {label} | {'on' if ff else 'off'} | {_fmt(m['max_abs_phi'], 3)} | {_fmt(t['residual_swing'], 3)} | "
+              f"{_fmt(st['x'])} | {_fmt(st['y'])} | {_fmt(m['peak_T'], 1)} | {100 * m['saturated_fraction']:.1f} | "
+              f"{'yes' if met else 'no'} |")
+        sys.stdout.flush()
+    print()
+
+
+#: References with derivatives for the feed-forward study (scenario, label, shaping).
+FF_CASES: tuple[tuple[str, str, object], ...] = (
+    ("scenario1", "min-jerk", "min-jerk"),
+    ("scenario2", "min-jerk", "min-jerk"),
+    ("scenario3", "min-jerk", "min-jerk"),
+    ("scenario3", "min-jerk, a_max 2, v_max 1", {"type": "min-jerk", "v_max": 1.0, "a_max": 2.0}),
+    ("square", "waypoint ramps", None),
+    ("square", "min-jerk", "min-jerk"),
+)
+
+
+def feedforward_study(out: Path) -> None:
+    """The linear controllers with and without the reference's derivatives fed forward."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    print("### Feed-forward of the reference's derivatives (the linear controllers at their default presets)\n")
+    print("| scenario | reference | controller | feedforward | max abs phi [rad] | residual swing [rad] | "
+          "settle x [s] | settle y [s] | peak T [N] | max tracking error x, y [mm] |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
+    keep = {}
+    for scen, label, sh in FF_CASES:
+        base = load_scenario(scen)
+        sc = base if sh is None else with_shaping(base, sh)
+        for ctrl in ("pole-placement", "lqr"):
+            for ff in (False, True):
+                r = sim.run(sc, ctrl, overrides={"feedforward": ff})
+                m = r.metrics
+                t = m.get("target", m)
+                st = t["settling_time"]
+                err = 1e3 * np.abs(np.asarray(r.x_fine)[:, :2] - np.asarray(r.reference_fine)).max(axis=0)
+                if r.meta["end_reason"] != "completed":
+                    print(f"| {scen} | {label} | {ctrl} | {'on' if ff else 'off'} | {r.meta['end_reason']} "
+                          "| | | | | |")
+                    continue
+                print(f"| {scen} | {label} | {ctrl} | {'on' if ff else 'off'} | {_fmt(m['max_abs_phi'], 3)} | "
+                      f"{_fmt(t['residual_swing'], 3)} | {_fmt(st['x'])} | {_fmt(st['y'])} | {_fmt(m['peak_T'], 1)} | "
+                      f"{err[0]:.0f}, {err[1]:.0f} |")
+                sys.stdout.flush()
+                if scen == "scenario3" and label == "min-jerk":
+                    keep[(ctrl, ff)] = r
+    print()
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(3, 2, figsize=(10, 8), sharex=True, squeeze=False)
+    for j, ctrl in enumerate(("pole-placement", "lqr")):
+        for ff in (False, True):
+            r = keep[(ctrl, ff)]
+            lab = f"feedforward {'on' if ff else 'off'}"
+            axes[0, j].plot(r.t_fine, r.x_fine[:, 0], label=lab)
+            axes[1, j].plot(r.t_fine, r.x_fine[:, 1], label=lab)
+            axes[2, j].plot(r.t_fine, r.x_fine[:, 3], label=lab)
+        axes[0, j].plot(r.t_fine, r.reference_fine[:, 0], "k:", lw=1, label="reference (min-jerk)")
+        axes[1, j].plot(r.t_fine, r.reference_fine[:, 1], "k:", lw=1)
+        axes[0, j].set_title(f"scenario 3, min-jerk, {ctrl}")
+        axes[0, j].set_ylabel("x [m]")
+        axes[1, j].set_ylabel("y [m]")
+        axes[2, j].set_ylabel("phi [rad]")
+        axes[2, j].set_xlabel("t [s]")
+        for a in axes[:, j]:
+            a.grid(True, alpha=0.3)
+            a.set_xlim(0, 8)
+    axes[0, 0].legend()
+    fig.tight_layout()
+    fig.savefig(out / "shaping_feedforward.png", dpi=110)
+    plt.close(fig)
+    print(f"figure: {out / 'shaping_feedforward.png'}")
+
+
 def main() -> None:
     """Parse the options and run the study."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the figures")
     ap.add_argument("--controllers", default="pole-placement,lqr,nmpc", help="comma-separated controllers")
-    ap.add_argument("--part", choices=["all", "shapers", "nmpc"], default="all",
-                    help="the shapers' study, the NMPC's (preview, swing weight), or both (default)")
+    ap.add_argument("--part", choices=["all", "shapers", "nmpc", "per-axis", "feedforward"], default="all",
+                    help="the shapers' study, the NMPC's (preview, swing weight), the per-axis references, the "
+                         "linear controllers' feed-forward, or all of them (default)")
     args = ap.parse_args()
     if args.part in ("all", "shapers"):
         study([c for c in args.controllers.split(",") if c], args.out)
     if args.part in ("all", "nmpc"):
         nmpc_study()
+    if args.part in ("all", "per-axis"):
+        per_axis_study()
+    if args.part in ("all", "feedforward"):
+        feedforward_study(args.out)
 
 
 if __name__ == "__main__":

@@ -41,11 +41,28 @@ if TYPE_CHECKING:  # a type hint only: importing it would load MuJoCo and python
 
 
 class Reference(Protocol):
-    """A position reference over time: ``reference(t)`` gives [x_ref, y_ref] (2,) [m] at time t [s]."""
+    """A position reference over time: ``reference(t)`` gives [x_ref, y_ref] (2,) [m] at time t [s].
+
+    A reference may also give its time derivatives with an optional method ``derivatives(t)``:
+    (3, 2) for a float t (rows: velocity, acceleration, jerk of [x_ref, y_ref]), (K, 3, 2) for K
+    times, or None when it has none; a column of NaN marks an axis without them. Read it with
+    :func:`reference_derivatives`, which also accepts a plain callable (no derivatives).
+    """
 
     def __call__(self, t: float) -> np.ndarray:
         """Reference position (2,) at time t."""
         ...
+
+
+def reference_derivatives(reference: Any, t: float | np.ndarray) -> np.ndarray | None:
+    """The reference's velocity, acceleration and jerk at t ((3, 2), or (K, 3, 2) for K times), or None
+    when it gives none (no ``derivatives`` method, or the method returns None).
+    """
+    method = getattr(reference, "derivatives", None)
+    if method is None:
+        return None
+    out = method(t)
+    return None if out is None else np.asarray(out, dtype=float)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,7 +1,8 @@
 """Position references of a closed-loop run: piecewise-constant steps and timed waypoints.
 
 Both implement the :class:`~uavrig.controller.Reference` protocol and are vectorized: ``ref(t)``
-with t a float gives [x_ref, y_ref] (2,), with t an array (K,) gives (K, 2). The arrays they
+with t a float gives [x_ref, y_ref] (2,), with t an array (K,) gives (K, 2). Waypoints also give
+their derivatives (the protocol's optional ``derivatives(t)``: the ramps' velocities); steps have none. The arrays they
 interpolate are built once, when the reference is made, so a call costs one ``np.searchsorted``
 (steps) or two ``np.interp`` (waypoints) whatever the number of points.
 """
@@ -74,6 +75,24 @@ class WaypointReference:
         """Reference [x_ref, y_ref] at time(s) t [s]: (2,) for a scalar t, (K, 2) for t of shape (K,)."""
         tt = np.asarray(t, dtype=float)
         return np.stack([np.interp(tt, self._times, self._xs), np.interp(tt, self._times, self._ys)], axis=-1)
+
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity, acceleration and jerk at time(s) t: (3, 2) for a scalar t, (K, 3, 2) for t of shape (K,).
+
+        The velocity is the constant one of the segment t is on (0 before the start and after the last
+        waypoint; at a waypoint, the next segment's); the acceleration and the jerk are 0 (the corners
+        of the straight lines are not smoothed).
+        """
+        tt = np.asarray(t, dtype=float)
+        out = np.zeros((*tt.shape, 3, 2))
+        if self._times.size < 2:
+            return out
+        dt = np.diff(self._times)
+        vel = np.stack([np.diff(self._xs) / dt, np.diff(self._ys) / dt], axis=-1)  # (n - 1, 2)
+        seg = np.searchsorted(self._times, tt, side="right") - 1
+        on = (seg >= 0) & (seg < self._times.size - 1)
+        out[..., 0, :] = np.where(on[..., None], vel[np.clip(seg, 0, self._times.size - 2)], 0.0)
+        return out
 
 
 #: The references a scenario can hold.

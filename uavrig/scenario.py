@@ -163,6 +163,9 @@ def with_shaping(sc: Scenario, shaping: str | Mapping[str, Any]) -> Scenario:
     raw["reference"] = {**dict(raw.get("reference") or {}), "shaping": shaping}
     label = shaping if isinstance(shaping, str) else (
         str(shaping.get("type", "shaped")) if isinstance(shaping, Mapping) else "shaped")
+    if isinstance(shaping, Mapping) and "type" not in shaping and {"x", "y"} & set(shaping):  # per axis
+        label = "-".join(f"{ax}{v if isinstance(v, str) else (v or {}).get('type', 'shaped')}"
+                         for ax, v in shaping.items() if isinstance(v, (str, Mapping)))
     raw["name"] = f"{sc.name}-{label}"
     return Scenario.from_dict(raw, source=sc.source, name=raw["name"])
 
@@ -384,17 +387,53 @@ def _parse_reference(
 
 
 _SHAPER_KEYS = ("type", "mode", "omega", "zeta", "tolerance", "axes")
-_MIN_JERK_KEYS = ("type", "v_max", "a_max")
+_MIN_JERK_KEYS = ("type", "v_max", "a_max", "thrust_margin")
 
 
 def _parse_shaping(c: Checker, value: Any, target: ScenarioReference, params: Params) -> ScenarioReference | None:
-    """``reference.shaping``: a name (none, zv, zvd, ei, min-jerk) or a mapping with ``type`` and options."""
+    """``reference.shaping``: a name (none, zv, zvd, ei, min-jerk), a mapping with ``type`` and options,
+    or a mapping of axes (``x``, ``y``) to either of those (a generator per axis).
+    """
     from uavrig import shaping
 
     path = "reference.shaping"
+    if isinstance(value, Mapping) and "type" not in value and any(ax in value for ax in shaping.AXES):
+        return _parse_per_axis(c, value, target, params)
+    return _parse_one_shaping(c, value, path, target, params)
+
+
+def _parse_per_axis(c: Checker, value: Mapping, target: ScenarioReference, params: Params) -> ScenarioReference | None:
+    """``reference.shaping: {x: ..., y: ...}``: each axis its own generator (a missing axis: ``none``)."""
+    from uavrig import shaping
+
+    path = "reference.shaping"
+    m = c.mapping(value, path, optional=shaping.AXES)
+    parts = {}
+    for ax in shaping.AXES:
+        projected = shaping.project(target, ax)
+        if ax not in m:
+            parts[ax] = projected
+            continue
+        part = _parse_one_shaping(c, m[ax], join_path(path, ax), projected, params, axis=ax)
+        if part is None:
+            return None
+        parts[ax] = part
+    if all(getattr(p, "kind", "") in ("steps", "waypoints") for p in parts.values()):
+        return target  # every axis as given
+    return shaping.PerAxisReference(target, parts["x"], parts["y"])
+
+
+def _parse_one_shaping(c: Checker, value: Any, path: str, target: ScenarioReference, params: Params,
+                       axis: str | None = None) -> ScenarioReference | None:
+    """One generator at ``path``: a name or a mapping with ``type``; ``axis`` set inside a per-axis mapping
+    (which has no ``axes`` key: the axis is the key above it).
+    """
+    from uavrig import shaping
+
     spec = {"type": value} if isinstance(value, str) else value
     if not isinstance(spec, Mapping):
-        c.fail(path, f"expected one of {', '.join(shaping.SHAPINGS)} or a mapping with 'type' and its options")
+        extra = "" if axis else ", or a mapping of axes (x, y) to those"
+        c.fail(path, f"expected one of {', '.join(shaping.SHAPINGS)} or a mapping with 'type' and its options{extra}")
         return None
     kind = c.get(spec, "type", path, Choice(shaping.SHAPINGS))
     if kind is None:
@@ -408,16 +447,23 @@ def _parse_shaping(c: Checker, value: Any, target: ScenarioReference, params: Pa
         m = c.mapping(spec, path, optional=_MIN_JERK_KEYS)
         v_max = c.get(m, "v_max", path, Number(lo=0.0, lo_open=True, what="m/s"), default=shaping.MIN_JERK_V_MAX)
         a_max = c.get(m, "a_max", path, Number(lo=0.0, lo_open=True, what="m/s^2"), default=shaping.MIN_JERK_A_MAX)
-        if v_max is None or a_max is None:
+        margin = c.get(m, "thrust_margin", path, Number(lo=0.0, hi=1.0, lo_open=True, what="fraction"))
+        if "thrust_margin" in m and "a_max" in m:
+            c.fail(join_path(path, "thrust_margin"), "give a_max or thrust_margin, not both")
             return None
+        if v_max is None or a_max is None or ("thrust_margin" in m and margin is None):
+            return None
+        if margin is not None:
+            a_max = margin * shaping.climb_acceleration(params)
         return shaping.MinJerkReference(target, v_max, a_max)
-    m = c.mapping(spec, path, optional=_SHAPER_KEYS)
+    m = c.mapping(spec, path, optional=_SHAPER_KEYS if axis is None else tuple(k for k in _SHAPER_KEYS if k != "axes"))
     mode = c.get(m, "mode", path, Choice(shaping.MODES), default="pendulum")
     omega = c.get(m, "omega", path, Number(lo=0.0, lo_open=True, hi=1000.0, what="rad/s"))
     zeta = c.get(m, "zeta", path, Number(lo=0.0, hi=1.0, hi_open=True, what="damping ratio"))
     tol = c.get(m, "tolerance", path, Number(lo=0.0, hi=1.0, lo_open=True, hi_open=True, what="fraction"),
                 default=shaping.EI_TOLERANCE)
-    axes = c.get(m, "axes", path, ValSequence(Choice(("x", "y")), min_length=1), default=("x", "y"))
+    axes = c.get(m, "axes", path, ValSequence(Choice(shaping.AXES), min_length=1),
+                 default=shaping.AXES if axis is None else (axis,))
     if "tolerance" in m and kind != "ei":
         c.fail(join_path(path, "tolerance"), f"only the EI shaper has a tolerance, not {kind}")
     if None in (mode, tol, axes) or ("omega" in m and omega is None) or ("zeta" in m and zeta is None):

@@ -28,10 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavrig.controller import reference_derivatives
 from uavrig.sampling import TS_DEFAULT
 
 SHAPERS: tuple[str, ...] = ("zv", "zvd", "ei")
 SHAPINGS: tuple[str, ...] = ("none", *SHAPERS, "min-jerk")
+AXES: tuple[str, ...] = ("x", "y")  # the reference's axes, in its column order
 MIN_JERK_V_MAX = 0.5  # [m/s] default velocity limit of a minimum-jerk move
 MIN_JERK_A_MAX = 1.0  # [m/s^2] default acceleration limit (a 0.5 m move then takes 2.65 s)
 EI_TOLERANCE = 0.05  # the EI shaper's residual vibration at its design frequency (Singhose's usual 5 %)
@@ -155,6 +157,30 @@ def min_jerk(tau: np.ndarray) -> np.ndarray:
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
+def min_jerk_derivatives(tau: np.ndarray) -> np.ndarray:
+    """(ds/dtau, d2s/dtau2, d3s/dtau3) of :func:`min_jerk`, stacked on a last axis (..., 3); zero outside [0, 1].
+
+    ds = 30 tau^2 (1 - tau)^2, d2s = 60 tau (1 - tau) (1 - 2 tau), d3s = 60 (1 - 6 tau + 6 tau^2): the
+    jerk jumps from 0 to 60 at the start and from 60 to 0 at the end (a minimum-jerk move's only corners).
+    """
+    tt = np.asarray(tau, dtype=float)
+    inside = (tt >= 0.0) & (tt <= 1.0)
+    s = np.clip(tt, 0.0, 1.0)
+    d1 = 30.0 * s * s * (1.0 - s) ** 2
+    d2 = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    d3 = 60.0 * (1.0 - 6.0 * s + 6.0 * s * s)
+    return np.where(inside[..., None], np.stack([d1, d2, d3], axis=-1), 0.0)
+
+
+def climb_acceleration(params) -> float:
+    """The largest upward acceleration the motors give the vertical slide from hover [m/s^2]:
+    (2 thrust_max - (m1 + m2 + m3) g) / (m1 + m2 + m3), both motors at their limit (7.66 m/s^2 with
+    Table 1). A minimum-jerk move's ``thrust_margin`` f sets its a_max to f times this, leaving the
+    rest of the thrust for the torque that levels the quadrotor.
+    """
+    return (2.0 * params.thrust_max - params.hover_thrust) / params.m123
+
+
 MODES: tuple[str, ...] = ("pendulum", "open-rig")
 
 
@@ -220,6 +246,21 @@ class ShapedReference:
         if len(self.axes) < 2:
             keep = 1 if self.axes == ("x",) else 0
             out[..., keep] = self.target(tt)[..., keep]
+        return out
+
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray | None:
+        """The shaped reference's velocity, acceleration and jerk ((3, 2) or (K, 3, 2), see
+        :func:`reference_derivatives`) when the target has them (waypoint ramps); None for shaped steps.
+        """
+        if reference_derivatives(self.target, 0.0) is None:
+            return None
+        tt = np.asarray(t, dtype=float)
+        out = np.zeros((*tt.shape, 3, 2))
+        for a, ti in zip(self.shaper.amplitudes, self.shaper.times, strict=True):
+            out = out + a * reference_derivatives(self.target, tt - ti)
+        if len(self.axes) < 2:
+            keep = 1 if self.axes == ("x",) else 0
+            out[..., keep] = reference_derivatives(self.target, tt)[..., keep]
         return out
 
 
@@ -296,10 +337,83 @@ class MinJerkReference:
         out = self._from[i] + (self._to[i] - self._from[i]) * s
         return np.where(before[..., None], self._start, out)
 
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity, acceleration and jerk of the reference at time(s) t: (3, 2) for a scalar, (K, 3, 2) for
+        t of shape (K,) (rows: first, second, third time derivative of [x_ref, y_ref]).
+        """
+        tt = np.asarray(t, dtype=float)
+        idx = np.searchsorted(self._starts, tt, side="right") - 1
+        before = idx < 0
+        i = np.clip(idx, 0, None)
+        T = self._dur[i]
+        moving = (T > 0) & ~before
+        Ts = np.where(T > 0, T, 1.0)
+        tau = np.where(moving, (tt - self._starts[i]) / Ts, 2.0)  # 2: outside the move, all derivatives 0
+        d = min_jerk_derivatives(tau)  # (..., 3)
+        scale = np.stack([1.0 / Ts, 1.0 / Ts**2, 1.0 / Ts**3], axis=-1)
+        return (d * scale)[..., :, None] * (self._to[i] - self._from[i])[..., None, :]
+
     @property
     def moves(self) -> list[tuple[float, float]]:
         """(start time [s], duration [s]) of each move."""
         return [(float(a), float(b)) for a, b in zip(self._starts, self._dur, strict=True)]
+
+
+def project(target: object, axis: str) -> object:
+    """The target moving along ``axis`` only (the other coordinate held at its start): what a
+    :class:`PerAxisReference` shapes for that axis, so a minimum-jerk move is timed by that axis's
+    distance alone.
+    """
+    from uavrig.references import StepReference, Waypoint, WaypointReference
+
+    i = AXES.index(axis)
+    start = tuple(float(v) for v in target.start)
+    pts = target.steps if getattr(target, "kind", "steps") == "steps" else target.points
+
+    def keep(p: Waypoint) -> Waypoint:
+        return Waypoint(p.t, p.x if i == 0 else start[0], p.y if i == 1 else start[1])
+
+    moved = tuple(keep(p) for p in pts)
+    steps = getattr(target, "kind", "steps") == "steps"
+    return StepReference(moved, start) if steps else WaypointReference(moved, start)
+
+
+
+@dataclass(frozen=True)
+class PerAxisReference:
+    """Each axis from a generator of its own: column x from ``x``, column y from ``y``.
+
+    ``x`` and ``y`` are references built on :func:`project` of the target onto their axis (a shaped
+    reference, a minimum-jerk one, or the projected target itself for an axis left as given). So
+    the axis that excites the load's swing (x) can be input-shaped while the one decoupled from it
+    (y, about hover) makes a fast smooth move. ``target`` is the unshaped reference.
+    """
+
+    target: object
+    x: object
+    y: object
+
+    kind = "per-axis"
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """Reference [x_ref, y_ref] at time(s) t: (2,) for a scalar, (K, 2) for t of shape (K,)."""
+        tt = np.asarray(t, dtype=float)
+        return np.stack([np.asarray(self.x(tt))[..., 0], np.asarray(self.y(tt))[..., 1]], axis=-1)
+
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray | None:
+        """Velocity, acceleration, jerk ((3, 2) or (K, 3, 2)); NaN in the column of an axis without them,
+        None when neither axis has any.
+        """
+        tt = np.asarray(t, dtype=float)
+        dx, dy = reference_derivatives(self.x, tt), reference_derivatives(self.y, tt)
+        if dx is None and dy is None:
+            return None
+        out = np.full((*tt.shape, 3, 2), np.nan)
+        if dx is not None:
+            out[..., 0] = dx[..., 0]
+        if dy is not None:
+            out[..., 1] = dy[..., 1]
+        return out
 
 
 def describe(reference: object) -> dict | None:
@@ -308,13 +422,19 @@ def describe(reference: object) -> dict | None:
     """
     target = getattr(reference, "target", None)
     kind = getattr(reference, "kind", "")
-    if target is None or kind not in ("shaped", "min-jerk"):
+    if target is None or kind not in ("shaped", "min-jerk", "per-axis"):
         return None
     tk = getattr(target, "kind", "steps")
     pts = target.steps if tk == "steps" else target.points
     out: dict = {"target": {"kind": tk, "start": [float(v) for v in target.start],
                             "points": [[p.t, p.x, p.y] for p in pts]}}
-    if kind == "shaped":
+    if kind == "per-axis":
+        parts = {}
+        for ax in AXES:
+            d = describe(getattr(reference, ax))
+            parts[ax] = {"type": "none"} if d is None else {k: v for k, v in d.items() if k != "target"}
+        out.update(type="per-axis", per_axis=parts)
+    elif kind == "shaped":
         sh = reference.shaper
         out.update(type=sh.name, omega=sh.omega, zeta=sh.zeta, amplitudes=list(sh.amplitudes), times=list(sh.times),
                    axes=list(reference.axes), mode=reference.mode)
