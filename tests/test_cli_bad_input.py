@@ -27,6 +27,13 @@ def _bad_inputs(tmp: Path) -> list[tuple[list[str], str]]:
     blocker.write_text("")
     huge = tmp / "huge.yaml"
     huge.write_text("l: 1e9\n")
+    many = tmp / "many.yaml"  # three problems: one line naming the first, then "(and 2 more problems: ...)"
+    many.write_text("duration: 2.0\nreference:\n  steps:\n    - {t: 0.0, x: a, y: 0.1}\nseed: -1\nparams: {m1: -1}\n")
+    many_msg = "many.yaml: params: key 'm1' expected a positive value <= 50 (kg), got -1.0 (and 2 more problems: "
+    sweep = tmp / "sweep.yaml"
+    sweep.write_text("scenario: scenario1\ncontrollers: [{controller: lqr}]\ncolour: 1\nsampling: {method: nope}\n")
+    experiment = tmp / "exp.yaml"
+    experiment.write_text("data: d.csv\ncolour: red\nshape: x\n")
     return [
         (["sim", "nope", "--ctrl", "lqr"], "unknown scenario 'nope'"),
         (["sim", "scenario1", "--ctrl", "nope"], "unknown controller 'nope'"),
@@ -59,6 +66,14 @@ def _bad_inputs(tmp: Path) -> list[tuple[list[str], str]]:
         (["compare", "scenario1", "--ctrl", "lqr,nope", "--out", str(tmp / "c")], "unknown controller 'nope'"),
         (["compare", "scenario1", "--ctrl", "lqr", "--out", "/proc/c"], "/proc/c"),
         (["demo", "--out", "/proc/d"], "/proc/d"),
+        (["sim", str(many), "--ctrl", "lqr"], many_msg),
+        (["compare", str(many), "--ctrl", "lqr"], many_msg),
+        (["hil", "serve", str(many)], many_msg),
+        (["check", "--param", "m1=-1", "--param", "l=99"],
+         "--param: key 'm1' expected a positive value <= 50 (kg), got -1.0 (and 1 more problem: key 'l' expected"),
+        (["sweep", str(sweep), "--out", str(tmp / "sw")],
+         "colour: unknown key (expected one of: scenario, controllers"),
+        (["identify", str(experiment), "--fit", "c_phi"], "colour: unknown key (expected one of: data, name"),
     ]
 
 

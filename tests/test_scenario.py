@@ -140,8 +140,10 @@ def test_bad_files_name_file_key_and_expectation(tmp_path: Path, text: str, expe
 
 def test_all_problems_reported_at_once(tmp_path: Path) -> None:
     msg = refused(write(tmp_path, GOOD.replace("duration: 5.0", "duration: -1") + "seed: x\ncolour: 1\n"))
-    assert len(msg.splitlines()) == 3 and all(line.startswith(str(tmp_path / "x.yaml")) or "x.yaml" in line
-                                              for line in msg.splitlines())
+    # one line: the first problem with the file's name, then how many more, each with its key path
+    f = str(tmp_path / "x.yaml")
+    assert "\n" not in msg and msg.startswith(f"{f}: colour: unknown key") and msg.count(f) == 1, msg
+    assert "(and 2 more problems: duration: expected a finite number > 0" in msg and "; seed: expected" in msg, msg
 
 
 def test_unknown_name_lists_builtins_and_missing_file() -> None:

@@ -51,8 +51,21 @@ def test_checker_collects_every_problem_with_source_and_path() -> None:
     c.get(top, "a", "", v.Number(lo=0))
     assert c.errors == ["f.yaml: z: unknown key (expected one of: a, b)", "f.yaml: b: missing required value",
                         "f.yaml: a: expected a finite number >= 0, got -1"]
-    with pytest.raises(ValueError, match="(?s)f.yaml: z.*f.yaml: a"):
+    with pytest.raises(ValueError) as exc:
         c.raise_if_any(ValueError)
+    # one line: the first problem with the file, then how many more and each key path
+    assert str(exc.value) == ("f.yaml: z: unknown key (expected one of: a, b) (and 2 more problems: "
+                              "b: missing required value; a: expected a finite number >= 0, got -1)")
+    with pytest.raises(v.ValidationError) as exc2:
+        c.raise_if_any()
+    assert exc2.value.problems == c.errors and "\n" not in str(exc2.value)
+
+
+def test_one_line() -> None:
+    assert v.one_line([]) == "" and v.one_line(["f: a: bad"]) == "f: a: bad"
+    assert v.one_line(["f: a: bad", "f: b: worse"]) == "f: a: bad (and 1 more problem: b: worse)"
+    # no common source: every problem kept whole; a problem spanning lines is put on one
+    assert v.one_line(["f: a: bad", "g: b: worse\n  detail"]) == "f: a: bad (and 1 more problem: g: b: worse detail)"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,10 +84,10 @@ def test_settings_dataclass_derives_keys_and_checks_every_field() -> None:
     assert cfg.Q == (1.0, 2.0) and cfg.N == 4 and cfg.gamma == 20.0
     with pytest.raises(v.SettingsError) as exc:
         v.settings_from(_Demo, {"Q": [1, 2], "N": True, "gamma": 0}, owner="demo")
-    assert str(exc.value) == ("demo: setting 'N': expected an integer >= 1, got a boolean (True); "
-                              "demo: setting 'gamma': expected a finite number > 0, got 0")
-    with pytest.raises(v.SettingsError, match=r"^demo: unknown setting\(s\) \['n'\]; known: \['N', 'Q', 'gamma'\]; "
-                                              r"demo: missing setting 'Q' \(two weights\)$"):
+    assert str(exc.value) == ("demo: setting 'N': expected an integer >= 1, got a boolean (True) "
+                              "(and 1 more problem: setting 'gamma': expected a finite number > 0, got 0)")
+    with pytest.raises(v.SettingsError, match=r"^demo: unknown setting\(s\) \['n'\]; known: \['N', 'Q', 'gamma'\] "
+                                              r"\(and 1 more problem: missing setting 'Q' \(two weights\)\)$"):
         v.settings_from(_Demo, {"n": 3}, owner="demo")
     with pytest.raises(v.SettingsError, match=r"^demo: setting 'Q\[1\]': expected a finite number >= 0, got -1$"):
         _Demo(Q=[1, -1])

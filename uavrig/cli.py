@@ -65,6 +65,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(message: str) -> str:
+    """A bad input is one line: several problems become the first and "(and N more problems: ...)"."""
+    if "\n" not in message:
+        return message
+    from uavrig.validate import one_line
+
+    return one_line(message.splitlines())
+
+
 def _show_warning(message: Warning | str, category: type[Warning], *_: object, **__: object) -> None:
     print(f"uavrig: warning: {message}", file=sys.stderr)
 
@@ -80,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except CLIError as exc:
-        print(f"uavrig: error: {exc}", file=sys.stderr)
+        print(f"uavrig: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except ControllerRaised as exc:
         print(f"uavrig: error: {exc.message}", file=sys.stderr)

@@ -107,7 +107,6 @@ def _split_list(text: str | None) -> list[str]:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """Run ``uavrig identify``."""
-    from uavrig.identify import fit as fitmod
     from uavrig.identify.data import DataError, load_experiment, parse_locked, read_csv
 
     for path, kind, what in ((args.out, "file", "parameter file"), (args.plot, "figure", "figure")):
@@ -118,19 +117,25 @@ def cmd_identify(args: argparse.Namespace) -> int:
     tmap = _thrust_map(args.thrust_map)
     try:
         locked = parse_locked(args.locked, "--locked") if args.locked is not None else None
-        datasets = []
+        loaded = []  # (dataset, locked joints from the command line or None); read before the heavy imports
         for f in args.files:
             path = Path(f)
             if path.suffix.lower() in (".yaml", ".yml"):
                 if locked is not None:
                     raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
-                datasets += [fitmod.apply_locked(d, None) for d in load_experiment(path)]
+                loaded += [(d, None) for d in load_experiment(path)]
             elif path.suffix.lower() == ".csv":
-                datasets.append(fitmod.apply_locked(read_csv(path), locked or {}))
+                loaded.append((read_csv(path), locked or {}))
             else:
                 raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
         if not 0 < args.max_step <= 0.1:
             raise CLIError(f"--max-step: expected 0 < S <= 0.1 s, got {args.max_step}")
+    except DataError as exc:
+        raise CLIError(str(exc)) from exc
+    from uavrig.identify import fit as fitmod  # CasADi, SciPy
+
+    try:
+        datasets = [fitmod.apply_locked(d, lk) for d, lk in loaded]
         result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap,
                             max_step=args.max_step)
     except (DataError, fitmod.FitError) as exc:

@@ -118,10 +118,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _error(exc: Exception) -> CLIError:
-    lines = str(exc).splitlines() or [str(exc)]
-    more = f" (and {len(lines) - 1} more problem{'s' * (len(lines) > 2)}:\n" + "\n".join(lines[1:]) + ")" \
-        if len(lines) > 1 else ""
-    return CLIError(lines[0] + more)
+    from uavrig.validate import one_line
+
+    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -21,8 +21,11 @@ DampingConvention = Literal["relative", "absolute"]
 DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
 
 
-class ParamsError(ValueError):
-    """A parameter file or override is malformed; the message names the source, key and expectation."""
+class ParamsError(validate.ValidationError):
+    """A parameter file or override is malformed; the message names the source, key and expectation.
+
+    ``problems`` holds each problem on its own; the message is one line (the first, then the others).
+    """
 
 
 # What each parameter must be, declared once on its field (``validate.setting``). The upper limits are
@@ -99,7 +102,7 @@ class Params:
     def __post_init__(self) -> None:
         errors = validate_values({f.name: getattr(self, f.name) for f in fields(self)})
         if errors:
-            raise ParamsError("invalid parameters: " + "; ".join(errors))
+            raise ParamsError([f"invalid parameters: {errors[0]}", *errors[1:]])
 
     # Derived quantities used by both models (kept as properties so they are never stored twice).
     @property
@@ -164,7 +167,7 @@ class Params:
             values[key] = float(value) if number and key != "phi_damping" else value  # the rest: checked below
         errors += [f"{source}: {e}" for e in validate_values({**self.to_dict(), **values}, only=values)]
         if errors:
-            raise ParamsError("\n".join(errors))
+            raise ParamsError(errors)
         return dataclasses.replace(self, **values)
 
 

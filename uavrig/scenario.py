@@ -240,7 +240,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
             params = Params().with_overrides(raw, source=f"{source}: params")
             overrides = dict(raw)
         except ParamsError as exc:
-            c.errors.extend(str(exc).splitlines())
+            c.errors.extend(exc.problems)
         else:
             problem = hover_problem(params)
             if problem:

@@ -31,7 +31,7 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
     top = c.mapping(data, "", required=("duration",), optional=("seed",))
     duration = c.get(top, "duration", "", Number(lo=0, lo_open=True, what="s"))   # None after a problem
     seed = c.get(top, "seed", "", Integer(lo=0), default=0)
-    c.raise_if_any(ScenarioError)                      # one line per problem
+    c.raise_if_any(ScenarioError)                      # one line: the first problem, then the others
 
 ``where`` formats the location: ``"{path}: "`` gives ``file: a.b: expected ...``;
 ``"setting '{path}': "`` gives ``owner: setting 'a': expected ...``.
@@ -51,8 +51,8 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
     cfg = settings_from(MySettings, {"N": 8}, owner="mine")  # unknown/missing keys named
     setting_names(MySettings)                                # ("N", "gamma", "poles")
 
-Both raise :class:`SettingsError` (a ``ValueError``) whose message lists every problem, separated
-by "; " (one line, as the command line prints it).
+Both raise :class:`SettingsError` (a ``ValueError``) whose message is one line, as the command line
+prints every bad input: the first problem, then "(and N more problems: ...)" with each of the others.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ from typing import Any as _AnyT
 __all__ = [
     "MISSING", "Any", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "Mapping", "Number", "Optional",
     "Sequence", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
-    "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
+    "one_line", "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
 ]
 
 #: Marks "no value given" (a missing key, a required setting).
@@ -89,18 +89,42 @@ class BadValueError(ValueError):
 
 
 class ValidationError(ValueError):
-    """Several problems at once; ``problems`` holds one line each (the message joins them)."""
+    """Several problems at once; ``problems`` holds one line each, the message is :func:`one_line` of them
+    (``sep``: joined with it instead).
+    """
 
-    def __init__(self, problems: Iterable[str], sep: str = "\n") -> None:
-        self.problems = list(problems)
-        super().__init__(sep.join(self.problems))
+    def __init__(self, problems: Iterable[str] | str, sep: str | None = None) -> None:
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__(one_line(self.problems) if sep is None else sep.join(self.problems))
 
 
 class SettingsError(ValidationError):
-    """Bad controller or solver settings; the problems are joined with "; " (one line)."""
+    """Bad controller or solver settings (one line: the first problem, then how many more and which)."""
 
-    def __init__(self, problems: Iterable[str]) -> None:
-        super().__init__(problems, sep="; ")
+    def __init__(self, problems: Iterable[str] | str) -> None:
+        super().__init__(problems)
+
+
+def one_line(problems: _SequenceABC[str], source: str | None = None) -> str:
+    """Problems as one line: the first in full, then how many more and each of them.
+
+    Every key path stays in the message::
+
+        x.yaml: duration: expected ..., got -1 (and 2 more problems: seed: expected ...; params: key 'm1' ...)
+
+    ``source`` (default: the part before the first ": " when every problem starts with it) is left out
+    of the further problems, since the first one names it.
+    """
+    items = [" ".join(str(p).split()) for p in problems if str(p).strip()]  # each one line, too
+    if len(items) <= 1:
+        return items[0] if items else ""
+    if source is None:
+        head = items[0].split(": ", 1)[0]
+        source = head if ": " in items[0] and all(p.startswith(head + ": ") for p in items) else ""
+    prefix = f"{source}: " if source else ""
+    rest = [p.removeprefix(prefix) for p in items[1:]]
+    noun = "problem" if len(rest) == 1 else "problems"
+    return f"{items[0]} (and {len(rest)} more {noun}: {'; '.join(rest)})"
 
 
 def describe(value: _AnyT) -> str:
@@ -417,17 +441,19 @@ class Checker:
             return None
         return list(value)
 
-    def raise_if_any(self, error: Callable[[str], Exception] | None = None, *, sep: str = "\n") -> None:
-        """Raise ``error(joined problems)`` (a :class:`ValidationError` by default) when any was recorded."""
+    def raise_if_any(self, error: Callable[[str], Exception] | None = None) -> None:
+        """Raise ``error(message)`` (a :class:`ValidationError` by default) when any problem was recorded.
+
+        The message is one line (:func:`one_line`): the first problem, then how many more and each of
+        them. A :class:`ValidationError` subclass gets the list too (its ``problems``).
+        """
         if not self.errors:
             return
         if error is None:
-            raise ValidationError(self.errors, sep)
-        if isinstance(error, type) and issubclass(error, SettingsError):
-            raise error(self.errors)
+            raise ValidationError(self.errors)
         if isinstance(error, type) and issubclass(error, ValidationError):
-            raise error(self.errors, sep)
-        raise error(sep.join(self.errors))
+            raise error(self.errors)
+        raise error(one_line(self.errors, self.source or None))
 
 
 # --- settings dataclasses ----------------------------------------------------------------------------

@@ -236,7 +236,7 @@ def load_experiment(path: str | Path) -> list[Dataset]:
 
     c = Checker(src)
     doc = c.mapping(doc, "", required=("data",), optional=[k for k in EXPERIMENT_KEYS if k != "data"])
-    c.raise_if_any(DataError, sep="; ")
+    c.raise_if_any(DataError)
     files = doc["data"]
     if isinstance(files, str):
         files = [files]
@@ -248,7 +248,7 @@ def load_experiment(path: str | Path) -> list[Dataset]:
         const_input = c.mapping(const_input, "input", optional=("T", "M"))
         for k in list(const_input):
             const_input[k] = c.get(const_input, k, "input", Number(what="N or N m"))
-        c.raise_if_any(DataError, sep="; ")
+        c.raise_if_any(DataError)
     meta = {k: doc[k] for k in ("description", "settings", "truth", "seed", "sensors", "params") if k in doc}
     out = []
     for f in files:
