@@ -99,3 +99,23 @@ def test_yaml_refuses_duplicate_keys_and_reads_merges() -> None:
     assert v.yaml_problem(exc.value) == "line 2, column 11: found duplicate key 'c'"
     assert v.load_yaml("base: &b {x: 1}\nd: {<<: *b, y: 2}\n")["d"] == {"x": 1, "y": 2}
     assert v.load_yaml("") is None
+
+
+def test_named_numbers_by_list_or_by_name() -> None:
+    names = ("x", "y", "theta")
+    c = v.Checker("f.yaml")
+    assert v.named_numbers(c, [1, 2, 3], "o", names, v.Number()) == [1.0, 2.0, 3.0]
+    assert v.named_numbers(c, {"y": 2}, "o", names, v.Number(), default=(5, 6, 7)) == [5.0, 2.0, 7.0]
+    assert v.named_numbers(c, {"y": 2}, "o", names, v.Number()) == [0.0, 2.0, 0.0]
+    assert c.errors == []
+    assert v.named_numbers(c, {"z": 1}, "o", names, v.Number()) is None
+    assert v.named_numbers(c, [1, 2], "o", names, v.Number()) is None
+    assert v.named_numbers(c, "x", "o", names, v.Number(), example="{x: 1}", note="in m") is None
+    # a spec per entry (the index decides the bounds)
+    assert v.named_numbers(c, [1, 2, 3], "o", names, lambda i: v.Number(hi=1 if i == 2 else None)) is None
+    assert c.errors == [
+        "f.yaml: o.z: unknown key (expected one of: x, y, theta)",
+        "f.yaml: o: expected 3 numbers [x, y, theta], got 2",
+        "f.yaml: o: expected a list of 3 numbers [x, y, theta] (in m) or a mapping like {x: 1}, got a string 'x'",
+        "f.yaml: o[2]: expected a finite number <= 1, got 3",
+    ]

@@ -27,7 +27,7 @@ from uavrig.actuators import (
 )
 from uavrig.measurement import EncoderModel
 from uavrig.supervisor import SAFE_ACTIONS, SupervisorSettings
-from uavrig.validate import Boolean, Checker, Choice, Number, String, describe, join_path
+from uavrig.validate import Boolean, Checker, Choice, Number, String, describe, join_path, named_numbers
 
 #: Top-level scenario sections this module reads.
 TOP_KEYS: tuple[str, ...] = ("actuators", "timing", "safety")
@@ -114,27 +114,8 @@ DEFAULT_REALISM = Realism()
 def _per_name(c: Checker, value: Any, path: str, names: tuple[str, ...], spec: Number,
               default: tuple[float, ...]) -> tuple[float, ...] | None:
     """Numbers by name: a mapping (missing names keep ``default``) or a list in the order of ``names``."""
-    out = list(default)
-    if isinstance(value, Mapping):
-        entries = c.mapping(value, path, optional=names)
-        items = [(names.index(k), join_path(path, k), v) for k, v in entries.items()]
-        ok = len(entries) == len(value)
-    else:
-        seq = c.sequence(value, path, f"{len(names)} numbers [{', '.join(names)}] or a mapping by name")
-        if seq is None:
-            return None
-        if len(seq) != len(names):
-            c.fail(path, f"expected {len(names)} numbers [{', '.join(names)}], got {len(seq)}")
-            return None
-        items = [(i, join_path(path, i), v) for i, v in enumerate(seq)]
-        ok = True
-    for i, p, v in items:
-        r = c.check(v, p, spec)
-        if r is None:
-            ok = False
-        else:
-            out[i] = r
-    return tuple(out) if ok else None
+    out = named_numbers(c, value, path, names, spec, default=default)
+    return None if out is None else tuple(out)
 
 
 def parse(c: Checker, top: Mapping[str, Any], *, Ts: float | None, travel: float, hover_per_motor: float,

@@ -34,6 +34,7 @@ from uavrig.validate import (
     String,
     describe,
     join_path,
+    named_numbers,
     read_yaml,
 )
 from uavrig.validate import Sequence as ValSequence
@@ -298,32 +299,10 @@ def _parse_initial_state(c: Checker, value: Any, travel: float) -> list[float] |
 def _named_numbers(
     c: Checker, value: Any, path: str, names: Sequence[str], *, example: str, bounds: Any, note: str = ""
 ) -> list[float] | None:
-    """One number per name, given as a list in the order of ``names`` or as a mapping by name (missing
-    names are 0); ``bounds(i)`` gives the :class:`~uavrig.validate.Number` limits of entry i. None after a
-    reported problem.
+    """One number per name (:func:`uavrig.validate.named_numbers`); ``bounds(i)`` gives the
+    :class:`~uavrig.validate.Number` limits of entry i.
     """
-    listed = f"{len(names)} numbers [{', '.join(names)}]"
-    out = [0.0] * len(names)
-    if isinstance(value, Mapping):
-        entries = c.mapping(value, path, optional=names)
-        ok = not _has_unknown(value, names)
-        items = [(names.index(k), join_path(path, k), v) for k, v in entries.items()]
-    else:
-        seq = c.sequence(value, path, f"{listed}{f' ({note})' if note else ''} or a mapping like {example}")
-        if seq is None:
-            return None
-        if len(seq) != len(names):
-            c.fail(path, f"expected {listed}, got {len(seq)}")
-            return None
-        ok = True
-        items = [(i, join_path(path, i), v) for i, v in enumerate(seq)]
-    for i, p, v in items:
-        r = c.check(v, p, Number(**bounds(i)))
-        if r is None:
-            ok = False
-        else:
-            out[i] = r
-    return out if ok else None
+    return named_numbers(c, value, path, names, lambda i: Number(**bounds(i)), example=example, note=note)
 
 
 def _has_unknown(value: Mapping[str, Any], known: Sequence[str]) -> bool:

@@ -69,7 +69,7 @@ from typing import Any as _AnyT
 __all__ = [
     "MISSING", "Any", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "Mapping", "Number", "Optional",
     "Sequence", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
-    "one_line", "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
+    "named_numbers", "one_line", "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
 ]
 
 #: Marks "no value given" (a missing key, a required setting).
@@ -454,6 +454,49 @@ class Checker:
         if isinstance(error, type) and issubclass(error, ValidationError):
             raise error(self.errors)
         raise error(one_line(self.errors, self.source or None))
+
+
+def named_numbers(
+    c: Checker, value: _AnyT, path: str, names: _SequenceABC[str], spec: Spec | Callable[[int], Spec], *,
+    default: _SequenceABC[float] | None = None, example: str = "", note: str = "",
+) -> list[float] | None:
+    """One number per name: a list in the order of ``names`` or a mapping by name (a name left out keeps
+    its ``default``, 0 without one); None after a problem, which ``c`` records.
+
+    Args:
+        c: The checker that records the problems.
+        value: What the user wrote.
+        path: Its key path (``sensors.noise_std``).
+        names: The names, in list order (``x, y, theta, phi``).
+        spec: The spec of every entry, or a function of the entry's index giving it.
+        default: The values of names not given (zeros when None).
+        example: A mapping shown in the message for a value of the wrong kind (``{x: 0.001}``).
+        note: What the numbers are, shown in that message too.
+
+    """
+    listed = f"{len(names)} numbers [{', '.join(names)}]"
+    out = [0.0] * len(names) if default is None else [float(v) for v in default]
+    if isinstance(value, _MappingABC):
+        entries = c.mapping(value, path, optional=names)
+        ok = len(entries) == len(value)  # an unknown name was recorded
+        items = [(list(names).index(k), join_path(path, k), v) for k, v in entries.items()]
+    else:
+        mapping = f"a mapping like {example}" if example else "a mapping by name"
+        seq = c.sequence(value, path, f"{listed}{f' ({note})' if note else ''} or {mapping}")
+        if seq is None:
+            return None
+        if len(seq) != len(names):
+            c.fail(path, f"expected {listed}, got {len(seq)}")
+            return None
+        ok = True
+        items = [(i, join_path(path, i), v) for i, v in enumerate(seq)]
+    for i, p, v in items:
+        r = c.check(v, p, spec if isinstance(spec, Spec) else spec(i))
+        if r is None:
+            ok = False
+        else:
+            out[i] = r
+    return out if ok else None
 
 
 # --- settings dataclasses ----------------------------------------------------------------------------
