@@ -14,8 +14,8 @@ import pytest
 from uavrig.cli import main
 
 # Modules that a bad-input error must not have loaded (each takes 0.3-3 s to import here):
-# python-control, SciPy's signal package, Matplotlib, CasADi (no command here uses the NMPC).
-HEAVY = ("control", "scipy.signal", "matplotlib", "casadi")
+# python-control, SciPy's signal package, Matplotlib, CasADi (no command here uses the NMPC), MuJoCo.
+HEAVY = ("control", "scipy.signal", "matplotlib", "casadi", "mujoco")
 
 SHORT = "duration: 2.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n"
 
@@ -66,6 +66,9 @@ def _bad_inputs(tmp: Path) -> list[tuple[list[str], str]]:
         (["compare", "scenario1", "--ctrl", "lqr,nope", "--out", str(tmp / "c")], "unknown controller 'nope'"),
         (["compare", "scenario1", "--ctrl", "lqr", "--out", "/proc/c"], "/proc/c"),
         (["demo", "--out", "/proc/d"], "/proc/d"),
+        (["sim", "scenario1", "--ctrl", "lqr", "--preset", "nope"], "no preset 'nope'"),
+        (["export-c", "--ctrl", "lqr", "--preset", "nope", "--out", str(tmp / "lib")], "no preset 'nope'"),
+        (["hil", "client", "--ctrl", "lqr", "--preset", "nope"], "no preset 'nope'"),
         (["sim", str(many), "--ctrl", "lqr"], many_msg),
         (["compare", str(many), "--ctrl", "lqr"], many_msg),
         (["hil", "serve", str(many)], many_msg),

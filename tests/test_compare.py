@@ -196,3 +196,51 @@ def test_a_replaced_seed_and_a_same_named_scenario_are_not_reused(tmp_path):
     b = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, -0.3, 0.0),)))
     res, reused = run_or_reuse(b, "lqr", folder)
     assert not reused and res.reference[-1, 0] == -0.3
+
+
+def test_compare_set_goes_to_the_controllers_that_know_the_key(tmp_path, capsys):
+    # one 0.3 s lqr run with --set: the setting reaches it (meta), and a saved run without it is not reused
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "name": "tiny", "duration": 0.3}))
+    out = tmp_path / "out"
+    base = ["compare", str(scenario), "--ctrl", "lqr", "--out", str(out), "--no-progress"]
+    assert main([*base, "--set", "lqr.anti_windup=none"]) == 0
+    meta = json.loads((out / "runs" / "tiny_lqr" / "meta.json").read_text())
+    assert meta["settings"]["anti_windup"] == "none"
+    capsys.readouterr()
+    assert main([*base, "--set", "anti_windup=none"]) == 0  # unprefixed, the same setting: reused
+    assert "lqr: reused saved run" in capsys.readouterr().out
+
+
+def test_compare_set_is_checked_for_every_controller_before_anything_runs(tmp_path, capsys, monkeypatch):
+    from uavrig import sim
+
+    def no_run(*_a, **_k):
+        raise AssertionError("a controller ran before every --set was checked")
+
+    monkeypatch.setattr(sim, "run", no_run)
+    out = tmp_path / "out"
+    base = ["compare", "scenario3", "--ctrl", "lqr,pole-placement", "--out", str(out)]
+    cases = [
+        (["--set", "pole-placement.anti_windup=sideways"],
+         "controller 'pole-placement' (preset 'poles1', --set): pole-placement: setting 'anti_windup': expected"),
+        (["--set", "lqr.nosuch=1"], "lqr: unknown setting(s) ['nosuch']"),
+        (["--set", "nosuch=1"], "--set nosuch: no controller of --ctrl knows this setting (theirs: lqr: Q, "),
+        (["--set", "m1=0.5"], "(m1 is a rig parameter: use --param m1=0.5)"),
+        (["--set", "poles=[1]"], "pole-placement: setting 'poles'"),  # the key only pole placement knows
+    ]
+    for extra, expected in cases:
+        assert main([*base, *extra]) == 2, extra
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and expected in err, (extra, err)
+    assert not (out / "runs").exists()
+
+
+def test_settings_per_controller_splits_by_prefix_and_by_known_key():
+    from uavrig.cli_common import settings_per_controller
+    from uavrig.registry import load_controller_class
+
+    classes = {n: load_controller_class(n) for n in ("lqr", "pole-placement")}
+    split = settings_per_controller({"anti_windup": "none", "lqr": {"Q": [1] * 10}, "poles": [0.5] * 10}, classes)
+    assert split == {"lqr": {"anti_windup": "none", "Q": [1] * 10},
+                     "pole-placement": {"anti_windup": "none", "poles": [0.5] * 10}}

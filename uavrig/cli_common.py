@@ -213,11 +213,97 @@ def add_rig_options(p: argparse.ArgumentParser, *, set_alias: bool = False) -> N
                        help="the same as --param (kept for compatibility)")
 
 
-def add_settings_option(p: argparse.ArgumentParser) -> None:
-    """``--set KEY=VALUE`` (repeatable): controller settings."""
+def add_settings_option(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """``--set KEY=VALUE`` (repeatable): controller settings.
+
+    ``several``: the command runs several controllers (``compare``): ``--set NAME.KEY=VALUE`` sets one
+    controller's setting, ``--set KEY=VALUE`` every controller's that knows the key
+    (:func:`settings_per_controller`).
+    """
+    text = "override a controller setting (value read as YAML; dotted keys for nested settings); repeatable"
+    if several:
+        text = ("override a controller setting: NAME.KEY=VALUE for the controller NAME of --ctrl, KEY=VALUE for "
+                "every controller that knows KEY (value read as YAML); repeatable")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
-                   help="override a controller setting (value read as YAML; dotted keys for nested settings); "
-                        "repeatable. Rig parameters are set with --param")
+                   help=f"{text}. Rig parameters are set with --param")
+
+
+#: ``--ctrl``'s help text (a command running a linear design only says so in its own).
+CTRL_HELP = "controller: a registered name (pole-placement, lqr, nmpc, ...) or path/to/file.py:ClassName"
+LINEAR_CTRL_HELP = "a linear controller (pole-placement, lqr, ...) or path/to/file.py:ClassName"
+
+
+def add_controller_options(
+    p: argparse.ArgumentParser, *, several: bool = False, required: bool = True, settings: bool = True,
+    ctrl_help: str = CTRL_HELP, preset_default: str = "the controller's default",
+) -> None:
+    """The controller options: ``--ctrl NAME`` (``A,B,...`` with ``several``), ``--preset P`` (one
+    controller only) and, with ``settings``, ``--set KEY=VALUE`` (:func:`add_settings_option`).
+
+    ``preset_default`` words what ``--preset`` defaults to in the help.
+    """
+    if several:
+        p.add_argument("--ctrl", required=required, metavar="A,B,...",
+                       help="comma-separated controllers, e.g. pole-placement,lqr,nmpc (each as for sim's --ctrl)")
+    else:
+        p.add_argument("--ctrl", required=required, metavar="NAME", help=ctrl_help)
+        p.add_argument("--preset", metavar="P", help=f"controller preset (default: {preset_default})")
+    if settings:
+        add_settings_option(p, several=several)
+
+
+def check_controller(spec: str, preset: str | None = None) -> Any:
+    """The controller class of ``spec``, its ``preset`` (when given) checked, before any heavy import.
+
+    Raises:
+        CLIError: an unknown controller or preset (the message lists the known ones).
+
+    """
+    from uavrig.registry import RegistryError, load_controller_class, resolve_settings
+
+    try:
+        cls = load_controller_class(spec)
+        if preset is not None:
+            resolve_settings(cls, preset)
+    except RegistryError as exc:
+        raise CLIError(str(exc)) from None
+    return cls
+
+
+def settings_per_controller(settings: Mapping[str, Any], controllers: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """``--set`` of a command running several controllers, split by controller.
+
+    ``controllers`` maps each name given to ``--ctrl`` to its class. A key whose first part is one of
+    those names (``lqr.anti_windup``) is that controller's alone; any other key goes to every
+    controller that knows it: one that declares it in its ``settings_class``, or, without one, in one
+    of its presets.
+
+    Raises:
+        CLIError: a key that no controller knows (naming each controller's keys).
+
+    """
+    from uavrig.validate import setting_names
+
+    def known(cls: Any) -> set[str]:
+        if cls.settings_class is not None:
+            return set(setting_names(cls.settings_class))
+        return {k for preset in (cls.presets or {}).values() for k in preset}
+
+    out: dict[str, dict[str, Any]] = {name: {} for name in controllers}
+    for key, value in settings.items():
+        if key in controllers and isinstance(value, Mapping):
+            out[key].update(value)
+            continue
+        takers = [name for name, cls in controllers.items() if key in known(cls)]
+        if not takers:
+            hint = rig_parameter_hint({key: value})
+            keys = "; ".join(f"{name}: {', '.join(sorted(known(cls))) or '(none declared)'}"
+                             for name, cls in controllers.items())
+            raise CLIError(f"--set {key}: no controller of --ctrl knows this setting (theirs: {keys}); give "
+                           f"NAME.{key}=... for one controller" + (f" ({hint})" if hint else ""))
+        for name in takers:
+            out[name][key] = value
+    return out
 
 
 def _flags_text(flags: Sequence[str]) -> str:
@@ -415,7 +501,8 @@ __all__ = [
     "CLIError", "ControllerRaised", "EXIT_OK", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_CONTROLLER_ERROR",
     "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
-    "add_settings_option",
+    "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",
+    "LINEAR_CTRL_HELP",
     "rig_overrides", "rig_params", "scenario_with_rig", "rig_parameter_hint", "load_scenario_arg",
     "check_output", "check_output_dir", "render_error", "deadline_warning", "warn", "override_tag",
 ]

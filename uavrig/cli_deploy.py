@@ -6,9 +6,11 @@ import argparse
 from pathlib import Path
 
 from uavrig.cli_common import (
+    LINEAR_CTRL_HELP,
     CLIError,
+    add_controller_options,
     add_rig_options,
-    add_settings_option,
+    check_controller,
     parse_assignments,
     rig_parameter_hint,
     rig_params,
@@ -24,9 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(observer, integrator, anti-windup, mixer; static memory, no allocation), the design's "
                     "numbers in uavrig_ctrl_data.h, a Makefile, an example (main.c, a replay tool) and a "
                     "hardware-in-the-loop client (hil_client.c). Build with `make -C DIR`.")
-    p.add_argument("--ctrl", metavar="NAME", required=True, help="a linear controller (pole-placement, lqr, ...)")
-    p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
-    add_settings_option(p)
+    add_controller_options(p, ctrl_help=LINEAR_CTRL_HELP)
     add_rig_options(p)
     p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
@@ -67,9 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = hsub.add_parser("client", help="run a controller as the other end of the link",
                         description="Connect to `uavrig hil serve`, design the controller for the scenario the "
                                     "server names, and answer every measurement with a command.")
-    p.add_argument("--ctrl", metavar="NAME", required=True, help="registered name or path/to/file.py:Class")
-    p.add_argument("--preset", metavar="P", help="controller preset")
-    add_settings_option(p)
+    add_controller_options(p)
     p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
     p.add_argument("--scenario", metavar="S", help="design for this scenario (default: the one the server names)")
@@ -176,6 +174,7 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
 
     _check_port(args.port, allow_zero=False)
     settings = parse_assignments(args.settings, "--set")
+    check_controller(args.ctrl, args.preset)
     from uavrig.hil.client import HILClientError, run_client
     from uavrig.registry import RegistryError
     from uavrig.scenario import ScenarioError
@@ -197,15 +196,15 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     out = _output_folder(args.out, "library folder")
     settings = parse_assignments(args.settings, "--set")
     p = rig_params(args)
+    cls = check_controller(args.ctrl, args.preset)
+    if not cls.implements("export"):
+        raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
     from uavrig.controller import DesignModel
     from uavrig.deploy.export_c import ExportError, write_library
     from uavrig.linearize import linearize
-    from uavrig.registry import RegistryError, build_controller, load_controller_class
+    from uavrig.registry import RegistryError, build_controller
 
     try:
-        cls = load_controller_class(args.ctrl)
-        if not cls.implements("export"):
-            raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
         lm = linearize(p, Ts=args.Ts)
         ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset,
                                 overrides=settings)

@@ -8,7 +8,15 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from uavrig.cli_common import CLIError, add_rig_options, check_output, rig_params
+from uavrig.cli_common import (
+    LINEAR_CTRL_HELP,
+    CLIError,
+    add_controller_options,
+    add_rig_options,
+    check_controller,
+    check_output,
+    rig_params,
+)
 from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
 
 if TYPE_CHECKING:
@@ -61,8 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sample period [s] of the discrete model (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the pole map (PNG/SVG/PDF)")
-    p.add_argument("--ctrl", metavar="NAME", help="also show the closed-loop poles of a linear controller design")
-    p.add_argument("--preset", metavar="P", help="preset of --ctrl (default: the controller's default)")
+    add_controller_options(p, required=False, settings=False,
+                           ctrl_help="also show the closed-loop poles of a linear controller design")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("sim-free", help="simulate and plot the free response (thesis Fig. 10)",
@@ -82,8 +90,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "and the loop law, as one JSON file.")
     add_params_args(p)
     p.add_argument("file", help="output .json file")
-    p.add_argument("--ctrl", metavar="NAME", required=True, help="a linear controller (pole-placement, lqr, ...)")
-    p.add_argument("--preset", metavar="P", help="preset (default: the controller's default)")
+    add_controller_options(p, settings=False, ctrl_help=LINEAR_CTRL_HELP)
     p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
     p.set_defaults(func=cmd_export_controller)
 
@@ -127,15 +134,9 @@ def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
     ``lacks`` says what such a controller does not have (the message reads "controller 'X' has no
     <lacks> (no <method>() method)").
     """
-    from uavrig.registry import RegistryError, load_controller_class, resolve_settings
-
-    try:
-        cls = load_controller_class(args.ctrl)
-        if not cls.implements(method):
-            raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
-        resolve_settings(cls, args.preset, None)
-    except (RegistryError, ValueError) as exc:
-        raise CLIError(str(exc)) from None
+    cls = check_controller(args.ctrl, args.preset)
+    if not cls.implements(method):
+        raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
     return cls
 
 

@@ -10,15 +10,20 @@ from typing import Any
 
 from uavrig.cli_common import (
     CLIError,
+    add_controller_options,
     add_rig_options,
     add_video_options,
+    check_controller,
     check_output,
     check_output_dir,
     deadline_warning,
     load_scenario_arg,
+    parse_assignments,
     render_error,
     render_settings_from,
+    rig_parameter_hint,
     scenario_with_rig,
+    settings_per_controller,
     video_settings,
     warn,
 )
@@ -47,8 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "overlaid, a metrics table (markdown and JSON) and, with --video, a "
                                    "side-by-side video.")
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or YAML file")
-    p.add_argument("--ctrl", required=True, metavar="A,B,...",
-                   help="comma-separated controllers, e.g. pole-placement,lqr,nmpc")
+    add_controller_options(p, several=True)
     p.add_argument("--out", metavar="DIR", help="output folder (default out/compare_<scenario>)")
     p.add_argument("--video", action="store_true", help="also render a side-by-side video")
     p.add_argument("--fresh", "--rerun", dest="fresh", action="store_true",
@@ -143,30 +147,21 @@ def _out_dir(path: Path) -> Path:
     return check_output_dir(path, "--out")
 
 
-def _check_controllers(names: list[str]) -> None:
-    """Every controller name resolves (before anything runs)."""
-    from uavrig.registry import RegistryError, load_controller_class
-
-    for name in names:
-        try:
-            load_controller_class(name)
-        except RegistryError as exc:
-            raise CLIError(str(exc)) from None
-
-
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
-                 runs_dir: Path | None = None) -> Any:
+                 runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
     from uavrig.compare import compare
     from uavrig.outputs import OutputPathError
     from uavrig.registry import RegistryError
     from uavrig.render import RenderError
+    from uavrig.sim import ControllerSetupError
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
                        fresh=args.fresh, progress=not args.no_progress and sys.stderr.isatty(), log=print,
-                       render_settings=args.render_settings)
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from exc
+                       render_settings=args.render_settings, settings=settings)
+    except (RegistryError, ControllerSetupError) as exc:
+        hint = rig_parameter_hint({k: v for s in (settings or {}).values() for k, v in s.items()})
+        raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
     except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
         raise render_error(exc) from exc
 
@@ -174,13 +169,15 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
 def cmd_compare(args: argparse.Namespace) -> int:
     """``uavrig compare SCENARIO --ctrl A,B,... [--out DIR] [--video]``."""
     ctrls = _controllers(args.ctrl)
+    given = parse_assignments(args.settings, "--set")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     from uavrig.compare import slug
 
+    classes = {name: check_controller(name) for name in ctrls}
+    settings = settings_per_controller(given, classes)
     out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
-    _check_controllers(ctrls)
     video_settings(args)
-    res = _run_compare(sc, ctrls, out, args, video=args.video)
+    res = _run_compare(sc, ctrls, out, args, video=args.video, settings=settings)
     for r in res.results:
         warn(deadline_warning(r))
     print()

@@ -21,9 +21,10 @@ from typing import Any
 from uavrig.cli_common import (
     CLIError,
     ControllerRaised,
+    add_controller_options,
     add_rig_options,
-    add_settings_option,
     add_video_options,
+    check_controller,
     check_output,
     check_output_dir,
     deadline_warning,
@@ -50,15 +51,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(series.npz, metrics.json, meta.json), and optionally the figures and a video.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name (see `uavrig list`) or a YAML file")
-    p.add_argument("--ctrl", required=True, metavar="NAME",
-                   help="controller: a registered name (pole-placement, lqr, nmpc, ...) or path/to/file.py:ClassName")
-    p.add_argument("--preset", metavar="P", help="controller preset (default: the scenario's choice, else the "
-                                                 "controller's default)")
+    add_controller_options(p, preset_default="the scenario's choice, else the controller's default")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="folder for the saved run and figures (default out/<scenario>-<controller>-<preset>)")
     p.add_argument("--plot", action="store_true", help="write states.png and inputs.png into the output folder")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
-    add_settings_option(p)
     add_rig_options(p)
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video")
     add_video_options(p, progress_flag=False)
@@ -110,7 +107,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output_dir(args.out, "--out")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
-    _check_controller(args.ctrl)
+    check_controller(args.ctrl, args.preset)  # before the loop's modules (MuJoCo) are imported
 
     from uavrig.params import ParamsError
     from uavrig.registry import RegistryError
@@ -181,16 +178,6 @@ def _lock(held: contextlib.ExitStack, folder: Path) -> None:
         held.enter_context(folder_lock(folder))
     except OutputPathError as exc:
         raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
-
-
-def _check_controller(spec: str) -> None:
-    """The controller name or file resolves (checked before the loop's modules are imported)."""
-    from uavrig.registry import RegistryError, load_controller_class
-
-    try:
-        load_controller_class(spec)
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from None
 
 
 def _video_module() -> Any:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,7 +53,8 @@ def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "run"
 
 
-def expected_meta(scenario: Any, controller: str, preset: str | None = None) -> dict[str, Any]:
+def expected_meta(scenario: Any, controller: str, preset: str | None = None,
+                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The meta keys that a saved run must have equal to be reused for ``controller`` on ``scenario``:
     its fingerprint (:mod:`uavrig.provenance`: the resolved scenario, controller, preset, settings,
     parameters and code) and, for readers, the scenario and controller names.
@@ -63,7 +64,7 @@ def expected_meta(scenario: Any, controller: str, preset: str | None = None) -> 
     """
     from uavrig.sim import provenance_stamp, resolve
 
-    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset)
+    sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
     stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
     return {"scenario": sc.name, "controller": name, **stamp}
 
@@ -93,9 +94,12 @@ REUSED_NOTE = "same scenario, settings, parameters and code"
 def run_or_reuse(
     scenario: Any, controller: str, folder: Path, *, preset: str | None = None, fresh: bool = False,
     progress: bool = False, rerun: bool = False, log: Callable[[str], None] | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> tuple[Any, bool]:
     """The run of ``controller`` on ``scenario``: loaded from ``folder`` when its fingerprint matches
     (and ``fresh`` is False), else simulated and saved there. Returns (RunResult, reused).
+
+    ``overrides``: settings over the preset's (as :func:`uavrig.sim.run`'s; part of the fingerprint).
 
     ``rerun`` is the older name of ``fresh``. ``log`` (e.g. ``print``) gets one line saying whether
     the run was reused or run, and why a saved run there was not used.
@@ -107,7 +111,7 @@ def run_or_reuse(
     folder = Path(folder)
     say = log or (lambda _s: None)
     label = str(controller)
-    expected = expected_meta(scenario, controller, preset)
+    expected = expected_meta(scenario, controller, preset, overrides)
     saved = _saved_meta(folder)
     if not (fresh or rerun) and saved is not None and all(saved.get(k) == v for k, v in expected.items()):
         say(f"{label}: reused saved run {folder} ({REUSED_NOTE})")
@@ -120,10 +124,28 @@ def run_or_reuse(
         why = "saved run there differs in: " + ", ".join(
             changed_parts(saved.get("fingerprint_parts"), expected["fingerprint_parts"]) or ["scenario name"])
     say(f"{label}: running ({why})")
-    result = run(scenario, controller, preset=preset, progress=progress)
+    result = run(scenario, controller, preset=preset, overrides=overrides, progress=progress)
     result.save(folder)
     say(f"{label}: ran, saved in {folder}")
     return result, False
+
+
+def check_settings(scenario: Any, controller: str, overrides: Mapping[str, Any] | None) -> None:
+    """Refuse settings ``controller`` would refuse on ``scenario``, before any plant or design is built.
+
+    Raises:
+        uavrig.sim.ControllerSetupError: naming the controller and the setting.
+
+    """
+    from uavrig.sim import ControllerSetupError, resolve
+
+    sc, cls, name, preset_name, merged = resolve(scenario, controller, overrides=overrides)
+    try:
+        cls.check_settings(merged, Ts=sc.Ts)
+    except (ValueError, TypeError, KeyError) as exc:
+        sources = ([f"preset '{preset_name}'"] if preset_name else []) + (["--set"] if overrides else [])
+        label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
+        raise ControllerSetupError(f"{label}: {exc}") from exc
 
 
 # -- metrics table ---------------------------------------------------------------------------------
@@ -169,6 +191,7 @@ def compare(
     log: Callable[[str], None] | None = None,
     render_settings: Any = None,
     rerun: bool = False,
+    settings: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> CompareOutputs:
     """Run (or reuse) each controller on ``scenario`` and write the comparison into ``out``.
 
@@ -191,6 +214,8 @@ def compare(
         log: Called with a line of text per step (e.g. ``print``).
         render_settings: Video quality (``uavrig.render.RenderSettings``); the fast defaults when None.
         rerun: Older name of ``fresh``.
+        settings: Settings over the preset's, by controller (as given in ``controllers``); every
+            controller's are checked before any runs (:class:`uavrig.sim.ControllerSetupError`).
 
     """
     from uavrig import plots
@@ -204,6 +229,12 @@ def compare(
     sc = load_scenario(scenario)
     for ctrl in controllers:  # an unknown name fails before anything runs
         load_controller_class(ctrl)
+    settings = {ctrl: dict((settings or {}).get(ctrl) or {}) for ctrl in controllers}
+    unknown = sorted(set(settings) - set(controllers))
+    if unknown:
+        raise ValueError(f"settings for controllers not compared: {unknown}")
+    for ctrl in controllers:  # ... and so do bad settings (the last controller's before the first runs)
+        check_settings(sc, ctrl, settings[ctrl])
     out = check_writable(out, kinds="folder")
     runs_root = Path(runs_dir) if runs_dir is not None else out / "runs"
     say = log or (lambda _s: None)
@@ -212,7 +243,8 @@ def compare(
         results, runs, reused = [], {}, []
         for ctrl in controllers:
             folder = runs_root / f"{slug(sc.name)}_{slug(ctrl)}"
-            result, was_reused = run_or_reuse(sc, ctrl, folder, fresh=fresh, progress=progress, log=say)
+            result, was_reused = run_or_reuse(sc, ctrl, folder, fresh=fresh, progress=progress, log=say,
+                                              overrides=settings[ctrl] or None)
             results.append(result)
             runs[ctrl] = folder
             if was_reused:
