@@ -23,6 +23,7 @@ from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult
+from uavrig.nmpc.rti import FusedRTI
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
 _COMMON: dict[str, Any] = {"R": list(R_THESIS), "gamma": 20.0, "input_set": "box"}
@@ -133,6 +134,10 @@ class NMPCController(Controller):
         self.ocp = OCP(p, self.ocp_settings, compile=own.compile, parametric=own.parametric,
                        qp_options=own.qp_options)
         self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric)
+        # the real-time iteration with the EKF: the work around the QP in two compiled calls
+        fuse = self.estimator == "ekf" and self.sqp_iterations == 1 and self._prepares
+        self._fused = FusedRTI(self.ocp, self.ekf, compile=own.compile) if fuse else None
+        self._zero_step = ca.DM.zeros(self.ocp.nw)
         self.wants_true_state = self.estimator == "truth"
         self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
@@ -171,6 +176,14 @@ class NMPCController(Controller):
             raise RuntimeError("nmpc: step() called before reset(reference)")
         c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
+        prepared = self._prepared
+        if (
+            self._fused is not None
+            and prepared is not None
+            and self.ekf._x is not None
+            and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t))
+        ):
+            return self._step_fused(t, y, prepared, c_start, t_start)
         ocp = self.ocp
         if self.estimator == "truth":
             if self._x_true is None:
@@ -181,7 +194,6 @@ class NMPCController(Controller):
         else:
             x0 = self.ekf.update_dm(y)
             x_hat = x0.full().ravel()
-        prepared = self._prepared
         if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
             _, r, guess, data = prepared
         else:  # first sample, or not at the time the preparation was made for: prepare now
@@ -197,18 +209,10 @@ class NMPCController(Controller):
             message = f"solver raised {type(exc).__name__}: {exc}"
         feedback_time = time.perf_counter() - t_start
         overrun = feedback_time > self.budget_s
-        if failed or overrun:
-            # the next input of the previous plan: the first input of the shifted plan (with no plan
-            # yet, the initial guess's hover input)
-            plan = guess
-            status = Status.FALLBACK
-            if overrun and not failed:
-                message = f"step took longer than the budget {1e3 * self.budget_s:.1f} ms"
-            self.failures += int(failed)
-            self.overruns += int(overrun)
-        else:
-            plan = w
-            status = Status.OK
+        status, message = self._outcome(failed, overrun, message)
+        # on a fallback, the next input of the previous plan: the first input of the shifted plan
+        # (with no plan yet, the initial guess's hover input)
+        plan = guess if status is Status.FALLBACK else w
         v = np.clip(plan[coords.NX : coords.NX + 2].full().ravel(), ocp.v_lo, ocp.v_hi)  # QP round-off only
         u = ocp.G @ v
         t1 = time.perf_counter()
@@ -224,16 +228,70 @@ class NMPCController(Controller):
             cost, self._guess = ocp.cost(plan, r), ca.DM(ocp.shift(plan))
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
+        self._log(status, x_hat, t1 - t0 + (t_end - t2 if self._prepares else 0.0), cpu, t_end - t_start,
+                  feedback_time, qp_time, iterations, qp_iters, failed, overrun, cost, message)
+        return u
+
+    def _step_fused(self, t: float, y: np.ndarray, prepared: tuple[Any, ...], c_start: float, t_start: float) -> Any:
+        """:meth:`step` on prepared data with the EKF: the work around the QP in two compiled calls.
+
+        The same sequence as the general path (estimate, QP, the input or the fallback, prediction,
+        preparation), with the EKF update and the x_0 bounds in one call and the input, the
+        prediction and the next preparation in another (:class:`uavrig.nmpc.rti.FusedRTI`).
+        """
+        fused = self._fused
+        assert fused is not None
+        _, r, guess, data = prepared
+        self._prepared = None
+        x0, qdata = fused.feedback_in(y, data, guess)
+        x_hat = x0.full().ravel()
+        t0 = time.perf_counter()
+        try:
+            res = self._qp(qdata, guess, x0)
+            failed, dx, iterations, qp_iters, qp_time = not res.ok, res.step, 1, res.qp_iterations, res.qp_time_s
+            message = "" if res.ok else f"QP failed: {res.status or 'non-finite step'}"
+        except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
+            failed, dx, iterations, qp_iters, qp_time = True, self._zero_step, 0, 0, math.nan
+            message = f"solver raised {type(exc).__name__}: {exc}"
+        t1 = time.perf_counter()
+        feedback_time = t1 - t_start
+        overrun = feedback_time > self.budget_s
+        status, message = self._outcome(failed, overrun, message)
+        t_next = t + self.design.Ts
+        r_next = self.ocp.reference_vector(self._reference, t_next)
+        u_dm, cost, self._guess, data_next = fused.advance(guess, dx, status is Status.OK, r, r_next)
+        self._prepared = (t_next, r_next, self._guess, data_next)
+        u = u_dm.full().ravel()
+        t_end = time.perf_counter()
+        cpu = time.thread_time() - c_start
+        self._log(status, x_hat, t_end - t0, cpu, t_end - t_start, feedback_time, qp_time, iterations, qp_iters,
+                  failed, overrun, cost, message)
+        return u
+
+    def _outcome(self, failed: bool, overrun: bool, message: str) -> tuple[Status, str]:
+        """The step's status and message, the failure and overrun counters updated."""
+        if not (failed or overrun):
+            return Status.OK, message
+        if overrun and not failed:
+            message = f"step took longer than the budget {1e3 * self.budget_s:.1f} ms"
+        self.failures += int(failed)
+        self.overruns += int(overrun)
+        return Status.FALLBACK, message
+
+    def _log(self, status: Status, x_hat: np.ndarray, solve_s: float, cpu_s: float, step_s: float,
+             feedback_s: float, qp_s: float, iterations: int, qp_iters: int, failed: bool, overrun: bool,
+             cost: float, message: str) -> None:
+        """The step's :class:`StepInfo` (the values docs/nmpc.md lists)."""
         excess = float(np.max(np.abs(x_hat) - self._x_max))
         self._info = StepInfo(
             status=status,
             x_hat=np.array(x_hat, dtype=float),
             values={
-                "solve_time_ms": 1e3 * (t1 - t0 + (t_end - t2 if self._prepares else 0.0)),
-                "solve_cpu_ms": 1e3 * cpu,
-                "step_time_ms": 1e3 * (t_end - t_start),
-                "feedback_time_ms": 1e3 * feedback_time,
-                "qp_time_ms": 1e3 * qp_time,
+                "solve_time_ms": 1e3 * solve_s,
+                "solve_cpu_ms": 1e3 * cpu_s,
+                "step_time_ms": 1e3 * step_s,
+                "feedback_time_ms": 1e3 * feedback_s,
+                "qp_time_ms": 1e3 * qp_s,
                 "iterations": float(iterations),
                 "qp_iterations": float(qp_iters),
                 "solver_failed": float(failed),
@@ -243,7 +301,6 @@ class NMPCController(Controller):
             },
             message=message,
         )
-        return u
 
     # ----- internals -----
     def _solve(
@@ -261,7 +318,7 @@ class NMPCController(Controller):
         for i in range(self.sqp_iterations):
             if i:
                 data = self.ocp.prepare(w, r)
-            res = self._qp(data, w, x0)
+            res = self._qp(self.ocp.fix_x0(data, w, x0), w, x0)
             iterations += 1
             qp_iters += res.qp_iterations
             qp_time += res.qp_time_s
@@ -273,8 +330,8 @@ class NMPCController(Controller):
         return False, w, iterations, qp_iters, "", qp_time
 
     def _qp(self, data: tuple[Any, ...], w: Any, x0: Any) -> QPResult:
-        """One SQP iteration's QP (the feedback on prepared data); a seam for tests that inject failures."""
-        return self.ocp.feedback(data, w, x0)
+        """One SQP iteration's QP on data prepared at w with x0 already in its bounds; a seam for tests."""
+        return self.ocp.qp_step(data)
 
     def plan(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The current (shifted) plan: predicted states (N + 1, 8) and inputs u (N, 2), or None."""

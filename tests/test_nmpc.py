@@ -184,6 +184,31 @@ def test_parametric_closed_loop_equals_constants_folded(params: Params) -> None:
     assert np.max(np.abs(a.x - b.x)) <= 1e-6
 
 
+@pytest.mark.parametrize("input_set", ["box", "motors"])
+def test_fused_step_equals_the_separate_calls(design: DesignModel, params: Params, input_set: str) -> None:
+    """The step with the work around the QP in two compiled calls gives the separate calls' inputs.
+
+    Same arithmetic composed differently (the C compiler may fuse a multiply-add): measured 0 to
+    7e-10 N on n30; 1e-6 N as in the closed-loop test above. The second controller must really
+    take the separate path (no fused functions) and the first the fused one.
+    """
+    fused, separate = _controller(design, input_set=input_set), _controller(design, input_set=input_set)
+    separate._fused = None
+    assert fused._fused is not None
+    calls = {"n": 0}
+    real_advance = fused._fused.advance
+
+    def counted(*args: object) -> object:
+        calls["n"] += 1
+        return real_advance(*args)
+
+    fused._fused.advance = counted  # type: ignore[method-assign]
+    ua, _ = _manual_loop(fused, params, 40)
+    ub, _ = _manual_loop(separate, params, 40)
+    assert calls["n"] == 39  # every step but the first (which prepares on the spot)
+    assert np.max(np.abs(np.array(ua) - np.array(ub))) <= 1e-6
+
+
 def test_stage_jacobian_equals_ad_of_the_rk4_step(params: Params) -> None:
     """The variational RK4 / implicit model Jacobian is the derivative CasADi's AD gives of F itself."""
     import casadi as ca

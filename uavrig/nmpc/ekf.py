@@ -81,6 +81,8 @@ class EKF:
         self.Q = np.diag(default_process_noise(s.Ts) if s.Q is None else np.array(s.Q))
         self.R = np.diag(np.array(s.R))
         fns = self._functions(params)
+        #: ``update`` and ``predict`` as CasADi graphs (uncompiled), for composing them with others.
+        self.graphs: list[ca.Function] = list(fns)
         self.compiled = False
         if compile:
             label = f"EKF RK4x{s.substeps}" + (", parametric" if parametric else "")

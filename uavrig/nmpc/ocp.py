@@ -376,6 +376,8 @@ class OCP:
         self._build_bounds()
         self._build_cost()
         fns = self._functions()
+        #: The four functions as CasADi graphs (uncompiled), for composing them with others.
+        self.graphs: list[ca.Function] = list(fns)
         self.compiled = False
         if compile:
             label = f"NMPC N={N}, {settings.input_set}, RK4x{settings.substeps}"
@@ -664,9 +666,20 @@ class OCP:
 
         ``qp`` is the QP solver to use (default :attr:`qp`, the real-time iteration's).
         """
-        qp = self.qp if qp is None else qp
         A, g, b, lbx, ubx = data
         lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
+        return self.qp_step((A, g, b, lbx, ubx), qp=qp)
+
+    def fix_x0(self, data: tuple[ca.DM, ...], w: np.ndarray | ca.DM, x0: np.ndarray | ca.DM) -> tuple[ca.DM, ...]:
+        """The QP data of :meth:`prepare` (at w) with the x_0 block of its step bounds set to x0 - w_0."""
+        A, g, b, lbx, ubx = data
+        lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
+        return A, g, b, lbx, ubx
+
+    def qp_step(self, data: tuple[ca.DM, ...], *, qp: ca.Function | None = None) -> QPResult:
+        """The QP of ``data`` (A, g, b, lbx, ubx) whose step bounds already hold the initial state (:meth:`fix_x0`)."""
+        qp = self.qp if qp is None else qp
+        A, g, b, lbx, ubx = data
         t0 = time.perf_counter()
         sol = qp(h=self.H, g=g, a=A, lba=b, uba=b, lbx=lbx, ubx=ubx)
         qp_time = time.perf_counter() - t0

@@ -1,0 +1,118 @@
+"""The real-time iteration's work around the QP in two compiled calls per sample.
+
+A sample of the NMPC with its EKF is: the estimate from the measurement, the QP (HPIPM), the plan's
+first input, the EKF's prediction with what the motors will give, and the next sample's
+preparation (shift + linearization). Outside the QP that was five compiled calls and a dozen
+CasADi/numpy operations in Python; :class:`FusedRTI` composes the OCP's and the EKF's functions
+(:attr:`uavrig.nmpc.ocp.OCP.graphs`, :attr:`uavrig.nmpc.ekf.EKF.graphs`) into two, generated and
+compiled into one library (cached like the others):
+
+``rti_in(x, P, y, lbx, ubx, w) -> (x_u, P_u, lbx_0, ubx_0)``
+    the EKF update with y and the x_0 block of the prepared step bounds set to the new estimate;
+
+``rti_out(w, dx, ok, x, P, r, r_next[, p]) -> (u, x_p, P_p, cost, w_s, A, g, b, lbx, ubx)``
+    the plan (w + dx when ``ok``, else w, the previous plan shifted: the fallback), its first input
+    clipped to the input bounds and mixed (u = G v), the EKF prediction with that command mixed to
+    the motors, clipped to 0..thrust_max and mixed back (:func:`uavrig.coords.clip_motors`), the
+    plan's cost for r and the shifted plan with the next sample's QP data (``shift_prep``).
+
+The same numbers as the separate calls to round-off (the C compiler may fuse a multiply-add).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from uavrig.coords import NX, NY
+from uavrig.nmpc import cache
+from uavrig.nmpc.ekf import EKF
+from uavrig.nmpc.ocp import NP, NV, OCP, SymbolicParams, mixer
+
+
+class FusedRTI:
+    """The two compiled calls around the QP of one real-time iteration sample (see the module doc).
+
+    Args:
+        ocp: The OCP (its functions' graphs are composed; parametric or not, as built).
+        ekf: Its EKF (same parameters; ``parametric`` as the OCP).
+        compile: Compile the two functions (cached); False runs them in CasADi's VM.
+
+    """
+
+    def __init__(self, ocp: OCP, ekf: EKF, *, compile: bool = True) -> None:
+        if ocp.parametric != ekf.parametric:
+            raise ValueError("FusedRTI: the OCP and the EKF must both be parametric or both not")
+        self.ocp, self.ekf = ocp, ekf
+        fns = self._functions()
+        self.compiled = False
+        if compile:
+            s = ocp.s
+            label = f"NMPC step N={ocp.N}, {s.input_set}, RK4x{s.substeps}" + (", parametric" if ocp.parametric else "")
+            fns, self.compiled = cache.compiled_many(fns, label=label)
+        self.rti_in, self.rti_out = fns
+        self._pargs = ocp._pargs
+
+    def _functions(self) -> list[ca.Function]:
+        ocp, ekf = self.ocp, self.ekf
+        _lin, _prep, shift_prep, fix_x0 = ocp.graphs
+        update, predict = ekf.graphs
+        nw = ocp.nw
+        x, y = ca.MX.sym("x", NX), ca.MX.sym("y", NY)
+        P = ca.MX.sym("P", NX, NX)
+        lbx, ubx, w = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw), ca.MX.sym("w", nw)
+        x_u, P_u = update(x, P, y)
+        lb0, ub0 = fix_x0(lbx, ubx, w, x_u)
+        rti_in = ca.Function(
+            "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w], [x_u, P_u, lb0, ub0],
+            ["x", "P", "y", "lbx", "ubx", "w"], ["x_u", "P_u", "lbx_0", "ubx_0"],
+        )
+        dx, ok = ca.MX.sym("dx", nw), ca.MX.sym("ok")
+        r, r_next = ca.MX.sym("r", 2 * (ocp.N + 1)), ca.MX.sym("r_next", 2 * (ocp.N + 1))
+        pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
+        plan = ca.if_else(ok, w + dx, w)  # if_else: a NaN step does not leak into the fallback plan
+        v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.DM(ocp.v_hi))
+        if ocp.parametric:  # the mixer, the arm and the motor limit from the parameter vector
+            sym = SymbolicParams(ocp.params)
+            consts = ca.Function("uavrig_nmpc_mixer", [sym.sym], [mixer(sym), sym.a1, sym.thrust_max])
+            G_mix, a1, t_max = consts(pm[0])
+            if ocp.s.input_set == "motors":  # the bounds on v are [0, thrust_max]
+                v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.vertcat(t_max, t_max))
+        else:
+            G_mix, a1, t_max = ca.DM(mixer(ocp.params)), ocp.params.a1, ocp.params.thrust_max
+        G = G_mix if ocp.s.input_set == "motors" else ca.DM(ocp.G)
+        u = ca.mtimes(G, v)
+        # coords.clip_motors: the command mixed to the motors, each clipped to 0..thrust_max, mixed back
+        left, right = 0.5 * (u[0] - u[1] / a1), 0.5 * (u[0] + u[1] / a1)
+        clipped = ca.vertcat(ca.fmin(ca.fmax(left, 0.0), t_max), ca.fmin(ca.fmax(right, 0.0), t_max))
+        u_motors = ca.mtimes(G_mix, clipped)
+        x_p, P_p = predict(x, P, u_motors, *pm)
+        cost, w_s, *data = shift_prep(plan, r, r_next, *pm)
+        rti_out = ca.Function(
+            "uavrig_nmpc_rti_out",
+            [w, dx, ok, x, P, r, r_next, *pm],
+            [u, x_p, P_p, cost, w_s, *data],
+            ["w", "dx", "ok", "x", "P", "r", "r_next", *["p"] * len(pm)],
+            ["u", "x_p", "P_p", "cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+        )
+        return [rti_in, rti_out]
+
+    def feedback_in(self, y: Any, data: tuple[Any, ...], w: Any) -> tuple[ca.DM, tuple[Any, ...]]:
+        """EKF update with y (4,) and the prepared ``data`` at w with x_0 fixed; returns (x_u, the QP data)."""
+        ekf = self.ekf
+        A, g, b, lbx, ubx = data
+        ekf._x, ekf._P, lb0, ub0 = self.rti_in(ekf._x, ekf._P, y, lbx, ubx, w)
+        return ekf._x, (A, g, b, lb0, ub0)
+
+    def advance(self, w: Any, dx: Any, ok: bool, r: Any, r_next: Any) -> tuple[Any, float, Any, tuple[Any, ...]]:
+        """The applied input and the next sample's preparation; see the module doc.
+
+        Returns (u as a CasADi matrix (2, 1), the plan's cost for r, the shifted plan, its QP data);
+        the EKF holds its prediction afterwards.
+        """
+        ekf = self.ekf
+        u, ekf._x, ekf._P, cost, w_s, *data = self.rti_out(
+            w, dx, 1.0 if ok else 0.0, ekf._x, ekf._P, r, r_next, *self._pargs
+        )
+        return u, float(cost), w_s, tuple(data)
