@@ -133,7 +133,9 @@ def _scenario3(shaping):
 
 @pytest.mark.parametrize(("shaping", "message"), [
     ("bogus", "reference.shaping.type: expected one of"),
-    (5, "reference.shaping: expected one of none, zv, zvd, ei, min-jerk"),
+    (5, "reference.shaping: expected one of none, zv, zvd, ei, min-jerk, swing-free"),
+    ({"type": "swing-free", "tolerance": 0.1}, "reference.shaping.tolerance: unknown key"),
+    ({"type": "swing-free", "omega": 0}, "reference.shaping.omega: expected"),
     ({"omega": 3.0}, "reference.shaping.type: missing required value"),
     ({"type": "zv", "tolerance": 0.1}, "reference.shaping.tolerance: only the EI shaper"),
     ({"type": "zvd", "zeta": 1.0}, "reference.shaping.zeta: expected"),
@@ -293,3 +295,52 @@ def test_recommended_per_axis_reference_meets_the_swing_and_settling_goals(step_
     assert t["settling_time"]["x"] == pytest.approx(3.12, abs=0.05)
     assert t["settling_time"]["y"] == pytest.approx(0.70, abs=0.05)
     assert m["peak_T"] == pytest.approx(30.6, abs=0.5) and m["saturated_fraction"] == 0.0
+
+
+def test_swing_free_move_leaves_the_linear_pendulum_at_rest():
+    """The trolley path x_P + x_P''/omega^2 drives the linearized pendulum phi'' = -(omega^2/g)(a + g phi)
+    to phi = -x_P''/g throughout and to rest after the move (the flat output's defining property).
+    """
+    from scipy.integrate import solve_ivp
+
+    omega, g = 3.147, 9.81
+    ref = shaping.SwingFreeReference(StepReference((Waypoint(0.0, 0.5, 0.2),)), 0.5, 1.0, omega=omega, zeta=0.0)
+    (t0, T), = ref.moves
+    assert T == pytest.approx(max(shaping.SMOOTH9_PEAK_VELOCITY * math.hypot(0.5, 0.2) / 0.5,
+                                  math.sqrt(shaping.SMOOTH9_PEAK_ACCELERATION * math.hypot(0.5, 0.2) / 1.0)), rel=EXACT)
+    assert shaping.SMOOTH9_PEAK_VELOCITY == 630 / 256
+
+    def rhs(t, z):
+        a = ref.derivatives(t)[1, 0]
+        return [z[1], -(omega**2 / g) * (a + g * z[0])]
+
+    sol = solve_ivp(rhs, (0.0, T + 3.0), [0.0, 0.0], rtol=1e-10, atol=1e-12, dense_output=True, max_step=0.01)
+    t = np.linspace(0.0, T + 3.0, 2001)
+    phi = sol.sol(t)[0]
+    # the load's own path: s(tau) of the 9th-order move; its acceleration over g is the lean
+    lean = -np.array([ref._move_derivatives(tk, 2, lambda tau: shaping.smooth9_derivatives(tau, 2))[1, 0]
+                      for tk in t]) / g
+    # integration tolerance 1e-10 on angles of ~0.01 rad: 1e-7 is far above it, far below any swing
+    np.testing.assert_allclose(phi, lean, atol=1e-7)
+    assert np.abs(phi[t > T]).max() < 1e-7
+    np.testing.assert_allclose(ref(T + 1.0), [0.5, 0.2], atol=EXACT)  # arrives at the target, at rest
+    np.testing.assert_allclose(ref.derivatives(T + 1.0), 0.0, atol=0)
+    np.testing.assert_allclose(ref(0.0), [0.0, 0.0], atol=EXACT)
+
+
+def test_swing_free_on_x_with_feedforward_cuts_the_swing_to_a_seventh(step_lqr):
+    """x a swing-free move (the load's move within 0.4 m/s), y a minimum-jerk move, the LQR feeding both
+    forward: on scenario 3 the largest swing is 0.058 rad against the step's 0.411.
+    """
+    from uavrig import sim
+
+    sc = _scenario3({"x": {"type": "swing-free", "v_max": 0.4},
+                     "y": {"type": "min-jerk", "thrust_margin": 0.6, "v_max": 2.0}})
+    assert sc.reference.x.kind == "swing-free" and sc.reference.x.mode == "pendulum"
+    r = sim.run(sc, "lqr", preset="design2", overrides={"feedforward": True})
+    m, t = r.metrics, r.metrics["target"]
+    # measured 0.058 rad, x 2.72 s, y 0.70 s; tolerances as in the test above
+    assert m["max_abs_phi"] == pytest.approx(0.058, abs=0.005)
+    assert t["settling_time"]["x"] == pytest.approx(2.72, abs=0.05)
+    assert t["settling_time"]["y"] == pytest.approx(0.70, abs=0.05)
+    assert shaping.describe(sc.reference)["per_axis"]["x"]["type"] == "swing-free"

@@ -193,6 +193,11 @@ PER_AXIS: tuple[tuple[str, object, bool], ...] = (
                                                               "thrust_margin": 0.6}}, True),
     ("x min-jerk, y min-jerk thrust_margin 0.6", {"x": "min-jerk", "y": {"type": "min-jerk", "v_max": 2.0,
                                                                          "thrust_margin": 0.6}}, True),
+    ("swing-free (both axes, defaults)", "swing-free", False),
+    ("swing-free (both axes, defaults)", "swing-free", True),
+    *((f"x swing-free v_max {v}, y min-jerk thrust_margin 0.6",
+       {"x": {"type": "swing-free", "v_max": v}, "y": {"type": "min-jerk", "v_max": 2.0, "thrust_margin": 0.6}}, ff)
+      for v in (0.3, 0.4, 0.5) for ff in (False, True)),
 )
 
 
@@ -228,8 +233,10 @@ FF_CASES: tuple[tuple[str, str, object], ...] = (
     ("scenario2", "min-jerk", "min-jerk"),
     ("scenario3", "min-jerk", "min-jerk"),
     ("scenario3", "min-jerk, a_max 2, v_max 1", {"type": "min-jerk", "v_max": 1.0, "a_max": 2.0}),
+    ("scenario3", "swing-free", "swing-free"),
     ("square", "waypoint ramps", None),
     ("square", "min-jerk", "min-jerk"),
+    ("square", "swing-free", "swing-free"),
 )
 
 

@@ -60,9 +60,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video")
     add_video_options(p, progress_flag=False)
     p.add_argument("--quiet", action="store_true", help="no progress line and no metrics table")
-    p.add_argument("--shaping", metavar="NAME", choices=["none", "zv", "zvd", "ei", "min-jerk"],
+    p.add_argument("--shaping", metavar="NAME", choices=["none", "zv", "zvd", "ei", "min-jerk", "swing-free"],
                    help="shape the scenario's reference against load swing: none, zv, zvd, ei (input shapers tuned "
-                        "to the load's pendulum mode) or min-jerk (smooth moves); docs/shaping.md")
+                        "to the load's pendulum mode), min-jerk (smooth moves) or swing-free (moves planned for the "
+                        "load); docs/shaping.md")
     p.set_defaults(func=cmd_sim)
 
     lp = sub.add_parser("list", help="list the controllers (with presets) and the built-in scenarios",

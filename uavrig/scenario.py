@@ -367,6 +367,7 @@ def _parse_reference(
 
 _SHAPER_KEYS = ("type", "mode", "omega", "zeta", "tolerance", "axes")
 _MIN_JERK_KEYS = ("type", "v_max", "a_max", "thrust_margin")
+_SWING_FREE_KEYS = (*_MIN_JERK_KEYS, "mode", "omega", "zeta")
 
 
 def _parse_shaping(c: Checker, value: Any, target: ScenarioReference, params: Params) -> ScenarioReference | None:
@@ -422,8 +423,8 @@ def _parse_one_shaping(c: Checker, value: Any, path: str, target: ScenarioRefere
     if kind == "none":
         c.mapping(spec, path, optional=("type",))
         return target
-    if kind == "min-jerk":
-        m = c.mapping(spec, path, optional=_MIN_JERK_KEYS)
+    if kind in ("min-jerk", "swing-free"):
+        m = c.mapping(spec, path, optional=_MIN_JERK_KEYS if kind == "min-jerk" else _SWING_FREE_KEYS)
         v_max = c.get(m, "v_max", path, Number(lo=0.0, lo_open=True, what="m/s"), default=shaping.MIN_JERK_V_MAX)
         a_max = c.get(m, "a_max", path, Number(lo=0.0, lo_open=True, what="m/s^2"), default=shaping.MIN_JERK_A_MAX)
         margin = c.get(m, "thrust_margin", path, Number(lo=0.0, hi=1.0, lo_open=True, what="fraction"))
@@ -434,26 +435,45 @@ def _parse_one_shaping(c: Checker, value: Any, path: str, target: ScenarioRefere
             return None
         if margin is not None:
             a_max = margin * shaping.climb_acceleration(params)
-        return shaping.MinJerkReference(target, v_max, a_max)
+        if kind == "min-jerk":
+            return shaping.MinJerkReference(target, v_max, a_max)
+        found = _mode(c, m, path, params)
+        if found is None:
+            return None
+        omega, zeta, mode = found
+        return shaping.SwingFreeReference(target, v_max, a_max, omega=omega, zeta=zeta, mode=mode)
     m = c.mapping(spec, path, optional=_SHAPER_KEYS if axis is None else tuple(k for k in _SHAPER_KEYS if k != "axes"))
-    mode = c.get(m, "mode", path, Choice(shaping.MODES), default="pendulum")
-    omega = c.get(m, "omega", path, Number(lo=0.0, lo_open=True, hi=1000.0, what="rad/s"))
-    zeta = c.get(m, "zeta", path, Number(lo=0.0, hi=1.0, hi_open=True, what="damping ratio"))
+    found = _mode(c, m, path, params)
     tol = c.get(m, "tolerance", path, Number(lo=0.0, hi=1.0, lo_open=True, hi_open=True, what="fraction"),
                 default=shaping.EI_TOLERANCE)
     axes = c.get(m, "axes", path, ValSequence(Choice(shaping.AXES), min_length=1),
                  default=shaping.AXES if axis is None else (axis,))
     if "tolerance" in m and kind != "ei":
         c.fail(join_path(path, "tolerance"), f"only the EI shaper has a tolerance, not {kind}")
-    if None in (mode, tol, axes) or ("omega" in m and omega is None) or ("zeta" in m and zeta is None):
+    if None in (found, tol, axes):
         return None
     if len(set(axes)) != len(axes):
         c.fail(join_path(path, "axes"), f"expected each axis once, got {list(axes)}")
         return None
+    w, z, mode = found
+    return shaping.ShapedReference(target, shaping.make_shaper(kind, w, z, tolerance=tol), axes=tuple(axes),
+                                   mode=mode)
+
+
+def _mode(c: Checker, m: Mapping, path: str, params: Params) -> tuple[float, float, str] | None:
+    """(omega, zeta, where they came from) of the load's mode: ``mode`` (pendulum or open-rig) or a
+    given ``omega`` and/or ``zeta``; None when a value was refused.
+    """
+    from uavrig import shaping
+
+    mode = c.get(m, "mode", path, Choice(shaping.MODES), default="pendulum")
+    omega = c.get(m, "omega", path, Number(lo=0.0, lo_open=True, hi=1000.0, what="rad/s"))
+    zeta = c.get(m, "zeta", path, Number(lo=0.0, hi=1.0, hi_open=True, what="damping ratio"))
+    if mode is None or ("omega" in m and omega is None) or ("zeta" in m and zeta is None):
+        return None
     w0, z0 = shaping.pendulum_mode(params) if mode == "pendulum" else shaping.open_rig_mode(params)
     w, z = (omega if omega is not None else w0), (zeta if zeta is not None else z0)
-    return shaping.ShapedReference(target, shaping.make_shaper(kind, w, z, tolerance=tol), axes=tuple(axes),
-                                   mode=mode if omega is None and zeta is None else "given")
+    return w, z, (mode if omega is None and zeta is None else "given")
 
 
 def _per_output(c: Checker, value: Any, path: str, what: str) -> list[float] | None:

@@ -32,7 +32,7 @@ from uavrig.controller import reference_derivatives
 from uavrig.sampling import TS_DEFAULT
 
 SHAPERS: tuple[str, ...] = ("zv", "zvd", "ei")
-SHAPINGS: tuple[str, ...] = ("none", *SHAPERS, "min-jerk")
+SHAPINGS: tuple[str, ...] = ("none", *SHAPERS, "min-jerk", "swing-free")
 AXES: tuple[str, ...] = ("x", "y")  # the reference's axes, in its column order
 MIN_JERK_V_MAX = 0.5  # [m/s] default velocity limit of a minimum-jerk move
 MIN_JERK_A_MAX = 1.0  # [m/s^2] default acceleration limit (a 0.5 m move then takes 2.65 s)
@@ -305,7 +305,7 @@ class MinJerkReference:
                 if starts:
                     prev = self._at(t0, starts, froms, tos, durations)
                 D = float(np.linalg.norm(p1 - prev))
-                T = min_jerk_duration(D, self.v_max, self.a_max)
+                T = self._duration(D)
                 starts.append(t0)
                 froms.append(prev)
                 tos.append(p1)
@@ -317,11 +317,18 @@ class MinJerkReference:
         object.__setattr__(self, "_dur", np.array(durations, dtype=float))
         object.__setattr__(self, "_start", start)
 
-    @staticmethod
-    def _at(t: float, starts, froms, tos, durations) -> np.ndarray:
+    def _profile(self, tau: np.ndarray) -> np.ndarray:
+        """The move's shape s(tau), 0 -> 1 over tau in [0, 1]."""
+        return min_jerk(tau)
+
+    def _duration(self, distance: float) -> float:
+        """The shortest move over ``distance`` within the limits."""
+        return min_jerk_duration(distance, self.v_max, self.a_max)
+
+    def _at(self, t: float, starts, froms, tos, durations) -> np.ndarray:
         i = len(starts) - 1
         T = durations[i]
-        s = float(min_jerk(np.array((t - starts[i]) / T))) if T > 0 else 1.0
+        s = float(self._profile(np.array((t - starts[i]) / T))) if T > 0 else 1.0
         return froms[i] + (tos[i] - froms[i]) * s
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
@@ -333,13 +340,13 @@ class MinJerkReference:
         T = self._dur[i]
         with np.errstate(divide="ignore", invalid="ignore"):
             tau = np.where(T > 0, (tt - self._starts[i]) / np.where(T > 0, T, 1.0), 1.0)
-        s = min_jerk(tau)[..., None]
+        s = self._profile(tau)[..., None]
         out = self._from[i] + (self._to[i] - self._from[i]) * s
         return np.where(before[..., None], self._start, out)
 
-    def derivatives(self, t: float | np.ndarray) -> np.ndarray:
-        """Velocity, acceleration and jerk of the reference at time(s) t: (3, 2) for a scalar, (K, 3, 2) for
-        t of shape (K,) (rows: first, second, third time derivative of [x_ref, y_ref]).
+    def _move_derivatives(self, t: float | np.ndarray, n: int, profile) -> np.ndarray:
+        """The first n time derivatives of the moves ((..., n, 2)), from ``profile(tau)`` giving the first
+        n derivatives of s over tau (..., n), zero outside [0, 1].
         """
         tt = np.asarray(t, dtype=float)
         idx = np.searchsorted(self._starts, tt, side="right") - 1
@@ -349,14 +356,95 @@ class MinJerkReference:
         moving = (T > 0) & ~before
         Ts = np.where(T > 0, T, 1.0)
         tau = np.where(moving, (tt - self._starts[i]) / Ts, 2.0)  # 2: outside the move, all derivatives 0
-        d = min_jerk_derivatives(tau)  # (..., 3)
-        scale = np.stack([1.0 / Ts, 1.0 / Ts**2, 1.0 / Ts**3], axis=-1)
+        d = profile(tau)  # (..., n)
+        scale = np.stack([1.0 / Ts**k for k in range(1, n + 1)], axis=-1)
         return (d * scale)[..., :, None] * (self._to[i] - self._from[i])[..., None, :]
+
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity, acceleration and jerk of the reference at time(s) t: (3, 2) for a scalar, (K, 3, 2) for
+        t of shape (K,) (rows: first, second, third time derivative of [x_ref, y_ref]).
+        """
+        return self._move_derivatives(t, 3, min_jerk_derivatives)
 
     @property
     def moves(self) -> list[tuple[float, float]]:
         """(start time [s], duration [s]) of each move."""
         return [(float(a), float(b)) for a, b in zip(self._starts, self._dur, strict=True)]
+
+
+#: The smooth move of a swing-free reference, s = 126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9
+#: (ascending coefficients): its first four derivatives vanish at both ends, so the trolley's path
+#: (which adds the load's acceleration, see SwingFreeReference) starts and ends at rest with a
+#: continuous acceleration.
+SMOOTH9 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0])
+_SMOOTH9_D = [np.polynomial.polynomial.polyder(SMOOTH9, k) for k in range(6)]
+SMOOTH9_PEAK_VELOCITY = float(np.polynomial.polynomial.polyval(0.5, _SMOOTH9_D[1]))  # 630 / 256 at tau = 1/2
+SMOOTH9_PEAK_ACCELERATION = float(max(  # 9.372, where the third derivative vanishes inside (0, 1)
+    abs(np.polynomial.polynomial.polyval(r, _SMOOTH9_D[2]))
+    for r in np.polynomial.polynomial.polyroots(_SMOOTH9_D[3]).real if 0.0 < r < 1.0))
+
+
+def smooth9(tau: np.ndarray) -> np.ndarray:
+    """:data:`SMOOTH9` at tau clipped to [0, 1]."""
+    return np.polynomial.polynomial.polyval(np.clip(tau, 0.0, 1.0), SMOOTH9)
+
+
+def smooth9_derivatives(tau: np.ndarray, n: int = 5) -> np.ndarray:
+    """The first n derivatives of :data:`SMOOTH9` over tau, stacked on a last axis (..., n); zero outside [0, 1]."""
+    tt = np.asarray(tau, dtype=float)
+    inside = (tt >= 0.0) & (tt <= 1.0)
+    s = np.clip(tt, 0.0, 1.0)
+    d = np.stack([np.polynomial.polynomial.polyval(s, _SMOOTH9_D[k]) for k in range(1, n + 1)], axis=-1)
+    return np.where(inside[..., None], d, 0.0)
+
+
+@dataclass(frozen=True)
+class SwingFreeReference(MinJerkReference):
+    """Moves planned for the load, not the trolley: the load's centre of percussion makes a smooth move
+    (:data:`SMOOTH9`, within v_max and a_max) and the trolley's x reference is where the hinge must be
+    for that, x = x_P + x_P'' / omega^2 (y = y_P: the vertical motion does not swing the load).
+
+    For the load swinging as a pendulum of frequency omega under a hinge moving with acceleration a
+    (linearized, damping neglected), phi'' = -(omega^2 / g) (a + g phi); the point l_eq = g / omega^2
+    below the hinge, x_P = x + l_eq phi, then obeys x_P'' = -g phi: x_P is a flat output. A hinge that
+    follows x_P + x_P'' / omega^2 keeps the load at phi = -x_P'' / g throughout and at rest after the
+    move, whatever the move's duration, if the trolley follows its reference exactly. ``v_max`` and
+    ``a_max`` limit the load's move; the trolley's acceleration peaks higher (it adds the fourth
+    derivative of x_P over omega^2). Steps and waypoints are joined as :class:`MinJerkReference` joins them.
+    """
+
+    omega: float = 0.0
+    zeta: float = 0.0
+    mode: str = "pendulum"
+
+    kind = "swing-free"
+
+    def __post_init__(self) -> None:
+        _check_mode(self.omega, self.zeta)
+        super().__post_init__()
+
+    def _profile(self, tau: np.ndarray) -> np.ndarray:
+        return smooth9(tau)
+
+    def _duration(self, distance: float) -> float:
+        d = abs(float(distance))
+        if d == 0.0:
+            return 0.0
+        return max(SMOOTH9_PEAK_VELOCITY * d / self.v_max, math.sqrt(SMOOTH9_PEAK_ACCELERATION * d / self.a_max))
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """The trolley's reference [x_ref, y_ref] at time(s) t: (2,) for a scalar, (K, 2) for t of shape (K,)."""
+        out = np.array(super().__call__(t), dtype=float)
+        acc = self._move_derivatives(t, 2, lambda tau: smooth9_derivatives(tau, 2))[..., 1, 0]
+        out[..., 0] = out[..., 0] + acc / self.omega**2
+        return out
+
+    def derivatives(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity, acceleration and jerk of the trolley's reference: (3, 2) or (K, 3, 2)."""
+        d = self._move_derivatives(t, 5, smooth9_derivatives)  # the load's path: 1st to 5th derivative
+        out = np.array(d[..., :3, :], dtype=float)
+        out[..., :, 0] = out[..., :, 0] + d[..., 2:5, 0] / self.omega**2
+        return out
 
 
 def project(target: object, axis: str) -> object:
@@ -422,7 +510,7 @@ def describe(reference: object) -> dict | None:
     """
     target = getattr(reference, "target", None)
     kind = getattr(reference, "kind", "")
-    if target is None or kind not in ("shaped", "min-jerk", "per-axis"):
+    if target is None or kind not in ("shaped", "min-jerk", "swing-free", "per-axis"):
         return None
     tk = getattr(target, "kind", "steps")
     pts = target.steps if tk == "steps" else target.points
@@ -438,6 +526,9 @@ def describe(reference: object) -> dict | None:
         sh = reference.shaper
         out.update(type=sh.name, omega=sh.omega, zeta=sh.zeta, amplitudes=list(sh.amplitudes), times=list(sh.times),
                    axes=list(reference.axes), mode=reference.mode)
+    elif kind == "swing-free":
+        out.update(type="swing-free", v_max=reference.v_max, a_max=reference.a_max, omega=reference.omega,
+                   zeta=reference.zeta, mode=reference.mode, moves=reference.moves)
     else:
         out.update(type="min-jerk", v_max=reference.v_max, a_max=reference.a_max, moves=reference.moves)
     return out
