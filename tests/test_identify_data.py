@@ -80,3 +80,20 @@ def test_experiment_file_names_its_data_and_locks(tmp_path):
     bad = write(tmp_path, "data: d.csv\nlockd: [x]\n", "bad.yaml")
     with pytest.raises(DataError, match="bad.yaml: lockd: unknown key"):
         load_experiment(bad)
+
+
+def test_experiment_list_gives_every_setting_its_unit(capsys):
+    import json
+
+    from uavrig.identify import lab
+
+    assert main(["experiment", "--list", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    for name, row in rows.items():
+        assert set(row["units"]) == set(row["settings"]), name
+        for key in row["settings"]:
+            assert key in lab.SETTING_UNITS, (name, key)  # a new setting must say its unit
+    assert rows["drag-x"]["units"]["tilt"] == "deg" and rows["pendulum-decay"]["units"]["phi0"] == "rad"
+    assert main(["experiment", "--list"]) == 0
+    text = capsys.readouterr().out
+    assert "tilt=18.5 deg" in text and "phi0=0.4 rad" in text and "duration=8 s" in text

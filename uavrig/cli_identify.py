@@ -64,18 +64,23 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from uavrig.identify import lab
 
     if args.list:
-        rows = {n: {"description": e.description, "settings": dict(e.settings), "identifies": list(e.fit_hint),
-                    "locked": sorted(e.locked(e.settings))} for n, e in lab.EXPERIMENTS.items()}
+        rows: dict[str, dict[str, Any]] = {
+            n: {"description": e.description, "settings": dict(e.settings), "identifies": list(e.fit_hint),
+                "locked": sorted(e.locked(e.settings))} for n, e in lab.EXPERIMENTS.items()}
         rows["excitation"] = {"description": lab.EXCITATION_DESCRIPTION, "settings": lab.EXCITATION_SETTINGS,
                               "identifies": ["c_x", "c_y", "c_theta", "c_phi", "I_S1", "I_S2"], "locked": []}
         rows["thrust-stand"] = {"description": lab.THRUST_STAND_DESCRIPTION, "settings": lab.THRUST_STAND_SETTINGS,
                                 "identifies": list(lab.THRUST_COEFFICIENTS), "locked": []}
+        for r in rows.values():
+            r["units"] = {k: lab.SETTING_UNITS.get(k, "") for k in r["settings"]}
         if args.json:
             print(json.dumps(rows, indent=2))
         else:
             for n, r in rows.items():
-                sets = ", ".join(f"{k}={v:g}" for k, v in r["settings"].items())
+                sets = ", ".join(f"{k}={v:g}" + (f" {r['units'][k]}" if r["units"][k] else "")
+                                 for k, v in r["settings"].items())
                 print(f"{n:16s} {r['description']}\n{'':16s} settings: {sets}")
+            print("units: SI and radians, but drag-x's tilt in degrees; cmd_* on the ESC's 0..180 servo scale")
         return 0
     if not args.name:
         raise CLIError("experiment: name an experiment (uavrig experiment --list shows them)")

@@ -122,6 +122,17 @@ EXPERIMENTS: dict[str, Experiment] = {
 }
 SENSOR_SETTINGS = ("noise_x", "noise_y", "noise_theta", "noise_phi", "quantization")
 
+#: The unit of every experiment setting, as ``uavrig experiment --list`` shows it ("" for a plain number:
+#: the ESC command on the servo scale 0..180, a count or an on/off flag). SI and radians throughout, but
+#: drag-x's ``tilt``, which is in degrees (as it is set on the rig's protractor).
+SETTING_UNITS: dict[str, str] = {
+    "duration": "s", "dt": "s", "phi0": "rad", "theta0": "rad", "tilt": "deg", "thrust": "N", "x0": "m",
+    "y0": "m", "excess_thrust": "N", "ref_amp": "m", "ref_period": "s", "thrust_amp": "N", "torque_amp": "N m",
+    "prbs_period": "s", "cmd_start": "", "cmd_stop": "", "cmd_step": "", "hold": "s", "noise_thrust": "N",
+    "scale_resolution": "N", "quantization": "", "noise_x": "m", "noise_y": "m", "noise_theta": "rad",
+    "noise_phi": "rad",
+}
+
 #: The excitation experiment: every joint free, the rig stabilized by the LQR (its default preset), random
 #: steps of +-ref_amp on the x and y references every ref_period s, and a PRBS of +-thrust_amp [N] and
 #: +-torque_amp [N m] added to the controller's command, switching every prbs_period s.
