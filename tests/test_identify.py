@@ -224,3 +224,26 @@ def test_offset_nuisance_and_the_figure(tmp_path, capsys):
     assert r["nuisance"]["off"]["offset_phi"] == pytest.approx(0.02, abs=1e-3)
     assert r["estimates"]["c_phi"] == pytest.approx(0.013, rel=0.02)
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_fit_figure_has_a_residual_panel_under_each_output():
+    """fit.png: per output the data and the model, and under it measured minus fitted (exactly, to
+    1e-12: the plotted points are the difference of the two series the panel above shows)."""
+    import numpy as np
+
+    from uavrig.identify.plots import plot_fit
+
+    run, doc = lab.run_experiment("pendulum-decay", {"duration": 3.0})
+    ds = lab.to_dataset(run, doc)
+    r = fit([ds], ["c_phi"])
+    figure = plot_fit(None, [ds], r)
+    axes = figure.axes
+    assert len(axes) == 2 * len(r.simulated[0][0])  # one output panel and one residual panel per output
+    outputs, Y = r.simulated[0]
+    for j, o in enumerate(outputs):
+        top, bottom = axes[2 * j], axes[2 * j + 1]
+        measured, fitted = (line.get_ydata() for line in top.get_lines()[:2])
+        residual = bottom.get_lines()[-1]
+        assert np.allclose(residual.get_ydata(), ds.columns[o] - Y[:, j], rtol=0, atol=1e-12)
+        assert np.allclose(residual.get_ydata(), measured - fitted, rtol=0, atol=1e-12)
+        assert "residual" in bottom.get_ylabel() and "RMS" in bottom.get_legend().get_texts()[0].get_text()
