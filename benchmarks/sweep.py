@@ -8,11 +8,21 @@ The same tasks (quantities m1, c_y and thrust_max; LQR design2; 20 s each) run
    loop already, as any caller of uavrig.sim.run has);
 2. as a sweep on the local backend (``local_s``): from the call to the last row, starting the worker
    processes and their set-up (imports, MuJoCo model, linearization, controller design) included;
-3. on a local Ray started for it, when Ray is installed (``ray_s``, Ray's own start-up included).
+3. on a local Ray started for it, when Ray is installed: ``ray_s`` from the call to the last row, Ray's
+   own start-up included, of which ``ray_startup_s`` (``ray.init``: the cluster's services and its worker
+   processes, a fixed cost per cluster, not per sweep on a running one) and ``ray_sweep_s`` (the rest:
+   the tasks, the set-up of each worker, its imports, MuJoCo model, linearization and designs,
+   included).
 
-``parallel_efficiency_local`` = sequential_s / (local_s x workers), likewise for Ray. The rows of each
-backend are compared with the sequential ones, every metric bit for bit (``rows_identical_*``).
-The load average before and after is printed beside the figures: on a shared machine they move.
+``parallel_efficiency_local`` = sequential_s / (local_s x workers); ``parallel_efficiency_ray`` likewise
+with ``ray_s`` (the cluster's start-up counted), ``parallel_efficiency_ray_running_cluster`` with
+``ray_sweep_s`` (a sweep sent to a cluster that is already up: each worker's set-up still counted).
+The rows of each backend are compared with the sequential ones, every metric bit for bit
+(``rows_identical_*``). The load average before and after is printed beside the figures: on a shared
+machine they move.
+
+Ray is the optional extra: ``pip install -e '.[cluster]'`` (or ``pip install ray``) in the venv, then
+the command above; without Ray the Ray keys are null.
 """
 
 from __future__ import annotations
@@ -38,6 +48,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=None, help="default: the cores available")
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray backend even when installed")
     ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    ap.add_argument("--ray-samples-per-task", type=int, default=None,
+                    help="samples per Ray task (default: the backend's own choice)")
     args = ap.parse_args()
 
     from uavrig.sweep import plan, run_sweep, store
@@ -83,19 +95,38 @@ def main() -> int:
         out["local_busy_fraction"] = sum(r["run_s"] for r in raw_local) / (out["local_s"] * workers)
         out["rows_identical_local"] = local_rows == seq_rows
         out["parallel_efficiency_local"] = sequential_s / (out["local_s"] * workers)
-        out["ray_s"] = out["parallel_efficiency_ray"] = out["rows_identical_ray"] = None
+        for key in ("ray_s", "ray_startup_s", "ray_sweep_s", "ray_first_rows_s", "ray_busy_fraction",
+                    "parallel_efficiency_ray", "parallel_efficiency_ray_running_cluster", "rows_identical_ray",
+                    "ray_samples_per_task", "ray_version"):
+            out[key] = None
         try:
-            import ray  # noqa: F401
+            import ray
             have_ray = not args.no_ray
         except ImportError:
             have_ray = False
         if have_ray:
+            from uavrig.sweep.run import ray_init, ray_samples_per_task
+
+            first = []
             t0 = time.perf_counter()
-            run_sweep(p, Path(tmp) / "ray", backend="ray", workers=workers, progress=False)
-            out["ray_s"] = time.perf_counter() - t0
-            ray_rows = {_key(r): det(r) for r in store.read_rows(Path(tmp) / "ray")}
+            ray_init(None, workers)  # what run_sweep does first without an address, timed apart
+            t1 = time.perf_counter()
+            try:
+                run_sweep(p, Path(tmp) / "ray", backend="ray", workers=workers, progress=False,
+                          samples_per_task=args.ray_samples_per_task,
+                          on_rows=lambda rows: first.append(time.perf_counter() - t1) if not first else None)
+                t2 = time.perf_counter()
+            finally:
+                ray.shutdown()
+            out.update(ray_s=t2 - t0, ray_startup_s=t1 - t0, ray_sweep_s=t2 - t1, ray_first_rows_s=first[0],
+                       ray_version=ray.__version__,
+                       ray_samples_per_task=args.ray_samples_per_task or ray_samples_per_task(len(p.tasks), workers))
+            raw_ray = store.read_rows(Path(tmp) / "ray")
+            ray_rows = {_key(r): det(r) for r in raw_ray}
+            out["ray_busy_fraction"] = sum(r["run_s"] for r in raw_ray) / (out["ray_sweep_s"] * workers)
             out["rows_identical_ray"] = ray_rows == seq_rows
             out["parallel_efficiency_ray"] = sequential_s / (out["ray_s"] * workers)
+            out["parallel_efficiency_ray_running_cluster"] = sequential_s / (out["ray_sweep_s"] * workers)
     out["per_run_s"] = sequential_s / len(p.tasks)
     out["load_average_before"] = [round(x, 2) for x in load_before]
     out["load_average_after"] = [round(x, 2) for x in os.getloadavg()]

@@ -382,12 +382,24 @@ def test_two_local_workers_give_the_rows_of_one(small_run, tmp_path):
 
 @pytest.mark.slow
 def test_ray_gives_the_rows_of_the_local_backend(small_run, tmp_path):
-    pytest.importorskip("ray")
+    ray = pytest.importorskip("ray")
+    from uavrig.sweep.run import ray_init
+
     folder, p, _, _ = small_run
-    run_sweep(p, tmp_path / "ray", backend="ray", workers=2, progress=False)
     local = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(folder)}
-    ray_rows = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(tmp_path / "ray")}
-    assert ray_rows == local  # every metric bit for bit (JSON floats round-trip exactly)
+    ray_init(None, 2)  # one local Ray for both sweeps (run_sweep leaves a Ray it did not start running)
+    try:
+        # one sample per task, then tasks of two samples (3 samples: a group of two and one of one)
+        for per_task in (1, 2):
+            out = tmp_path / f"ray{per_task}"
+            run_sweep(p, out, backend="ray", workers=2, progress=False, samples_per_task=per_task)
+            ray_rows = {(r["sample"], r["controller"]): deterministic(r) for r in store.read_rows(out)}
+            assert ray_rows == local  # every metric bit for bit (JSON floats round-trip exactly)
+            # each sample's rows are written together, as the local backend writes them
+            samples = [r["sample"] for r in store.read_rows(out)]
+            assert all(samples[i] == samples[i + 1] for i in range(0, len(samples), 2))
+    finally:
+        ray.shutdown()
 
 
 def test_cli_run_with_rig_parameters_and_json(tmp_path, capsys):

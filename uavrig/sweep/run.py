@@ -29,7 +29,7 @@ from typing import Any
 from uavrig.sweep import store
 from uavrig.sweep.sampling import sample_scenario, sample_values
 from uavrig.sweep.spec import Sweep, SweepError, describe_sweep
-from uavrig.sweep.worker import Task, run_tasks, warm_up
+from uavrig.sweep.worker import Task, run_chunks, run_tasks, warm_up
 
 BACKENDS: tuple[str, ...] = ("local", "ray")
 
@@ -277,34 +277,41 @@ def _worker_init() -> None:
     warm_up()
 
 
-def _ray(chunks: list[list[Task]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
-    """Rows of each chunk as it finishes, from Ray tasks (a local Ray with ``workers`` CPUs without an address)."""
+def ray_samples_per_task(n_chunks: int, cpus: int) -> int:
+    """Samples per Ray task: at least 8 tasks per CPU (the load stays balanced to the end), at most 8
+    samples (an interrupted task loses what it ran: its rows come back together), 1 for a short sweep.
+    """
+    return max(1, min(8, n_chunks // (8 * max(cpus, 1))))
+
+
+def _ray(chunks: list[list[Task]], workers: int, address: str | None,
+         samples_per_task: int | None = None) -> Iterator[list[dict[str, Any]]]:
+    """Rows of each chunk as it finishes, from Ray tasks (a local Ray with ``workers`` CPUs without an address).
+
+    A Ray task runs ``samples_per_task`` chunks (default :func:`ray_samples_per_task`); each chunk's rows
+    are yielded apart, so the log is the same as the local backend's whatever the grouping.
+    """
     try:
         import ray
     except ImportError as exc:
         raise SweepError("the ray backend needs Ray: pip install 'uavrig[cluster]'") from exc
     started = not ray.is_initialized()
     if started:
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-        if address:
-            kwargs["address"] = address
-        else:
-            kwargs["num_cpus"] = workers
-        try:
-            ray.init(**kwargs)
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise SweepError(f"cannot connect to the Ray cluster at {address!r}: {exc}") from exc
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_tasks)
-    limit = max(2 * int(ray.cluster_resources().get("CPU", workers)), 2)
-    todo = list(chunks)
+        ray_init(address, workers)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_chunks)
+    cpus = int(ray.cluster_resources().get("CPU", workers))
+    size = samples_per_task or ray_samples_per_task(len(chunks), cpus)
+    todo = [chunks[i:i + size] for i in range(0, len(chunks), size)]
+    todo.reverse()  # popped from the end: first chunks first
+    limit = max(2 * cpus, 2)
     inflight: list[Any] = []
     try:
         while todo or inflight:
             while todo and len(inflight) < limit:
-                inflight.append(remote.remote(todo.pop(0)))
+                inflight.append(remote.remote(todo.pop()))
             done, inflight = ray.wait(inflight, num_returns=1)
             for ref in done:
-                yield ray.get(ref)
+                yield from ray.get(ref)
     finally:
         for ref in inflight:
             with contextlib.suppress(Exception):
@@ -313,12 +320,35 @@ def _ray(chunks: list[list[Task]], workers: int, address: str | None) -> Iterato
             ray.shutdown()
 
 
-def execute(chunks: list[list[Task]], *, backend: str, workers: int, address: str | None) -> Iterator[list[dict]]:
-    """Rows of each chunk as it finishes, on ``backend``."""
+def ray_init(address: str | None, workers: int) -> None:
+    """Connect to the Ray cluster at ``address``, or start a local Ray with ``workers`` CPUs (no address).
+
+    Raises:
+        SweepError: Ray is not installed, or the cluster cannot be reached.
+
+    """
+    try:
+        import ray
+    except ImportError as exc:
+        raise SweepError("the ray backend needs Ray: pip install 'uavrig[cluster]'") from exc
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    if address:
+        kwargs["address"] = address
+    else:
+        kwargs["num_cpus"] = workers
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise SweepError(f"cannot connect to the Ray cluster at {address!r}: {exc}") from exc
+
+
+def execute(chunks: list[list[Task]], *, backend: str, workers: int, address: str | None,
+            samples_per_task: int | None = None) -> Iterator[list[dict]]:
+    """Rows of each chunk as it finishes, on ``backend`` (``samples_per_task``: Ray's grouping, see :func:`_ray`)."""
     if backend == "local":
         return _local(chunks, workers)
     if backend == "ray":
-        return _ray(chunks, workers, address)
+        return _ray(chunks, workers, address, samples_per_task)
     raise SweepError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
 
 
@@ -389,6 +419,7 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+    samples_per_task: int | None = None,
 ) -> Outcome:
     """Run the plan's missing tasks, appending each finished chunk's rows to ``folder``'s log.
 
@@ -409,7 +440,8 @@ def run_sweep(
         t0 = time.perf_counter()
         ran = 0
         label = f"sweep {p.sweep.name} ({backend}, {n_workers} worker{'s' * (n_workers != 1)})"
-        rows_in = execute(_chunks(todo), backend=backend, workers=n_workers, address=address)  # workers start
+        rows_in = execute(_chunks(todo), backend=backend, workers=n_workers, address=address,  # workers start
+                          samples_per_task=samples_per_task)
         try:
             # the rows already there count in the bar's position, not in its rate or time left
             with Progress(total=p.total, label=label, unit="run", enabled=progress, initial=len(done)) as bar, \

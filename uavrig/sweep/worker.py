@@ -86,6 +86,11 @@ def run_tasks(tasks: Sequence[Task]) -> list[dict[str, Any]]:
     return [run_task(t) for t in tasks]
 
 
+def run_chunks(chunks: Sequence[Sequence[Task]]) -> list[list[dict[str, Any]]]:
+    """The rows of several chunks, each chunk's rows apart (one Ray task of several samples)."""
+    return [run_tasks(c) for c in chunks]
+
+
 def warm_up() -> int:
     """Import what a run needs (MuJoCo, the controllers): a worker pays this once, at its start."""
     from uavrig import sim  # noqa: F401
@@ -95,4 +100,4 @@ def warm_up() -> int:
     return os.getpid()
 
 
-__all__ = ["Task", "run_task", "run_tasks", "flatten", "warm_up", "TIMING_PREFIXES"]
+__all__ = ["Task", "run_task", "run_tasks", "run_chunks", "flatten", "warm_up", "TIMING_PREFIXES"]
