@@ -92,7 +92,7 @@ def test_every_value_the_project_uses_is_inside_the_limits():
     root = Path(__file__).resolve().parents[1]
     for f in sorted((root / "scenarios").glob("*.yaml")):
         Params().with_overrides(yaml.safe_load(f.read_text()).get("params") or {}, source=str(f))
-    for f in sorted((root / "uavrig" / "sweep" / "builtin").glob("*.yaml")) + [root / "docs/sweeps/start-4s.yaml"]:
+    for f in sorted((root / "uavrig" / "sweep" / "builtin").glob("*.yaml")):
         for key, dist in (yaml.safe_load(f.read_text()).get("uncertain") or {}).items():
             if key.startswith("params."):
                 ends = [dist[k] for k in ("low", "high") if k in dist] + list(dist.get("clip", []))

@@ -275,6 +275,24 @@ def test_a_resumed_bar_rates_only_the_units_run_since_it_started():
         assert d["rate"] is not None and d["rate"] * d["elapsed"] < 100
 
 
+def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width():
+    import os
+    import pty
+
+    from uavrig.progress import Progress
+
+    master, slave = pty.openpty()  # a new pseudo-terminal: 0 columns until someone sets its size
+    try:
+        with os.fdopen(slave, "w") as tty:
+            assert os.get_terminal_size(tty.fileno()).columns == 0
+            with Progress(10, "job", unit="run", stream=tty) as bar:
+                bar.update(3)
+        shown = os.read(master, 4096).decode()
+    finally:
+        os.close(master)
+    assert "job" in shown and "3/10" in shown
+
+
 def test_resume_is_refused_when_the_sweep_changed_and_a_fresh_run_into_a_used_folder(small_run, tmp_path):
     folder, p, _, _ = small_run
     with pytest.raises(SweepError, match="already holds a sweep"):

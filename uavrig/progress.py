@@ -32,6 +32,16 @@ def is_terminal(stream: IO[str] | None = None) -> bool:
         return False
 
 
+def _columns(stream: IO[str]) -> int | None:
+    """The terminal's width in columns, or None when the stream cannot tell."""
+    import os
+
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, OSError, ValueError):  # no fileno (io.UnsupportedOperation is an OSError)
+        return None
+
+
 class Progress:
     """A progress bar of ``total`` units on ``stream`` (stderr by default), drawn only on a terminal.
 
@@ -60,8 +70,12 @@ class Progress:
 
             # initial: units done before this bar started (a resumed job) count in the position, not in
             # the rate or the time left (tqdm's rate is (n - initial) / elapsed)
+            # a terminal that reports a width of 0 (a pseudo-terminal whose size was never set, as
+            # `script` or some CI runners make) would get an empty bar from tqdm: draw 80 columns there
+            unsized = _columns(self.stream) == 0
             self._bar = tqdm(total=self.total, desc=label, unit=unit, file=self.stream, mininterval=0.2,
-                             dynamic_ncols=True, leave=True, initial=self.done)
+                             dynamic_ncols=not unsized, ncols=80 if unsized else None, leave=True,
+                             initial=self.done)
 
     def update(self, done: int, **info: Any) -> None:
         """Show that ``done`` units of ``total`` are finished; ``info`` (e.g. ``t="1.25 s"``) goes after the bar."""
