@@ -18,4 +18,4 @@ uncertain:
   sensors.noise_std.x: {dist: lognormal, median: 0.0005, sigma: 0.7, clip: [0.0, 0.005]}
   sensors.noise_std.y: {dist: lognormal, median: 0.0005, sigma: 0.7, clip: [0.0, 0.005]}
 sampling: {method: sobol, samples: 1000, seed: 7}
-report: {map: ["initial_state[3]", "reference.steps[0].x"]}
+report: {map: ["initial_state[3]", "reference.steps[0].y"]}   # the target height and the swing decide success
