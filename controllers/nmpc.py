@@ -193,7 +193,7 @@ class NMPCController(Controller):
             self._x_true = None
         else:
             x0 = self.ekf.update_dm(y)
-            x_hat = x0.full().ravel()
+            x_hat = np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
         if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
             _, r, guess, data = prepared
         else:  # first sample, or not at the time the preparation was made for: prepare now
@@ -213,7 +213,7 @@ class NMPCController(Controller):
         # on a fallback, the next input of the previous plan: the first input of the shifted plan
         # (with no plan yet, the initial guess's hover input)
         plan = guess if status is Status.FALLBACK else w
-        v = np.clip(plan[coords.NX : coords.NX + 2].full().ravel(), ocp.v_lo, ocp.v_hi)  # QP round-off only
+        v = np.clip(np.array(plan[coords.NX : coords.NX + 2].nonzeros()), ocp.v_lo, ocp.v_hi)  # QP round-off only
         u = ocp.G @ v
         t1 = time.perf_counter()
         if self.estimator == "ekf":
@@ -221,7 +221,9 @@ class NMPCController(Controller):
         t2 = time.perf_counter()
         if self._prepares:  # preparation phase for the next sample (before its measurement)
             t_next = t + self.design.Ts
-            r_next = ocp.reference_vector(self._reference, t_next)
+            # as a CasADi matrix once: it is passed twice (here and as the next sample's r), and each
+            # numpy argument of a CasADi function is converted on every call (10-40 us for this size)
+            r_next = ca.DM(ocp.reference_vector(self._reference, t_next))
             cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
             self._prepared = (t_next, r_next, self._guess, data_next)
         else:
@@ -244,7 +246,7 @@ class NMPCController(Controller):
         _, r, guess, data = prepared
         self._prepared = None
         x0, qdata = fused.feedback_in(y, data, guess)
-        x_hat = x0.full().ravel()
+        x_hat = np.array(x0.nonzeros())
         t0 = time.perf_counter()
         try:
             res = self._qp(qdata, guess, x0)
@@ -258,10 +260,10 @@ class NMPCController(Controller):
         overrun = feedback_time > self.budget_s
         status, message = self._outcome(failed, overrun, message)
         t_next = t + self.design.Ts
-        r_next = self.ocp.reference_vector(self._reference, t_next)
+        r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next))  # converted once (see step)
         u_dm, cost, self._guess, data_next = fused.advance(guess, dx, status is Status.OK, r, r_next)
         self._prepared = (t_next, r_next, self._guess, data_next)
-        u = u_dm.full().ravel()
+        u = np.array(u_dm.nonzeros())
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
         self._log(status, x_hat, t_end - t0, cpu, t_end - t_start, feedback_time, qp_time, iterations, qp_iters,

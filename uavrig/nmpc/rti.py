@@ -53,6 +53,7 @@ class FusedRTI:
             fns, self.compiled = cache.compiled_many(fns, label=label)
         self.rti_in, self.rti_out = fns
         self._pargs = ocp._pargs
+        self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
 
     def _functions(self) -> list[ca.Function]:
         ocp, ekf = self.ocp, self.ekf
@@ -113,6 +114,6 @@ class FusedRTI:
         """
         ekf = self.ekf
         u, ekf._x, ekf._P, cost, w_s, *data = self.rti_out(
-            w, dx, 1.0 if ok else 0.0, ekf._x, ekf._P, r, r_next, *self._pargs
+            w, dx, self._flag[ok], ekf._x, ekf._P, r, r_next, *self._pargs
         )
         return u, float(cost), w_s, tuple(data)
