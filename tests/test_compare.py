@@ -207,6 +207,7 @@ def test_compare_set_goes_to_the_controllers_that_know_the_key(tmp_path, capsys)
     assert main([*base, "--set", "lqr.anti_windup=none"]) == 0
     meta = json.loads((out / "runs" / "tiny_lqr" / "meta.json").read_text())
     assert meta["settings"]["anti_windup"] == "none"
+    assert 'Settings given (--set): lqr: anti_windup="none"' in (out / "compare_tiny_metrics.md").read_text()
     capsys.readouterr()
     assert main([*base, "--set", "anti_windup=none"]) == 0  # unprefixed, the same setting: reused
     assert "lqr: reused saved run" in capsys.readouterr().out

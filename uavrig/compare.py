@@ -156,9 +156,11 @@ def _label(result: Any) -> str:
     return run_label(result.meta) or "?"
 
 
-def metrics_markdown(results: Sequence[Any], *, title: str = "") -> str:
+def metrics_markdown(results: Sequence[Any], *, title: str = "",
+                     settings: Mapping[str, Mapping[str, Any]] | None = None) -> str:
     """Metrics of several runs as a markdown table (one row per run; "-" where undefined), columns
-    from :data:`uavrig.tables.COLUMNS`.
+    from :data:`uavrig.tables.COLUMNS`; ``settings`` (by controller, as given to :func:`compare`) are
+    named under the table when any were given.
     """
     from uavrig import tables
 
@@ -166,6 +168,10 @@ def metrics_markdown(results: Sequence[Any], *, title: str = "") -> str:
     lines = [f"## {title}", ""] if title else []
     lines.append(tables.markdown_table(rows, ["controller / preset", "status"]))
     lines.append("Rise time 10-90 %, settling time 2 % band; metrics of the true state (see uavrig/metrics.py).")
+    given = {c: s for c, s in (settings or {}).items() if s}
+    if given:
+        lines.append("Settings given (--set): " + "; ".join(
+            f"{c}: " + ", ".join(f"{k}={json.dumps(v, default=str)}" for k, v in s.items()) for c, s in given.items()))
     return "\n".join(lines) + "\n"
 
 
@@ -253,7 +259,8 @@ def compare(
         states, inputs = out / f"{stem}_states.png", out / f"{stem}_inputs.png"
         plots.plot_states(results, states, title=title)
         plots.plot_inputs(results, inputs, title=title)
-        md = atomic_write_text(out / f"{stem}_metrics.md", metrics_markdown(results, title=f"Metrics, {sc.name}"))
+        md = atomic_write_text(out / f"{stem}_metrics.md", metrics_markdown(results, title=f"Metrics, {sc.name}",
+                                                                                  settings=settings))
         js = atomic_write_text(out / f"{stem}_metrics.json",
                                json.dumps(metrics_json(results), indent=2, allow_nan=False) + "\n")
         vid = None
