@@ -1,8 +1,9 @@
 """Scenarios: what a closed-loop run does (duration, start, reference, sensors, disturbances,
 parameter changes, seed, controller presets), loaded from YAML into frozen dataclasses.
 
-Every value is checked when the file is read. A bad file is refused with one line per problem,
-each naming the file, the key path and what was expected, for example::
+Every value is checked when the file is read. A bad file is refused with every problem at once, on
+one line (the first, then "(and N more problems: ...)"), each naming the key path and what was
+expected, for example::
 
     scenarios/x.yaml: reference.steps[1].t: expected a time > the previous entry's t (2.0), got 1.0
 

@@ -42,7 +42,7 @@ _BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
 
 
 class SweepError(ValueError):
-    """A sweep file is malformed or cannot be resolved; one line per problem, naming the key path."""
+    """A sweep file is malformed or cannot be resolved; the message names the key path of each problem."""
 
 
 @dataclass(frozen=True)
