@@ -1,9 +1,9 @@
 """The anti-swing study in docs/shaping.md: its tables and figures, made from scratch.
 
     python tools/shaping_study.py [--out docs/img] [--controllers pole-placement,lqr,nmpc]
-                                  [--part all|shapers|nmpc|per-axis|feedforward]
+                                  [--part all|shapers|nmpc|per-axis|feedforward] [--shapings zvd,...]
 
-Runs scenarios 1-3 and `square` with the step (no shaping), ZV, ZVD, EI and minimum-jerk references
+Runs scenarios 1-3 and `square` with the step (no shaping), ZV, ZVD, EI, minimum-jerk and swing-free references
 for each controller; then scenario 3 with the load 30 % lighter and heavier while the shapers stay
 tuned to Table 1's load; and draws the shapers' sensitivity curves. Then the NMPC's preview, the
 per-axis references on scenario 3 with LQR, and the linear controllers' feed-forward of the
@@ -22,7 +22,7 @@ from uavrig import shaping, sim
 from uavrig.params import Params
 from uavrig.scenario import Scenario, load_scenario, with_shaping
 
-SHAPINGS = ("none", "zv", "zvd", "ei", "min-jerk")
+SHAPINGS = ("none", "zv", "zvd", "ei", "min-jerk", "swing-free")
 SCENARIOS = ("scenario1", "scenario2", "scenario3", "square")
 
 
@@ -41,8 +41,8 @@ HEADER = ("| shaping | max abs phi [rad] | residual swing [rad] | settle x [s] |
           "|---|---|---|---|---|---|")
 
 
-def study(controllers: list[str], out: Path) -> None:
-    """Print the tables, write the figures."""
+def study(controllers: list[str], out: Path, shapings: tuple[str, ...] = SHAPINGS) -> None:
+    """Print the tables, write the figures (only when every shaping is run: they show them all)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -55,7 +55,7 @@ def study(controllers: list[str], out: Path) -> None:
         base = load_scenario(scen)
         for ctrl in controllers:
             print(f"### {scen}, {ctrl}\n\n{HEADER}")
-            for sh in SHAPINGS:
+            for sh in shapings:
                 sc = base if sh == "none" else with_shaping(base, sh)
                 r = sim.run(sc, ctrl)
                 runs[(scen, ctrl, sh)] = r
@@ -69,12 +69,14 @@ def study(controllers: list[str], out: Path) -> None:
     for ctrl in controllers:
         print(f"#### {ctrl}\n\n| shaping | m1 x 0.7: max abs phi | residual swing | m1 x 1.3: max abs phi | "
               "residual swing |\n|---|---|---|---|---|")
-        for sh in SHAPINGS:
+        for sh in shapings:
             cells = []
             for f in (0.7, 1.3):
                 raw = {**base.raw, "params": {"m1": Params().m1 * f}, "name": f"scenario3-m1x{f}"}
                 sc = Scenario.from_dict(raw, source="scenario3, load changed")
                 if sh in ("zv", "zvd", "ei"):
+                    sc = with_shaping(sc, {"type": sh, "omega": omega, "zeta": zeta})
+                elif sh == "swing-free":
                     sc = with_shaping(sc, {"type": sh, "omega": omega, "zeta": zeta})
                 elif sh == "min-jerk":
                     sc = with_shaping(sc, sh)
@@ -84,6 +86,9 @@ def study(controllers: list[str], out: Path) -> None:
             print(f"| {'step' if sh == 'none' else sh} | " + " | ".join(cells) + " |")
         print()
 
+    if tuple(shapings) != SHAPINGS:
+        print("(a subset of the shapings: the figures, which show them all, are not redrawn)")
+        return
     out.mkdir(parents=True, exist_ok=True)
     # sensitivity curves
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -304,12 +309,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the figures")
     ap.add_argument("--controllers", default="pole-placement,lqr,nmpc", help="comma-separated controllers")
+    ap.add_argument("--shapings", default=",".join(SHAPINGS),
+                    help="comma-separated shapings of the shapers' study (all by default; a subset prints its "
+                         "rows and draws no figure)")
     ap.add_argument("--part", choices=["all", "shapers", "nmpc", "per-axis", "feedforward"], default="all",
                     help="the shapers' study, the NMPC's (preview, swing weight), the per-axis references, the "
                          "linear controllers' feed-forward, or all of them (default)")
     args = ap.parse_args()
     if args.part in ("all", "shapers"):
-        study([c for c in args.controllers.split(",") if c], args.out)
+        chosen = tuple(x for x in args.shapings.split(",") if x)
+        unknown = sorted(set(chosen) - set(SHAPINGS))
+        if unknown:
+            ap.error(f"--shapings: unknown {unknown}; known: {', '.join(SHAPINGS)}")
+        study([c for c in args.controllers.split(",") if c], args.out, chosen)
     if args.part in ("all", "nmpc"):
         nmpc_study()
     if args.part in ("all", "per-axis"):
