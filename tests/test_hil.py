@@ -251,3 +251,11 @@ def test_lockstep_with_the_realism_models_equals_sim():
     # the same rig models on both paths; only the thrusts' mixing round trip differs (~1e-15 N)
     np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
     assert res.metrics["command_delay_s"] == ref.metrics["command_delay_s"] > 0
+
+
+def test_flags_other_than_zero_are_refused_by_decode():
+    data = bytearray(wire.bye(wire.BYE_CLIENT_QUIT))
+    assert wire.decode(bytes(data)).fields == (wire.BYE_CLIENT_QUIT,)
+    data[7] = 0x80
+    with pytest.raises(wire.ProtocolError, match="flags 0x8000"):
+        wire.decode(bytes(data))

@@ -1,7 +1,8 @@
 """The hardware-in-the-loop wire format, version 1 (docs/hil.md is the full specification).
 
 Every message is one UDP datagram, little-endian, no padding, starting with the same 12-byte header
-``<4sBBHI``: magic ``b"UVRG"``, protocol version, message type, flags (0), sequence number. This
+``<4sBBHI``: magic ``b"UVRG"``, protocol version, message type, flags (reserved: 0, a datagram with
+any other value is refused), sequence number. This
 module packs and unpacks them and does nothing else (no sockets, no numpy), so a client written from
 the specification can be checked against it byte for byte.
 """
@@ -20,13 +21,18 @@ MEASUREMENT = 3
 COMMAND = 4
 BYE = 5
 
-#: BYE reasons.
-BYE_DONE = 0  # the server finished the run
-BYE_CLIENT_QUIT = 1  # the client stops
-BYE_SERVER_ERROR = 2  # the server stopped on an error (or was interrupted)
+#: BYE reasons (a uint32 on the wire; docs/hil.md's table).
+BYE_DONE = 0  # the server ran every sample (end_reason "completed")
+BYE_CLIENT_QUIT = 1  # the client stops (client -> server); the server's answer when the client quit
+BYE_SERVER_ERROR = 2  # the server stopped before the end: interrupted (Ctrl-C) or an error of its own
 BYE_REFUSED = 3  # the server refuses this client (wrong version, already serving another)
+BYE_DIVERGED = 4  # the plant left the rig or its state stopped being finite (end_reason "diverged")
+BYE_LINK_LOST = 5  # the server heard nothing from the client for too long (end_reason "link_lost")
 BYE_REASONS = {BYE_DONE: "run complete", BYE_CLIENT_QUIT: "client quit", BYE_SERVER_ERROR: "server stopped",
-               BYE_REFUSED: "refused"}
+               BYE_REFUSED: "refused", BYE_DIVERGED: "diverged", BYE_LINK_LOST: "link lost"}
+#: The BYE reason the server sends for each end_reason of a run (any other: BYE_SERVER_ERROR).
+BYE_FOR_END_REASON = {"completed": BYE_DONE, "client_quit": BYE_CLIENT_QUIT, "interrupted": BYE_SERVER_ERROR,
+                      "diverged": BYE_DIVERGED, "link_lost": BYE_LINK_LOST}
 
 MODE_LOCKSTEP = 0
 MODE_REALTIME = 1
@@ -116,7 +122,7 @@ def decode(data: bytes) -> Message:
     """
     if len(data) < HEADER.size:
         raise ProtocolError(f"{len(data)} bytes, shorter than the {HEADER.size}-byte header")
-    magic, version, kind, _flags, seq = HEADER.unpack_from(data)
+    magic, version, kind, flags, seq = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise ProtocolError(f"bad magic {magic!r} (expected {MAGIC!r})")
     if version != VERSION:
@@ -126,6 +132,8 @@ def decode(data: bytes) -> Message:
         raise ProtocolError(f"unknown message type {kind}")
     if len(data) != fmt.size:
         raise ProtocolError(f"{NAMES[kind]} of {len(data)} bytes (expected {fmt.size})")
+    if flags != 0:
+        raise ProtocolError(f"{NAMES[kind]} with flags 0x{flags:04x} (reserved in version {VERSION}: must be 0)")
     v = fmt.unpack(data)[5:]
     if kind == HELLO:
         fields: tuple = (_text(v[0]),)

@@ -5,7 +5,8 @@
  *     ./hil_client [HOST [PORT]]      (default 127.0.0.1 9000)
  *
  * Sends HELLO, reads SETUP, then answers every MEASUREMENT with a COMMAND carrying the same sequence
- * number, until the server says BYE. Little-endian on the wire whatever the host's byte order.
+ * number (the same answer again when a MEASUREMENT is re-sent), until the server says BYE, whose reason it
+ * prints. Little-endian on the wire whatever the host's byte order.
  */
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -54,6 +55,14 @@ static double get_f64(const unsigned char *p)
     return d;
 }
 
+/* the BYE reasons of docs/hil.md */
+static const char *bye_text(uint32_t reason)
+{
+    static const char *const text[] = {"run complete", "client quit", "server stopped", "refused", "diverged",
+                                       "link lost"};
+    return reason < sizeof text / sizeof text[0] ? text[reason] : "unknown reason";
+}
+
 static void header(unsigned char *p, int type, uint32_t seq)
 {
     memcpy(p, "UVRG", 4);
@@ -73,7 +82,7 @@ int main(int argc, char **argv)
     uavrig_ctrl c;
     uavrig_real y[4], r[2], motors[2];
     long answered = 0;
-    uint32_t seq, last_seq = 0;
+    uint32_t seq, last_seq = 0, reason = 0;
     int s, i, tries, started = 0;
     ssize_t n;
 
@@ -117,8 +126,11 @@ int main(int argc, char **argv)
     for (;;) {
         n = recv(s, buf, sizeof buf, 0);
         if (n < 0) { fprintf(stderr, "no message for 10 s: giving up\n"); return 1; }
-        if (n < HEADER_SIZE || memcmp(buf, "UVRG", 4) != 0 || buf[4] != VERSION) continue;
-        if (buf[5] == BYE) break;
+        if (n < HEADER_SIZE || memcmp(buf, "UVRG", 4) != 0 || buf[4] != VERSION || buf[6] || buf[7]) continue;
+        if (buf[5] == BYE) {
+            if (n == BYE_SIZE) reason = get_u32(buf + HEADER_SIZE);
+            break;
+        }
         if (buf[5] != MEASUREMENT || n != MEASUREMENT_SIZE) continue;
         seq = get_u32(buf + 8);
         if (started && seq <= last_seq) {
@@ -136,7 +148,7 @@ int main(int argc, char **argv)
         send(s, out, COMMAND_SIZE, 0);
         ++answered;
     }
-    fprintf(stderr, "answered %ld measurements\n", answered);
+    fprintf(stderr, "answered %ld measurements (the server said BYE: %s)\n", answered, bye_text(reason));
     close(s);
     return 0;
 }
