@@ -14,7 +14,7 @@ import pytest
 
 from uavrig import sim
 from uavrig.hil import protocol as wire
-from uavrig.hil.client import run_client
+from uavrig.hil.client import handshake, run_client
 from uavrig.hil.server import ServeOptions, serve
 from uavrig.scenario import Scenario, load_scenario
 
@@ -103,39 +103,101 @@ def test_c_hil_client_completes_scenario3(tmp_path):
 
 def test_ten_percent_loss_is_counted_and_survived():
     sc = short(2.0)
-    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.05)
+    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.05, resends=0)
     run_client("lqr", port=srv.port, scenario=sc)
     res = srv.join()
     m = res.metrics
     assert res.meta["end_reason"] == "completed"
     n = len(res.t)
-    # 40 samples, 10 % of the commands thrown away (seeded): each is a lost command; on a loaded
-    # machine a command can also miss its 50 ms and arrive late (counted late, not lost), and the
-    # last sample's late command may come after the run (then lost)
+    # 40 samples, 10 % of the commands thrown away (seeded), no re-sends: each is a lost command; on a
+    # loaded machine a command can also miss its 50 ms and arrive late (counted late, not lost), and
+    # the last sample's late command may come after the run (then lost)
     dropped = srv.stats.dropped
+    # (the hook also throws away answers to the first MEASUREMENT's re-sends, sent while the client
+    # was still designing: `dropped` can exceed the lost commands)
     assert n == 40 and 1 <= dropped <= 12
-    assert dropped <= m["packets_lost"] <= dropped + 1
+    assert 1 <= m["packets_lost"] <= dropped + 1
     assert m["samples_without_command"] == m["packets_lost"] + m["packets_late"]
+    assert m["measurements_resent"] == 0
 
 
-def _raw_client(port: int, answer):
-    """A protocol-level client: answer(k, msg, sock) decides what to send for each measurement."""
+def test_lockstep_resends_recover_ten_percent_loss():
+    sc = short(2.0)
+    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.15)  # two re-sends, 50 ms apart
+
+    def answer(k, msg, sock, hover):
+        sock.send(wire.command(k, (hover, hover)))  # every copy answered at once, as a client must
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    m = res.metrics
+    dropped = srv.stats.dropped
+    # 10 % of the answers thrown away (seeded; this client answers at once, so the draws are the same
+    # each run): each lost command is asked for again by a re-sent MEASUREMENT and its second answer
+    # applied; a sample goes without only when all three answers are thrown away, which this seed
+    # never does
+    assert res.meta["end_reason"] == "completed" and dropped >= 2
+    assert m["packets_lost"] == 0 and m["samples_without_command"] == 0 and m["watchdog_trips"] == 0
+    assert m["measurements_resent"] >= dropped
+
+
+def test_lockstep_resends_the_measurement_of_a_lost_command_a_bounded_number_of_times():
+    sc = short(1.0)
+    srv = Server(sc, command_timeout=0.09, resends=2)
+    copies: dict[int, int] = {}
+
+    def answer(k, msg, sock, hover):
+        copies[k] = copies.get(k, 0) + 1
+        if (k == 5 and copies[k] == 1) or k == 9:  # the first answer to 5 is lost; 9 is never answered
+            return True
+        sock.send(wire.command(k, (hover, hover)))
+        return True
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    m = res.metrics
+    assert copies[5] == 2 and copies[9] == 3  # 9: sent, then re-sent twice, then given up
+    assert m["measurements_resent"] == 3 and m["packets_lost"] == 1 and m["samples_without_command"] == 1
+    assert m["packets_duplicate"] == 0 and res.meta["end_reason"] == "completed"
+
+
+def test_every_duplicate_is_counted_the_first_samples_too():
+    sc = short(1.0)
+    srv = Server(sc, command_timeout=1.0)
+
+    def answer(k, msg, sock, hover):
+        for _ in range(2):  # every command sent twice
+            sock.send(wire.command(k, (hover, hover)))
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    m, n = res.metrics, len(res.t)
+    # one duplicate per sample but the last (the run ends before the server reads it); a re-sent
+    # MEASUREMENT (only on a very slow machine: after 0.33 s) is answered twice again, one expected
+    assert n == 20 and n - 1 <= m["packets_duplicate"] <= n - 1 + m["measurements_resent"]
+
+
+def _raw_client(port: int, answer, *, timeout: float = 5.0) -> list[int]:
+    """A protocol-level client: answer(k, msg, sock, hover) decides what to send for each measurement
+    (False: stop listening, as a client that dies). Returns the BYE reasons received."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.connect(("127.0.0.1", port))
-    sock.settimeout(5)
-    sock.send(wire.hello("test client"))
-    assert wire.decode(sock.recv(512)).type == wire.SETUP
+    handshake(sock, "test client", 10.0)  # HELLO until SETUP (the server may not listen yet)
+    sock.settimeout(timeout)
     hover = 0.5 * 9.81 * 1.0
+    byes: list[int] = []
     while True:
         try:
             msg = wire.decode(sock.recv(512))
         except TimeoutError:
             break
         if msg.type == wire.BYE:
+            byes.append(msg.fields[0])
             break
         if answer(msg.seq, msg, sock, hover) is False:
             break
     sock.close()
+    return byes
 
 
 def test_stall_of_three_samples_trips_the_watchdog_once_in_realtime():

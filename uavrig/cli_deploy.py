@@ -56,6 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="what the watchdog applies: cut (both propellers 0 N, default) or hover (hover thrust)")
     p.add_argument("--command-timeout", type=float, default=0.25, metavar="S",
                    help="lockstep: wall time to wait for each command [s] (default %(default)s)")
+    p.add_argument("--resends", type=int, default=2, metavar="N",
+                   help="lockstep: send a sample's measurement again up to N times, evenly through the command "
+                        "timeout, while its command is missing (default %(default)s)")
     p.add_argument("--give-up", type=float, default=2.0, metavar="S",
                    help="wall time without any packet from the client that ends the run [s] (default %(default)s)")
     p.add_argument("--wait", type=float, default=60.0, metavar="S",
@@ -113,6 +116,8 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
                         ("--give-up", args.give_up), ("--wait", args.wait)):
         if not value > 0:
             raise CLIError(f"{flag}: expected a positive number of seconds, got {value}")
+    if not 0 <= args.resends <= 100:
+        raise CLIError(f"--resends: expected 0..100, got {args.resends}")
     if not 0 <= args.drop < 1:
         raise CLIError(f"--drop: expected a fraction in [0, 1), got {args.drop}")
     from uavrig.scenario import ScenarioError, load_scenario
@@ -127,7 +132,8 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     from uavrig.tables import metrics_table
 
     opts = ServeOptions(host=args.host, port=args.port, realtime=args.realtime, watchdog=args.watchdog,
-                        failsafe=args.failsafe, command_timeout=args.command_timeout, give_up=args.give_up,
+                        failsafe=args.failsafe, command_timeout=args.command_timeout, resends=args.resends,
+                        give_up=args.give_up,
                         wait=args.wait, drop=args.drop)
     mode = "realtime" if args.realtime else "lockstep"
 

@@ -4,8 +4,10 @@ The plant side is the closed loop's own :class:`~uavrig.rig.Rig` (no second simu
 only moves its measurements and commands over the wire (docs/hil.md) and keeps the link honest:
 
 * **lockstep** (default): the plant waits for each sample's command, up to ``command_timeout``
-  seconds of wall time, then holds the last good command for that sample. Reproducible: with a
-  controller that answers every sample, the run equals ``uavrig sim`` with that controller.
+  seconds of wall time, sending the measurement again ``resends`` times in between (a lost
+  measurement or command is recovered), then holds the last good command for that sample.
+  Reproducible: with a controller that answers every sample, the run equals ``uavrig sim`` with
+  that controller.
 * **realtime**: sample k starts at wall time t0 + k Ts. The command is applied from the moment it
   arrives (the sample is split there, to the physics step), so the controller's own latency acts on
   the plant as it would on the rig; a command that misses the sample is late and the last one holds.
@@ -47,6 +49,9 @@ class ServeOptions:
         watchdog: Plant time [s] without a fresh command before the failsafe takes over.
         failsafe: ``"cut"`` or ``"hover"``.
         command_timeout: Lockstep: wall time [s] to wait for a sample's command.
+        resends: Lockstep: how many times a sample's MEASUREMENT is sent again, evenly through
+            ``command_timeout`` (at ``command_timeout / (resends + 1)``, ...), while its command is
+            missing, so that a lost MEASUREMENT or COMMAND is recovered.
         give_up: Wall time [s] without any valid packet from the client that ends the run.
         wait: Wall time [s] to wait for the client's HELLO.
         drop: Test hook: the fraction of received commands thrown away (a lossy link), seeded by
@@ -60,6 +65,7 @@ class ServeOptions:
     watchdog: float = 0.1
     failsafe: str = "cut"
     command_timeout: float = 0.25
+    resends: int = 2
     give_up: float = 2.0
     wait: float = 60.0
     drop: float = 0.0
@@ -70,7 +76,8 @@ class ServeOptions:
 class LinkStats:
     """What crossed the link; :meth:`metrics` gives the run's link metrics."""
 
-    measurements_sent: int = 0
+    measurements_sent: int = 0  # every MEASUREMENT datagram, re-sends included
+    resent: int = 0  # re-sends of MEASUREMENTs after the first sample's
     commands_applied: int = 0
     missed: int = 0  # samples whose command did not arrive in time
     late: int = 0  # commands that arrived after their sample
@@ -89,7 +96,11 @@ class LinkStats:
             self.events.append({"t": round(t, 6), "kind": kind, "text": text})
 
     def metrics(self) -> dict[str, Any]:
-        """The link metrics: packets_lost, packets_late, watchdog_trips, latency_ms {median, p99, max}, ..."""
+        """The link metrics: packets_lost, packets_late, watchdog_trips, latency_ms {median, p99, max}, ...
+
+        ``latency_ms`` covers every sample's first reply after the start (applied or late), from the
+        sample's latest MEASUREMENT; NaN (JSON null) when there is none.
+        """
         lat = np.array(self.latencies) * 1e3
         stats = ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())}
                  if lat.size else {"median": math.nan, "p99": math.nan, "max": math.nan})
@@ -102,6 +113,7 @@ class LinkStats:
             "watchdog_trips": self.watchdog_trips,
             "latency_ms": stats,
             "samples_without_command": self.missed,
+            "measurements_resent": self.resent,
         }
 
 
@@ -154,6 +166,8 @@ def serve(
     sc = load_scenario(scenario)
     if options.failsafe not in FAILSAFES:
         raise ValueError(f"failsafe: expected one of {list(FAILSAFES)}, got {options.failsafe!r}")
+    if options.resends < 0:
+        raise ValueError(f"resends: expected 0 or more, got {options.resends}")
     say = log or (lambda text: None)
     stats = LinkStats()
     rng = np.random.default_rng(options.drop_seed)
@@ -170,7 +184,10 @@ def serve(
                                       scenario=sc.name))
         client = _await_hello(sock, options.wait, stats, say)
         sock.sendto(setup, client)
-        answered: set[int] = set()
+        answered: set[int] = set()  # samples whose command was applied or came late
+        sends: list[int] = []  # MEASUREMENTs sent, per sample
+        answers: dict[int, int] = {}  # COMMANDs received (after the drop hook), per sample
+        sent_at: list[float] = []  # wall time of each sample's latest MEASUREMENT
         last_fresh_k: int | None = None  # the sample whose command was the last fresh one; None: none yet
         last_heard = time.monotonic()
         in_failsafe = False
@@ -180,28 +197,48 @@ def serve(
             while not rig.done:
                 k, t = rig.k, rig.t
                 y, r = rig.measurement, rig.reference
+                packet = wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r)))
                 if options.realtime:
                     _sleep_until(t0 + k * Ts)
                 sent = time.monotonic()
-                sock.sendto(wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r))), client)
+                sock.sendto(packet, client)
+                sends.append(1)
+                sent_at.append(sent)
                 stats.measurements_sent += 1
-                # the first sample waits for the client to be ready (it designs its controller after
-                # SETUP), re-sent every 0.5 s in case it was lost; the run's clock starts at its answer
+                # The first sample waits up to `wait` for the client to be ready (it designs its
+                # controller after SETUP), re-sent every 0.5 s in case it was lost; the run's clock
+                # starts at its answer. Lockstep re-sends sample k `resends` times, evenly through
+                # the command timeout, so that a lost MEASUREMENT or COMMAND is recovered; realtime
+                # does not (the next sample is due within Ts).
                 first = k == 0
-                deadline = sent + (options.wait if first else 0.8 * Ts if options.realtime else options.command_timeout)
+                if first:
+                    deadline, every, resends_left = sent + options.wait, 0.5, math.inf
+                elif options.realtime:
+                    deadline, every, resends_left = sent + 0.8 * Ts, math.inf, 0
+                else:
+                    every = options.command_timeout / (options.resends + 1)
+                    deadline, resends_left = sent + options.command_timeout, options.resends
+                next_send = sent + every
                 cmd, arrived, quit_ = None, 0.0, False
                 while cmd is None and not quit_:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
+                    now = time.monotonic()
+                    if now >= deadline:
                         break
-                    sock.settimeout(min(left, 0.5) if first else left)
+                    if resends_left > 0 and now >= next_send:
+                        sock.sendto(packet, client)
+                        sends[k] += 1
+                        sent_at[k] = now
+                        stats.measurements_sent += 1
+                        stats.resent += 0 if first else 1
+                        resends_left -= 1
+                        next_send += every
+                        continue
+                    wake = min(deadline, next_send) if resends_left > 0 else deadline
+                    sock.settimeout(max(wake - now, 1e-4))
                     try:
                         data, addr = sock.recvfrom(wire.MAX_DATAGRAM + 64)
                     except TimeoutError:
-                        if first and time.monotonic() < deadline:
-                            sock.sendto(wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r))), client)
-                            continue
-                        break
+                        continue
                     except ConnectionResetError:  # an ICMP error from a client that went away
                         continue
                     now = time.monotonic()
@@ -227,22 +264,25 @@ def serve(
                         stats.event(t, "bad", f"{wire.NAMES[msg.type]} from the client")
                     elif options.drop > 0 and not first and rng.random() < options.drop:
                         stats.dropped += 1
-                    elif msg.seq == k:
-                        motors = msg.fields[0]
-                        if not all(math.isfinite(v) for v in motors):
-                            stats.bad += 1
-                            stats.event(t, "bad", f"non-finite command {motors}")
-                            continue
-                        cmd, arrived = motors, now
-                    elif msg.seq in answered:
-                        if msg.seq != 0:  # answers to the first measurement's re-sends are expected
-                            stats.duplicate += 1
-                    elif msg.seq < k:
-                        stats.late += 1
-                        answered.add(msg.seq)
-                    else:
+                    elif not all(math.isfinite(v) for v in msg.fields[0]):
+                        stats.bad += 1
+                        stats.event(t, "bad", f"non-finite command {msg.fields[0]}")
+                    elif msg.seq > k:  # never sent: not an answer to anything (dropped)
                         stats.out_of_order += 1
                         stats.event(t, "out_of_order", f"command for sample {msg.seq} during sample {k}")
+                    else:
+                        answers[msg.seq] = answers.get(msg.seq, 0) + 1
+                        if msg.seq == k:
+                            cmd, arrived = msg.fields[0], now
+                        elif msg.seq in answered:
+                            # one answer per MEASUREMENT sent is expected (re-sends are answered again)
+                            if answers[msg.seq] > sends[msg.seq]:
+                                stats.duplicate += 1
+                        else:
+                            stats.late += 1
+                            answered.add(msg.seq)
+                            if msg.seq > 0:
+                                stats.latencies.append(now - sent_at[msg.seq])
                 if quit_:
                     rig.stop("client_quit", f"the client said BYE at t = {t:.3f} s")
                     stats.event(t, "bye", "client quit")
@@ -253,7 +293,7 @@ def serve(
                         t0 = arrived  # realtime: sample 1 is due Ts after the client's first answer
                         last_heard = arrived
                     else:  # the first round trip holds the client's start-up: not a latency
-                        stats.latencies.append(arrived - sent)
+                        stats.latencies.append(arrived - sent_at[k])
                     stats.commands_applied += 1
                     last_fresh_k = k
                     if in_failsafe:
@@ -283,7 +323,7 @@ def serve(
                         u = failsafe_u
                 rig._held = held
                 # the round trip as the step's compute time (not the first: it holds the client's start-up)
-                rig.advance(u, compute_time=(arrived - sent) if cmd is not None and not first else math.nan)
+                rig.advance(u, compute_time=(arrived - sent_at[k]) if cmd is not None and not first else math.nan)
                 held = rig.last_command
         except KeyboardInterrupt:
             rig.stop("interrupted", "the server was interrupted")
@@ -303,8 +343,9 @@ def serve(
         "estimator": "the client's own, from the measured outputs",
         "linearization": "",
         "link": {"mode": "realtime" if options.realtime else "lockstep", "watchdog_s": options.watchdog,
-                 "failsafe": options.failsafe, "drop": options.drop, "events": stats.events,
-                 **stats.metrics()},
+                 "failsafe": options.failsafe, "command_timeout_s": options.command_timeout,
+                 "resends": options.resends, "give_up_s": options.give_up, "drop": options.drop,
+                 "events": stats.events, **stats.metrics()},
     }
     result = rig.result(meta)
     result.metrics.update(stats.metrics())
