@@ -315,9 +315,83 @@ def test_lockstep_with_the_realism_models_equals_sim():
     assert res.metrics["command_delay_s"] == ref.metrics["command_delay_s"] > 0
 
 
+def test_bye_reasons_tell_completed_diverged_and_link_lost_apart():
+    sc = short(0.5)
+    srv = Server(sc)
+    assert _raw_client(srv.port, lambda k, msg, sock, hover: sock.send(wire.command(k, (hover, hover)))) == [
+        wire.BYE_DONE]
+    assert srv.join().meta["end_reason"] == "completed"
+
+    srv = Server(short(3.0))  # one propeller at full thrust, the other off: the rig flips over
+    tmax = load_scenario("scenario3").params.thrust_max
+    assert _raw_client(srv.port, lambda k, msg, sock, hover: sock.send(wire.command(k, (0.0, tmax)))) == [
+        wire.BYE_DIVERGED]
+    assert srv.join().meta["end_reason"] == "diverged"
+
+    srv = Server(short(2.0), command_timeout=0.02, give_up=0.2)  # answers sample 0, then listens only
+
+    def silent(k, msg, sock, hover):
+        if k == 0:
+            sock.send(wire.command(k, (hover, hover)))
+
+    assert _raw_client(srv.port, silent) == [wire.BYE_LINK_LOST]
+    assert srv.join().meta["end_reason"] == "link_lost"
+
+
 def test_flags_other_than_zero_are_refused_by_decode():
     data = bytearray(wire.bye(wire.BYE_CLIENT_QUIT))
     assert wire.decode(bytes(data)).fields == (wire.BYE_CLIENT_QUIT,)
     data[7] = 0x80
     with pytest.raises(wire.ProtocolError, match="flags 0x8000"):
         wire.decode(bytes(data))
+
+
+def test_a_client_that_never_answers_the_first_measurement_is_no_run():
+    srv = Server(short(1.0), wait=0.4, give_up=0.1)
+    byes = _raw_client(srv.port, lambda k, msg, sock, hover: None, timeout=3.0)  # HELLO, then silence
+    with pytest.raises(TimeoutError, match="answered no MEASUREMENT within 0.4 s"):
+        srv.join()
+    assert byes == [wire.BYE_LINK_LOST]  # told, not left waiting
+
+
+def _serve_cli(tmp_path, answer, *extra: str) -> tuple[int, list[int]]:
+    """`uavrig hil serve` in this process on a 1 s scenario, a raw client in a thread."""
+    from uavrig.cli import main
+
+    scen = tmp_path / "short.yaml"
+    scen.write_text("name: short\nduration: 1.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n")
+    port = _free_port()
+    byes: list[int] = []
+    client = threading.Thread(target=lambda: byes.extend(_raw_client(port, answer)))
+    client.start()
+    code = main(["hil", "serve", str(scen), "--port", str(port), "--out", str(tmp_path / "run"), *extra])
+    client.join(10)
+    return code, byes
+
+
+def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatch, capsys):
+    from uavrig.hil import server as hil_server
+    from uavrig.results import RunResult
+
+    sim.run(short(0.5), "lqr").save(tmp_path / "run")  # an older, completed run in the same folder
+    real = hil_server._link_rig
+
+    def link_rig(sc):
+        rig = real(sc)
+        advance = rig.advance
+
+        def advance_until_ctrl_c(*args, **kwargs):
+            if rig.k == 6:
+                raise KeyboardInterrupt  # Ctrl-C while the plant steps sample 6
+            return advance(*args, **kwargs)
+
+        rig.advance = advance_until_ctrl_c
+        return rig
+
+    monkeypatch.setattr(hil_server, "_link_rig", link_rig)
+    code, byes = _serve_cli(tmp_path, lambda k, msg, sock, hover: sock.send(wire.command(k, (hover, hover))))
+    err = capsys.readouterr().err
+    assert code == 130 and byes == [wire.BYE_SERVER_ERROR]
+    saved = RunResult.load(tmp_path / "run")
+    assert saved.meta["end_reason"] == "interrupted" and not saved.complete and len(saved.t) == 6
+    assert saved.meta["scenario"] == "short" and "saved the partial run in" in err

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from uavrig.cli_common import (
+    EXIT_INTERRUPTED,
     LINEAR_CTRL_HELP,
     CLIError,
     add_controller_options,
@@ -42,8 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Run SCENARIO on the plant side: every Ts send the measurement, apply the "
                                     "command received (held in between). Lockstep by default (the plant waits for "
                                     "each command: reproducible); --realtime paces the plant to the wall clock. "
-                                    "Exit code 0 completed, 1 diverged, 2 bad input, 4 the link was lost (the "
-                                    "partial run is saved).")
+                                    "Exit code 0 completed, 1 diverged, 2 bad input or no client within --wait, "
+                                    "4 the run ended early because the link was lost or the client said BYE, 130 "
+                                    "interrupted (in both the partial run is saved, marked incomplete).")
     p.add_argument("scenario", help="built-in scenario name or YAML file")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="UDP port (default %(default)s; 0: any free port)")
@@ -60,9 +62,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="lockstep: send a sample's measurement again up to N times, evenly through the command "
                         "timeout, while its command is missing (default %(default)s)")
     p.add_argument("--give-up", type=float, default=2.0, metavar="S",
-                   help="wall time without any packet from the client that ends the run [s] (default %(default)s)")
+                   help="wall time without any packet from the client, counted from its first command, that ends "
+                        "the run [s] (default %(default)s)")
     p.add_argument("--wait", type=float, default=60.0, metavar="S",
-                   help="wall time to wait for the client's HELLO [s] (default %(default)s)")
+                   help="wall time to wait for the client's HELLO, and then again for its first command [s] "
+                        "(default %(default)s)")
     p.add_argument("--drop", type=float, default=0.0, metavar="P",
                    help="fault injection: throw away this fraction of the received commands (default 0)")
     p.set_defaults(func=cmd_hil_serve)
@@ -127,7 +131,7 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise CLIError(str(exc)) from None
     out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
-    from uavrig.hil.server import ServeOptions, serve
+    from uavrig.hil.server import ServeInterrupted, ServeOptions, serve
     from uavrig.results import to_jsonable
     from uavrig.tables import metrics_table
 
@@ -144,9 +148,12 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     def log(text: str) -> None:
         print(f"uavrig hil: {text}", file=sys.stderr, flush=True)
 
+    interrupted = False
     try:
         result, _ = serve(sc, opts, on_listening=listening, log=log)
-    except TimeoutError as exc:  # (an OSError too: first) no client came
+    except ServeInterrupted as exc:  # the partial run is saved below, then exit 130
+        result, interrupted = exc.result, True
+    except TimeoutError as exc:  # (an OSError too: first) no client came, or it never answered
         raise CLIError(str(exc)) from None
     except OSError as exc:
         raise CLIError(f"cannot listen on {args.host}:{args.port} ({exc.strerror or exc})") from None
@@ -171,7 +178,7 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
         return 1
     print(f"uavrig: the run ended early: {result.meta.get('message', reason)} (saved the partial run in {out})",
           file=sys.stderr)
-    return 4
+    return EXIT_INTERRUPTED if interrupted else 4
 
 
 def cmd_hil_client(args: argparse.Namespace) -> int:

@@ -17,7 +17,8 @@ last good command is held (hover thrust before the first). A watchdog, armed by 
 no fresh command for ``watchdog`` seconds of plant time ->
 the failsafe input (``cut``: both propellers at 0 N, as an ESC's failsafe; ``hover``: hover thrust,
 no torque) until a fresh command arrives; each trip is logged. A client silent for ``give_up``
-seconds ends the run (``end_reason`` ``"link_lost"``); the run is saved either way.
+seconds ends the run (``end_reason`` ``"link_lost"``). Every end is told to the client by a BYE
+whose reason says why (``protocol.BYE_FOR_END_REASON``).
 """
 
 from __future__ import annotations
@@ -52,8 +53,10 @@ class ServeOptions:
         resends: Lockstep: how many times a sample's MEASUREMENT is sent again, evenly through
             ``command_timeout`` (at ``command_timeout / (resends + 1)``, ...), while its command is
             missing, so that a lost MEASUREMENT or COMMAND is recovered.
-        give_up: Wall time [s] without any valid packet from the client that ends the run.
-        wait: Wall time [s] to wait for the client's HELLO.
+        give_up: Wall time [s] without any valid packet from the client that ends the run (the
+            clock starts at the client's first command).
+        wait: Wall time [s] to wait for the client's HELLO, and again, after it, for the client's
+            answer to the first MEASUREMENT (it designs its controller in between).
         drop: Test hook: the fraction of received commands thrown away (a lossy link), seeded by
             ``drop_seed`` (from sample 1 on: sample 0 is the start-up handshake).
 
@@ -144,6 +147,20 @@ def _link_rig(sc: Scenario) -> Rig:
     return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
 
 
+class ServeInterrupted(KeyboardInterrupt):
+    """Ctrl-C during the run: the partial run (``end_reason`` ``"interrupted"``) travels with it.
+
+    Attributes:
+        result: The RunResult up to the interruption, link metrics merged.
+        stats: The LinkStats.
+
+    """
+
+    def __init__(self, result: Any, stats: LinkStats) -> None:
+        super().__init__("the server was interrupted")
+        self.result, self.stats = result, stats
+
+
 def serve(
     scenario: Scenario | str,
     options: ServeOptions = ServeOptions(),  # noqa: B008 - frozen
@@ -162,6 +179,11 @@ def serve(
     Returns:
         (the run's RunResult with the link metrics merged into its metrics, the LinkStats).
 
+    Raises:
+        TimeoutError: no client said HELLO within ``options.wait`` seconds, or the client that did
+            answered no MEASUREMENT within ``options.wait`` seconds after it (no run took place).
+        ServeInterrupted: Ctrl-C during the run (a KeyboardInterrupt carrying the partial run).
+
     """
     sc = load_scenario(scenario)
     if options.failsafe not in FAILSAFES:
@@ -174,6 +196,7 @@ def serve(
     rig = _link_rig(sc)
     a1, Ts, dt = sc.params.a1, sc.Ts, rig.dt
     failsafe_u = np.zeros(2) if options.failsafe == "cut" else rig.hover_input
+    never_started = interrupted = False
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind((options.host, options.port))
         if on_listening is not None:
@@ -287,6 +310,10 @@ def serve(
                     rig.stop("client_quit", f"the client said BYE at t = {t:.3f} s")
                     stats.event(t, "bye", "client quit")
                     break
+                if cmd is None and first:  # the client said HELLO, then nothing: no run
+                    never_started = True
+                    rig.stop("link_lost", f"the client answered no MEASUREMENT within {options.wait:g} s")
+                    break
                 if cmd is not None:
                     answered.add(k)
                     if first:
@@ -326,14 +353,16 @@ def serve(
                 rig.advance(u, compute_time=(arrived - sent_at[k]) if cmd is not None and not first else math.nan)
                 held = rig.last_command
         except KeyboardInterrupt:
-            rig.stop("interrupted", "the server was interrupted")
-            for _ in range(3):
-                sock.sendto(wire.bye(wire.BYE_SERVER_ERROR), client)
-            raise
+            rig.stop("interrupted", f"the server was interrupted at t = {rig.t:.3f} s")
+            stats.event(rig.t, "interrupted", "Ctrl-C")
+            interrupted = True
         finally:
-            if rig.end_reason != "interrupted":
-                for _ in range(3):  # UDP may lose one
-                    sock.sendto(wire.bye(wire.BYE_DONE), client)
+            reason = wire.BYE_FOR_END_REASON.get(rig.end_reason, wire.BYE_SERVER_ERROR)
+            for _ in range(3):  # UDP may lose one
+                sock.sendto(wire.bye(reason), client)
+    if never_started:
+        raise TimeoutError(f"the client '{stats.client}' at {client[0]}:{client[1]} said HELLO but answered no "
+                           f"MEASUREMENT within {options.wait:g} s")
     meta = {
         "controller": f"hil: {stats.client or 'client'}",
         "controller_spec": f"hil client at {client[0]}:{client[1]}",
@@ -349,6 +378,8 @@ def serve(
     }
     result = rig.result(meta)
     result.metrics.update(stats.metrics())
+    if interrupted:
+        raise ServeInterrupted(result, stats)
     return result, stats
 
 
