@@ -338,6 +338,27 @@ def test_bye_reasons_tell_completed_diverged_and_link_lost_apart():
     assert srv.join().meta["end_reason"] == "link_lost"
 
 
+def test_bad_datagrams_from_the_client_are_counted_and_said_alike():
+    srv = Server(short(0.5))
+
+    def answer(k, msg, sock, hover):
+        if k == 3:
+            sock.send(wire.command(k, (float("nan"), hover)))  # non-finite thrust
+            sock.send(wire.measurement(k, *msg.fields))  # the measurement echoed back
+            flagged = bytearray(wire.command(k, (hover, hover)))
+            flagged[6] = 1  # reserved flags not 0
+            sock.send(bytes(flagged))
+        sock.send(wire.command(k, (hover, hover)))
+
+    _raw_client(srv.port, answer)
+    res = srv.join()
+    assert res.meta["end_reason"] == "completed" and res.metrics["packets_bad"] == 3
+    said = [line for line in srv.lines if line.startswith("bad datagram")]
+    assert len(said) == 3
+    assert "non-finite" in said[0] and "MEASUREMENT from the client" in said[1] and "flags 0x0001" in said[2]
+    assert [e["kind"] for e in res.meta["link"]["events"]].count("bad") == 3
+
+
 def test_flags_other_than_zero_are_refused_by_decode():
     data = bytearray(wire.bye(wire.BYE_CLIENT_QUIT))
     assert wire.decode(bytes(data)).fields == (wire.BYE_CLIENT_QUIT,)
@@ -367,6 +388,20 @@ def _serve_cli(tmp_path, answer, *extra: str) -> tuple[int, list[int]]:
     code = main(["hil", "serve", str(scen), "--port", str(port), "--out", str(tmp_path / "run"), *extra])
     client.join(10)
     return code, byes
+
+
+def test_cli_link_lost_says_so_once_and_prints_no_nan(tmp_path, capsys):
+    def first_only(k, msg, sock, hover):
+        if k == 0:
+            sock.send(wire.command(k, (hover, hover)))
+
+    code, byes = _serve_cli(tmp_path, first_only, "--command-timeout", "0.02", "--give-up", "0.2")
+    out, err = capsys.readouterr()
+    assert code == 4 and byes == [wire.BYE_LINK_LOST]
+    assert (out + err).count("saved the") == 1 and "saved the partial run in" in err and "link lost" not in out
+    link = next(line for line in out.splitlines() if line.startswith("link:"))
+    assert "round trip median n/a, p99 n/a, max n/a" in link and "nan" not in out
+    assert "0 out of order" in link and "samples without command" in link
 
 
 def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatch, capsys):

@@ -113,6 +113,7 @@ def _check_port(port: int, *, allow_zero: bool) -> None:
 def cmd_hil_serve(args: argparse.Namespace) -> int:
     """``uavrig hil serve SCENARIO``."""
     import json
+    import math
     import sys
 
     _check_port(args.port, allow_zero=True)
@@ -162,23 +163,30 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CLIError(f"cannot save the run in {out} ({exc.strerror or exc})") from exc
     m = result.metrics
+    reason = result.meta.get("end_reason")
     if args.json:
         print(json.dumps({**to_jsonable(m), "out": str(out)}, allow_nan=False))
     else:
         print(metrics_table(result))
         lat = m["latency_ms"]
+
+        def ms(v: float) -> str:
+            return "n/a" if v is None or not math.isfinite(v) else f"{v:.3f} ms"
+
         print(f"link: {m['packets_lost']} lost, {m['packets_late']} late, {m['packets_duplicate']} duplicated, "
-              f"{m['packets_bad']} bad, {m['watchdog_trips']} watchdog trips; round trip median {lat['median']:.3f} "
-              f"ms, p99 {lat['p99']:.3f} ms, max {lat['max']:.3f} ms")
-        print(f"saved the run in {out}")
-    reason = result.meta.get("end_reason")
+              f"{m['packets_out_of_order']} out of order, {m['packets_bad']} bad, {m['samples_without_command']} "
+              f"samples without command, {m['measurements_resent']} measurements re-sent, {m['watchdog_trips']} "
+              f"watchdog trips; round trip median {ms(lat['median'])}, p99 {ms(lat['p99'])}, max {ms(lat['max'])}")
+        if reason == "completed":  # otherwise the line below says where the partial run is
+            print(f"saved the run in {out}")
     if reason == "completed":
         return 0
-    if reason == "diverged":
-        return 1
-    print(f"uavrig: the run ended early: {result.meta.get('message', reason)} (saved the partial run in {out})",
+    what = "diverged" if reason == "diverged" else "ended early"
+    print(f"uavrig: the run {what}: {result.meta.get('message', reason)} (saved the partial run in {out})",
           file=sys.stderr)
-    return EXIT_INTERRUPTED if interrupted else 4
+    if interrupted:
+        return EXIT_INTERRUPTED
+    return 1 if reason == "diverged" else 4
 
 
 def cmd_hil_client(args: argparse.Namespace) -> int:

@@ -38,6 +38,7 @@ from uavrig.rig import Rig
 from uavrig.scenario import Scenario, load_scenario
 
 FAILSAFES: tuple[str, ...] = ("cut", "hover")
+PRINTED_BAD = 20  # bad datagrams said on the log before it goes quiet (all are counted and logged)
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,15 @@ class LinkStats:
         """Log an event (kept for the first 200)."""
         if len(self.events) < 200:
             self.events.append({"t": round(t, 6), "kind": kind, "text": text})
+
+    def bad_datagram(self, t: float, text: str, say: Any, kind: str = "bad") -> None:
+        """Count a datagram that is refused, log it, and say it (the first PRINTED_BAD of them)."""
+        self.bad += 1
+        self.event(t, kind, text)
+        if self.bad <= PRINTED_BAD:
+            say(f"bad datagram at t = {t:.2f} s: {text}")
+        if self.bad == PRINTED_BAD:
+            say("(further bad datagrams are counted in packets_bad and logged in meta.json, not printed)")
 
     def metrics(self) -> dict[str, Any]:
         """The link metrics: packets_lost, packets_late, watchdog_trips, latency_ms {median, p99, max}, ...
@@ -266,16 +276,14 @@ def serve(
                         continue
                     now = time.monotonic()
                     if addr != client:
-                        stats.bad += 1
-                        stats.event(t, "foreign", f"datagram from {addr[0]}:{addr[1]}, serving {client[0]}")
+                        stats.bad_datagram(t, f"datagram from {addr[0]}:{addr[1]}, serving {client[0]}:{client[1]}",
+                                           say, kind="foreign")
                         _refuse(sock, data, addr)
                         continue
                     try:
                         msg = wire.decode(data)
                     except wire.ProtocolError as exc:
-                        stats.bad += 1
-                        stats.event(t, "bad", str(exc))
-                        say(f"bad datagram at t = {t:.2f} s: {exc}")
+                        stats.bad_datagram(t, str(exc), say)
                         continue
                     last_heard = now
                     if msg.type == wire.HELLO:
@@ -283,13 +291,11 @@ def serve(
                     elif msg.type == wire.BYE:
                         quit_ = True
                     elif msg.type != wire.COMMAND:
-                        stats.bad += 1
-                        stats.event(t, "bad", f"{wire.NAMES[msg.type]} from the client")
+                        stats.bad_datagram(t, f"{wire.NAMES[msg.type]} from the client", say)
                     elif options.drop > 0 and not first and rng.random() < options.drop:
                         stats.dropped += 1
                     elif not all(math.isfinite(v) for v in msg.fields[0]):
-                        stats.bad += 1
-                        stats.event(t, "bad", f"non-finite command {msg.fields[0]}")
+                        stats.bad_datagram(t, f"COMMAND {msg.seq} with non-finite thrusts {msg.fields[0]}", say)
                     elif msg.seq > k:  # never sent: not an answer to anything (dropped)
                         stats.out_of_order += 1
                         stats.event(t, "out_of_order", f"command for sample {msg.seq} during sample {k}")
@@ -325,6 +331,7 @@ def serve(
                     last_fresh_k = k
                     if in_failsafe:
                         stats.event(t, "recovered", "fresh command after the failsafe")
+                        say(f"recovered at t = {t:.2f} s: a fresh command")
                         in_failsafe = False
                     u = coords.input_from_motors(np.array(cmd, dtype=float), a1)
                     rig.arrival_steps = (int(math.ceil((arrived - sent) / dt - 1e-9))
@@ -337,7 +344,6 @@ def serve(
                     if time.monotonic() - last_heard > options.give_up:
                         rig.stop("link_lost", f"no packet from the client for {options.give_up:g} s (t = {t:.3f} s)")
                         stats.event(t, "link_lost", "client silent")
-                        say(f"link lost at t = {t:.2f} s: no packet from the client for {options.give_up:g} s")
                         break
                     # armed by the first command (as an ESC arms): until then the plant holds hover thrust
                     if last_fresh_k is not None and (k - last_fresh_k) * Ts >= options.watchdog - 1e-12:
@@ -399,9 +405,7 @@ def _await_hello(sock: socket.socket, wait: float, stats: LinkStats, say: Any) -
         try:
             msg = wire.decode(data)
         except wire.ProtocolError as exc:
-            stats.bad += 1
-            stats.event(0.0, "bad", f"before HELLO from {addr[0]}:{addr[1]}: {exc}")
-            say(f"bad datagram from {addr[0]}:{addr[1]} before HELLO: {exc}")
+            stats.bad_datagram(0.0, f"from {addr[0]}:{addr[1]} before HELLO: {exc}", say)
             if len(data) >= 6 and data[:4] == wire.MAGIC and data[4] != wire.VERSION:
                 sock.sendto(wire.bye(wire.BYE_REFUSED), addr)
             continue
@@ -409,7 +413,7 @@ def _await_hello(sock: socket.socket, wait: float, stats: LinkStats, say: Any) -
             stats.client = msg.fields[0]
             say(f"client '{msg.fields[0]}' at {addr[0]}:{addr[1]}")
             return addr
-        stats.bad += 1
+        stats.bad_datagram(0.0, f"{wire.NAMES[msg.type]} from {addr[0]}:{addr[1]} before HELLO", say)
 
 
 def _refuse(sock: socket.socket, data: bytes, addr: tuple[str, int]) -> None:
