@@ -73,8 +73,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = hsub.add_parser("client", help="run a controller as the other end of the link",
                         description="Connect to `uavrig hil serve`, design the controller for the scenario the "
-                                    "server names, and answer every measurement with a command.")
+                                    "server names, and answer every measurement with a command. The controller is "
+                                    "designed for that scenario's rig parameters (or --scenario's); the mixer's arm "
+                                    "a1 comes from the server's SETUP.")
     add_controller_options(p)
+    for action in p._actions:  # the shared --set help points to --param, which this command does not have
+        if action.dest == "settings":
+            action.help = ("override a controller setting (value read as YAML; dotted keys for nested settings); "
+                           "repeatable. Rig parameters come from the scenario (--scenario FILE to change them)")
     p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
     p.add_argument("--scenario", metavar="S", help="design for this scenario (default: the one the server names)")
