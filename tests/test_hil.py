@@ -291,6 +291,7 @@ def test_cli_serve_and_client_in_two_processes(tmp_path):
     (["hil", "serve", "no-such-scenario"], "unknown scenario"),
     (["hil", "serve", "scenario3", "--drop", "1.5"], "--drop"),
     (["hil", "serve", "scenario3", "--watchdog", "0"], "--watchdog"),
+    (["hil", "serve", "scenario3", "--resends", "-1"], "--resends"),
     (["hil", "client", "--ctrl", "lqr", "--port", "0"], "--port"),
     (["hil", "client", "--ctrl", "no-such-controller", "--port", "9", "--timeout", "0.3"], ""),
 ])
@@ -430,3 +431,12 @@ def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatc
     saved = RunResult.load(tmp_path / "run")
     assert saved.meta["end_reason"] == "interrupted" and not saved.complete and len(saved.t) == 6
     assert saved.meta["scenario"] == "short" and "saved the partial run in" in err
+
+
+def test_client_help_names_no_option_it_lacks(capsys):
+    from uavrig.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["hil", "client", "--help"])
+    text = capsys.readouterr().out
+    assert "--set" in text and "--param" not in text and "rig parameters" in text.lower()
