@@ -21,11 +21,16 @@ import numpy as np
 from controllers._linear import check_keys
 from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
-from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult
+from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
 from uavrig.nmpc.rti import FusedRTI
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
+#: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) where
+#: it applies (compiled, EKF, real-time iteration, HPIPM options mode/mu0 only), else CasADi's;
+#: ``casadi``: CasADi's HPIPM interface and function calls throughout.
+QP_INTERFACES: tuple[str, ...] = ("direct", "casadi")
 _COMMON: dict[str, Any] = {"R": list(R_THESIS), "gamma": 20.0, "input_set": "box"}
 PRESETS: dict[str, dict[str, Any]] = {
     # eq. 66
@@ -63,6 +68,7 @@ class ControllerSettings:
     sqp_tol: float = validate.setting(1e-6, validate.Number(lo=0, lo_open=True))
     compile: bool = validate.setting(True, validate.Boolean())
     parametric: bool = validate.setting(True, validate.Boolean())
+    qp_interface: str = validate.setting("direct", validate.Choice(QP_INTERFACES))
     qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
     ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
 
@@ -87,6 +93,8 @@ class NMPCController(Controller):
         sqp_iterations: Gauss-Newton SQP iterations per step (1: real-time iteration).
         sqp_tol: Stop iterating when max |dw| is below this.
         compile: Compile the OCP functions to C (cached); False runs them uncompiled.
+        qp_interface: ``direct`` (default: HPIPM's C API with its workspace made once, and the compiled
+            functions on numpy buffers, where it applies) or ``casadi`` (CasADi's HPIPM interface).
         parametric: The rig parameters as a runtime input of the compiled functions (True, default:
             one library serves every parameter set of the same structure, so a sweep over the
             parameters compiles once); False folds them into the code as constants.
@@ -138,6 +146,14 @@ class NMPCController(Controller):
         fuse = self.estimator == "ekf" and self.sqp_iterations == 1 and self._prepares
         self._fused = FusedRTI(self.ocp, self.ekf, compile=own.compile) if fuse else None
         self._zero_step = ca.DM.zeros(self.ocp.nw)
+        self._direct: DirectRTI | None = None
+        if self._fused is not None and self._fused.library is not None and own.qp_interface == "direct":
+            lib = shim_library()
+            if lib is not None and set(own.qp_options) <= {"mode", "mu0"}:
+                self._direct = DirectRTI(self._fused, lib, own.qp_options)
+        self._direct_live = False  # the estimate, the plan and the prepared QP are in the direct buffers
+        self._direct_next = math.nan  # the time they were prepared for
+        self._leave_state: tuple[Any, Any] | None = None
         self.wants_true_state = self.estimator == "truth"
         self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
@@ -157,6 +173,7 @@ class NMPCController(Controller):
         self._guess = None
         self._prepared = None
         self._x_true = None
+        self._direct_live = False
         self.ekf.reset()
         self.failures = 0
         self.overruns = 0
@@ -176,6 +193,10 @@ class NMPCController(Controller):
             raise RuntimeError("nmpc: step() called before reset(reference)")
         c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
+        if self._direct_live:
+            if abs(self._direct_next - t) <= 1e-9 * max(1.0, abs(t)):
+                return self._step_direct(t, y, c_start, t_start)
+            self._leave_direct()
         prepared = self._prepared
         if (
             self._fused is not None
@@ -183,6 +204,11 @@ class NMPCController(Controller):
             and self.ekf._x is not None
             and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t))
         ):
+            if self._direct is not None:
+                _, r, guess, data = prepared
+                self._direct.load(self.ekf._x, self.ekf._P, guess, r, data)
+                self._prepared, self._direct_live = None, True
+                return self._step_direct(t, y, c_start, t_start)
             return self._step_fused(t, y, prepared, c_start, t_start)
         ocp = self.ocp
         if self.estimator == "truth":
@@ -270,6 +296,43 @@ class NMPCController(Controller):
                   failed, overrun, cost, message)
         return u
 
+    def _step_direct(self, t: float, y: np.ndarray, c_start: float, t_start: float) -> np.ndarray:
+        """:meth:`step` on the direct buffers (:class:`uavrig.nmpc.direct.DirectRTI`): the same sequence."""
+        d = self._direct
+        assert d is not None and self._reference is not None
+        x_hat = d.update(y)
+        t0 = time.perf_counter()
+        try:
+            code, qp_iters = d.solve_qp()
+            qp_time = time.perf_counter() - t0
+            failed, iterations = code != 0 or not d.step_is_finite(), 1
+            message = f"QP failed: {qp_status_text(code) if code else 'non-finite step'}" if failed else ""
+        except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
+            failed, iterations, qp_iters, qp_time = True, 0, 0, math.nan
+            message = f"solver raised {type(exc).__name__}: {exc}"
+        t1 = time.perf_counter()
+        feedback_time = t1 - t_start
+        overrun = feedback_time > self.budget_s
+        status, message = self._outcome(failed, overrun, message)
+        t_next = t + self.design.Ts
+        u, cost = d.advance(status is Status.OK, self.ocp.reference_vector(self._reference, t_next))
+        self._direct_next = t_next
+        t_end = time.perf_counter()
+        cpu = time.thread_time() - c_start
+        self._log(status, x_hat, t_end - t0, cpu, t_end - t_start, feedback_time, qp_time, iterations, qp_iters,
+                  failed, overrun, cost, message)
+        return u
+
+    def _leave_direct(self) -> None:
+        """The state of the direct buffers back into the EKF and the prepared data (CasADi matrices)."""
+        assert self._direct is not None
+        x, P, w, r, data = self._direct.export()
+        self._leave_state = (x, w)  # what was handed back (kept for inspection)
+        self.ekf._x, self.ekf._P = x, P
+        self._guess = w
+        self._prepared = (self._direct_next, r, w, data)
+        self._direct_live = False
+
     def _outcome(self, failed: bool, overrun: bool, message: str) -> tuple[Status, str]:
         """The step's status and message, the failure and overrun counters updated."""
         if not (failed or overrun):
@@ -337,6 +400,10 @@ class NMPCController(Controller):
 
     def plan(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The current (shifted) plan: predicted states (N + 1, 8) and inputs u (N, 2), or None."""
+        if self._direct_live:
+            assert self._direct is not None
+            w = self._direct.plan
+            return self.ocp.states(w), self.ocp.inputs(w)
         if self._guess is None:
             return None
         return self.ocp.states(self._guess), self.ocp.inputs(self._guess)

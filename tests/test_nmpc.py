@@ -184,29 +184,73 @@ def test_parametric_closed_loop_equals_constants_folded(params: Params) -> None:
     assert np.max(np.abs(a.x - b.x)) <= 1e-6
 
 
+@pytest.mark.parametrize("path", ["fused", "direct"])
 @pytest.mark.parametrize("input_set", ["box", "motors"])
-def test_fused_step_equals_the_separate_calls(design: DesignModel, params: Params, input_set: str) -> None:
-    """The step with the work around the QP in two compiled calls gives the separate calls' inputs.
+def test_fast_paths_equal_the_separate_calls(design: DesignModel, params: Params, input_set: str, path: str) -> None:
+    """The step's two fast paths give the separate calls' inputs.
 
-    Same arithmetic composed differently (the C compiler may fuse a multiply-add): measured 0 to
-    7e-10 N on n30; 1e-6 N as in the closed-loop test above. The second controller must really
-    take the separate path (no fused functions) and the first the fused one.
+    ``fused``: the work around the QP in two compiled calls (uavrig.nmpc.rti); ``direct``: the same
+    compiled code on numpy buffers and HPIPM through its C API (uavrig.nmpc.direct). The same
+    arithmetic composed differently (the C compiler may fuse a multiply-add): measured 0 to 7e-10 N
+    on n30 (the direct path: 0, bit for bit with the fused one); 1e-6 N as in the closed-loop test
+    above. Each path is checked to be the one taken on every step but the first (which prepares on
+    the spot), the separate controller to have neither.
     """
-    fused, separate = _controller(design, input_set=input_set), _controller(design, input_set=input_set)
+    fast = _controller(design, input_set=input_set, qp_interface="casadi" if path == "fused" else "direct")
+    separate = _controller(design, input_set=input_set, qp_interface="casadi")
     separate._fused = None
-    assert fused._fused is not None
+    owner = fast._fused if path == "fused" else fast._direct
+    if owner is None:
+        pytest.skip("no C compiler here")
     calls = {"n": 0}
-    real_advance = fused._fused.advance
+    real_advance = owner.advance
 
     def counted(*args: object) -> object:
         calls["n"] += 1
         return real_advance(*args)
 
-    fused._fused.advance = counted  # type: ignore[method-assign]
-    ua, _ = _manual_loop(fused, params, 40)
+    owner.advance = counted  # type: ignore[method-assign]
+    ua, _ = _manual_loop(fast, params, 40)
     ub, _ = _manual_loop(separate, params, 40)
-    assert calls["n"] == 39  # every step but the first (which prepares on the spot)
+    assert calls["n"] == 39
     assert np.max(np.abs(np.array(ua) - np.array(ub))) <= 1e-6
+
+
+def test_direct_path_falls_back_and_hands_its_state_back(design: DesignModel, params: Params) -> None:
+    """HPIPM's C API path: a raised QP and a failed status take the previous plan's next input,
+    and a step at an unprepared time continues on the CasADi path from the direct path's state."""
+    ctrl = _controller(design, budget_fraction=1e9)
+    if ctrl._direct is None:
+        pytest.skip("no C compiler here")
+    real = ctrl._direct.solve_qp
+    calls = {"n": 0}
+    plans: list[np.ndarray] = []
+
+    def flaky() -> tuple[int, int]:
+        calls["n"] += 1
+        plans.append(ctrl.plan()[1])  # the warm start's inputs: the previous plan shifted
+        if calls["n"] == 9:
+            raise RuntimeError("injected solver crash")
+        status, iters = real()
+        return (1, iters) if calls["n"] == 10 else (status, iters)
+
+    ctrl._direct.solve_qp = flaky  # type: ignore[method-assign]
+    us, infos = _manual_loop(ctrl, params, 20)
+    failed = [i for i, inf in enumerate(infos) if inf.values["solver_failed"]]
+    assert failed == [9, 10] and ctrl.failures == 2  # step 0 prepares on the spot: call n is step n
+    assert "injected solver crash" in infos[9].message and "HPIPM status 1" in infos[10].message
+    np.testing.assert_array_equal(us[9], plans[8][0])  # exact: the same numbers
+    np.testing.assert_array_equal(us[10], plans[9][0])
+    np.testing.assert_array_equal(plans[9][0], plans[8][1])
+    # a step at another time leaves the direct path with its estimate and plan (no error, a finite input)
+    w_direct = ctrl._direct.plan
+    x_direct = ctrl._direct.x_pred.copy()
+    u = ctrl.step(20 * 0.05 + 0.01, infos[-1].x_hat[:4])
+    assert not ctrl._direct_live and np.all(np.isfinite(u)) and ctrl.info().status is Status.OK
+    # the CasADi path started from the direct path's plan and prediction (exact copies), not afresh
+    assert ctrl.ekf._P.shape == (8, 8)
+    np.testing.assert_array_equal(np.array(ctrl._leave_state[0]).ravel(), x_direct)
+    np.testing.assert_array_equal(np.array(ctrl._leave_state[1]).ravel(), w_direct)
 
 
 def test_stage_jacobian_equals_ad_of_the_rk4_step(params: Params) -> None:
@@ -256,8 +300,9 @@ def _manual_loop(ctrl: NMPCController, params: Params, steps: int) -> tuple[list
 
 def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignModel, params: Params) -> None:
     # No time budget: on a busy machine a slow first step (the QP plugin loads) would otherwise take
-    # the overrun fallback and make this test depend on the wall clock.
-    ctrl = _controller(design, budget_fraction=1e9)
+    # the overrun fallback and make this test depend on the wall clock. The CasADi path (its _qp
+    # seam); the direct path's fallback is tested below.
+    ctrl = _controller(design, budget_fraction=1e9, qp_interface="casadi")
     real_qp = ctrl._qp
     calls = {"n": 0}
     plans: list[np.ndarray] = []

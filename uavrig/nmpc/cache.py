@@ -160,13 +160,25 @@ def compiled_many(
     The library is named after the first function; a function called by another is generated once.
     Returns (functions in the order given, is_compiled); uncompiled ``fns`` when nothing could be built.
     """
+    loaded, ok, _ = compiled_library(fns, label=label, flags=flags)
+    return loaded, ok
+
+
+def compiled_library(
+    fns: list[ca.Function], *, label: str, flags: tuple[str, ...] = DEFAULT_FLAGS
+) -> tuple[list[ca.Function], bool, Path | None]:
+    """:func:`compiled_many` that also returns the shared library's path (None when uncompiled).
+
+    The library's C symbols are CasADi's generated API (``name(arg, res, iw, w, mem)``,
+    ``name_work``, ...), so it can also be called without CasADi (:mod:`uavrig.nmpc.direct`).
+    """
     global _warned_no_compiler
     compiler, why = _compiler()
     if compiler is None:
         if not _warned_no_compiler:
             _note(f"{why}: the NMPC runs uncompiled, several times slower")
             _warned_no_compiler = True
-        return fns, False
+        return fns, False, None
     flags = build_flags(compiler, flags)
     source = generated_source(fns)
     key = artifact_key(source, compiler, flags)
@@ -175,10 +187,10 @@ def compiled_many(
         lib = cache_dir() / f"{name}_{key}.so"
     except OSError as exc:
         _note(f"cannot create the cache directory ({exc}); set UAVRIG_CACHE_DIR. Running uncompiled (slower)")
-        return fns, False
+        return fns, False, None
     if lib.exists():
         try:
-            return [ca.external(f.name(), str(lib)) for f in fns], True
+            return [ca.external(f.name(), str(lib)) for f in fns], True, lib
         except RuntimeError as exc:  # unreadable or foreign library: build it again
             _note(f"cached {lib.name} could not be loaded ({str(exc).strip()[:200]}); rebuilding")
     _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
@@ -189,18 +201,23 @@ def compiled_many(
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
         detail = getattr(exc, "stderr", None) or str(exc)
         _note(f"compiling {label} failed, running uncompiled (slower): {str(detail).strip()[:400]}")
-        return fns, False
+        return fns, False, None
     _note(f"built {lib.name} in {time.perf_counter() - t0:.1f} s")
-    return loaded, True
+    return loaded, True, lib
 
 
-def _build(source: str, name: str, lib: Path, compiler: str, flags: tuple[str, ...]) -> None:
-    """Compile ``source`` to ``lib`` atomically (concurrent builders never see a half-written file)."""
+def _build(
+    source: str, name: str, lib: Path, compiler: str, flags: tuple[str, ...], libs: tuple[str, ...] = ()
+) -> None:
+    """Compile ``source`` to ``lib`` atomically (concurrent builders never see a half-written file).
+
+    ``libs``: linker arguments placed after the source (libraries and their search paths).
+    """
     with tempfile.TemporaryDirectory(prefix="uavrig-build-", dir=lib.parent) as tmp:
         src = Path(tmp) / f"{name}.c"
         src.write_text(source)
         out = Path(tmp) / lib.name
         subprocess.run(
-            [compiler, *flags, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
+            [compiler, *flags, str(src), "-o", str(out), *libs, "-lm"], check=True, capture_output=True, text=True
         )
         os.replace(out, lib)

@@ -21,6 +21,7 @@ The same numbers as the separate calls to round-off (the C compiler may fuse a m
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -47,10 +48,14 @@ class FusedRTI:
         self.ocp, self.ekf = ocp, ekf
         fns = self._functions()
         self.compiled = False
+        #: The compiled library's path (None uncompiled): :mod:`uavrig.nmpc.direct` calls it directly.
+        self.library: Path | None = None
         if compile:
             s = ocp.s
             label = f"NMPC step N={ocp.N}, {s.input_set}, RK4x{s.substeps}" + (", parametric" if ocp.parametric else "")
-            fns, self.compiled = cache.compiled_many(fns, label=label)
+            fns, self.compiled, self.library = cache.compiled_library(fns, label=label)
+        else:
+            self.library = None
         self.rti_in, self.rti_out = fns
         self._pargs = ocp._pargs
         self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
