@@ -247,3 +247,14 @@ def test_the_fit_figure_has_a_residual_panel_under_each_output():
         assert np.allclose(residual.get_ydata(), ds.columns[o] - Y[:, j], rtol=0, atol=1e-12)
         assert np.allclose(residual.get_ydata(), measured - fitted, rtol=0, atol=1e-12)
         assert "residual" in bottom.get_ylabel() and "RMS" in bottom.get_legend().get_texts()[0].get_text()
+
+
+def test_a_parameter_set_to_zero_starts_the_fit_from_table_1():
+    """--param c_phi=0 then --fit c_phi: 0 lies on the fit's lower bound (SciPy refused the start); the
+    fit starts from Table 1's value instead and finds what it finds from there (to 1e-6 relative: the
+    same optimum from a different start, within the solver's tolerances of 1e-10)."""
+    run, doc = lab.run_experiment("pendulum-decay", {"duration": 3.0, "c_phi": 0.03})
+    ds = lab.to_dataset(run, doc)
+    from_zero = fit([ds], ["c_phi"], Params().replace(c_phi=0.0))
+    from_table = fit([ds], ["c_phi"])
+    assert from_zero.estimates["c_phi"] == pytest.approx(from_table.estimates["c_phi"], rel=1e-6)

@@ -201,7 +201,9 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
                        f"and {len(names) - len(fit)} initial states/offsets); at least "
                        f"{MIN_RESIDUALS_PER_UNKNOWN} values per unknown are needed")
 
-    p0 = np.array([getattr(base, n) for n in fit])
+    # the starting values: the base's, but Table 1's for one that is 0 (a damping set to 0 with --param),
+    # which lies on the bound the fit keeps the parameters above
+    p0 = np.array([getattr(base, n) if getattr(base, n) > 0 else getattr(Params(), n) for n in fit])
     pscale = np.where(np.abs(p0) > 0, np.abs(p0), 1.0)
     z = np.concatenate([p0 / pscale] + [np.concatenate([b.x0_guess, np.zeros(len(b.offsets))]) for b in blocks])
     lower = np.full(z.size, -np.inf)
