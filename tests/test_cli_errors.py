@@ -77,3 +77,18 @@ def test_usage_errors_are_one_line_with_exit_2(argv, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "--help" in err[0], err
+
+
+@pytest.mark.parametrize(("argv", "want"), [
+    (["sim", "scenario3", "--ctrl", "lqr", "--bogus", "1"],
+     "uavrig: error: sim: unrecognized arguments: --bogus 1 (see uavrig sim --help)"),
+    (["hil", "client", "--ctrl", "lqr", "--param", "m1=3"],
+     "uavrig: error: hil client: unrecognized arguments: --param m1=3 (see uavrig hil client --help)"),
+    (["--bogus"], "uavrig: error: unrecognized arguments: --bogus (see uavrig --help)"),
+])
+def test_an_unrecognized_argument_is_named_by_its_own_command(argv, want, capsys):
+    """argparse reports a subcommand's unknown argument from the top-level parser; ours names the subcommand."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert capsys.readouterr().err.strip() == want

@@ -53,9 +53,19 @@ class OneLineParser(argparse.ArgumentParser):
     """argparse with a usage error as one line, like every other bad input (exit code 2)."""
 
     def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
-        sys.stderr.write(f"uavrig: error: {self.prog.removeprefix('uavrig').strip() or 'uavrig'}: {message} "
-                         f"(see {self.prog} --help)\n")
+        command = self.prog.removeprefix("uavrig").strip()
+        where = f"{command}: " if command else ""
+        sys.stderr.write(f"uavrig: error: {where}{message} (see {self.prog} --help)\n")
         sys.exit(2)
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201, D102 - argparse's hook
+        # A subcommand's parser gets every word after the subcommand: what it does not know is the
+        # subcommand's unrecognized argument (argparse would report it as the top-level parser's,
+        # pointing at `uavrig --help`).
+        namespace, extras = super().parse_known_args(args, namespace)
+        if extras and " " in self.prog:
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace, extras
 
 
 def size_arg(text: str) -> tuple[int, int]:
