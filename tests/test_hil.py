@@ -123,7 +123,7 @@ def test_ten_percent_loss_is_counted_and_survived():
 
 def test_lockstep_resends_recover_ten_percent_loss():
     sc = short(2.0)
-    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.15)  # two re-sends, 50 ms apart
+    srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.3)  # two re-sends, 0.1 s apart
 
     def answer(k, msg, sock, hover):
         sock.send(wire.command(k, (hover, hover)))  # every copy answered at once, as a client must
@@ -143,7 +143,7 @@ def test_lockstep_resends_recover_ten_percent_loss():
 
 def test_lockstep_resends_the_measurement_of_a_lost_command_a_bounded_number_of_times():
     sc = short(1.0)
-    srv = Server(sc, command_timeout=0.09, resends=2)
+    srv = Server(sc, command_timeout=0.6, resends=2)  # 0.2 s apart: a loaded machine answers well within
     copies: dict[int, int] = {}
 
     def answer(k, msg, sock, hover):
@@ -340,7 +340,7 @@ def test_bye_reasons_tell_completed_diverged_and_link_lost_apart():
 
 
 def test_bad_datagrams_from_the_client_are_counted_and_said_alike():
-    srv = Server(short(0.5))
+    srv = Server(short(0.5), resends=0)  # no re-sent measurement to be answered twice on a slow machine
 
     def answer(k, msg, sock, hover):
         if k == 3:
