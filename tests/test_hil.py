@@ -440,3 +440,15 @@ def test_client_help_names_no_option_it_lacks(capsys):
         main(["hil", "client", "--help"])
     text = capsys.readouterr().out
     assert "--set" in text and "--param" not in text and "rig parameters" in text.lower()
+
+
+def test_client_warns_when_it_designs_for_another_rig_than_the_served_one():
+    sc = short(0.5)
+    other = Scenario.from_dict({**sc.raw, "params": {"a1": 0.25}}, source="scenario3, other arm")
+    srv = Server(sc)
+    report = run_client("lqr", port=srv.port, scenario=other)
+    srv.join()
+    assert len(report.warnings) == 1 and "a1 = 0.225" in report.warnings[0] and "0.25" in report.warnings[0]
+    srv = Server(sc)
+    assert run_client("lqr", port=srv.port, scenario=sc).warnings == []
+    srv.join()

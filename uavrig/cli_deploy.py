@@ -211,6 +211,8 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
                             scenario=args.scenario, timeout=args.timeout)
     except (HILClientError, RegistryError, ScenarioError, ValueError) as exc:
         raise CLIError(str(exc)) from None
+    for text in report.warnings:
+        print(f"uavrig hil client: warning: {text}", file=sys.stderr)
     print(f"uavrig hil client: {report.controller} answered {report.answered} measurements of {report.scenario} "
           f"({report.end or 'ended'})", file=sys.stderr)
     return 0

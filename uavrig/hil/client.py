@@ -13,7 +13,7 @@ from __future__ import annotations
 import socket
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ class ClientReport:
     end: str = ""
     scenario: str = ""
     controller: str = ""
+    warnings: list[str] = field(default_factory=list)  # the design's rig differs from the served one
 
 
 class HeldReference:
@@ -128,6 +129,11 @@ def run_client(
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise HILClientError(f"controller '{name}' asks for the true state; the link carries measurements only")
         report.scenario, report.controller = sc.name, name
+        for key, served in (("a1", setup.a1), ("thrust_max", setup.thrust_max)):
+            mine = float(getattr(sc.params, key))
+            if abs(mine - served) > 1e-12 * max(1.0, abs(served)):
+                report.warnings.append(f"the server's rig has {key} = {served:g}, the design's ({sc.name}) "
+                                       f"{mine:g}: the controller is designed for another rig")
         ref = HeldReference()
         ctrl.reset(ref)
         a1 = setup.a1
