@@ -49,7 +49,7 @@ def main() -> int:
     ap.add_argument("--no-ray", action="store_true", help="skip the Ray backend even when installed")
     ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     ap.add_argument("--ray-samples-per-task", type=int, default=None,
-                    help="samples per Ray task (default: the backend's own choice)")
+                    help="samples per Ray task (default 1, the backend's default)")
     args = ap.parse_args()
 
     from uavrig.sweep import plan, run_sweep, store
@@ -105,7 +105,7 @@ def main() -> int:
         except ImportError:
             have_ray = False
         if have_ray:
-            from uavrig.sweep.run import ray_init, ray_samples_per_task
+            from uavrig.sweep.run import ray_init
 
             first = []
             t0 = time.perf_counter()
@@ -120,7 +120,7 @@ def main() -> int:
                 ray.shutdown()
             out.update(ray_s=t2 - t0, ray_startup_s=t1 - t0, ray_sweep_s=t2 - t1, ray_first_rows_s=first[0],
                        ray_version=ray.__version__,
-                       ray_samples_per_task=args.ray_samples_per_task or ray_samples_per_task(len(p.tasks), workers))
+                       ray_samples_per_task=args.ray_samples_per_task or 1)
             raw_ray = store.read_rows(Path(tmp) / "ray")
             ray_rows = {_key(r): det(r) for r in raw_ray}
             out["ray_busy_fraction"] = sum(r["run_s"] for r in raw_ray) / (out["ray_sweep_s"] * workers)

@@ -277,19 +277,15 @@ def _worker_init() -> None:
     warm_up()
 
 
-def ray_samples_per_task(n_chunks: int, cpus: int) -> int:
-    """Samples per Ray task: at least 8 tasks per CPU (the load stays balanced to the end), at most 8
-    samples (an interrupted task loses what it ran: its rows come back together), 1 for a short sweep.
-    """
-    return max(1, min(8, n_chunks // (8 * max(cpus, 1))))
-
-
 def _ray(chunks: list[list[Task]], workers: int, address: str | None,
          samples_per_task: int | None = None) -> Iterator[list[dict[str, Any]]]:
     """Rows of each chunk as it finishes, from Ray tasks (a local Ray with ``workers`` CPUs without an address).
 
-    A Ray task runs ``samples_per_task`` chunks (default :func:`ray_samples_per_task`); each chunk's rows
-    are yielded apart, so the log is the same as the local backend's whatever the grouping.
+    A Ray task runs ``samples_per_task`` chunks (default 1: one sample per task); each chunk's rows are
+    yielded apart, so the log is the same as the local backend's whatever the grouping. More than one
+    sample per task saves Ray's hand-over per task (about 1.5 ms on a local Ray here, against runs of
+    0.1-2 s: nothing to save there; more on a remote cluster), but the rows of a task come back
+    together, so an interrupted task loses the runs it had finished.
     """
     try:
         import ray
@@ -300,7 +296,7 @@ def _ray(chunks: list[list[Task]], workers: int, address: str | None,
         ray_init(address, workers)
     remote = ray.remote(num_cpus=1, max_retries=0)(run_chunks)
     cpus = int(ray.cluster_resources().get("CPU", workers))
-    size = samples_per_task or ray_samples_per_task(len(chunks), cpus)
+    size = max(1, int(samples_per_task or 1))
     todo = [chunks[i:i + size] for i in range(0, len(chunks), size)]
     todo.reverse()  # popped from the end: first chunks first
     limit = max(2 * cpus, 2)
