@@ -278,6 +278,7 @@ def test_a_resumed_bar_rates_only_the_units_run_since_it_started():
 def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width():
     import os
     import pty
+    import select
 
     from uavrig.progress import Progress
 
@@ -287,10 +288,19 @@ def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width():
             assert os.get_terminal_size(tty.fileno()).columns == 0
             with Progress(10, "job", unit="run", stream=tty) as bar:
                 bar.update(3)
-        shown = os.read(master, 4096).decode()
+        shown = b""
+        while select.select([master], [], [], 0.5)[0]:  # everything the bar wrote (several writes)
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the slave end is closed and all was read
+                break
+            if not chunk:
+                break
+            shown += chunk
     finally:
         os.close(master)
-    assert "job" in shown and "3/10" in shown
+    text = shown.decode(errors="replace")
+    assert "job" in text and "3/10" in text, text
 
 
 def test_resume_is_refused_when_the_sweep_changed_and_a_fresh_run_into_a_used_folder(small_run, tmp_path):
