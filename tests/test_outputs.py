@@ -183,3 +183,18 @@ def test_a_second_sim_into_a_locked_folder_is_refused_naming_the_holder(tmp_path
     err = capsys.readouterr().err
     assert f"pid {proc.pid}" in err and err.count("\n") == 1
     assert not (out / "meta.json").exists()  # refused before running
+
+
+def test_a_second_hil_server_into_a_locked_folder_is_refused_before_it_listens(tmp_path, capsys):
+    from uavrig.cli import main
+
+    out = tmp_path / "hil"
+    proc = _holder(out, 30)
+    try:
+        assert main(["hil", "serve", "scenario3", "--port", "0", "--wait", "0.2", "--out", str(out)]) == 2
+    finally:
+        proc.kill()
+        proc.wait()
+    err = capsys.readouterr().err
+    assert f"pid {proc.pid}" in err and err.count("\n") == 1, err  # one line, and no "serving ..." line before it
+    assert not (out / "meta.json").exists()

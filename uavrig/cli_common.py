@@ -9,6 +9,7 @@ command can check its arguments before it loads what its work needs. It imports 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import re
 import sys
 from collections.abc import Iterable, Mapping, Sequence
@@ -66,6 +67,21 @@ class OneLineParser(argparse.ArgumentParser):
         if extras and " " in self.prog:
             self.error(f"unrecognized arguments: {' '.join(extras)}")
         return namespace, extras
+
+
+def hold_folder_lock(held: contextlib.ExitStack, folder: str | Path) -> None:
+    """Hold an output folder's lock until ``held`` closes (:func:`uavrig.outputs.folder_lock`).
+
+    Raises:
+        CLIError: another uavrig process holds it (naming its pid), or the folder cannot be made.
+
+    """
+    from uavrig.outputs import OutputPathError, folder_lock
+
+    try:
+        held.enter_context(folder_lock(folder))
+    except OutputPathError as exc:
+        raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
 
 
 def size_arg(text: str) -> tuple[int, int]:

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from uavrig.cli_common import (
     EXIT_INTERRUPTED,
@@ -12,6 +15,7 @@ from uavrig.cli_common import (
     add_controller_options,
     add_rig_options,
     check_controller,
+    hold_folder_lock,
     parse_assignments,
     rig_parameter_hint,
     rig_params,
@@ -118,8 +122,6 @@ def _check_port(port: int, *, allow_zero: bool) -> None:
 
 def cmd_hil_serve(args: argparse.Namespace) -> int:
     """``uavrig hil serve SCENARIO``."""
-    import json
-    import math
     import sys
 
     _check_port(args.port, allow_zero=True)
@@ -138,9 +140,7 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise CLIError(str(exc)) from None
     out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
-    from uavrig.hil.server import ServeInterrupted, ServeOptions, serve
-    from uavrig.results import to_jsonable
-    from uavrig.tables import metrics_table
+    from uavrig.hil.server import ServeOptions
 
     opts = ServeOptions(host=args.host, port=args.port, realtime=args.realtime, watchdog=args.watchdog,
                         failsafe=args.failsafe, command_timeout=args.command_timeout, resends=args.resends,
@@ -154,6 +154,22 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
 
     def log(text: str) -> None:
         print(f"uavrig hil: {text}", file=sys.stderr, flush=True)
+
+    with contextlib.ExitStack() as held:  # a second server into the same --out is refused before it listens
+        hold_folder_lock(held, out)
+        return _serve_and_save(sc, opts, out, args, listening, log)
+
+
+def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, listening: Callable[[int], None],
+                    log: Callable[[str], None]) -> int:
+    """Serve the scenario (``uavrig.hil.server.serve``), save the run into ``out``, print it; the exit code."""
+    import json
+    import math
+    import sys
+
+    from uavrig.hil.server import ServeInterrupted, serve
+    from uavrig.results import to_jsonable
+    from uavrig.tables import metrics_table
 
     interrupted = False
     try:

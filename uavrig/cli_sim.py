@@ -28,6 +28,7 @@ from uavrig.cli_common import (
     check_output,
     check_output_dir,
     deadline_warning,
+    hold_folder_lock,
     load_scenario_arg,
     override_tag,
     parse_assignments,
@@ -121,7 +122,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     tty = sys.stderr.isatty()
     with contextlib.ExitStack() as held:
         if args.out is not None:  # a second run into the same folder is refused before it runs
-            _lock(held, args.out)
+            hold_folder_lock(held, args.out)
         try:
             if getattr(args, "shaping", None):
                 from uavrig.scenario import with_shaping
@@ -136,7 +137,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         warn(deadline_warning(result))
         out = args.out or default_out(result, {"--set": overrides, "--param": rig_overrides(args)[0]})
         if args.out is None:
-            _lock(held, out)
+            hold_folder_lock(held, out)
         try:
             result.save(out)
         except OSError as exc:
@@ -169,16 +170,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
-
-
-def _lock(held: contextlib.ExitStack, folder: Path) -> None:
-    """Hold the output folder's lock until ``held`` closes (CLIError naming the holder when taken)."""
-    from uavrig.outputs import OutputPathError, folder_lock
-
-    try:
-        held.enter_context(folder_lock(folder))
-    except OutputPathError as exc:
-        raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
 
 
 def _video_module() -> Any:
