@@ -163,12 +163,45 @@ class NMPCController(Controller):
         # (time, reference vector, warm start, QP data) prepared for the next sample
         self._prepared: tuple[float, np.ndarray, Any, tuple[Any, ...]] | None = None
         self._a1, self._thrust_max = p.a1, p.thrust_max
+        self._warmed = False  # the first reset warms the solver and the compiled functions up
         self.failures = 0
         self.overruns = 0
 
     # ----- interface -----
     def reset(self, reference: Reference) -> None:
-        """Prepare a run tracking ``reference``: forget the plan and the estimate, zero the counters."""
+        """Prepare a run tracking ``reference``: forget the plan and the estimate, zero the counters.
+
+        The first reset of a controller also warms it up (:meth:`_warm_up`), so that the run's first
+        samples do not pay the solver's and the compiled functions' one-time set-up.
+        """
+        if not self._warmed:
+            self._warmed = True
+            self._warm_up(reference)
+        self._reset_state(reference)
+
+    def _warm_up(self, reference: Reference) -> None:
+        """Two throw-away steps (the first through CasADi, the second entering the direct path) at rest
+        under the reference's first point, then everything they changed is reset.
+
+        The first call of each compiled function and of the QP solver allocates and initialises what
+        it keeps (about 2 ms of a 3.9 ms first step here); a real-time controller does that before its
+        loop starts. The run that follows is the same bit for bit as without it (tested). An error
+        here is left for the run's own first step to raise, with its context.
+        """
+        self._reset_state(reference)
+        try:
+            r0 = np.asarray(reference(0.0), dtype=float).reshape(2)
+            y = np.array([r0[0], r0[1], 0.0, 0.0])
+            if self.estimator == "truth":
+                self.observe_true_state(np.concatenate([y, np.zeros(4)]))
+            self.step(0.0, y)
+            if self.estimator == "truth":
+                self.observe_true_state(np.concatenate([y, np.zeros(4)]))
+            self.step(self.design.Ts, y)
+        except Exception:  # noqa: BLE001, S110 - the run's first step raises it again, with its context
+            pass
+
+    def _reset_state(self, reference: Reference) -> None:
         self._reference = reference
         self._guess = None
         self._prepared = None

@@ -523,3 +523,24 @@ def test_an_infeasible_step_falls_back_with_a_clear_status(design: DesignModel) 
     assert info.status is Status.FALLBACK and info.values["solver_failed"] == 1.0 and ctrl.failures == 1
     assert "QP failed" in info.message and "HPIPM status" in info.message, info.message
     assert np.all(np.isfinite(u))
+
+
+def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> None:
+    """The first reset's throw-away steps change nothing the run sees: the same commands and
+    estimates as a controller that skipped them (tolerance 0: it is the same computation). A huge
+    budget takes the wall clock out of it (a late solve would fall back)."""
+    from uavrig.rig import Rig
+
+    sc = replace(load_scenario("scenario3"), duration=2.0)
+    runs = []
+    for warm in (True, False):
+        ctrl = _controller(design, budget_fraction=1e6)
+        ctrl._warmed = not warm  # False: the first reset warms up; True: as if it had already
+        ctrl.reset(sc.reference)
+        rig = Rig(sc, sim.make_plant(sc))
+        sim.drive(rig, ctrl, {}, name="nmpc")
+        runs.append(rig.result({}))
+        ctrl.close()
+    np.testing.assert_array_equal(runs[0].u_cmd, runs[1].u_cmd)
+    np.testing.assert_array_equal(runs[0].x_hat, runs[1].x_hat)
+    assert runs[0].complete and runs[0].t.size == 40
