@@ -197,6 +197,7 @@ def test_fast_paths_equal_the_separate_calls(design: DesignModel, params: Params
     the spot), the separate controller to have neither.
     """
     fast = _controller(design, input_set=input_set, qp_interface="casadi" if path == "fused" else "direct")
+    fast._warmed = True  # no throw-away steps in the count (the warm-up is tested below)
     separate = _controller(design, input_set=input_set, qp_interface="casadi")
     separate._fused = None
     owner = fast._fused if path == "fused" else fast._direct
@@ -222,6 +223,7 @@ def test_direct_path_falls_back_and_hands_its_state_back(design: DesignModel, pa
     ctrl = _controller(design, budget_fraction=1e9)
     if ctrl._direct is None:
         pytest.skip("no C compiler here")
+    ctrl._warmed = True  # call n of the solver is step n (no throw-away steps; the warm-up is tested below)
     real = ctrl._direct.solve_qp
     calls = {"n": 0}
     plans: list[np.ndarray] = []
@@ -303,6 +305,7 @@ def test_injected_solver_failures_fall_back_to_the_previous_plan(design: DesignM
     # the overrun fallback and make this test depend on the wall clock. The CasADi path (its _qp
     # seam); the direct path's fallback is tested below.
     ctrl = _controller(design, budget_fraction=1e9, qp_interface="casadi")
+    ctrl._warmed = True  # call n of the QP is step n (no throw-away steps; the warm-up is tested below)
     real_qp = ctrl._qp
     calls = {"n": 0}
     plans: list[np.ndarray] = []
