@@ -70,7 +70,6 @@ def test_every_key_is_read():
     ({"safety": {"rate_max": {"thetad": 0}}}, "safety.rate_max.thetad: expected a finite number > 0"),
     ({"safety": {"enabled": "yes"}}, "safety.enabled: expected true or false"),
     ({"safety": []}, "safety: expected a mapping"),
-    ({"actuators": {"motor_tau": 0.0003}}, "actuators.motor_tau: expected 0 (no lag) or at least 0.359 ms"),
 ])
 def test_bad_values_are_refused_with_the_key_path(extra, words):
     with pytest.raises(ScenarioError) as err:
@@ -89,30 +88,3 @@ def test_thrust_table_path_is_relative_to_the_scenario(tmp_path):
     f.write_text("duration: 1\nreference: {steps: [{t: 0, x: 0.1, y: 0.1}]}\nactuators: {thrust_map: bad.csv}\n")
     with pytest.raises(ScenarioError, match="actuators.thrust_map: .*strictly increasing"):
         load_scenario(f)
-
-
-def test_the_shortest_motor_lag_is_rk4s_stability_limit():
-    """RK4 at the 1 ms step integrates a lag of 0.36 ms or more; below it the plant blows up at once
-    (the sweep's robust-timing samples at 0.06-0.30 ms did), so it is refused; the exact integrators
-    take any lag. The limit is the root of |R(-h/tau)| = 1 for RK4's stability polynomial R."""
-    import mujoco
-    import numpy as np
-
-    from uavrig import plant
-    from uavrig.params import Params
-    from uavrig.sampling import RK4_DECAY_LIMIT, motor_lag_problem
-
-    z = -RK4_DECAY_LIMIT
-    assert abs(abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) - 1) < 2e-3  # 2.785 to its four digits
-    assert sc(actuators={"motor_tau": 0.0004}).realism.motor_tau == 0.0004
-    assert sc(actuators={"motor_tau": 0.0001}, physics={"integrator": "implicitfast"}).realism.motor_tau == 0.0001
-    assert motor_lag_problem(0.0, 0.001, "RK4") == ""
-    with pytest.raises(ValueError, match="at least 0.359 ms"):
-        plant.build_model(Params(), motor_tau=0.0003)
-    p = Params()
-    m = plant.build_model(p, motor_tau=0.0004)  # just above the limit: the lag settles at hover
-    d = mujoco.MjData(m)
-    d.ctrl[:] = 0.5 * p.hover_thrust
-    mujoco.mj_step(m, d, nstep=200)
-    assert d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
-    np.testing.assert_allclose(d.act, 0.5 * p.hover_thrust, rtol=1e-6)

@@ -18,7 +18,6 @@ import numpy as np
 from uavrig import coords, sampling
 from uavrig.params import Params
 from uavrig.resources import rig_path, scene_path
-from uavrig.sampling import motor_lag_problem
 
 #: MuJoCo's integrator enum for each name of :data:`uavrig.sampling.INTEGRATORS`.
 INTEGRATORS: dict[str, int] = {
@@ -136,9 +135,6 @@ def build_model(
         raise ValueError(f"physics timestep must be positive, got {timestep}")
     if not (math.isfinite(motor_tau) and motor_tau >= 0):
         raise ValueError(f"motor time constant must be >= 0, got {motor_tau}")
-    problem = motor_lag_problem(motor_tau, timestep, integrator)
-    if problem:
-        raise ValueError(problem)
     spec = build_spec(p, scene=scene)
     spec.option.timestep = timestep
     spec.option.integrator = INTEGRATORS[integrator]

@@ -24,13 +24,7 @@ from uavrig import realism as _realism
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.resources import display_path, scenarios_dir
-from uavrig.sampling import (  # noqa: F401
-    INTEGRATOR_DEFAULT,
-    INTEGRATORS,
-    PHYSICS_TIMESTEP_DEFAULT,
-    TS_DEFAULT,
-    motor_lag_problem,
-)
+from uavrig.sampling import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.validate import MISSING as _MISSING
 from uavrig.validate import (
@@ -279,10 +273,6 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     seed = c.get(top, "seed", "", Integer(lo=0), default=0)
     controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else {}
     realism = _realism.parse(c, top, Ts=Ts, travel=travel, hover_per_motor=0.5 * params.hover_thrust, source=source)
-    if timestep is not None and integrator is not None:
-        problem = motor_lag_problem(realism.motor_tau, timestep, integrator)
-        if problem:
-            c.fail("actuators.motor_tau", problem)
 
     c.raise_if_any(ScenarioError)
     assert seed is not None and duration is not None and reference is not None and x0 is not None
