@@ -360,6 +360,17 @@ def test_builtin_sweeps_load():
     assert {q.path for q in sw.quantities} >= {"params.m1", "params.c_y"}
 
 
+def test_every_builtin_sweep_plans_at_its_full_count():
+    """Every sample of each built-in sweep is a valid scenario (the plan refuses the whole sweep
+    otherwise), so a change to what scenarios accept cannot silently break a built-in sweep."""
+    from uavrig.sweep.spec import builtin_sweeps
+
+    for name in builtin_sweeps():
+        sw = load_sweep(name)
+        p = plan(sw, check_controllers=False)
+        assert len(p.values) == sw.n_samples and len(p.tasks) == sw.n_samples * len(sw.controllers), name
+
+
 # --- interrupt and resume, other backends (slow: they start processes) -------------------------------
 
 
