@@ -314,10 +314,7 @@ class NMPCController(Controller):
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
             failed, dx, iterations, qp_iters, qp_time = True, self._zero_step, 0, 0, math.nan
             message = f"solver raised {type(exc).__name__}: {exc}"
-        t1 = time.perf_counter()
-        feedback_time = t1 - t_start
-        overrun = feedback_time > self.budget_s
-        status, message = self._outcome(failed, overrun, message)
+        feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
         r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next))  # converted once (see step)
         u_dm, cost, self._guess, data_next = fused.advance(guess, dx, status is Status.OK, r, r_next)
@@ -343,10 +340,7 @@ class NMPCController(Controller):
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
             failed, iterations, qp_iters, qp_time = True, 0, 0, math.nan
             message = f"solver raised {type(exc).__name__}: {exc}"
-        t1 = time.perf_counter()
-        feedback_time = t1 - t_start
-        overrun = feedback_time > self.budget_s
-        status, message = self._outcome(failed, overrun, message)
+        feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
         u, cost = d.advance(status is Status.OK, self.ocp.reference_vector(self._reference, t_next))
         self._direct_next = t_next
@@ -365,6 +359,13 @@ class NMPCController(Controller):
         self._guess = w
         self._prepared = (self._direct_next, r, w, data)
         self._direct_live = False
+
+    def _feedback_done(self, t_start: float, failed: bool, message: str) -> tuple[float, bool, Status, str]:
+        """At the end of the feedback phase: its latency [s], whether it overran the budget, the status, the message."""
+        feedback_time = time.perf_counter() - t_start
+        overrun = feedback_time > self.budget_s
+        status, message = self._outcome(failed, overrun, message)
+        return feedback_time, overrun, status, message
 
     def _outcome(self, failed: bool, overrun: bool, message: str) -> tuple[Status, str]:
         """The step's status and message, the failure and overrun counters updated."""
