@@ -164,6 +164,8 @@ class NMPCController(Controller):
         self._prepared: tuple[float, np.ndarray, Any, tuple[Any, ...]] | None = None
         self._a1, self._thrust_max = p.a1, p.thrust_max
         self._warmed = False  # the first reset warms the solver and the compiled functions up
+        #: What the warm-up raised ('' when it ran through); the run's own first step meets it again.
+        self.warm_up_error = ""
         self.failures = 0
         self.overruns = 0
 
@@ -198,8 +200,8 @@ class NMPCController(Controller):
             if self.estimator == "truth":
                 self.observe_true_state(np.concatenate([y, np.zeros(4)]))
             self.step(self.design.Ts, y)
-        except Exception:  # noqa: BLE001, S110 - the run's first step raises it again, with its context
-            pass
+        except Exception as exc:  # noqa: BLE001 - the run's first step raises it again, with its context
+            self.warm_up_error = f"{type(exc).__name__}: {exc}"
 
     def _reset_state(self, reference: Reference) -> None:
         self._reference = reference
@@ -211,6 +213,14 @@ class NMPCController(Controller):
         self.failures = 0
         self.overruns = 0
         self._info = StepInfo()
+
+    def close(self) -> None:
+        """Free the direct path's C memory (HPIPM's workspace); later steps use CasADi's interface."""
+        if self._direct is not None:
+            if self._direct_live:
+                self._leave_direct()
+            self._direct.close()
+            self._direct, self._direct_live = None, False
 
     def observe_true_state(self, x: np.ndarray) -> None:
         """The true state (8,) of this sample (called by the loop before :meth:`step` when ``estimator: truth``)."""

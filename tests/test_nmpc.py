@@ -539,7 +539,19 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
     for warm in (True, False):
         ctrl = _controller(design, budget_fraction=1e6)
         ctrl._warmed = not warm  # False: the first reset warms up; True: as if it had already
+        entered = {"n": 0}
+        if ctrl._direct is not None:
+            real_advance = ctrl._direct.advance
+
+            def counted(*args: object, real=real_advance, n=entered) -> object:
+                n["n"] += 1
+                return real(*args)
+
+            ctrl._direct.advance = counted  # type: ignore[method-assign]
         ctrl.reset(sc.reference)
+        assert ctrl.warm_up_error == ""
+        if ctrl._direct is not None:  # the warm-up's second step went through the direct path
+            assert entered["n"] == (1 if warm else 0)
         rig = Rig(sc, sim.make_plant(sc))
         sim.drive(rig, ctrl, {}, name="nmpc")
         runs.append(rig.result({}))
@@ -547,3 +559,21 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
     np.testing.assert_array_equal(runs[0].u_cmd, runs[1].u_cmd)
     np.testing.assert_array_equal(runs[0].x_hat, runs[1].x_hat)
     assert runs[0].complete and runs[0].t.size == 40
+
+
+def test_close_frees_the_direct_path_and_the_controller_still_steps(design: DesignModel, params: Params) -> None:
+    """close() frees HPIPM's workspace (once: a second close is harmless) and hands the state back,
+    so a later step runs on CasADi's interface; a solve on the freed object raises, never reads freed memory."""
+    ctrl = _controller(design, budget_fraction=1e9)
+    if ctrl._direct is None:
+        pytest.skip("no C compiler here")
+    _manual_loop(ctrl, params, 5)
+    direct = ctrl._direct
+    assert ctrl._direct_live
+    ctrl.close()
+    ctrl.close()
+    assert ctrl._direct is None and not ctrl._direct_live and direct._handle is None
+    with pytest.raises(TypeError):
+        direct.solve_qp()
+    u = ctrl.step(5 * 0.05, np.zeros(4))
+    assert np.all(np.isfinite(u)) and ctrl.info().status is Status.OK

@@ -58,6 +58,7 @@ void *uavrig_hpipm_create(int N, int nx, int nu, int nnz, const int *a_map, cons
                           const double *Rm, int mode, double mu0) {
   shim_t *s = calloc(1, sizeof(shim_t));
   int k, i;
+  if (!s) return NULL;
   int *nxs = malloc((N + 1) * sizeof(int)), *nus = malloc((N + 1) * sizeof(int));
   int *zeros = calloc(N + 1, sizeof(int));
   int *idx = malloc((nx + nu) * sizeof(int));
@@ -91,6 +92,14 @@ void *uavrig_hpipm_create(int N, int nx, int nu, int nnz, const int *a_map, cons
   s->tmp = malloc((nx + nu) * sizeof(double));
   free(nxs); free(nus); free(zeros); free(idx); free(Q);
   return s;
+}
+
+/* Everything uavrig_hpipm_create allocated (NULL: nothing). */
+void uavrig_hpipm_free(void *p) {
+  shim_t *s = p;
+  if (!s) return;
+  free(s->m_dim); free(s->m_qp); free(s->m_sol); free(s->m_arg); free(s->m_ws);
+  free(s->a_map); free(s->AB); free(s->tmp); free(s);
 }
 
 /* One QP: A's nonzeros, g (nw), b (N nx: A dw = b), step bounds lbx/ubx (nw) -> dw (nw); status. */
@@ -171,9 +180,9 @@ class _CFunction:
         self._fn = getattr(dll, name)
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
-        for suffix in ("_incref",):
-            if hasattr(dll, name + suffix):
-                getattr(dll, name + suffix)()
+        self._dll, self._name = dll, name
+        if hasattr(dll, name + "_incref"):
+            getattr(dll, name + "_incref")()
         checkout = getattr(dll, f"{name}_checkout", None)
         self._mem = int(checkout()) if checkout is not None else 0
         self._sets = []
@@ -189,6 +198,18 @@ class _CFunction:
             self._sets.append((arg, res))
         self._iw_p, self._w_p = _ptr(self._iw), _ptr(self._w)
         self._keep = bindings  # the buffers live as long as the pointers
+
+    def release(self) -> None:
+        """Give the function's memory back (its ``_release`` and ``_decref``); once."""
+        dll, name, self._dll = self._dll, self._name, None
+        if dll is None:
+            return
+        release = getattr(dll, f"{name}_release", None)
+        if release is not None:
+            release.argtypes = [ctypes.c_int]
+            release(self._mem)
+        if hasattr(dll, name + "_decref"):
+            getattr(dll, name + "_decref")()
 
     def __call__(self, which: int = 0) -> None:
         arg, res = self._sets[which]
@@ -257,6 +278,11 @@ class DirectRTI:
         opts = {**HPIPM_DEFAULTS, **hpipm_options}
         self._handle = sdll.uavrig_hpipm_create(N, NX, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
                                                 _ptr(self._rm), HPIPM_MODES[str(opts["mode"])], float(opts["mu0"]))
+        if not self._handle:
+            raise MemoryError("HPIPM's workspace could not be allocated")
+        sdll.uavrig_hpipm_free.restype = None
+        sdll.uavrig_hpipm_free.argtypes = [ctypes.c_void_p]
+        self._free = sdll.uavrig_hpipm_free
         self._iter = ctypes.c_int(0)
         self._solve = sdll.uavrig_hpipm_solve
         self._solve_args = (self._handle, _ptr(self.A), _ptr(self.g), _ptr(self.b), _ptr(self.lb0), _ptr(self.ub0),
@@ -264,6 +290,15 @@ class DirectRTI:
         self._keep = (dll, sdll)
 
     # ----- state in and out -----
+    def close(self) -> None:
+        """Free HPIPM's workspace and the compiled functions' memory (once; the object is unusable after)."""
+        handle, self._handle = self._handle, None
+        self._solve_args = ()  # a solve after this raises instead of touching freed memory
+        if handle:
+            self._free(handle)
+            self._in.release()
+            self._out.release()
+
     def load(self, x: Any, P: Any, w: Any, r: Any, data: tuple[Any, ...]) -> None:
         """Put the EKF's predicted state, the plan, its reference vector and its prepared QP data in the buffers."""
         self.cur = 0
