@@ -119,13 +119,7 @@ def study(controllers: list[str], out: Path, shapings: tuple[str, ...] = SHAPING
         axes[0, j].set_ylabel("x [m]")
         axes[1, j].set_ylabel("phi [rad]")
         axes[1, j].set_xlabel("t [s]")
-        for a in axes[:, j]:
-            a.grid(True, alpha=0.3)
-            a.set_xlim(0, 12)
-    axes[0, 0].legend()
-    fig.tight_layout()
-    fig.savefig(out / "shaping_scenario3.png", dpi=110)
-    plt.close(fig)
+    _finish(fig, axes, 12, out / "shaping_scenario3.png")
     print(f"figures: {out / 'shaping_sensitivity.png'}, {out / 'shaping_scenario3.png'}")
 
 
@@ -294,14 +288,22 @@ def feedforward_study(out: Path) -> None:
         axes[1, j].set_ylabel("y [m]")
         axes[2, j].set_ylabel("phi [rad]")
         axes[2, j].set_xlabel("t [s]")
-        for a in axes[:, j]:
-            a.grid(True, alpha=0.3)
-            a.set_xlim(0, 8)
+    _finish(fig, axes, 8, out / "shaping_feedforward.png")
+    print(f"figure: {out / 'shaping_feedforward.png'}")
+
+
+
+def _finish(fig, axes, t_max: float, path: Path) -> None:
+    """Grid and time axis 0..t_max on every panel, the legend of the first, then save and close."""
+    import matplotlib.pyplot as plt
+
+    for a in axes.flat:
+        a.grid(True, alpha=0.3)
+        a.set_xlim(0, t_max)
     axes[0, 0].legend()
     fig.tight_layout()
-    fig.savefig(out / "shaping_feedforward.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    print(f"figure: {out / 'shaping_feedforward.png'}")
 
 
 def main() -> None:
