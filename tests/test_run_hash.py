@@ -73,18 +73,47 @@ CASES = {
     "full-thrust-limits": (full_thrust, FullThrust),
 }
 
-PINNED = {
-    "scenario3-lqr-noise": "a4706119d0ad8131972c992b6d644acfe77e93a05509d4eb6aa65cadd2647a61",
-    "disturbance-lqr": "58a17cb859e6abdeebdac4f159d7c0bb1b01f072a468d52348002a497e7db8d1",
-    "full-thrust-limits": "aea34f38ce4aab6e9f432b004199d41caed5a122a397ace2dfd3332a7e175651",
+#: The hashes per OpenBLAS kernel (threadpoolctl's ``architecture``): a matrix product's round-off
+#: depends on the kernel, so bit-for-bit equality is defined for one kernel at a time. SkylakeX is the
+#: kernel the hashes were first pinned with; Haswell is what OPENBLAS_CORETYPE=Haswell selects (set on
+#: some machines); both were computed from the same code.
+PINNED_BY_KERNEL = {
+    "SkylakeX": {
+        "scenario3-lqr-noise": "a4706119d0ad8131972c992b6d644acfe77e93a05509d4eb6aa65cadd2647a61",
+        "disturbance-lqr": "58a17cb859e6abdeebdac4f159d7c0bb1b01f072a468d52348002a497e7db8d1",
+        "full-thrust-limits": "aea34f38ce4aab6e9f432b004199d41caed5a122a397ace2dfd3332a7e175651",
+    },
+    "Haswell": {
+        "scenario3-lqr-noise": "1a827ec0edb4d1312d427de89a10eb62b6224e06d6edf6a77507a1a6748ddc6c",
+        "disturbance-lqr": "f02ef610ef267c4e3409f767a6fc621fde3f376d7d3b8d5d78805c7b4df3c35d",
+        "full-thrust-limits": "aea34f38ce4aab6e9f432b004199d41caed5a122a397ace2dfd3332a7e175651",
+    },
 }
+
+
+def blas_kernel() -> str:
+    """The OpenBLAS kernel numpy runs (threadpoolctl's ``architecture``), or ``"unknown"``."""
+    from threadpoolctl import threadpool_info
+
+    kernels = [i.get("architecture") for i in threadpool_info() if i.get("internal_api") == "openblas"]
+    return kernels[0] if kernels and kernels[0] else "unknown"
+
+
+def pinned(case: str) -> str:
+    """The pinned hash of ``case`` for this machine's BLAS kernel (skips on a kernel with no pins)."""
+    kernel = blas_kernel()
+    if kernel not in PINNED_BY_KERNEL:
+        pytest.skip(f"no pinned hashes for the OpenBLAS kernel {kernel!r}: add them from "
+                    "`python tests/test_run_hash.py` run on the unchanged code")
+    return PINNED_BY_KERNEL[kernel][case]
+
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_run_hash_is_pinned(case: str) -> None:
     make, ctrl = CASES[case]
     r = sim.run(make(), ctrl)
-    assert run_hash(r) == PINNED[case]
+    assert run_hash(r) == pinned(case)
 
 
 def test_stepping_again_from_a_snapshot_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -94,9 +123,10 @@ def test_stepping_again_from_a_snapshot_changes_nothing(monkeypatch: pytest.Monk
 
     monkeypatch.setattr(Rig, "_replay_always", True)
     make, ctrl = CASES["disturbance-lqr"]
-    assert run_hash(sim.run(make(), ctrl)) == PINNED["disturbance-lqr"]
+    assert run_hash(sim.run(make(), ctrl)) == pinned("disturbance-lqr")
 
 
 if __name__ == "__main__":
+    print(f"# OpenBLAS kernel {blas_kernel()}")
     for case, (make, ctrl) in sorted(CASES.items()):
         print(f'    "{case}": "{run_hash(sim.run(make(), ctrl))}",')
