@@ -63,7 +63,7 @@ def main() -> None:
     import gymnasium as gym
 
     from uavrig.envs import register_envs
-    from uavrig.scenario import load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")

@@ -58,7 +58,7 @@ def closed_loop(scenario: Any, controller: str, preset: str, overrides: dict[str
     from dataclasses import replace
 
     from uavrig import sim
-    from uavrig.scenario import load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario(scenario)
     if steps is not None and steps < sc.n_steps:

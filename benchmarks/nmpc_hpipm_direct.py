@@ -45,8 +45,8 @@ def load_shim() -> ctypes.CDLL:
 
 def qp_case() -> tuple:
     """A converged point of scenario 3 (n30): the controller and its prepared QP data with x_0 fixed."""
-    from uavrig.plant import Plant
-    from uavrig.scenario import load_scenario
+    from uavrig.model.plant import Plant
+    from uavrig.scenario.schema import load_scenario
     from uavrig.sim import make_design, resolve
 
     sc, cls, _, _, settings = resolve("scenario3", "nmpc", preset="n30", overrides={"qp_interface": "casadi"})

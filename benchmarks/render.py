@@ -19,8 +19,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
 import numpy as np  # noqa: E402
 
-from uavrig.render_base import RenderSettings, Track, frame_times, overlay_lines  # noqa: E402
-from uavrig.render_scene import RigRenderer  # noqa: E402
+from uavrig.render.base import RenderSettings, Track, frame_times, overlay_lines  # noqa: E402
+from uavrig.render.worker.scene import RigRenderer  # noqa: E402
 
 SETTINGS: list[tuple[str, RenderSettings]] = [
     ("uavrig default (no AA, no shadows, no reflection)", RenderSettings()),
@@ -80,7 +80,7 @@ def main() -> None:
         import tempfile
         from pathlib import Path
 
-        from uavrig.video import render_tracks_video
+        from uavrig.render.video import render_tracks_video
 
         short = Track(t=track.t[track.t <= args.seconds + 1e-9], x=track.x[track.t <= args.seconds + 1e-9],
                       t_ref=track.t_ref, reference=track.reference, label=track.label, title=track.title,

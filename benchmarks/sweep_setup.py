@@ -13,7 +13,7 @@ import time
 from controllers._linear_design import clear_place_cache
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
-from uavrig.scenario import load_scenario
+from uavrig.scenario.schema import load_scenario
 
 sc = load_scenario("scenario3")
 for _ in range(3):  # the first pass includes importing what the design needs

@@ -29,7 +29,7 @@ from controllers._linear import (
 )
 from uavrig import coords, validate
 from uavrig.controller import DesignModel
-from uavrig.sampling import TS_DEFAULT
+from uavrig.timegrid import TS_DEFAULT
 
 # Thesis eq. 38, 40, 42 (complex poles as strings so that presets stay JSON/YAML friendly).
 P_CL1 = [0.6, 0.61, "0.9+0.15j", "0.9-0.15j", 0.9, 0.91, "0.7+0.2j", "0.7-0.2j", 0.0, 0.0]

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uavrig.actuators import (
+from uavrig.params import Params
+from uavrig.realism.actuators import (
     EQ18_COEFFICIENTS,
     KGF,
     EscCommand,
@@ -17,7 +18,6 @@ from uavrig.actuators import (
     ThrustMapError,
     eq18,
 )
-from uavrig.params import Params
 
 A, B, D = EQ18_COEFFICIENTS
 
@@ -171,8 +171,8 @@ def test_motor_lag_is_the_first_order_step_response(integrator, tol):
     the state, a fourth-order error of about 5e-9 N on this 10 N step at dt/tau = 0.02.
     """
     from uavrig import coords
-    from uavrig.actuators import lag_step_response
-    from uavrig.plant import Plant
+    from uavrig.model.plant import Plant
+    from uavrig.realism.actuators import lag_step_response
 
     p = Params()
     plant = Plant(p, integrator=integrator, scene=False, motor_tau=0.05)
@@ -190,7 +190,7 @@ def test_motor_lag_is_the_first_order_step_response(integrator, tol):
 
 
 def test_no_lag_leaves_the_model_without_activations():
-    from uavrig.plant import Plant
+    from uavrig.model.plant import Plant
 
     plant = Plant(Params(), scene=False)
     assert plant.model.na == 0
@@ -199,7 +199,7 @@ def test_no_lag_leaves_the_model_without_activations():
 
 
 def test_esc_chain_rate_limit_quantization_dead_band():
-    from uavrig.actuators import EscChain, EscChainSettings, LinearThrustMap
+    from uavrig.realism.actuators import EscChain, EscChainSettings, LinearThrustMap
 
     m = LinearThrustMap(18.0)  # 0..18 N over 0..180 raw: 0.1 N per raw unit, 0.018 N per us
     chain = EscChain(m, EscChainSettings(rate_limit=1.0), Ts=0.05)  # 5 % of the range = 9 raw per sample
@@ -217,7 +217,7 @@ def test_esc_chain_rate_limit_quantization_dead_band():
 
 
 def test_esc_chain_map_error():
-    from uavrig.actuators import EscChain, EscChainSettings
+    from uavrig.realism.actuators import EscChain, EscChainSettings
 
     m = eq18()
     c = EscChain(m, EscChainSettings(thrust_scale=0.9), Ts=0.05)

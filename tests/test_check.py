@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from uavrig import check
 from uavrig.cli import main
+from uavrig.model import crosscheck as check
 
 
 def test_check_passes_at_the_defaults():

@@ -159,7 +159,7 @@ def test_a_controller_slower_than_ts_is_warned_about(tmp_path, capsys):
 def test_overrides_name_the_default_output_folder():
     from types import SimpleNamespace
 
-    from uavrig.cli_sim import default_out
+    from uavrig.cli.sim import default_out
 
     run = SimpleNamespace(meta={"scenario": "scenario1", "controller": "lqr", "preset": "design2"})
     plain = default_out(run, {"--set": {}, "--param": {}})

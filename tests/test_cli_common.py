@@ -1,4 +1,4 @@
-"""The pieces the command modules share (uavrig.cli_common, uavrig.progress) and the rig options."""
+"""The pieces the command modules share (uavrig.cli.common, uavrig.progress) and the rig options."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from uavrig.cli import main
-from uavrig.cli_common import CLIError, parse_assignments, rig_parameter_hint, scenario_with_rig
+from uavrig.cli.common import CLIError, parse_assignments, rig_parameter_hint, scenario_with_rig
 from uavrig.progress import Progress
 
 PKG = Path(__file__).resolve().parents[1] / "uavrig"
@@ -29,12 +29,12 @@ def _uavrig_imports(module: Path) -> set[str]:
 
 
 def test_command_modules_do_not_import_each_other():
-    commands = {"uavrig.cli_sim", "uavrig.cli_render", "uavrig.cli_model"}
+    commands = {"uavrig.cli.sim", "uavrig.cli.render", "uavrig.cli.model"}
     for name in commands:
-        imported = _uavrig_imports(PKG / f"{name.split('.')[1]}.py")
+        imported = _uavrig_imports(PKG / f"{name.split('.', 1)[1].replace('.', '/')}.py")
         assert not imported & (commands - {name}), (name, imported & commands)
-        assert "uavrig.cli" not in imported  # the shared pieces come from uavrig.cli_common
-    assert not _uavrig_imports(PKG / "cli_common.py") & (commands | {"uavrig.cli"})
+        assert "uavrig.cli.app" not in imported  # the shared pieces come from uavrig.cli.common
+    assert not _uavrig_imports(PKG / "cli" / "common.py") & (commands | {"uavrig.cli.app"})
 
 
 def test_one_key_value_parser():
@@ -52,7 +52,7 @@ def test_rig_parameter_hint():
 def test_rig_options_change_the_scenario_and_are_checked_like_a_file(tmp_path):
     import argparse
 
-    from uavrig.scenario import load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario("scenario1")
     f = tmp_path / "p.yaml"
@@ -102,7 +102,7 @@ def test_progress_draws_only_on_a_terminal():
 
 
 def test_one_metric_table_formatter():
-    from uavrig import tables
+    from uavrig.results import tables
 
     m = {"final_error": {"x": 0.00142, "y": None}, "rise_time": {"x": 0.46, "y": 0.5}, "peak_T": 21.74,
          "saturated_fraction": 0.024, "diverged": False}

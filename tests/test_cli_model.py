@@ -85,6 +85,6 @@ def test_building_the_parser_imports_no_mujoco():
     import subprocess
     import sys
 
-    code = "import sys; from uavrig.cli import build_parser; build_parser(); print('mujoco' in sys.modules)"
+    code = "import sys; from uavrig.cli.app import build_parser; build_parser(); print('mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"

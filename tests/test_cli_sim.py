@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from toy_controller import plugin_example
 
-from uavrig.cli import CLIError, main
-from uavrig.cli_sim import parse_settings
+from uavrig.cli.app import CLIError, main
+from uavrig.cli.sim import parse_settings
 
 TOY = Path(__file__).with_name("toy_controller.py")
 SHORT = "duration: 2.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n"
@@ -146,7 +146,7 @@ def test_unknown_preset_from_the_scenario_names_the_file(tmp_path: Path, capsys:
 
 def test_video_without_the_module_is_a_clear_error(tmp_path: Path, short: Path, monkeypatch: pytest.MonkeyPatch,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.setitem(sys.modules, "uavrig.video", None)  # import now fails as for a missing module
+    monkeypatch.setitem(sys.modules, "uavrig.render.video", None)  # import now fails as for a missing module
     rc = main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--video", str(tmp_path / "v.mp4"),
                "--out", str(tmp_path / "v"), "--quiet"])
     assert rc == 2 and "video rendering is not available" in capsys.readouterr().err

@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from uavrig.cli import main
-from uavrig.compare import metrics_markdown, saved_run_matches
-from uavrig.results import RunResult
-from uavrig.video import read_video
+from uavrig.render.video import read_video
+from uavrig.results.compare import metrics_markdown, saved_run_matches
+from uavrig.results.run import RunResult
 
 SHORT = {
     "name": "short3",
@@ -62,7 +62,7 @@ def test_compare_video_has_both_runs_in_sync(compared):
 
 
 def test_a_changed_scenario_is_not_reused(compared, tmp_path):
-    from uavrig.compare import expected_meta
+    from uavrig.results.compare import expected_meta
 
     scenario, out, _ = compared
     folder = out / "runs" / "short3_lqr"
@@ -78,7 +78,7 @@ def test_markdown_table_shape(compared):
     runs = [RunResult.load(out / "runs" / f"short3_{c}") for c in ("pole-placement", "lqr")]
     lines = [ln for ln in metrics_markdown(runs).splitlines() if ln.startswith("|")]
     assert len(lines) == 4  # header, rule, two rows
-    from uavrig.tables import headers
+    from uavrig.results.tables import headers
 
     assert all(ln.count("|") == len(headers()) + 3 for ln in lines)
     assert np.isfinite(runs[1].metrics["peak_T"])
@@ -106,7 +106,7 @@ def test_demo_writes_everything(tmp_path, capsys):
 
 def test_saved_run_of_a_file_controller_is_reused(tmp_path):
     """A ``file.py:Class`` run is saved under the class's name; the reuse check must name it the same."""
-    from uavrig.compare import run_or_reuse
+    from uavrig.results.compare import run_or_reuse
 
     spec = f"{Path(__file__).with_name('toy_controller.py')}:TruthLQR"
     scenario = tmp_path / "short3.yaml"
@@ -147,8 +147,8 @@ def test_a_second_compare_reuses_the_runs_and_the_video(compared, capsys):
 
 
 def test_a_video_is_current_only_for_its_inputs(compared):
-    from uavrig.render import RenderSettings
-    from uavrig.video import video_fingerprint, video_is_current
+    from uavrig.render.frames import RenderSettings
+    from uavrig.render.video import video_fingerprint, video_is_current
 
     _, out, _ = compared
     runs = [RunResult.load(out / "runs" / f"short3_{c}") for c in ("pole-placement", "lqr")]
@@ -183,8 +183,8 @@ def test_an_edited_plugin_file_runs_again_with_its_new_code(tmp_path, capsys):
 def test_a_replaced_seed_and_a_same_named_scenario_are_not_reused(tmp_path):
     import dataclasses
 
-    from uavrig.compare import run_or_reuse
-    from uavrig.scenario import Scenario, StepReference, Waypoint
+    from uavrig.results.compare import run_or_reuse
+    from uavrig.scenario.schema import Scenario, StepReference, Waypoint
 
     folder = tmp_path / "runs" / "mine_lqr"
     a = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, 0.3, 0.0),)))
@@ -238,7 +238,7 @@ def test_compare_set_is_checked_for_every_controller_before_anything_runs(tmp_pa
 
 
 def test_settings_per_controller_splits_by_prefix_and_by_known_key():
-    from uavrig.cli_common import settings_per_controller
+    from uavrig.cli.common import settings_per_controller
     from uavrig.registry import load_controller_class
 
     classes = {n: load_controller_class(n) for n in ("lqr", "pole-placement")}

@@ -9,7 +9,7 @@ gym = pytest.importorskip("gymnasium")
 
 from uavrig import sim  # noqa: E402
 from uavrig.envs import ControllerPolicy, PolicyController, register_envs  # noqa: E402
-from uavrig.scenario import Scenario, load_scenario  # noqa: E402
+from uavrig.scenario.schema import Scenario, load_scenario  # noqa: E402
 
 register_envs()  # importing uavrig.envs did it already; calling it again is harmless
 

@@ -15,7 +15,7 @@ from uavrig import sim
 from uavrig.cli import main
 from uavrig.coords import clip_motors
 from uavrig.resources import scenarios_dir
-from uavrig.scenario import Scenario
+from uavrig.scenario.schema import Scenario
 
 CC = shutil.which("cc") or shutil.which("gcc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")

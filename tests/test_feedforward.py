@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers._linear_law import quasi_steady_feedforward
-from uavrig.linearize import linearize
+from uavrig.model.linearize import linearize
 from uavrig.params import Params
 
 
@@ -42,7 +42,7 @@ def test_the_map_is_the_quasi_steady_physics(linear, params):
 
 
 def _short(shaping=None, duration=1.5):
-    from uavrig.scenario import load_scenario, with_shaping
+    from uavrig.scenario.schema import load_scenario, with_shaping
 
     sc = load_scenario("scenario3")
     sc = dataclasses.replace(sc, duration=duration)

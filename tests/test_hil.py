@@ -16,7 +16,7 @@ from uavrig import sim
 from uavrig.hil import protocol as wire
 from uavrig.hil.client import handshake, run_client
 from uavrig.hil.server import ServeOptions, serve
-from uavrig.scenario import Scenario, load_scenario
+from uavrig.scenario.schema import Scenario, load_scenario
 
 
 def short(duration: float = 2.0) -> Scenario:
@@ -407,7 +407,7 @@ def test_cli_link_lost_says_so_once_and_prints_no_nan(tmp_path, capsys):
 
 def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatch, capsys):
     from uavrig.hil import server as hil_server
-    from uavrig.results import RunResult
+    from uavrig.results.run import RunResult
 
     sim.run(short(0.5), "lqr").save(tmp_path / "run")  # an older, completed run in the same folder
     real = hil_server._link_rig

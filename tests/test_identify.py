@@ -159,7 +159,7 @@ def test_two_experiments_fitted_together_share_their_parameters():
 def test_thrust_stand_recovers_the_map_and_writes_a_table_the_actuators_read(tmp_path, capsys):
     """Coefficients 10 % off eq. 18 in a, fitted back by linear least squares (0.02 N noise, 1 g steps):
     each inside its 95 % interval and a within 0.5 % (its interval is about +-0.2 %)."""
-    from uavrig.actuators import TableThrustMap
+    from uavrig.realism.actuators import TableThrustMap
 
     d = tmp_path / "stand.csv"
     assert main(["experiment", "thrust-stand", "--set", "thrust_a=-1.0864e-4", "--set", "cmd_stop=135",

@@ -108,7 +108,7 @@ def test_the_graph_sees_imports_of_every_kind() -> None:
     """The walker itself: top-level, function-level, relative and ``from pkg import module`` imports."""
     g = import_graph()
     assert "uavrig.coords" in g["uavrig.controller"] or "uavrig.params" in g["uavrig.controller"]
-    assert "uavrig.linearize" not in g["uavrig.controller"]  # a TYPE_CHECKING import only
+    assert "uavrig.model.linearize" not in g["uavrig.controller"]  # a TYPE_CHECKING import only
     assert "controllers._linear_law" in g["controllers._linear"]
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
@@ -136,7 +136,7 @@ def test_no_import_cycles() -> None:
 
 def test_contract_modules_import_no_heavy_library() -> None:
     """A plugin's contract, the registry, scenarios and validation load neither MuJoCo, python-control nor CasADi."""
-    code = ("import sys; import uavrig.controller, uavrig.registry, uavrig.scenario, uavrig.validate, "
+    code = ("import sys; import uavrig.controller, uavrig.registry, uavrig.scenario.schema, uavrig.validate, "
             "controllers._linear_law; print(sorted(m for m in ('mujoco', 'control', 'casadi', 'scipy') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)

@@ -9,8 +9,8 @@ import sys
 import pytest
 
 from uavrig import sim
-from uavrig.actuators import eq18
-from uavrig.scenario import load_scenario
+from uavrig.realism.actuators import eq18
+from uavrig.scenario.schema import load_scenario
 
 
 def test_lab_scenario_has_the_stated_conditions():

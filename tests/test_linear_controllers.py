@@ -16,7 +16,7 @@ from controllers._linear import (
 from controllers.lqr import LQRController
 from controllers.pole_placement import PolePlacementController, observer_poles_from
 from uavrig.controller import DesignModel, StepInfo
-from uavrig.linearize import linearize
+from uavrig.model.linearize import linearize
 from uavrig.params import Params
 
 PP_PRESETS = sorted(PolePlacementController.presets)
@@ -341,7 +341,7 @@ def test_every_preset_settles_on_the_mujoco_plant(sim, controller: str, preset: 
 def test_heavier_load_through_the_scenario(sim, controller: str) -> None:
     """The heavy scenario's params override (m1 = 0.6 kg) reaches the design and the plant."""
     from uavrig.registry import load_controller_class
-    from uavrig.scenario import load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     cls = load_controller_class(controller)
     light, heavy = sim.make_design(load_scenario("scenario3")), sim.make_design(load_scenario("heavy"))
@@ -368,7 +368,7 @@ def test_poles3_on_swing_is_limited_by_the_motors(sim) -> None:
     With the real 17.65 N motors it diverges; the same design on motors that never saturate holds the
     origin. So the loss is the preset's demand against the motor limits, not the observer or the design.
     """
-    from uavrig.scenario import Scenario, load_scenario
+    from uavrig.scenario.schema import Scenario, load_scenario
 
     limited = sim.run("swing", "pole-placement", preset="poles3")
     assert limited.metrics["diverged"] and limited.metrics["saturated_fraction"] > 0.5
@@ -413,7 +413,7 @@ def test_poles_move_with_the_sample_period(params: Params) -> None:
 
 def test_thesis_poles_at_a_faster_sample_period_on_the_mujoco_plant(sim) -> None:
     """At Ts = 0.02 s the mapped poles1 settles scenario 3 as at 0.05 s; the unmapped z-plane poles diverge."""
-    from uavrig.scenario import Scenario, load_scenario
+    from uavrig.scenario.schema import Scenario, load_scenario
 
     sc = Scenario.from_dict({**load_scenario("scenario3").raw, "Ts": 0.02}, source="scenario3 at 50 Hz")
     m = sim.run(sc, "pole-placement", preset="poles1").metrics

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from uavrig.measurement import ANGLE_COUNTS, DelayLine, Dropout, EncoderModel, Encoders, absolute_reading
+from uavrig.realism.measurement import ANGLE_COUNTS, DelayLine, Dropout, EncoderModel, Encoders, absolute_reading
 
 TS = 0.05
 W = np.array([1.0, 2.0, 3.0, 3.2])  # [rad/s] one frequency per output, up to the load's swing (~3.15 rad/s)

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from uavrig import metrics
-from uavrig.metrics import last_step, step_metrics, value_metrics
-from uavrig.results import RunResult
+from uavrig.results import metrics
+from uavrig.results.metrics import last_step, step_metrics, value_metrics
+from uavrig.results.run import RunResult
 
 DT = 1e-3  # sampling of the synthetic signals: crossings are interpolated, settling is sample-exact
 

@@ -6,10 +6,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from uavrig import coords, model
-from uavrig.linearize import analytic_jacobians, discretize, linearize, mujoco_jacobians
+from uavrig import coords
+from uavrig.model import equations as model
+from uavrig.model.linearize import analytic_jacobians, discretize, linearize, mujoco_jacobians
+from uavrig.model.plant import Plant
 from uavrig.params import Params
-from uavrig.plant import Plant
 
 
 def _random_state(rng, scale=1.0):

@@ -17,14 +17,14 @@ import pytest
 from controllers.nmpc import PRESETS, NMPCController
 from uavrig import coords, sim
 from uavrig.controller import DesignModel, Status
-from uavrig.linearize import linearize
-from uavrig.model import discrete_model
+from uavrig.model.equations import discrete_model
+from uavrig.model.linearize import linearize
+from uavrig.model.plant import Plant
 from uavrig.nmpc import cache
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, X_MAX, OCPSettings, QPResult, stage_function
 from uavrig.params import Params
-from uavrig.plant import Plant
-from uavrig.scenario import load_scenario
+from uavrig.scenario.schema import load_scenario
 
 FAST = "n4"
 # Slack on bounds: the QP's interior point stops within ~1e-9 of a bound and the controller clips

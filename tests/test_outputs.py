@@ -9,7 +9,7 @@ import textwrap
 
 import pytest
 
-from uavrig.outputs import (
+from uavrig.files import (
     LOCK_NAME,
     OutputLockError,
     OutputPathError,
@@ -85,7 +85,7 @@ def test_atomic_folder_new_and_merged(tmp_path):
 
 _HOLD = textwrap.dedent("""
     import sys, time
-    from uavrig.outputs import folder_lock
+    from uavrig.files import folder_lock
     with folder_lock(sys.argv[1]):
         print("locked", flush=True)
         time.sleep(float(sys.argv[2]))

@@ -8,7 +8,7 @@ import pytest
 from controllers import _linear_design as ld
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
-from uavrig.scenario import load_scenario
+from uavrig.scenario.schema import load_scenario
 
 
 @pytest.fixture

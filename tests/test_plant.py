@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from uavrig.model.plant import Plant, build_model
 from uavrig.params import Params
-from uavrig.plant import Plant, build_model
 from uavrig.resources import rig_path, scene_path
 
 

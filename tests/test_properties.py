@@ -4,7 +4,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavrig import coords, model
+from uavrig import coords
+from uavrig.model import equations as model
 from uavrig.params import Params
 
 finite = st.floats(min_value=-50, max_value=50, allow_nan=False)

@@ -6,9 +6,9 @@ import dataclasses
 import shutil
 from pathlib import Path
 
-from uavrig import provenance
-from uavrig.provenance import canonical, controller_code
-from uavrig.scenario import Scenario, StepReference, Waypoint, load_scenario
+from uavrig.results import provenance
+from uavrig.results.provenance import canonical, controller_code
+from uavrig.scenario.schema import Scenario, StepReference, Waypoint, load_scenario
 from uavrig.sim import run_fingerprint
 
 TOY = Path(__file__).with_name("toy_controller.py")

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from uavrig.realism import ACTUATOR_KEYS, SAFETY_KEYS, SENSOR_KEYS, TIMING_KEYS, Realism
-from uavrig.scenario import Scenario, ScenarioError, load_scenario
+from uavrig.realism.settings import ACTUATOR_KEYS, SAFETY_KEYS, SENSOR_KEYS, TIMING_KEYS, Realism
+from uavrig.scenario.schema import Scenario, ScenarioError, load_scenario
 
 BASE = {"duration": 2.0, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]}}
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from uavrig import coords
-from uavrig.actuators import EscChainSettings, eq18
-from uavrig.measurement import EncoderModel
-from uavrig.realism import Realism
-from uavrig.realrig import CommandDelay, RealRig, make_rig
+from uavrig.realism.actuators import EscChainSettings, eq18
+from uavrig.realism.measurement import EncoderModel
+from uavrig.realism.rig import CommandDelay, RealRig, make_rig
+from uavrig.realism.settings import Realism
+from uavrig.realism.supervisor import Supervisor, SupervisorSettings
 from uavrig.rig import Rig
-from uavrig.scenario import Scenario
-from uavrig.supervisor import Supervisor, SupervisorSettings
+from uavrig.scenario.schema import Scenario
 
 
 def scenario(duration: float = 1.0, **extra) -> Scenario:
@@ -168,8 +168,8 @@ def test_level_action_keeps_the_torque_inside_the_motors():
 
 
 def test_make_plant_and_the_environment_use_the_lab_models():
-    from uavrig.realrig import make_plant
-    from uavrig.scenario import load_scenario
+    from uavrig.realism.rig import make_plant
+    from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario("lab")
     plant = make_plant(sc)

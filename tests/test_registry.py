@@ -10,7 +10,7 @@ from toy_controller import TruthLQR
 
 from uavrig import registry
 from uavrig.controller import Controller, DesignModel
-from uavrig.linearize import linearize
+from uavrig.model.linearize import linearize
 from uavrig.params import Params
 from uavrig.registry import RegistryError, build_controller, load_controller_class, resolve_settings
 
@@ -115,7 +115,7 @@ class _TruthWithoutObserver(TruthLQR):
 
 
 def test_the_loop_builds_through_the_registry_and_checks_the_truth_hook() -> None:
-    from uavrig.scenario import Scenario
+    from uavrig.scenario.schema import Scenario
     from uavrig.sim import run
 
     sc = Scenario.from_dict({"duration": 0.1, "reference": {"steps": [{"t": 0, "x": 0.1, "y": 0}]}}, name="short")

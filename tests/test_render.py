@@ -11,8 +11,15 @@ import sys
 import numpy as np
 import pytest
 
-from uavrig import render_launch
-from uavrig.render import RenderBackendError, RenderSettings, Track, backend_candidates, frame_times, render_states
+from uavrig.render import launch as render_launch
+from uavrig.render.frames import (
+    RenderBackendError,
+    RenderSettings,
+    Track,
+    backend_candidates,
+    frame_times,
+    render_states,
+)
 
 SETTINGS = RenderSettings(width=320, height=240)
 
@@ -108,9 +115,12 @@ def test_falls_back_to_the_next_backend(monkeypatch):
 
 _NO_GL_SCRIPT = """
 import json, sys
-from uavrig.scenario import Scenario
+from uavrig.scenario.schema import Scenario
 from uavrig.sim import run
-from uavrig import render, render_base, render_launch, video  # importing these loads no GL either
+from uavrig.render import frames as render
+from uavrig.render import base as render_base
+from uavrig.render import launch as render_launch
+from uavrig.render import video  # importing these loads no GL either
 sc = Scenario.from_dict({"name": "short", "duration": 0.5, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]}})
 result = run(sc, "lqr")
 assert result.complete, result.meta

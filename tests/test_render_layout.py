@@ -12,13 +12,14 @@ import pytest
 import uavrig
 
 PKG = Path(uavrig.__file__).parent
-PARENT = ("uavrig.render", "uavrig.video", "uavrig.render_launch", "uavrig.render_base")
-WORKER = ("uavrig._render_worker", "uavrig.render_scene", "uavrig.render_overlay", "uavrig.video_writer")
+PARENT = ("uavrig.render.frames", "uavrig.render.video", "uavrig.render.launch", "uavrig.render.base")
+WORKER = ("uavrig.render.worker.main", "uavrig.render.worker.scene", "uavrig.render.worker.overlay",
+          "uavrig.render.worker.writer")
 
 
 def _imports(module: str) -> set[str]:
     """Every uavrig module that ``module`` imports, at the top or inside a function."""
-    tree = ast.parse((PKG / f"{module.split('.', 1)[1]}.py").read_text())
+    tree = ast.parse((PKG / f"{module.split('.', 1)[1].replace('.', '/')}.py").read_text())
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("uavrig"):
@@ -34,7 +35,7 @@ def test_the_caller_side_never_imports_the_worker_side_and_nothing_imports_back(
     for a in PARENT + WORKER:
         for b in _imports(a) & set(PARENT + WORKER):
             assert a not in _imports(b), f"{a} <-> {b}"
-    assert not _imports("uavrig.render_base") & set(PARENT + WORKER)  # shared by both, imports neither
+    assert not _imports("uavrig.render.base") & set(PARENT + WORKER)  # shared by both, imports neither
 
 
 def _scenario3_states() -> np.ndarray:
@@ -46,8 +47,8 @@ def _scenario3_states() -> np.ndarray:
 
 
 def test_the_working_area_framing_shows_the_rig_large():
-    from uavrig.render_base import RenderSettings
-    from uavrig.render_scene import RigRenderer
+    from uavrig.render.base import RenderSettings
+    from uavrig.render.worker.scene import RigRenderer
 
     states = _scenario3_states()
     refs = np.array([[0.5, 0.5]])
@@ -70,8 +71,8 @@ def test_the_working_area_framing_shows_the_rig_large():
 
 def test_renderer_params_are_rebuilt_the_one_way_unknown_keys_refused():
     from uavrig.params import ParamsError
-    from uavrig.render_scene import RigRenderer
-    from uavrig.results import params_from_meta
+    from uavrig.render.worker.scene import RigRenderer
+    from uavrig.results.run import params_from_meta
 
     assert params_from_meta({"m1": 0.3}).m1 == 0.3
     with pytest.raises(ParamsError, match="nope"):
@@ -82,8 +83,8 @@ def test_a_still_shows_the_target_the_trail_and_the_strip_chart(tmp_path):
     from PIL import Image
 
     from uavrig.cli import main
-    from uavrig.render_overlay import CHART_BACKGROUND, TARGET_COLOUR, TRAIL_COLOUR
-    from uavrig.results import RunResult
+    from uavrig.render.worker.overlay import CHART_BACKGROUND, TARGET_COLOUR, TRAIL_COLOUR
+    from uavrig.results.run import RunResult
 
     t = np.linspace(0.0, 2.0, 201)
     x = np.zeros((t.size, 8))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavrig.results import ARRAY_FIELDS, FINE_SERIES, SAMPLE_SERIES, RunResult, sample_log
+from uavrig.results.run import ARRAY_FIELDS, FINE_SERIES, SAMPLE_SERIES, RunResult, sample_log
 
 
 def _result(k: int = 2001) -> RunResult:
@@ -37,7 +37,7 @@ def test_the_series_are_declared_once():
 def test_figures_are_returned_without_a_file(tmp_path):
     from matplotlib.figure import Figure
 
-    from uavrig import plots
+    from uavrig.results import plots
 
     res = _result(201)
     for fn in (plots.plot_states, plots.plot_inputs):
@@ -50,7 +50,7 @@ def test_figures_are_returned_without_a_file(tmp_path):
 def test_the_inputs_figure_zooms_on_the_transient_and_names_its_lines():
     from matplotlib.colors import to_hex
 
-    from uavrig import plots
+    from uavrig.results import plots
 
     res = _result(401)  # 4 s at 10 ms
     u = np.tile([9.0, 0.0], (401, 1))

@@ -11,7 +11,7 @@ import pytest
 from uavrig import sim
 from uavrig.controller import Controller, Reference
 from uavrig.rig import Rig
-from uavrig.scenario import Scenario
+from uavrig.scenario.schema import Scenario
 
 
 def short(duration: float = 0.5, **extra: object) -> Scenario:

@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from toy_controller import FullThrust  # noqa: E402
 
 from uavrig import sim  # noqa: E402
-from uavrig.results import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, RunResult, to_jsonable  # noqa: E402
-from uavrig.scenario import Scenario, load_scenario  # noqa: E402
+from uavrig.results.run import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, RunResult, to_jsonable  # noqa: E402
+from uavrig.scenario.schema import Scenario, load_scenario  # noqa: E402
 
 #: Metrics added after the hashes were pinned (the realism models' counts, tested in test_realrig.py);
 #: left out so that the pins keep showing that every earlier number is unchanged.

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uavrig.scenario import (
+from uavrig.scenario.schema import (
     ENCODER_RESOLUTIONS,
     ScenarioError,
     SensorModel,
@@ -180,7 +180,7 @@ def test_the_docs_example_loads(tmp_path: Path) -> None:
 
 
 def test_from_dict_names_its_source() -> None:
-    from uavrig.scenario import Scenario
+    from uavrig.scenario.schema import Scenario
 
     s = Scenario.from_dict({"duration": 1.0, "reference": {"steps": [{"t": 0, "x": 0.1, "y": 0.0}]}}, name="mine")
     assert s.name == "mine" and s.n_steps == 20 and s.substeps == 50
@@ -189,10 +189,11 @@ def test_from_dict_names_its_source() -> None:
 
 
 def test_every_integrator_name_is_a_mujoco_integrator() -> None:
-    """uavrig.sampling names the integrators without importing MuJoCo; the plant maps each to MuJoCo's enum."""
+    """uavrig.timegrid names the integrators without importing MuJoCo; the plant maps each to MuJoCo's enum."""
     import mujoco
 
-    from uavrig import plant, sampling
+    from uavrig import timegrid as sampling
+    from uavrig.model import plant
 
     assert list(plant.INTEGRATORS) == list(sampling.INTEGRATORS)
     assert plant.INTEGRATORS["RK4"] == int(mujoco.mjtIntegrator.mjINT_RK4)

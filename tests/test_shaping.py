@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from uavrig import shaping
-from uavrig.scenario import StepReference, Waypoint
+from uavrig.scenario import shaping
+from uavrig.scenario.schema import StepReference, Waypoint
 
 # The shapers' defining property is exact cancellation at the design mode: residuals at round-off
 # (1e-12 is ~1e4 ulps of the O(1) sums involved).
@@ -126,7 +126,7 @@ def test_pendulum_mode_of_table_1():
 
 
 def _scenario3(shaping):
-    from uavrig.scenario import load_scenario, with_shaping
+    from uavrig.scenario.schema import load_scenario, with_shaping
 
     return with_shaping(load_scenario("scenario3"), shaping)
 
@@ -147,7 +147,7 @@ def _scenario3(shaping):
     ({"type": "min-jerk", "omega": 3}, "reference.shaping.omega: unknown key"),
 ])
 def test_bad_shaping_is_refused_with_its_key_path(shaping, message):
-    from uavrig.scenario import ScenarioError
+    from uavrig.scenario.schema import ScenarioError
 
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
         _scenario3(shaping)
@@ -209,7 +209,7 @@ def test_min_jerk_reference_derivatives_are_those_of_its_positions():
 
 
 def test_waypoint_derivatives_are_the_ramps_velocities():
-    from uavrig.references import WaypointReference
+    from uavrig.scenario.references import WaypointReference
 
     ref = WaypointReference((Waypoint(2.0, 0.4, 0.0), Waypoint(4.0, 0.4, 0.3)))
     d = ref.derivatives(np.array([1.0, 3.0, 5.0]))
@@ -263,7 +263,7 @@ def test_per_axis_scenario_shapes_x_and_moves_y_on_its_own():
     ({"y": {"type": "zv", "omega": 0}}, "reference.shaping.y.omega: expected"),
 ])
 def test_bad_per_axis_shaping_is_refused_with_its_key_path(shaping_value, message):
-    from uavrig.scenario import ScenarioError
+    from uavrig.scenario.schema import ScenarioError
 
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace("]", r"\]")):
         _scenario3(shaping_value)

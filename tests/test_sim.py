@@ -10,8 +10,8 @@ import pytest
 from toy_controller import Broken, FullThrust, TruthLQR, plugin_example
 
 from uavrig import sim
-from uavrig.results import RunResult
-from uavrig.scenario import Scenario, load_scenario
+from uavrig.results.run import RunResult
+from uavrig.scenario.schema import Scenario, load_scenario
 
 SHORT = """\
 duration: {duration}
@@ -135,7 +135,7 @@ def test_scenario_preset_and_overrides_reach_the_controller(tmp_path: Path) -> N
 
 
 def test_overlay_figures(tmp_path: Path, example: str) -> None:
-    from uavrig import plots
+    from uavrig.results import plots
 
     sc = short(tmp_path, 2.0)
     runs = [sim.run(sc, example, preset=p) for p in ("gentle", "brisk")] + [sim.run(sc, Broken)]

@@ -12,7 +12,7 @@ import yaml
 
 from uavrig import sim
 from uavrig.cli import main
-from uavrig.scenario import Scenario
+from uavrig.scenario.schema import Scenario
 from uavrig.sweep import SweepError, load_sweep, make_report, plan, run_sweep, store
 from uavrig.sweep.paths import PathError, parse_path, set_path
 from uavrig.sweep.sampling import sample_values

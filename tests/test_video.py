@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uavrig.render import Track
-from uavrig.results import RunResult
-from uavrig.video import parse_size, read_video, render_run_video, render_tracks_video, tile_layout
+from uavrig.render.frames import Track
+from uavrig.render.video import parse_size, read_video, render_run_video, render_tracks_video, tile_layout
+from uavrig.results.run import RunResult
 
 
 def _track(duration: float, label: str = "") -> Track:
@@ -124,8 +124,8 @@ def test_render_command_errors_are_one_line(tmp_path, capsys):
 
 
 def test_render_command_without_gl_says_what_to_install(tmp_path, capsys, monkeypatch):
-    from uavrig import render_launch
     from uavrig.cli import main
+    from uavrig.render import launch as render_launch
 
     monkeypatch.setattr(render_launch, "BACKENDS", ("nogl-a",))  # a backend MuJoCo refuses: none can start
     monkeypatch.delenv("MUJOCO_GL", raising=False)

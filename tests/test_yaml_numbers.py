@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from uavrig.cli import main
 from uavrig.params import Params
-from uavrig.scenario import Scenario
+from uavrig.scenario.schema import Scenario
 from uavrig.validate import load_yaml
 
 

@@ -46,9 +46,9 @@ def _metrics(scenario: str, ctrl: str, preset: str, overrides: tuple[tuple[str, 
 
 def metrics_table(progress: bool = True) -> str:
     """Markdown table of the default loop's metrics, every preset on scenarios 1-3 (the columns of
-    uavrig.tables.COLUMNS, x and y paired, without the step times: they depend on the machine).
+    uavrig.results.tables.COLUMNS, x and y paired, without the step times: they depend on the machine).
     """
-    from uavrig import tables
+    from uavrig.results import tables
 
     columns = [c for c in tables.COLUMNS if not c.key.startswith("compute_time_ms")]
     rows = []
@@ -103,7 +103,7 @@ def _fmt_poles(poles: Any) -> str:
 def lqr_poles_table() -> str:
     """Markdown table: the LQR closed-loop poles on this model's linearization beside the thesis's."""
     from controllers.lqr import LQRController
-    from uavrig.scenario import load_scenario
+    from uavrig.scenario.schema import load_scenario
     from uavrig.sim import make_design
 
     design = make_design(load_scenario("scenario1"))

@@ -25,7 +25,7 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from uavrig import sim  # noqa: E402
-from uavrig.scenario import Scenario, load_scenario  # noqa: E402
+from uavrig.scenario.schema import Scenario, load_scenario  # noqa: E402
 
 #: (label, controller, preset, settings overrides)
 CONFIGS: list[tuple[str, str, str, dict[str, Any]]] = [
@@ -143,7 +143,7 @@ def figures(scenario: str, out: str) -> None:
     """The states and inputs figures of docs/lab.md."""
     from pathlib import Path
 
-    from uavrig.plots import plot_inputs, plot_states
+    from uavrig.results.plots import plot_inputs, plot_states
 
     runs = []
     for label, ctrl, preset, over in FIGURE_CONFIGS:

@@ -21,7 +21,7 @@ from uavrig.deploy.nmpc_c import GeneratedRTI, build
 from uavrig.nmpc.ocp import OCP
 from uavrig.registry import load_controller_class, resolve_settings
 from uavrig.rig import Rig
-from uavrig.scenario import load_scenario
+from uavrig.scenario.schema import load_scenario
 
 
 def main() -> None:

@@ -18,9 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from uavrig import shaping, sim
+from uavrig import sim
 from uavrig.params import Params
-from uavrig.scenario import Scenario, load_scenario, with_shaping
+from uavrig.scenario import shaping
+from uavrig.scenario.schema import Scenario, load_scenario, with_shaping
 
 SHAPINGS = ("none", "zv", "zvd", "ei", "min-jerk", "swing-free")
 SCENARIOS = ("scenario1", "scenario2", "scenario3", "square")

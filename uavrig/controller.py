@@ -37,7 +37,7 @@ import numpy as np
 from uavrig.params import Params
 
 if TYPE_CHECKING:  # a type hint only: importing it would load MuJoCo and python-control
-    from uavrig.linearize import LinearModel
+    from uavrig.model.linearize import LinearModel
 
 
 class Reference(Protocol):

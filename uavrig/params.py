@@ -1,6 +1,6 @@
 """Physical parameters of the rig, written once.
 
-Both the MuJoCo plant (:mod:`uavrig.plant`) and the analytic model (:mod:`uavrig.model`) are built
+Both the MuJoCo plant (:mod:`uavrig.model.plant`) and the analytic model (:mod:`uavrig.model.equations`) are built
 from one :class:`Params` object, so no parameter value is written twice. The defaults are the
 thesis's Table 1, with its unit errors corrected (``c_theta`` and ``c_phi`` are rotational dampings in
 N m s, see ``docs/model.md``).

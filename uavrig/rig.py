@@ -1,9 +1,9 @@
 """The rig: the plant side of the closed loop, stepped one controller sample at a time.
 
-A :class:`Rig` owns everything of a run except the controller: the MuJoCo :class:`~uavrig.plant.Plant`,
+A :class:`Rig` owns everything of a run except the controller: the MuJoCo :class:`~uavrig.model.plant.Plant`,
 the scenario's sensor model and the run's one seeded ``np.random.Generator``, the load disturbances,
 the reference, the per-sample log and the fine log of the true state, the divergence and far-outside
-checks, the plant's events, and building the :class:`~uavrig.results.RunResult` with its metrics.
+checks, the plant's events, and building the :class:`~uavrig.results.run.RunResult` with its metrics.
 Whoever drives it supplies one command per sample:
 
 * :func:`uavrig.sim.run` drives it with a controller (timing ``step``, checking the plugin contract);
@@ -63,11 +63,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from uavrig import __version__, coords, metrics, shaping
+from uavrig import __version__, coords
 from uavrig.controller import StepInfo
-from uavrig.plant import DivergenceError, Plant
-from uavrig.results import RunResult, sample_log, to_jsonable
-from uavrig.scenario import Scenario, load_scenario
+from uavrig.model.plant import DivergenceError, Plant
+from uavrig.results import metrics
+from uavrig.results.run import RunResult, sample_log, to_jsonable
+from uavrig.scenario import shaping
+from uavrig.scenario.schema import Scenario, load_scenario
 
 FINE_INTERVAL = 0.01  # [s] the fine log is at least this dense
 FAR_ANGLE = math.pi  # [rad] |theta| or |phi| beyond half a turn: the rig has toppled

@@ -38,9 +38,9 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
-from uavrig.plant import Plant
+from uavrig.model.plant import Plant
 from uavrig.progress import Progress
-from uavrig.realrig import make_rig
+from uavrig.realism.rig import make_rig
 from uavrig.registry import (
     RegistryError,
     build_controller,
@@ -50,9 +50,9 @@ from uavrig.registry import (
     registered,
     resolve_settings,
 )
-from uavrig.results import RunResult, to_jsonable
+from uavrig.results.run import RunResult, to_jsonable
 from uavrig.rig import Rig
-from uavrig.scenario import Scenario, load_scenario
+from uavrig.scenario.schema import Scenario, load_scenario
 
 TRUTH_LABEL = "truth (study only)"
 
@@ -76,7 +76,7 @@ def make_design(scenario: Scenario) -> DesignModel:
     Built from the same Params object as the plant, so a parameter override (a heavier load) is seen
     by both.
     """
-    from uavrig.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
+    from uavrig.model.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
 
     return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts)
 
@@ -143,8 +143,8 @@ def resolve(
 
 def provenance_stamp(sc: Scenario, cls: type[Controller], *, name: str, spec: Any, preset: str,
                      settings: Mapping[str, Any]) -> dict[str, Any]:
-    """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run (see :mod:`uavrig.provenance`)."""
-    from uavrig import provenance
+    """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run (see :mod:`uavrig.results.provenance`)."""
+    from uavrig.results import provenance
 
     return provenance.stamp_resolved(sc, cls, name=name, spec=spec, preset=preset, settings=settings)
 
@@ -154,7 +154,7 @@ def run_description(
     overrides: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The canonical data of a run's fingerprint (see :func:`run_fingerprint`), before hashing."""
-    from uavrig import provenance
+    from uavrig.results import provenance
 
     sc, cls, name, preset_name, settings = resolve(scenario, controller, preset=preset, overrides=overrides)
     return provenance.describe_resolved(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
@@ -165,7 +165,7 @@ def run_fingerprint(
     overrides: Mapping[str, Any] | None = None,
 ) -> str:
     """Fingerprint (SHA-256 hex) of everything that decides a run of ``controller`` on ``scenario``
-    (:mod:`uavrig.provenance`); arguments as for :func:`run`, whose result stores the same value in
+    (:mod:`uavrig.results.provenance`); arguments as for :func:`run`, whose result stores the same value in
     ``meta["fingerprint"]``. Equal fingerprints compute the same result (up to wall-clock timings);
     a change of the scenario (any field, the seed included), the preset, a setting, a parameter,
     uavrig's code, a plugin's file or a library version changes it.
@@ -219,7 +219,7 @@ def run(
     except (ValueError, TypeError, KeyError) as exc:
         raise setup_error(exc) from exc
     stamp = provenance_stamp(sc, cls, name=name, spec=controller, preset=preset_name, settings=settings)
-    rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realrig)
+    rig = make_rig(sc)  # a plain Rig unless the scenario models the real rig (uavrig.realism.rig)
     design = make_design(sc)
     meta: dict[str, Any] = {
         "controller": name,
@@ -230,7 +230,7 @@ def run(
         "settings": to_jsonable(settings),
         "estimator": _estimator_label(None, False),
         "linearization": design.linear.source,
-        **stamp,  # what decided the run (uavrig.provenance), for reuse checks
+        **stamp,  # what decided the run (uavrig.results.provenance), for reuse checks
     }
     try:
         ctrl = build_controller(cls, design, preset=preset_name, settings=settings)

@@ -92,10 +92,10 @@ def write_library(export: Mapping[str, Any], out: str | Path) -> list[Path]:
     """Write the C library for one design into the folder ``out`` (created); returns the files written.
 
     ``out`` holds the fixed sources, the generated ``uavrig_ctrl_data.h`` and ``design.json`` (the
-    export data it was made from). Written through :func:`uavrig.outputs.atomic_folder`: an interrupted
+    export data it was made from). Written through :func:`uavrig.files.atomic_folder`: an interrupted
     export leaves no half-written library under ``out`` (other files already there are kept).
     """
-    from uavrig.outputs import atomic_folder
+    from uavrig.files import atomic_folder
 
     header = data_header(export)
     out = Path(out)

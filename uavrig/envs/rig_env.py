@@ -69,7 +69,7 @@ class RigEnv(gym.Env):
             raise ValueError(f"render_mode: expected one of {modes} or None, got {render_mode!r}")
         if render_mode is not None and "mujoco" not in sys.modules and "MUJOCO_GL" not in os.environ:
             os.environ["MUJOCO_GL"] = "egl" if render_mode == "rgb_array" else "glfw"  # before MuJoCo loads
-        from uavrig.scenario import load_scenario
+        from uavrig.scenario.schema import load_scenario
 
         if action not in ACTIONS:
             raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
@@ -147,7 +147,7 @@ class RigEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         """Start an episode (see the class docstring; ``seed`` seeds the randomization and the noise)."""
         super().reset(seed=seed)
-        from uavrig.realrig import make_plant, make_rig
+        from uavrig.realism.rig import make_plant, make_rig
 
         sc = self._episode_scenario(seed)
         self._scenario = sc
@@ -232,9 +232,9 @@ class RigEnv(gym.Env):
         return None
 
     def _frame(self) -> np.ndarray:
-        from uavrig.render import render_states
-        from uavrig.render_base import RenderBackendError, RenderSettings
-        from uavrig.render_scene import RigRenderer
+        from uavrig.render.base import RenderBackendError, RenderSettings
+        from uavrig.render.frames import render_states
+        from uavrig.render.worker.scene import RigRenderer
 
         rig = self.rig
         s = RenderSettings(width=self.render_size[0], height=self.render_size[1])

@@ -106,7 +106,7 @@ def run_client(
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.connect((host, port))
         setup = handshake(sock, f"uavrig {controller}", timeout)
-        from uavrig.scenario import ScenarioError
+        from uavrig.scenario.schema import ScenarioError
 
         try:
             sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,

@@ -33,9 +33,9 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.hil import protocol as wire
-from uavrig.realrig import RealRig, realism_of
+from uavrig.realism.rig import RealRig, realism_of
 from uavrig.rig import Rig
-from uavrig.scenario import Scenario, load_scenario
+from uavrig.scenario.schema import Scenario, load_scenario
 
 FAILSAFES: tuple[str, ...] = ("cut", "hover")
 PRINTED_BAD = 20  # bad datagrams said on the log before it goes quiet (all are counted and logged)
@@ -152,7 +152,7 @@ class _RealLinkRig(_Arrival, RealRig):
 
 
 def _link_rig(sc: Scenario) -> Rig:
-    """The rig :func:`uavrig.realrig.make_rig` would build for ``sc``, with realtime arrivals."""
+    """The rig :func:`uavrig.realism.rig.make_rig` would build for ``sc``, with realtime arrivals."""
     rz = realism_of(sc)
     return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
 

@@ -8,7 +8,7 @@ CSV (one header line; lines starting with ``#`` are comments):
 - the input as ``T``, ``M`` [N, N m], or as motor thrusts ``T_l``, ``T_r`` [N], or as ESC commands
   ``cmd_l``, ``cmd_r`` (converted with a thrust map); no input columns means the motors were off;
 - a thrust stand's record: ``command`` (one motor's raw ESC command) and ``thrust_N`` (the scale's
-  reading [N]); such a file is also a table :meth:`uavrig.actuators.TableThrustMap.from_csv` reads.
+  reading [N]); such a file is also a table :meth:`uavrig.realism.actuators.TableThrustMap.from_csv` reads.
 
 Bad data is refused with the line and the column (:class:`DataError`).
 """
@@ -178,7 +178,7 @@ def write_csv(path: str | Path, t: np.ndarray, columns: Mapping[str, np.ndarray]
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    from uavrig.outputs import atomic_write_text
+    from uavrig.files import atomic_write_text
 
     atomic_write_text(path, text)
 

@@ -87,7 +87,7 @@ def dataset_input(ds: Dataset, p: Params, thrust_map: Any = None) -> np.ndarray:
     """The input [T, M] (K, 2) of a dataset (zero when it has no input columns).
 
     ESC commands (``cmd_l``, ``cmd_r``) become thrusts through ``thrust_map`` (a
-    :class:`uavrig.actuators.ThrustMap`; the thesis's eq. 18 when None), then T, M through the mixer.
+    :class:`uavrig.realism.actuators.ThrustMap`; the thesis's eq. 18 when None), then T, M through the mixer.
     """
     kind = ds.input_kind
     if kind is None:
@@ -97,7 +97,7 @@ def dataset_input(ds: Dataset, p: Params, thrust_map: Any = None) -> np.ndarray:
     if kind == "motors":
         motors = np.vstack([ds.columns["T_l"], ds.columns["T_r"]])
     else:
-        from uavrig.actuators import eq18
+        from uavrig.realism.actuators import eq18
 
         tmap = thrust_map or eq18()
         motors = np.vstack([tmap.thrust(ds.columns["cmd_l"]), tmap.thrust(ds.columns["cmd_r"])])
@@ -393,7 +393,7 @@ def fit_thrust_map(datasets: Sequence[Dataset], fit_names: Sequence[str], base: 
     not fitted keep the thesis's eq. 18 values. The result's ``params`` has ``thrust_max`` set to the largest
     thrust of the fitted map over the measured commands; ``thrust_map`` has the coefficients (kgf).
     """
-    from uavrig.actuators import EQ18_COEFFICIENTS, KGF, QuadraticThrustMap, ThrustMapError
+    from uavrig.realism.actuators import EQ18_COEFFICIENTS, KGF, QuadraticThrustMap, ThrustMapError
 
     bad = [n for n in fit_names if n not in THRUST_COEFFICIENTS]
     if bad:
@@ -491,7 +491,7 @@ def params_yaml(result: FitResult, *, sources: Sequence[str] = ()) -> str:
 
 def write_params_yaml(path: str | Path, result: FitResult, *, sources: Sequence[str] = ()) -> None:
     """Write :func:`params_yaml` atomically."""
-    from uavrig.outputs import atomic_write_text
+    from uavrig.files import atomic_write_text
 
     atomic_write_text(Path(path), params_yaml(result, sources=sources))
 

@@ -1,6 +1,6 @@
 """The virtual lab: the identification experiments of the rig, run on the MuJoCo plant.
 
-Locked joints are removed from a spec built by :func:`uavrig.plant.build_spec` (the body is welded to
+Locked joints are removed from a spec built by :func:`uavrig.model.plant.build_spec` (the body is welded to
 its parent at the held value), so a locked joint is exactly still, as on a rig with the joint pinned.
 The outputs go through the rig's sensor model (noise, the encoders' quantization), and each run
 writes the data CSV and its experiment YAML (:mod:`uavrig.identify.data`).
@@ -20,9 +20,9 @@ import numpy as np
 from uavrig import coords
 from uavrig.coords import OUTPUT_NAMES
 from uavrig.identify.data import Dataset, write_csv, write_experiment
+from uavrig.model.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
 from uavrig.params import Params, param_names
-from uavrig.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
-from uavrig.sensors import ENCODER_RESOLUTIONS, SensorModel
+from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
 
 #: Sensor noise of the virtual lab (the standard deviation per output, m or rad), beside the encoders'
 #: quantization: half a millimetre on x and y, 2 mrad on the angles (the noisy built-in scenario's values).
@@ -142,7 +142,7 @@ EXCITATION_DESCRIPTION = ("all joints free, stabilized by the LQR; random refere
                           "(every parameter the model has, dampings and inertias best)")
 
 #: The thrust stand (not a rig experiment: one motor on a scale). Its truth is a quadratic map in the
-#: thesis's eq. 18 form, T[kgf] = thrust_a c^2 + thrust_b c + thrust_d, evaluated by uavrig.actuators.
+#: thesis's eq. 18 form, T[kgf] = thrust_a c^2 + thrust_b c + thrust_d, evaluated by uavrig.realism.actuators.
 THRUST_STAND_SETTINGS: dict[str, float] = {
     "cmd_start": 35.0, "cmd_stop": 145.0, "cmd_step": 5.0, "hold": 2.0, "dt": 0.1,
     "noise_thrust": 0.02, "scale_resolution": 0.001 * 9.80665, "quantization": 1.0,
@@ -160,7 +160,7 @@ def experiment_names() -> list[str]:
 
 def thrust_stand_settings(values: Mapping[str, Any]) -> tuple[dict[str, float], tuple[float, float, float]]:
     """Check ``--set`` values of the thrust stand: (settings, the true coefficients a, b, d in kgf)."""
-    from uavrig.actuators import EQ18_COEFFICIENTS
+    from uavrig.realism.actuators import EQ18_COEFFICIENTS
 
     settings = dict(THRUST_STAND_SETTINGS)
     coef = dict(zip(THRUST_COEFFICIENTS, EQ18_COEFFICIENTS, strict=True))
@@ -205,8 +205,8 @@ def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
                    base: Params | None = None) -> tuple[Dataset, dict]:
     """The excitation experiment, run in closed loop by :func:`uavrig.sim.run` (the loop every run uses)."""
     from controllers.lqr import LQRController
-    from uavrig.references import StepReference, Waypoint
-    from uavrig.scenario import Scenario
+    from uavrig.scenario.references import StepReference, Waypoint
+    from uavrig.scenario.schema import Scenario
     from uavrig.sim import run
 
     s, sensors, p = split_settings("excitation", values or {}, base)
@@ -248,7 +248,7 @@ def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
 
 def run_thrust_stand(values: Mapping[str, Any] | None = None, seed: int = 0) -> tuple[Dataset, dict]:
     """The thrust-stand experiment: a static map with scale noise and the scale's resolution."""
-    from uavrig.actuators import QuadraticThrustMap, ThrustMapError
+    from uavrig.realism.actuators import QuadraticThrustMap, ThrustMapError
 
     settings, (a, b, d) = thrust_stand_settings(values or {})
     try:

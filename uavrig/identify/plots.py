@@ -53,7 +53,7 @@ def plot_fit(path: str | Path | None, datasets: Sequence[Dataset], result: objec
     est = ", ".join(f"{k} = {v:.4g}" for k, v in result.estimates.items())  # type: ignore[attr-defined]
     fig.suptitle(f"output-error fit: {est}", fontsize=10)
     if path is not None:
-        from uavrig.outputs import atomic_file
+        from uavrig.files import atomic_file
 
         with atomic_file(Path(path)) as tmp:
             fig.savefig(tmp, format="png")

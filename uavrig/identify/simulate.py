@@ -1,4 +1,4 @@
-"""The analytic model (:mod:`uavrig.model`) with some joints locked, simulated with sensitivities.
+"""The analytic model (:mod:`uavrig.model.equations`) with some joints locked, simulated with sensitivities.
 
 A locked joint has zero velocity and acceleration; the constraint force takes up its row of the
 equations, so the free coordinates obey M_ff qdd_f = (L u - D qd - h - Q)_f with M, h, Q, L and D the
@@ -18,8 +18,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uavrig import model
 from uavrig.coords import OUTPUT_NAMES
+from uavrig.model import equations as model
 from uavrig.params import Params
 
 #: Parameters the analytic model depends on (Params fields that are numbers; not the limits).

@@ -18,7 +18,7 @@ from uavrig.coords import NX, NY
 from uavrig.nmpc import cache
 from uavrig.nmpc.ocp import SymbolicParams, param_vector, stage_function
 from uavrig.params import Params
-from uavrig.sampling import TS_DEFAULT
+from uavrig.timegrid import TS_DEFAULT
 
 
 def default_process_noise(Ts: float, sigma_lin: float = 0.5, sigma_ang: float = 2.0) -> np.ndarray:

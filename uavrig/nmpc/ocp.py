@@ -2,7 +2,7 @@
 
 Variables w = [x_0, v_0, ..., x_{N-1}, v_{N-1}, x_N] (stage-wise, as HPIPM's Riccati solver wants
 them); v = u = [T, M] for the ``box`` input set, the motor thrusts for ``motors``. Dynamics: RK4 with
-``substeps`` steps per sample (:func:`uavrig.model.discrete_model`); state and input bounds hard.
+``substeps`` steps per sample (:func:`uavrig.model.equations.discrete_model`); state and input bounds hard.
 The QP data (gap Jacobian, gradient, bounds) comes from compiled CasADi functions, each QP is solved
 by HPIPM. The formulation and every choice, with measurements, are in docs/nmpc.md.
 """
@@ -18,11 +18,11 @@ import casadi as ca
 import numpy as np
 
 from uavrig import coords, validate
-from uavrig.model import casadi_terms as model_terms
-from uavrig.model import damping_matrix, discrete_model
+from uavrig.model.equations import casadi_terms as model_terms
+from uavrig.model.equations import damping_matrix, discrete_model
 from uavrig.nmpc import cache
 from uavrig.params import Params
-from uavrig.sampling import TS_DEFAULT
+from uavrig.timegrid import TS_DEFAULT
 
 NX = coords.NX
 NV = coords.NU  # decision inputs per stage: u = [T, M] (box) or the motor thrusts [T_l, T_r] (motors)
@@ -167,7 +167,7 @@ def param_vector(params: Params) -> np.ndarray:
 class SymbolicParams:
     """A stand-in for :class:`~uavrig.params.Params` whose numeric entries are CasADi symbols.
 
-    The model's expressions (:func:`uavrig.model.casadi_terms`) read the parameters as attributes, so
+    The model's expressions (:func:`uavrig.model.equations.casadi_terms`) read the parameters as attributes, so
     they build on this object unchanged: their numbers then stay inputs of the generated code
     instead of constants folded into it. The structural entries (``phi_damping``) are ``params``'s.
 
@@ -199,7 +199,7 @@ def _p_inputs(params: AnyParams) -> list[ca.SX]:
 
 
 def damping(params: AnyParams) -> ca.DM | ca.SX:
-    """:func:`uavrig.model.damping_matrix` as a CasADi matrix, symbolic for :class:`SymbolicParams`."""
+    """:func:`uavrig.model.equations.damping_matrix` as a CasADi matrix, symbolic for :class:`SymbolicParams`."""
     if isinstance(params, Params):
         return ca.DM(damping_matrix(params))
     D = ca.SX(4, 4)
@@ -222,9 +222,9 @@ def mixer(params: AnyParams) -> np.ndarray | ca.SX:
 
 
 def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None) -> ca.Function:
-    """:func:`uavrig.model.discrete_model` for numeric or symbolic parameters.
+    """:func:`uavrig.model.equations.discrete_model` for numeric or symbolic parameters.
 
-    Numbers give exactly :func:`~uavrig.model.discrete_model` (``F(x, v)``); :class:`SymbolicParams`
+    Numbers give exactly :func:`~uavrig.model.equations.discrete_model` (``F(x, v)``); :class:`SymbolicParams`
     the same RK4 expression with the parameter vector as a third input, ``F(x, v, p)``.
     """
     if isinstance(params, Params):
@@ -232,7 +232,7 @@ def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None
     x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
     D = damping(params)
 
-    def f(xk: ca.SX, u: ca.SX) -> ca.SX:  # as uavrig.model.casadi_f, on the symbolic parameters
+    def f(xk: ca.SX, u: ca.SX) -> ca.SX:  # as uavrig.model.equations.casadi_f, on the symbolic parameters
         q, qd = xk[:4], xk[4:]
         M, h, Qg, L = model_terms(q, qd, params)
         return ca.vertcat(qd, ca.solve(M, ca.mtimes(L, u) - ca.mtimes(D, qd) - h - Qg))
@@ -296,7 +296,7 @@ def model_jacobian(params: AnyParams) -> ca.Function:
 
 
 def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -> ca.Function:
-    """``FJ(x[8], v[2]) -> (x_next[8], J[8, 10])``: :func:`~uavrig.model.discrete_model` and its Jacobian.
+    """``FJ(x[8], v[2]) -> (x_next[8], J[8, 10])``: :func:`~uavrig.model.equations.discrete_model` and its Jacobian.
 
     J = d x_next / d[x, v], by the chain rule through the RK4 stages (the scheme's variational
     equations: each stage's sensitivity is the model's Jacobian times the sensitivity of its

@@ -3,7 +3,7 @@
 Per controller:
 
 * ``runs``: rows present; ``success_rate``: the fraction of runs that completed (no divergence, no
-  error), settled on both axes (2 % band, see :mod:`uavrig.metrics`) and never touched a travel limit
+  error), settled on both axes (2 % band, see :mod:`uavrig.results.metrics`) and never touched a travel limit
   (``travel_limit_steps == 0``); the three parts are given too (``completed_rate``, ``settled_rate``,
   ``no_travel_violation_rate``).
 * for each summary metric (:data:`METRICS`): ``mean``, ``median``, ``p95`` and ``cvar90`` (the mean of
@@ -200,7 +200,7 @@ def _figure(w: float, h: float) -> Any:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    from uavrig.outputs import atomic_file
+    from uavrig.files import atomic_file
 
     with atomic_file(path) as tmp:
         fig.savefig(tmp)
@@ -294,7 +294,7 @@ def make_report(folder: str | Path, *, with_figures: bool = True, success_map: S
     """Build the table, ``report.json``, ``report.md`` and the figures of the sweep in ``folder``
     (``success_map``: the map's two quantities instead of the file's ``report.map``).
     """
-    from uavrig.outputs import atomic_write_text
+    from uavrig.files import atomic_write_text
     from uavrig.sweep import store
 
     folder = Path(folder)

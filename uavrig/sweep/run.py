@@ -97,7 +97,7 @@ def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
 
     """
     from uavrig.registry import RegistryError
-    from uavrig.scenario import Scenario, ScenarioError
+    from uavrig.scenario.schema import Scenario, ScenarioError
 
     values = sample_values(sweep)
     problems: list[str] = []
@@ -134,7 +134,7 @@ def _check_controllers(sweep: Sweep, vals: dict[str, Any], keys: list[str]) -> N
     """Build each controller variant once on sample 0's design: a bad preset or setting is refused now."""
     from uavrig import sim
     from uavrig.registry import RegistryError
-    from uavrig.scenario import Scenario
+    from uavrig.scenario.schema import Scenario
 
     for j, variant in enumerate(sweep.controllers):
         where = f"{sweep.source}: controllers[{_index(sweep, j)}]"
@@ -165,7 +165,7 @@ def fingerprint(sweep: Sweep) -> dict[str, str]:
         "quantities": [{"path": q.path, "dist": q.dist, "args": dict(q.args)} for q in sweep.quantities],
         "method": sweep.method, "draws": sweep.samples, "seed": sweep.seed, "seeds": sweep.seeds,
     }
-    from uavrig import provenance
+    from uavrig.results import provenance
 
     code = {"source": provenance.source_digest(), "libraries": provenance.library_versions(),
             "controllers": {spec: provenance.controller_code(spec) for spec in sorted({c.controller
@@ -424,7 +424,7 @@ def run_sweep(
         SweepInterruptedError: on Ctrl-C; every finished run is kept.
 
     """
-    from uavrig.outputs import check_writable, folder_lock
+    from uavrig.files import check_writable, folder_lock
     from uavrig.progress import Progress
 
     out = Path(folder)

@@ -310,7 +310,7 @@ def _parse(data: Any, source: str, *, default_name: str, folder: Path) -> Sweep:
 
 def _parse_base(c: v.Checker, value: Any, folder: Path) -> tuple[dict[str, Any], str]:
     """The base scenario as a mapping (a name or path is read; a mapping is taken as is)."""
-    from uavrig.scenario import builtin_scenarios
+    from uavrig.scenario.schema import builtin_scenarios
 
     if isinstance(value, Mapping):
         return json.loads(json.dumps(dict(value))), "inline"
@@ -473,7 +473,7 @@ def _check_against_scenario(sweep: Sweep) -> None:
     A key path that the scenario does not know is reported with the scenario's own message (which
     names the key path), prefixed by the sweep file and ``uncertain.<path>`` where it applies.
     """
-    from uavrig.scenario import Scenario, ScenarioError
+    from uavrig.scenario.schema import Scenario, ScenarioError
 
     values = {q.path: q.nominal() for q in sweep.quantities}
     problems: list[str] = []

@@ -46,7 +46,7 @@ def read_manifest(folder: str | Path) -> dict[str, Any] | None:
 
 def write_manifest(folder: str | Path, manifest: Mapping[str, Any]) -> None:
     """Write the manifest atomically."""
-    from uavrig.outputs import atomic_write_text
+    from uavrig.files import atomic_write_text
 
     # key order kept: the order of the uncertain quantities decides which coordinate each one takes
     atomic_write_text(manifest_path(folder), json.dumps(manifest, indent=2) + "\n")
@@ -154,7 +154,7 @@ def dataframe(rows: list[dict[str, Any]]) -> Any:
 
 def write_table(folder: str | Path, rows: list[dict[str, Any]]) -> list[Path]:
     """Write ``results.parquet`` (with pyarrow) and ``results.csv`` atomically; returns the paths written."""
-    from uavrig.outputs import atomic_file
+    from uavrig.files import atomic_file
 
     df = dataframe(rows)
     out: list[Path] = []

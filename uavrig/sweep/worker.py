@@ -54,7 +54,7 @@ def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def run_task(task: Task) -> dict[str, Any]:
     """The row of one task (never raises for a failing run: the failure is the row's status and reason)."""
     from uavrig import sim
-    from uavrig.scenario import Scenario
+    from uavrig.scenario.schema import Scenario
 
     row: dict[str, Any] = {"sample": task.sample, "controller": task.label, "controller_name": task.controller,
                            "variant": task.variant}

@@ -1,0 +1,320 @@
+"""Model subcommands: ``check``, ``analyze``, ``sim-free``, ``export-model``, ``export-controller``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from uavrig.cli.common import (
+    LINEAR_CTRL_HELP,
+    CLIError,
+    add_controller_options,
+    add_rig_options,
+    check_controller,
+    check_output,
+    rig_params,
+)
+from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from uavrig.params import Params
+
+
+def add_params_args(p: argparse.ArgumentParser) -> None:
+    """``--params FILE``, ``--param KEY=VALUE`` and its older spelling ``--set KEY=VALUE`` (rig parameters)."""
+    add_rig_options(p, set_alias=True)
+
+
+def params_from_args(args: argparse.Namespace) -> Params:
+    """Params from ``--params`` and ``--param``/``--set``; a bad file or value becomes a CLIError naming it."""
+    return rig_params(args)
+
+
+def _physics_args(p: argparse.ArgumentParser) -> None:
+    # uavrig.timegrid holds the defaults and names without importing MuJoCo.
+    p.add_argument("--timestep", type=float, default=PHYSICS_TIMESTEP_DEFAULT,
+                   help="MuJoCo physics step [s] (default %(default)s)")
+    p.add_argument("--integrator", default=INTEGRATOR_DEFAULT,
+                   help=f"MuJoCo integrator: {', '.join(INTEGRATORS)} (default %(default)s)")
+
+
+def _check_physics(args: argparse.Namespace) -> None:
+    if args.integrator not in INTEGRATORS:
+        raise CLIError(f"--integrator: expected one of {sorted(INTEGRATORS)}, got '{args.integrator}'")
+    if not args.timestep > 0:
+        raise CLIError(f"--timestep must be positive, got {args.timestep}")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the model subcommands."""
+    p = sub.add_parser("check", help="cross-check the MuJoCo plant against the analytic model",
+                       description="Cross-check the MuJoCo plant against the analytic model; exits 1 if any row fails.")
+    add_params_args(p)
+    _physics_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("analyze", help="linearize about hover and analyse the model (or a controller's closed loop)",
+                       description="Print A_c, B_c, C_c, A_d, B_d, eigenvalues, Schur test, reachability and "
+                                   "observability ranks; with --ctrl, the designed closed-loop and observer poles.")
+    add_params_args(p)
+    p.add_argument("--source", choices=["mujoco", "analytic"], default="mujoco",
+                   help="linearize the MuJoCo model (default) or the analytic model")
+    p.add_argument("--Ts", type=float, default=TS_DEFAULT,
+                   help="sample period [s] of the discrete model (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE", help="write the pole map (PNG/SVG/PDF)")
+    add_controller_options(p, required=False, settings=False,
+                           ctrl_help="also show the closed-loop poles of a linear controller design")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("sim-free", help="simulate and plot the free response (thesis Fig. 10)",
+                       description="Free response at hover thrust from an initial pendulum angle; plots the "
+                                   "MuJoCo plant and the analytic model over each other.")
+    add_params_args(p)
+    _physics_args(p)
+    p.add_argument("--phi0", type=float, default=0.2, help="initial pendulum angle [rad] (default %(default)s)")
+    p.add_argument("--duration", type=float, default=10.0, help="duration [s] (default %(default)s)")
+    p.add_argument("--plot", metavar="FILE", default="out/free_response.png", help="figure file (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the final state and the limit events as JSON")
+    p.set_defaults(func=cmd_sim_free)
+
+    p = sub.add_parser("export-controller", help="write a linear design's gains and loop law as JSON (for hardware)",
+                       description="Write everything a real-time loop needs to run a linear design without "
+                                   "uavrig: the discrete model, K, the observer gains, hover input, motor data "
+                                   "and the loop law, as one JSON file.")
+    add_params_args(p)
+    p.add_argument("file", help="output .json file")
+    add_controller_options(p, settings=False, ctrl_help=LINEAR_CTRL_HELP)
+    p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
+    p.set_defaults(func=cmd_export_controller)
+
+    p = sub.add_parser("export-model", help="write the compiled MJCF for the given parameters (for MuJoCo's viewer)",
+                       description="Write the MuJoCo model (MJCF XML) of the rig with the given parameters applied, "
+                                   "compiled once to check it, with the scene (floor, light, cameras) unless "
+                                   "--rig-only; open it with MuJoCo's viewer (python -m mujoco.viewer).")
+    add_params_args(p)
+    p.add_argument("file", help="output .xml file")
+    p.add_argument("--rig-only", action="store_true", help="the rig without the scene")
+    p.set_defaults(func=cmd_export_model)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """``uavrig check``."""
+    p = params_from_args(args)
+    _check_physics(args)
+    from uavrig.model.crosscheck import run_check
+
+    if not args.json:
+        print("running the cross-check (about 5 s) ...", file=sys.stderr)
+    report = run_check(p, timestep=args.timestep, integrator=args.integrator)
+    if args.json:
+        print(json.dumps(report.to_json(), indent=2))
+    else:
+        print(report.table())
+    return 0 if report.passed else 1
+
+
+def _matrix_text(name: str, m: np.ndarray) -> str:
+    import numpy as np
+
+    rows = ["  [" + " ".join(f"{v:9.4f}" for v in row) + "]" for row in np.atleast_2d(m)]
+    return f"{name} =\n" + "\n".join(rows)
+
+
+def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
+    """The class of ``--ctrl`` with its ``--preset`` checked (before any design work); a CLIError when it
+    is unknown, has no such preset or has no ``method``.
+
+    ``lacks`` says what such a controller does not have (the message reads "controller 'X' has no
+    <lacks> (no <method>() method)").
+    """
+    cls = check_controller(args.ctrl, args.preset)
+    if not cls.implements(method):
+        raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
+    return cls
+
+
+def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> Any:
+    """The controller class ``cls`` (see :func:`_linear_class`) with ``--preset`` designed on ``lm``."""
+    from uavrig.controller import DesignModel
+    from uavrig.registry import RegistryError, build_controller
+
+    try:
+        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
+    except (RegistryError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+
+
+def _controller_poles(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+    import numpy as np
+
+    ctrl = _linear_design(args, cls, p, lm)
+    label = f"{args.ctrl} / {ctrl.preset or '-'}"
+    return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """``uavrig analyze``."""
+    import numpy as np
+
+    p = params_from_args(args)
+    if not args.Ts > 0:
+        raise CLIError(f"--Ts must be positive, got {args.Ts}")
+    if args.preset and not args.ctrl:
+        raise CLIError("--preset needs --ctrl")
+    if args.plot:
+        check_output(args.plot, "figure", what="pole map")
+    cls = _linear_class(args, "poles", "linear closed loop to analyse") if args.ctrl else None
+
+    from uavrig.model.analysis import analyze, complex_pairs, plot_pole_map
+    from uavrig.model.linearize import linearize
+
+    lm = linearize(p, Ts=args.Ts, source=args.source)
+    an = analyze(lm)
+    groups: dict[str, np.ndarray] = {}
+    label = ""
+    if cls is not None:
+        label, groups = _controller_poles(args, cls, p, lm)
+    if args.json:
+        out: dict[str, Any] = {
+            "source": lm.source,
+            "Ts": lm.Ts,
+            "A_c": lm.A_c.tolist(), "B_c": lm.B_c.tolist(), "C_c": lm.C_c.tolist(),
+            "A_d": lm.A_d.tolist(), "B_d": lm.B_d.tolist(),
+            "eig_c": complex_pairs(an.eig_c), "eig_d": complex_pairs(an.eig_d),
+            "schur": an.schur, "max_abs_eig_d": an.max_abs_eig_d,
+            "reachability_rank": an.reachability_rank, "observability_rank": an.observability_rank,
+            "u_e": lm.u_e.tolist(),
+        }
+        if groups:
+            out["controller"] = label
+            out["poles"] = {k: complex_pairs(v) for k, v in groups.items()}
+    else:
+        with np.printoptions(precision=4, suppress=True):
+            print(f"Linearization about hover ({lm.source} model), u_e = [{lm.u_e[0]:.4f} N, 0], Ts = {lm.Ts} s")
+            print("state x = [x, y, theta, phi, xd, yd, thetad, phid] (phi absolute), input u = [T, M]\n")
+            for name in ("A_c", "B_c", "C_c", "A_d", "B_d"):
+                print(_matrix_text(name, getattr(lm, name)) + "\n")
+            print("continuous eigenvalues: " + ", ".join(f"{v:.4g}" for v in an.eig_c))
+            print("discrete eigenvalues:   " + ", ".join(f"{v:.4g}" for v in an.eig_d))
+            on_circle = int(np.sum(np.abs(np.abs(an.eig_d) - 1) < 1e-9))
+            verdict = "is Schur (asymptotically stable)" if an.schur else "is NOT Schur"
+            if not an.schur and on_circle:
+                verdict += f": {on_circle} poles on the unit circle (x and y are free integrators: marginally stable)"
+            print(f"|eig_d| max = {an.max_abs_eig_d:.6f} -> A_d {verdict}")
+            print(f"reachability rank {an.reachability_rank}/{an.n}, observability rank {an.observability_rank}/{an.n}")
+            for k, v in groups.items():
+                print(f"{label} {k} poles: " + ", ".join(f"{z:.4g}" for z in v))
+    if args.plot:
+        title = f"Pole map: {label}" if label else f"Open-loop poles ({lm.source} model, Ts = {lm.Ts} s)"
+        path = plot_pole_map(args.plot, an.eig_d, groups, title=title)
+        print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_sim_free(args: argparse.Namespace) -> int:
+    """``uavrig sim-free``: the free response of both models, plotted over each other."""
+    import numpy as np
+
+    p = params_from_args(args)
+    _check_physics(args)
+    if not args.duration > 0:
+        raise CLIError(f"--duration must be positive, got {args.duration}")
+    check_output(args.plot, "figure", what="figure")
+
+    from uavrig.coords import STATE_NAMES, STATE_UNITS
+    from uavrig.model.crosscheck import analytic_free_response, free_sample_period, mujoco_free_response
+
+    x0 = np.zeros(8)
+    x0[3] = args.phi0
+    sample = free_sample_period(args.timestep)
+    times, xs, plant = mujoco_free_response(p, x0, args.duration, sample, timestep=args.timestep,
+                                            integrator=args.integrator)
+    ref = analytic_free_response(p.replace(travel=1e3), x0, times)
+    ev = plant.events
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 2, figsize=(11, 9), sharex=True)
+    for i, ax in enumerate(axes.T.ravel()):
+        ax.plot(times, xs[:, i], label="MuJoCo plant")
+        ax.plot(times, ref[:, i], "--", label="analytic model (no end stops)")
+        ax.set_ylabel(f"{STATE_NAMES[i]} [{STATE_UNITS[i]}]")
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"Free response at hover thrust, phi0 = {args.phi0} rad")
+    if ev.first_limit_time is not None:
+        for ax in axes.ravel():
+            ax.axvline(ev.first_limit_time, color="r", lw=0.8, alpha=0.6)
+    fig.tight_layout()
+    from uavrig.files import atomic_file
+
+    out = Path(args.plot)
+    with atomic_file(out) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    msg = f"wrote {out}"
+    if ev.first_limit_time is not None:
+        msg += (f"; the plant hit the travel limit of {sorted(ev.limit_joints)} at t = {ev.first_limit_time:.2f} s "
+                "(red line), the analytic model has no end stops")
+    if args.json:
+        print(json.dumps({
+            "final_state": dict(zip(STATE_NAMES, xs[-1].tolist(), strict=True)),
+            "limit_hit": ev.first_limit_time is not None, "first_limit_time": ev.first_limit_time,
+            "limit_joints": sorted(ev.limit_joints), "plot": str(out),
+        }, indent=2))
+        print(msg, file=sys.stderr)
+    else:
+        print(msg)
+    return 0
+
+
+def cmd_export_controller(args: argparse.Namespace) -> int:
+    """``uavrig export-controller FILE --ctrl NAME``."""
+    p = params_from_args(args)
+    if not args.Ts > 0:
+        raise CLIError(f"--Ts must be positive, got {args.Ts}")
+    out = check_output(args.file, "json", what="controller file")
+    cls = _linear_class(args, "export", "fixed-gain law to export")
+
+    from uavrig.files import atomic_write_text
+    from uavrig.model.linearize import linearize
+
+    ctrl = _linear_design(args, cls, p, linearize(p, Ts=args.Ts))
+    data = {**ctrl.export(), "params": p.to_dict()}
+    try:
+        atomic_write_text(out, json.dumps(data, indent=1))
+    except OSError as exc:
+        raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
+    print(f"wrote {out} ({data['controller']} / {data['preset']}, Ts = {data['Ts']} s)")
+    return 0
+
+
+def cmd_export_model(args: argparse.Namespace) -> int:
+    """``uavrig export-model FILE``."""
+    p = params_from_args(args)
+    out = check_output(args.file, "xml", what="model file")
+
+    from uavrig.files import atomic_write_text
+    from uavrig.model.plant import build_spec
+
+    spec = build_spec(p, scene=not args.rig_only)
+    spec.compile()
+    try:
+        atomic_write_text(out, spec.to_xml())
+    except OSError as exc:
+        raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
+    print(f"wrote {out}")
+    return 0

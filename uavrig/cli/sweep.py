@@ -1,0 +1,211 @@
+"""``uavrig sweep``: Monte Carlo and grid sweeps (run, report, show one sample).
+
+* ``uavrig sweep SWEEP.yaml --out DIR [--backend local|ray] [--workers N] [--address ADDR] [--samples N]
+  [--resume] [--json]``: run every (sample, controller) of a sweep file (or a built-in sweep), rows
+  written as they arrive; then the report. Exit 0 when every run has its row (diverged runs included),
+  130 when interrupted (what finished is kept: ``--resume`` runs the rest), 2 for a usage error.
+* ``uavrig sweep report DIR [--json]``: the per-controller summary, the table and the figures.
+* ``uavrig sweep show RESULTS --sample K [--controller LABEL]``: sample K as a scenario YAML that
+  ``uavrig sim`` runs to the same metrics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from uavrig.cli.common import (
+    EXIT_INTERRUPTED,
+    CLIError,
+    OneLineParser,
+    add_rig_options,
+    check_output_dir,
+    rig_overrides,
+)
+
+_SUBCOMMANDS = ("report", "show")
+
+
+def _int_at_least(lo: int, what: str) -> Any:
+    """An argparse type: a whole number >= ``lo`` (``what`` names it in the message)."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = lo - 1
+        if n < lo:
+            raise argparse.ArgumentTypeError(f"expected {what} (a whole number >= {lo}), got {text!r}")
+        return n
+
+    return parse
+
+
+_positive_int = _int_at_least(1, "a count")
+_sample_index = _int_at_least(0, "a sample index")
+
+
+def _run_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(
+        prog="uavrig sweep",
+        description="Run a sweep: every sample of the uncertain quantities with every controller, on the local "
+                    "cores or a Ray cluster; rows are written to DIR as they arrive, then the report. "
+                    "Also: `uavrig sweep report DIR`, `uavrig sweep show RESULTS --sample K`.",
+    )
+    p.add_argument("sweep", metavar="SWEEP.yaml", help="a sweep file, or a built-in sweep (robust-load, robust-timing)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the rows, table and report")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: a process pool over the cores (default); ray: a Ray cluster (pip install "
+                        "'uavrig[cluster]')")
+    p.add_argument("--workers", type=_positive_int, metavar="N",
+                   help="worker processes (local) or CPUs of a local Ray (default: the cores available)")
+    p.add_argument("--address", metavar="ADDR",
+                   help="Ray cluster to use: 'auto' or the head node (e.g. ray://host:10001); without it a local "
+                        "Ray is started")
+    p.add_argument("--samples", type=_positive_int, metavar="N",
+                   help="number of draws instead of the file's sampling.samples (a quick look at a big sweep)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the sweep in DIR: run only the missing (sample, controller) pairs (refused when the "
+                        "sweep file or the code changed)")
+    p.add_argument("--json", action="store_true", help="no progress bar; print the report as JSON at the end")
+    p.add_argument("--no-figures", action="store_true", help="write the table and report without the figures")
+    add_rig_options(p)
+    return p
+
+
+def _report_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="uavrig sweep report",
+                                description="Summarize a sweep's rows per controller; write the table (Parquet and "
+                                            "CSV), report.json, report.md and the figures into DIR.")
+    p.add_argument("folder", type=Path, metavar="DIR", help="the sweep's folder (its --out)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--map", metavar="Q1,Q2", help="the success map's two swept quantities (key paths; default: the "
+                                                "file's report.map, else the first two)")
+    return p
+
+
+def _show_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="uavrig sweep show",
+                                description="Print sample K of a sweep as a scenario YAML; `uavrig sim FILE --ctrl "
+                                            "NAME` runs it to the row's metrics.")
+    p.add_argument("results", type=Path, metavar="RESULTS", help="the sweep's folder (or a file in it)")
+    p.add_argument("--sample", type=_sample_index, required=True, metavar="K", help="the sample's index")
+    p.add_argument("--controller", metavar="LABEL",
+                   help="whose preset and settings the scenario carries (default: the first controller)")
+    return p
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``sweep`` subcommand (its own parsers read the arguments after the word ``sweep``)."""
+    p = sub.add_parser("sweep", help="Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
+                       description=_run_parser().description, add_help=False, prefix_chars="\0")
+    p.add_argument("argv", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Dispatch ``sweep``, ``sweep report`` and ``sweep show``."""
+    argv = list(args.argv)
+    if argv and argv[0] == "report":
+        return cmd_report(_report_parser().parse_args(argv[1:]))
+    if argv and argv[0] == "show":
+        return cmd_show(_show_parser().parse_args(argv[1:]))
+    return cmd_run(_run_parser().parse_args(argv))
+
+
+def _error(exc: Exception) -> CLIError:
+    from uavrig.validate import one_line
+
+    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``uavrig sweep SWEEP.yaml --out DIR ...``."""
+    from uavrig.files import OutputPathError
+    from uavrig.sweep import SweepError, SweepInterruptedError, load_sweep, make_report, plan, run_sweep
+
+    if args.address and args.backend != "ray":
+        raise CLIError("--address names a Ray cluster: add --backend ray")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    check_output_dir(args.out)
+    rig, _where = rig_overrides(args)
+    try:
+        sweep = load_sweep(args.sweep)
+        if args.samples is not None:
+            sweep = sweep.with_samples(args.samples)
+        if rig:
+            sweep = sweep.with_params(rig)
+        p = plan(sweep)
+        outcome = run_sweep(p, args.out, backend=args.backend, workers=args.workers, address=args.address,
+                            resume=args.resume, progress=not args.json)
+    except SweepInterruptedError as exc:
+        print(f"uavrig: {exc}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (SweepError, OutputPathError) as exc:
+        raise _error(exc) from exc
+    summary = make_report(args.out, with_figures=not args.no_figures)
+    summary["run"] = {"backend": outcome.backend, "workers": outcome.workers, "ran": outcome.ran,
+                      "reused": outcome.reused, "elapsed_s": round(outcome.elapsed_s, 3)}
+    _print_report(summary, args.json, args.out)
+    return 0
+
+
+def _print_report(summary: dict[str, Any], as_json: bool, folder: Path) -> None:
+    from uavrig.sweep.report import markdown
+
+    if as_json:
+        print(json.dumps(summary, indent=2))
+        return
+    sys.stdout.write(markdown(summary))
+    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in summary.get("files", [])))
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``uavrig sweep report DIR [--json]``."""
+    from uavrig.files import OutputPathError
+    from uavrig.sweep import make_report, store
+
+    if not args.folder.is_dir() or store.read_manifest(args.folder) is None:
+        raise CLIError(f"{args.folder}: not a sweep folder (no {store.MANIFEST}); give the --out of `uavrig sweep`")
+    success_map = None
+    if args.map:
+        success_map = [q.strip() for q in args.map.split(",")]
+        known = store.read_manifest(args.folder).get("quantities") or []
+        if len(success_map) != 2 or any(q not in known for q in success_map):
+            raise CLIError(f"--map expects two of the sweep's quantities ({', '.join(known)}) as Q1,Q2, "
+                           f"got {args.map!r}")
+    try:
+        summary = make_report(args.folder, with_figures=not args.no_figures, success_map=success_map)
+    except OutputPathError as exc:
+        raise _error(exc) from exc
+    _print_report(summary, args.json, args.folder)
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    """``uavrig sweep show RESULTS --sample K``: the sample as a scenario YAML on stdout."""
+    import yaml
+
+    from uavrig.sweep import SweepError, store
+    from uavrig.sweep.show import sample_yaml_data
+
+    folder = args.results if args.results.is_dir() else args.results.parent
+    if store.read_manifest(folder) is None:
+        raise CLIError(f"{args.results}: not a sweep folder (no {store.MANIFEST}); give the --out of `uavrig sweep`")
+    try:
+        data, note = sample_yaml_data(folder, args.sample, args.controller)
+    except SweepError as exc:
+        raise _error(exc) from exc
+    if note:
+        print(f"uavrig: warning: {note}", file=sys.stderr)
+    sys.stdout.write(f"# sample {args.sample} of the sweep in {folder}\n")
+    sys.stdout.write(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+    return 0
