@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
-from controllers.nmpc import NMPCController
+from uavrig.controllers.nmpc import NMPCController
 from uavrig.controller import DesignModel
 from uavrig.nmpc.ocp import NV, NX, OCP
 

@@ -4,13 +4,13 @@
 
 Three passes in one process; the first includes importing what a design needs (python-control).
 The pole-placement design is timed twice per pass: with its placements computed (the per-process
-cache of ``controllers._linear_design`` emptied first: what a sweep's first sample, or a sample with
+cache of ``uavrig.controllers._linear_design`` emptied first: what a sweep's first sample, or a sample with
 new rig parameters, pays) and again on a new linearization of the same rig (the placements reused).
 """
 
 import time
 
-from controllers._linear_design import clear_place_cache
+from uavrig.controllers._linear_design import clear_place_cache
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
 from uavrig.scenario.schema import load_scenario

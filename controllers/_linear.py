@@ -1,13 +1,13 @@
 """The common base of the linear controllers: their settings and the class that runs a design.
 
-A linear controller (:mod:`controllers.pole_placement`, :mod:`controllers.lqr`) declares its
+A linear controller (:mod:`uavrig.controllers.pole_placement`, :mod:`uavrig.controllers.lqr`) declares its
 settings as a :class:`LinearSettings` subclass and computes its gains in ``_design`` with the pure
-functions of :mod:`controllers._linear_design`; :class:`LinearController` runs them with the
-:class:`~controllers._linear_law.LinearLaw` and provides ``poles()`` and ``export()``. How the pieces
+functions of :mod:`uavrig.controllers._linear_design`; :class:`LinearController` runs them with the
+:class:`~uavrig.controllers._linear_law.LinearLaw` and provides ``poles()`` and ``export()``. How the pieces
 fit (deviations from hover, the augmented model, the observer forms, anti-windup) is described in
 ``docs/controllers.md``.
 
-The names of the two other modules are re-exported here, so ``from controllers._linear import
+The names of the two other modules are re-exported here, so ``from uavrig.controllers._linear import
 place_poles`` keeps working.
 """
 
@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers._linear_design import (  # noqa: F401 - re-exported
+from uavrig.controllers._linear_design import (  # noqa: F401 - re-exported
     POLE_TOL,
     REPEAT_SPLIT,
     kalman_gain,
@@ -29,7 +29,7 @@ from controllers._linear_design import (  # noqa: F401 - re-exported
     place_poles,
     split_repeated,
 )
-from controllers._linear_law import (  # noqa: F401 - re-exported
+from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
     ANTI_WINDUP_MODES,
     EXPORTED_LAW,
     N_AUG,
@@ -173,7 +173,7 @@ class LinearSettings:
 
     anti_windup: str = validate.setting("conditional", validate.Choice(ANTI_WINDUP_MODES))
     #: Use the reference's derivatives where it has them (minimum-jerk moves, waypoint ramps): a
-    #: reference state and an input feed-forward (:func:`~controllers._linear_law.quasi_steady_feedforward`).
+    #: reference state and an input feed-forward (:func:`~uavrig.controllers._linear_law.quasi_steady_feedforward`).
     feedforward: bool = validate.setting(False, validate.Boolean())
     observer_init: str = validate.setting("measurement", validate.Choice(OBSERVER_INITS))
     observer_form: str = validate.setting("current", validate.Choice(OBSERVER_FORMS))

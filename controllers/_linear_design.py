@@ -5,8 +5,8 @@ loading a controller class to read its presets stays fast.
 
 Pole placement (Tits-Yang, with repeated poles split when needed and the achieved eigenvalues
 checked), discrete LQR and the steady-state Kalman gain, on the augmented model of thesis eq. 35
-(:func:`controllers._linear_law.augment`). Used by :mod:`controllers.pole_placement` and
-:mod:`controllers.lqr`; the conventions are described in ``docs/controllers.md``.
+(:func:`uavrig.controllers._linear_law.augment`). Used by :mod:`uavrig.controllers.pole_placement` and
+:mod:`uavrig.controllers.lqr`; the conventions are described in ``docs/controllers.md``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers._linear_law import augment
+from uavrig.controllers._linear_law import augment
 
 __all__ = ["POLE_TOL", "REPEAT_SPLIT", "augment", "clear_place_cache", "kalman_gain", "lqr_gain", "match_poles",
            "observer_gain_place", "place_cache_info", "place_poles", "split_repeated"]

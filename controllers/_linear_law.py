@@ -1,7 +1,7 @@
 """The law every linear design runs in the loop: observer, integrator, state feedback (thesis Fig. 17).
 
 :class:`LinearLaw` is built from the arrays of a :class:`LinearDesign` (the gains that the pure
-functions of :mod:`controllers._linear_design` computed); it needs numpy only. The recursion, the
+functions of :mod:`uavrig.controllers._linear_design` computed); it needs numpy only. The recursion, the
 observer forms, the initialisation and the anti-windup rule are described in
 ``docs/controllers.md``; :data:`EXPORTED_LAW` writes the same law out for a real-time
 implementation.
@@ -92,7 +92,7 @@ def quasi_steady_feedforward(A_c: np.ndarray, B_c: np.ndarray) -> tuple[np.ndarr
 
 @dataclass(frozen=True)
 class LinearDesign:
-    """Gains and model of one linear design (arrays computed by :mod:`controllers._linear_design`).
+    """Gains and model of one linear design (arrays computed by :mod:`uavrig.controllers._linear_design`).
 
     Attributes:
         A_d, B_d, C_d: Discrete model (8, 8), (8, 2), (4, 8) in deviations from hover.
@@ -214,7 +214,7 @@ class LinearLaw:
 
 
 #: The loop law of every linear design, per sample k with measurement y (4,) and reference r (2,), as
-#: exported for a real-time implementation (:meth:`controllers._linear.LinearController.export`).
+#: exported for a real-time implementation (:meth:`uavrig.controllers._linear.LinearController.export`).
 EXPORTED_LAW: tuple[str, ...] = (
     "start: x_pred = 0, x_I = 0; with observer_init 'measurement' the first x_pred[:4] = y - C_d x_e",
     "e = (y - C_d x_e) - C_d x_pred  (innovation)",

@@ -4,8 +4,8 @@ K (2, 10) by ``control.dlqr`` on the augmented model (eq. 35) with the weights o
 (presets design1..3); L (8, 4) the steady-state Kalman gain (``control.dlqe``, predictor form) for
 process noise Q_e and measurement noise R_e (eq. 50), the noise entering every state (``noise_input:
 all``, the thesis's) or only the velocities. The design functions are in
-:mod:`controllers._linear_design`; the filter runs like the Luenberger observer
-(:mod:`controllers._linear_law`). What each choice does to the observer poles is in
+:mod:`uavrig.controllers._linear_design`; the filter runs like the Luenberger observer
+(:mod:`uavrig.controllers._linear_law`). What each choice does to the observer poles is in
 ``docs/controllers.md``.
 """
 
@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers._linear import (
+from uavrig.controllers._linear import (
     N_AUG,
     LinearController,
     LinearDesign,

@@ -3,7 +3,7 @@
 K (2, 10) places the ten closed-loop poles of the augmented model (eq. 35; presets p_CL1..3 of
 eq. 38, 40, 42); L (8, 4) places the observer poles, by default ``observer_factor`` times the first
 eight closed-loop poles (eq. 39, 41, 43). The design functions are in
-:mod:`controllers._linear_design`; how repeated poles are handled, why the first eight poles, and
+:mod:`uavrig.controllers._linear_design`; how repeated poles are handled, why the first eight poles, and
 how well the presets are placed is described in ``docs/controllers.md``.
 """
 
@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from controllers._linear import (
+from uavrig.controllers._linear import (
     N_AUG,
     LinearController,
     LinearDesign,

@@ -10,14 +10,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("uavrig", "controllers")
+#: Folder -> the import name it has (controllers/ is installed as uavrig.controllers).
+PACKAGES = {"uavrig": "uavrig", "controllers": "uavrig.controllers"}
 
 
 def _modules() -> dict[str, Path]:
     out = {}
-    for pkg in PACKAGES:
-        for path in sorted((ROOT / pkg).rglob("*.py")):
-            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    for folder, name in PACKAGES.items():
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            parts = [name, *path.relative_to(ROOT / folder).with_suffix("").parts]
             if parts[-1] == "__init__":
                 parts = parts[:-1]
             out[".".join(parts)] = path
@@ -109,7 +110,7 @@ def test_the_graph_sees_imports_of_every_kind() -> None:
     g = import_graph()
     assert "uavrig.coords" in g["uavrig.controller"] or "uavrig.params" in g["uavrig.controller"]
     assert "uavrig.model.linearize" not in g["uavrig.controller"]  # a TYPE_CHECKING import only
-    assert "controllers._linear_law" in g["controllers._linear"]
+    assert "uavrig.controllers._linear_law" in g["uavrig.controllers._linear"]
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
@@ -137,7 +138,7 @@ def test_no_import_cycles() -> None:
 def test_contract_modules_import_no_heavy_library() -> None:
     """A plugin's contract, the registry, scenarios and validation load neither MuJoCo, python-control nor CasADi."""
     code = ("import sys; import uavrig.controller, uavrig.registry, uavrig.scenario.schema, uavrig.validate, "
-            "controllers._linear_law; print(sorted(m for m in ('mujoco', 'control', 'casadi', 'scipy') "
+            "uavrig.controllers._linear_law; print(sorted(m for m in ('mujoco', 'control', 'casadi', 'scipy') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

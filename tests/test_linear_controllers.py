@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from controllers import _linear
-from controllers._linear import (
+from uavrig.controllers._linear import (
     augment,
     match_poles,
     place_poles,
     split_repeated,
 )
-from controllers.lqr import LQRController
-from controllers.pole_placement import PolePlacementController, observer_poles_from
+from uavrig.controllers.lqr import LQRController
+from uavrig.controllers.pole_placement import PolePlacementController, observer_poles_from
 from uavrig.controller import DesignModel, StepInfo
 from uavrig.model.linearize import linearize
 from uavrig.params import Params
@@ -387,7 +387,7 @@ def test_poles3_on_swing_is_limited_by_the_motors(sim) -> None:
 
 def test_poles_move_with_the_sample_period(params: Params) -> None:
     """poles_Ts: poles given for 0.05 s are placed at z**(Ts / 0.05), the same continuous-time dynamics."""
-    from controllers.pole_placement import map_poles
+    from uavrig.controllers.pole_placement import map_poles
 
     fast = DesignModel(params=params, linear=linearize(params, Ts=0.025), Ts=0.025)
     preset = PolePlacementController.presets["poles3"]

@@ -33,7 +33,7 @@ def test_unknown_name_lists_registered_ones() -> None:
 
 def test_duplicate_names_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     eps = [
-        EntryPoint("lqr", "controllers.lqr:LQRController", registry.GROUP),
+        EntryPoint("lqr", "uavrig.controllers.lqr:LQRController", registry.GROUP),
         EntryPoint("lqr", "mypkg.lqr:OtherLQR", registry.GROUP),
     ]
     monkeypatch.setattr(registry, "_entry_points", lambda: eps)
@@ -84,8 +84,8 @@ def test_merge_is_nested() -> None:
 
 
 def test_every_optional_hook_is_declared_on_the_base_class(design: DesignModel) -> None:
-    from controllers.lqr import LQRController
-    from controllers.nmpc import NMPCController
+    from uavrig.controllers.lqr import LQRController
+    from uavrig.controllers.nmpc import NMPCController
     from uavrig.controller import OPTIONAL_HOOKS
 
     for attr in ("name", "presets", "default_preset", "description", "settings_class", "preset",

@@ -1,7 +1,7 @@
 """Where the built-in models and scenarios live, from a checkout and from an installed wheel.
 
 In a checkout they are the top-level ``models/`` and ``scenarios/`` folders; a wheel carries copies
-under ``uavrig/_data/`` (see ``[tool.hatch.build.targets.wheel.force-include]`` in pyproject.toml).
+under ``uavrig/_data/`` (see ``[tool.setuptools.package-dir]`` in pyproject.toml).
 """
 
 from __future__ import annotations

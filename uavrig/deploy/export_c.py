@@ -1,7 +1,7 @@
 """``uavrig export-c``: a linear design (pole placement, LQR) as a self-contained C99 library.
 
 The law is fixed C (``uavrig/deploy/c/uavrig_ctrl.c``, the same operations in the same order as the
-Python controller's :class:`~controllers._linear.LinearLaw`); what changes from design to design is
+Python controller's :class:`~uavrig.controllers._linear.LinearLaw`); what changes from design to design is
 ``uavrig_ctrl_data.h``, written here from the controller's :meth:`export` data: the matrices, the
 operating point, the motor data and the options, as literals with 17 significant digits (a double
 reads back bit for bit).

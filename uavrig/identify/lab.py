@@ -204,7 +204,7 @@ class _ExcitedLQR:
 def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
                    base: Params | None = None) -> tuple[Dataset, dict]:
     """The excitation experiment, run in closed loop by :func:`uavrig.sim.run` (the loop every run uses)."""
-    from controllers.lqr import LQRController
+    from uavrig.controllers.lqr import LQRController
     from uavrig.scenario.references import StepReference, Waypoint
     from uavrig.scenario.schema import Scenario
     from uavrig.sim import run

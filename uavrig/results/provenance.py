@@ -125,15 +125,12 @@ def source_digest() -> str:
     from uavrig.resources import models_dir
 
     roots: list[tuple[str, Path, tuple[str, ...]]] = [("uavrig", _PKG, ("*.py",))]
-    spec = sys.modules.get("controllers")
-    ctrl_dir = Path(spec.__file__).resolve().parent if spec is not None and getattr(spec, "__file__", None) else None
-    if ctrl_dir is None:
-        import importlib.util
+    # the plugins are uavrig.controllers; in a checkout they live in controllers/, outside uavrig/
+    import importlib.util
 
-        found = importlib.util.find_spec("controllers")
-        if found is not None and found.origin:
-            ctrl_dir = Path(found.origin).resolve().parent
-    if ctrl_dir is not None:
+    found = importlib.util.find_spec("uavrig.controllers")
+    ctrl_dir = Path(found.origin).resolve().parent if found is not None and found.origin else None
+    if ctrl_dir is not None and _PKG not in ctrl_dir.parents:
         roots.append(("controllers", ctrl_dir, ("*.py",)))
     try:
         roots.append(("models", models_dir(), ("*.xml",)))
@@ -158,7 +155,7 @@ def library_versions() -> dict[str, str]:
 
 def _inside_package(path: Path) -> bool:
     roots = [_PKG]
-    mod = sys.modules.get("controllers")
+    mod = sys.modules.get("uavrig.controllers")
     if mod is not None and getattr(mod, "__file__", None):
         roots.append(Path(mod.__file__).resolve().parent)
     return any(path == r or r in path.parents for r in roots)
