@@ -15,8 +15,8 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
-
 from uavrig.controllers.nmpc import NMPCController
+
 from uavrig.controller import DesignModel
 from uavrig.nmpc.ocp import NV, NX, OCP
 

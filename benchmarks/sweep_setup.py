@@ -11,6 +11,7 @@ new rig parameters, pays) and again on a new linearization of the same rig (the 
 import time
 
 from uavrig.controllers._linear_design import clear_place_cache
+
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
 from uavrig.scenario.schema import load_scenario

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-
 from uavrig.controllers._linear_design import (  # noqa: F401 - re-exported
     POLE_TOL,
     REPEAT_SPLIT,
@@ -42,6 +41,7 @@ from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
     augment,
     quasi_steady_feedforward,
 )
+
 from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo, reference_derivatives
 

@@ -16,7 +16,6 @@ from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
-
 from uavrig.controllers._linear_law import augment
 
 __all__ = ["POLE_TOL", "REPEAT_SPLIT", "augment", "clear_place_cache", "kalman_gain", "lqr_gain", "match_poles",

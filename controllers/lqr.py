@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-
 from uavrig.controllers._linear import (
     N_AUG,
     LinearController,
@@ -29,6 +28,7 @@ from uavrig.controllers._linear import (
     lqr_gain,
     parse_weight,
 )
+
 from uavrig import coords, validate
 from uavrig.controller import DesignModel
 

@@ -17,8 +17,8 @@ from typing import Any, ClassVar
 
 import casadi as ca
 import numpy as np
-
 from uavrig.controllers._linear import check_keys
+
 from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.direct import DirectRTI, shim_library

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-
 from uavrig.controllers._linear import (
     N_AUG,
     LinearController,
@@ -27,6 +26,7 @@ from uavrig.controllers._linear import (
     parse_complex_list,
     place_poles,
 )
+
 from uavrig import coords, validate
 from uavrig.controller import DesignModel
 from uavrig.timegrid import TS_DEFAULT

@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from uavrig.controllers._linear_law import quasi_steady_feedforward
+
 from uavrig.model.linearize import linearize
 from uavrig.params import Params
 
@@ -51,6 +51,7 @@ def _short(shaping=None, duration=1.5):
 
 def test_feedforward_is_off_by_default_and_changes_nothing_on_a_step():
     from uavrig.controllers._linear import LinearSettings
+
     from uavrig import sim
 
     assert {f.name: f.default for f in dataclasses.fields(LinearSettings)}["feedforward"] is False
@@ -78,6 +79,7 @@ def test_feedforward_tracks_a_smooth_move_closely():
 
 def test_feedforward_setting_is_checked_and_not_exported():
     from uavrig.controllers.lqr import LQRController
+
     from uavrig.controller import DesignModel
 
     with pytest.raises(ValueError, match="feedforward"):

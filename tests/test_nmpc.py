@@ -13,8 +13,8 @@ from types import ModuleType
 
 import numpy as np
 import pytest
-
 from uavrig.controllers.nmpc import PRESETS, NMPCController
+
 from uavrig import coords, sim
 from uavrig.controller import DesignModel, Status
 from uavrig.model.equations import discrete_model

@@ -86,6 +86,7 @@ def test_merge_is_nested() -> None:
 def test_every_optional_hook_is_declared_on_the_base_class(design: DesignModel) -> None:
     from uavrig.controllers.lqr import LQRController
     from uavrig.controllers.nmpc import NMPCController
+
     from uavrig.controller import OPTIONAL_HOOKS
 
     for attr in ("name", "presets", "default_preset", "description", "settings_class", "preset",

@@ -103,6 +103,7 @@ def _fmt_poles(poles: Any) -> str:
 def lqr_poles_table() -> str:
     """Markdown table: the LQR closed-loop poles on this model's linearization beside the thesis's."""
     from uavrig.controllers.lqr import LQRController
+
     from uavrig.scenario.schema import load_scenario
     from uavrig.sim import make_design
 
