@@ -127,7 +127,7 @@ def test_bad_settings_from_the_scenario_name_the_file(tmp_path: Path, capsys: py
     assert main(["sim", str(p), "--ctrl", "lqr"]) == 2
     err = capsys.readouterr().err
     assert "controller 'lqr' (preset 'design2', " in err
-    assert "set.yaml: uavrig.controllers.lqr.settings): lqr: unknown setting(s) ['Qx']" in err
+    assert "set.yaml: controllers.lqr.settings): lqr: unknown setting(s) ['Qx']" in err
 
 
 def test_out_that_is_a_file_is_refused_before_the_run(tmp_path: Path, short: Path,
@@ -141,7 +141,7 @@ def test_unknown_preset_from_the_scenario_names_the_file(tmp_path: Path, capsys:
     p = tmp_path / "pre.yaml"
     p.write_text(SHORT + "controllers: {lqr: {preset: design9}}\n")
     assert main(["sim", str(p), "--ctrl", "lqr"]) == 2
-    assert "pre.yaml: uavrig.controllers.lqr.preset: controller 'lqr' has no preset 'design9'" in capsys.readouterr().err
+    assert "pre.yaml: controllers.lqr.preset: controller 'lqr' has no preset 'design9'" in capsys.readouterr().err
 
 
 def test_video_without_the_module_is_a_clear_error(tmp_path: Path, short: Path, monkeypatch: pytest.MonkeyPatch,

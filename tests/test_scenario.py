@@ -125,7 +125,7 @@ def test_sensor_model_quantizes_and_adds_noise() -> None:
         (GOOD + "params: {m1: -0.6}\n", "x.yaml: params: key 'm1' expected a positive value"),
         (GOOD + "params: {mass: 1}\n", "x.yaml: params: unknown key 'mass'"),
         (GOOD + "params: {thrust_max: 5}\n", "x.yaml: params.thrust_max: expected more than the hover thrust"),
-        (GOOD + "controllers: {lqr: {preset: design2, Q: 1}}\n", "x.yaml: uavrig.controllers.lqr.Q: unknown key"),
+        (GOOD + "controllers: {lqr: {preset: design2, Q: 1}}\n", "x.yaml: controllers.lqr.Q: unknown key"),
         (GOOD + "Ts: 0.0505\n", "x.yaml: Ts: expected a whole multiple of physics.timestep"),
         (GOOD.replace("steps", "stairs"),
          "x.yaml: reference.stairs: unknown key (expected one of: steps, waypoints, shaping)"),
