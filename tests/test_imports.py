@@ -142,3 +142,17 @@ def test_contract_modules_import_no_heavy_library() -> None:
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_nothing_imports_the_plugins_by_their_folder_name() -> None:
+    """The plugins are ``uavrig.controllers`` (installed so); ``import controllers`` works only by accident,
+    from the checkout's root, and gives a second copy of every plugin module."""
+    offenders = []
+    for folder in ("uavrig", "controllers", "tests", "tools", "benchmarks"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+                names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                         else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+                offenders += [f"{path.relative_to(ROOT)}:{node.lineno}" for n in names
+                              if n == "controllers" or n.startswith("controllers.")]
+    assert not offenders, offenders

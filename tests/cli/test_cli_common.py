@@ -14,7 +14,7 @@ from uavrig.cli import main
 from uavrig.cli.common import CLIError, parse_assignments, rig_parameter_hint, scenario_with_rig
 from uavrig.progress import Progress
 
-PKG = Path(__file__).resolve().parents[1] / "uavrig"
+PKG = Path(__file__).resolve().parents[2] / "uavrig"
 
 
 def _uavrig_imports(module: Path) -> set[str]:

@@ -108,7 +108,7 @@ def test_saved_run_of_a_file_controller_is_reused(tmp_path):
     """A ``file.py:Class`` run is saved under the class's name; the reuse check must name it the same."""
     from uavrig.results.compare import run_or_reuse
 
-    spec = f"{Path(__file__).with_name('toy_controller.py')}:TruthLQR"
+    spec = f"{(Path(__file__).parents[1] / 'toy_controller.py')}:TruthLQR"
     scenario = tmp_path / "short3.yaml"
     scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
     folder = tmp_path / "runs" / "toy"
@@ -165,7 +165,7 @@ def test_a_video_is_current_only_for_its_inputs(compared):
 
 def test_an_edited_plugin_file_runs_again_with_its_new_code(tmp_path, capsys):
     plugin = tmp_path / "my_ctrl.py"
-    plugin.write_text(Path(__file__).with_name("toy_controller.py").read_text())
+    plugin.write_text((Path(__file__).parents[1] / "toy_controller.py").read_text())
     scenario = tmp_path / "tiny.yaml"
     scenario.write_text(yaml.safe_dump({**SHORT, "name": "tiny", "duration": 0.3}))
     argv = ["compare", str(scenario), "--ctrl", f"{plugin}:TruthLQR", "--out", str(tmp_path / "out"), "--no-progress"]

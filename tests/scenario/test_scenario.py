@@ -171,7 +171,7 @@ def test_the_docs_example_loads(tmp_path: Path) -> None:
     """The complete example of docs/scenarios.md is a valid scenario, as written."""
     import re
 
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text()
     blocks = [b for b in re.findall(r"```yaml\n(.*?)```", doc, flags=re.S) if "duration:" in b]
     assert len(blocks) == 1
     s = load_scenario(write(tmp_path, blocks[0], "mine.yaml"))

@@ -74,7 +74,7 @@ def test_motor_set_keeps_each_motor_in_range(params: Params) -> None:
 
 def _baseline() -> ModuleType:
     """The benchmark's IPOPT baseline module (benchmarks/nmpc_baseline.py), loaded from its file."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "nmpc_baseline.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "nmpc_baseline.py"
     spec = importlib.util.spec_from_file_location("uavrig_test_nmpc_baseline", path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from uavrig.controllers import _linear
 from uavrig.controllers._linear import (
     augment,
     match_poles,
@@ -14,7 +15,6 @@ from uavrig.controllers._linear import (
 from uavrig.controllers.lqr import LQRController
 from uavrig.controllers.pole_placement import PolePlacementController, observer_poles_from
 
-from controllers import _linear
 from uavrig.controller import DesignModel, StepInfo
 from uavrig.model.linearize import linearize
 from uavrig.params import Params

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from uavrig.controllers import _linear_design as ld
 
-from controllers import _linear_design as ld
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
 from uavrig.scenario.schema import load_scenario

@@ -175,7 +175,7 @@ def test_rgb_array_render():
 def test_the_docs_example_runs(capsys):
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "envs.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "envs.md").read_text()
     block = text.split("```python\n", 1)[1].split("```", 1)[0]  # the random and LQR policies
     exec(compile(block, "docs/envs.md", "exec"), {})  # noqa: S102 - the documentation's own example
     out = capsys.readouterr().out.splitlines()

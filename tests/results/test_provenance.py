@@ -11,7 +11,7 @@ from uavrig.results.provenance import canonical, controller_code
 from uavrig.scenario.schema import Scenario, StepReference, Waypoint, load_scenario
 from uavrig.sim import run_fingerprint
 
-TOY = Path(__file__).with_name("toy_controller.py")
+TOY = (Path(__file__).parents[1] / "toy_controller.py")
 
 
 def test_the_same_run_has_the_same_fingerprint():

@@ -13,7 +13,7 @@ from toy_controller import plugin_example
 from uavrig.cli.app import CLIError, main
 from uavrig.cli.sim import parse_settings
 
-TOY = Path(__file__).with_name("toy_controller.py")
+TOY = (Path(__file__).parents[1] / "toy_controller.py")
 SHORT = "duration: 2.0\nreference:\n  steps:\n    - {t: 0.0, x: 0.2, y: 0.1}\n"
 
 
