@@ -80,8 +80,8 @@ def main(argv: list[str] | None = None) -> int:
 
     dll = load_shim()
     if dll:
-        qd = np.ascontiguousarray(np.array(ocp._qdiag).ravel())
-        rm = np.ascontiguousarray(ocp._Rv.T.ravel())  # HPIPM's Q, R: H's blocks / 2, i.e. the weights
+        qd = np.ascontiguousarray(np.array(ocp.stage_state_weights).ravel())
+        rm = np.ascontiguousarray(ocp.input_weight.T.ravel())  # HPIPM's Q, R: H's blocks / 2, i.e. the weights
         amap = a_map(ocp)
         mode = HPIPM_MODES[HPIPM_DEFAULTS["mode"]]
         handle = dll.uavrig_hpipm_create(ocp.N, 8, 2, len(amap), amap.ctypes.data, qd.ctypes.data, rm.ctypes.data,

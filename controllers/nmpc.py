@@ -244,12 +244,12 @@ class NMPCController(Controller):
         if (
             self._fused is not None
             and prepared is not None
-            and self.ekf._x is not None
+            and self.ekf.x_dm is not None
             and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t))
         ):
             if self._direct is not None:
                 _, r, guess, data = prepared
-                self._direct.load(self.ekf._x, self.ekf._P, guess, r, data)
+                self._direct.load(self.ekf.x_dm, self.ekf.P_dm, guess, r, data)
                 self._prepared, self._direct_live = None, True
                 return self._step_direct(t, y, c_start, t_start)
             return self._step_fused(t, y, prepared, c_start, t_start)
@@ -365,7 +365,7 @@ class NMPCController(Controller):
         assert self._direct is not None
         x, P, w, r, data = self._direct.export()
         self._leave_state = (x, w)  # what was handed back (kept for inspection)
-        self.ekf._x, self.ekf._P = x, P
+        self.ekf.x_dm, self.ekf.P_dm = x, P
         self._guess = w
         self._prepared = (self._direct_next, r, w, data)
         self._direct_live = False

@@ -286,7 +286,7 @@ class Rig:
         log["reference"][k] = self._r
         log["u_cmd"][k] = u
         log["u_applied"][k] = _NAN2 if u_app is None else u_app
-        log["motors"][k] = _NAN2 if u_app is None else plant._motors
+        log["motors"][k] = _NAN2 if u_app is None else plant.applied_motors
         log["compute_time"][k] = compute_time
         log["saturated"][k] = plant.events.motor_clips > clips_before
         self._status.append("ok" if info is None else getattr(info.status, "value", str(info.status)))
@@ -331,13 +331,14 @@ class Rig:
         nf, nc = self._nf, self.chunks
         if self._clear:
             plant.snapshot_into(self._snap)
-            motors, clips = plant._motors, plant.events.motor_clips  # (apply replaces _motors, never edits it)
+            # apply() replaces applied_motors, never edits it in place: holding the reference is safe
+            motors, clips = plant.applied_motors, plant.events.motor_clips
             self._chunks(n0, edges, inputs, k, clips_before, checked=False)
             a = np.abs(self._fine[nf:nf + nc], out=self._abs)
             # all finite (NaN and inf fail the first comparison), clear of the limits, no constraint, no bad qacc
             if (a.max() < math.inf and a[:, self._lq].max() < limit and not plant.data.nefc
                     and not plant.bad_acceleration and not self._replay_always):
-                plant._collect_warnings()
+                plant.collect_warnings()
                 self._nf = nf + nc
                 self.one_call_samples += 1
                 return

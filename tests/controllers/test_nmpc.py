@@ -126,7 +126,7 @@ def test_compiled_and_uncompiled_functions_agree(params: Params) -> None:
 
 
 def _functions_of(ocp: OCP) -> list:
-    return [ocp._lin, ocp._prep, ocp._shift_prep, ocp._fix_x0]
+    return list(ocp.functions)
 
 
 @pytest.mark.parametrize("input_set", ["box", "motors"])
@@ -250,7 +250,7 @@ def test_direct_path_falls_back_and_hands_its_state_back(design: DesignModel, pa
     u = ctrl.step(20 * 0.05 + 0.01, infos[-1].x_hat[:4])
     assert not ctrl._direct_live and np.all(np.isfinite(u)) and ctrl.info().status is Status.OK
     # the CasADi path started from the direct path's plan and prediction (exact copies), not afresh
-    assert ctrl.ekf._P.shape == (8, 8)
+    assert ctrl.ekf.P_dm.shape == (8, 8)
     np.testing.assert_array_equal(np.array(ctrl._leave_state[0]).ravel(), x_direct)
     np.testing.assert_array_equal(np.array(ctrl._leave_state[1]).ravel(), w_direct)
 

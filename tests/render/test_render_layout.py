@@ -58,7 +58,7 @@ def test_the_working_area_framing_shows_the_rig_large():
         r = RigRenderer(None, settings, gl=False)
         if framing == "work":
             r.frame(r.work_box([states], [refs]))
-        r._set(states[-1], None)
+        r.set_state(states[-1], None)
         tips = r.project(np.array([[-(r.params.a1 + 0.127), 0, 0.5 - 0.07], [r.params.a1 + 0.127, 0, 0.5 - 0.07]]))
         widths[framing] = float(tips[1, 0] - tips[0, 0])
         # every point of the run is in the picture

@@ -239,19 +239,20 @@ def add_rig_options(p: argparse.ArgumentParser, *, set_alias: bool = False) -> N
                        help="the same as --param (kept for compatibility)")
 
 
-def add_settings_option(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+def add_settings_option(p: argparse.ArgumentParser, *, several: bool = False, rig_help: str | None = None) -> None:
     """``--set KEY=VALUE`` (repeatable): controller settings.
 
     ``several``: the command runs several controllers (``compare``): ``--set NAME.KEY=VALUE`` sets one
     controller's setting, ``--set KEY=VALUE`` every controller's that knows the key
-    (:func:`settings_per_controller`).
+    (:func:`settings_per_controller`). ``rig_help``: where the help says rig parameters are set (default:
+    ``--param``).
     """
     text = "override a controller setting (value read as YAML; dotted keys for nested settings); repeatable"
     if several:
         text = ("override a controller setting: NAME.KEY=VALUE for the controller NAME of --ctrl, KEY=VALUE for "
                 "every controller that knows KEY (value read as YAML); repeatable")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
-                   help=f"{text}. Rig parameters are set with --param")
+                   help=f"{text}. {rig_help or 'Rig parameters are set with --param'}")
 
 
 #: ``--ctrl``'s help text (a command running a linear design only says so in its own).

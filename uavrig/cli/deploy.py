@@ -14,6 +14,7 @@ from uavrig.cli.common import (
     CLIError,
     add_controller_options,
     add_rig_options,
+    add_settings_option,
     check_controller,
     hold_folder_lock,
     parse_assignments,
@@ -80,11 +81,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "server names, and answer every measurement with a command. The controller is "
                                     "designed for that scenario's rig parameters (or --scenario's); the mixer's arm "
                                     "a1 comes from the server's SETUP.")
-    add_controller_options(p)
-    for action in p._actions:  # the shared --set help points to --param, which this command does not have
-        if action.dest == "settings":
-            action.help = ("override a controller setting (value read as YAML; dotted keys for nested settings); "
-                           "repeatable. Rig parameters come from the scenario (--scenario FILE to change them)")
+    add_controller_options(p, settings=False)
+    add_settings_option(p, rig_help="Rig parameters come from the scenario (--scenario FILE to change them)")
     p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
     p.add_argument("--scenario", metavar="S", help="design for this scenario (default: the one the server names)")

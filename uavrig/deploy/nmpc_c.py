@@ -39,18 +39,18 @@ def step_function(ocp: Any, qp_solver: str = "qrqp", qp_options: dict[str, Any] 
     data, and ok (1 when the QP solver succeeded).
     """
     nw, N = ocp.nw, ocp.N
-    A = ca.MX.sym("A", ocp._a_sp)
+    A = ca.MX.sym("A", ocp.a_sparsity)
     g, b = ca.MX.sym("g", nw), ca.MX.sym("b", N * coords.NX)
     lbx, ubx = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw)
     w, x0 = ca.MX.sym("w", nw), ca.MX.sym("x0", coords.NX)
     r, r_next = ca.MX.sym("r", 2 * (N + 1)), ca.MX.sym("r_next", 2 * (N + 1))
     opts: dict[str, Any] = {"error_on_fail": False, "print_iter": False, "print_header": False,
                             "print_info": False, "print_problem": False, **(qp_options or {})}
-    qp = ca.conic("uavrig_nmpc_qp", qp_solver, {"h": ocp.H.sparsity(), "a": ocp._a_sp}, opts)
-    lb0, ub0 = ocp._fix_x0(lbx, ubx, w, x0)
+    qp = ca.conic("uavrig_nmpc_qp", qp_solver, {"h": ocp.H.sparsity(), "a": ocp.a_sparsity}, opts)
+    lb0, ub0 = ocp.fix_x0_fn(lbx, ubx, w, x0)
     sol = qp(h=ocp.H, g=g, a=A, lba=b, uba=b, lbx=lb0, ubx=ub0)
     w_new = w + sol["x"]
-    _cost, w_s, A1, g1, b1, lbx1, ubx1 = ocp._shift_prep(w_new, r, r_next, *ocp._pargs)  # a parametric OCP's p
+    _cost, w_s, A1, g1, b1, lbx1, ubx1 = ocp.shift_prepare_fn(w_new, r, r_next, *ocp.param_args)  # a parametric OCP's p
     v0 = w_new[coords.NX : coords.NX + 2]
     ok = ca.MX(1)  # qrqp reports failure through its stats only; a non-finite plan is checked by the caller
     return ca.Function(STEP_NAME, [A, g, b, lbx, ubx, w, x0, r, r_next], [v0, w_s, A1, g1, b1, lbx1, ubx1, ok],

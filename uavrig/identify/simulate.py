@@ -31,7 +31,7 @@ DEFAULT_MAX_STEP = 0.005
 
 
 class _SymbolicParams:
-    """A stand-in for Params whose fitted entries are CasADi symbols (duck-typed for model._terms)."""
+    """A stand-in for Params whose fitted entries are CasADi symbols (duck-typed for model.casadi_terms)."""
 
     def __init__(self, base: Params, symbols: Mapping[str, Any]) -> None:
         for f in fields(base):
@@ -111,7 +111,7 @@ def _rhs(lm: LockedModel) -> ca.Function:
     p = ca.SX.sym("p", len(lm.fit))
     sp = _SymbolicParams(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
     q, qd = lm.full_q(xf)
-    M, h, Q, L = model._terms(q, qd, sp, model._CASADI)  # the model's own terms, written once there
+    M, h, Q, L = model.casadi_terms(q, qd, sp)  # the model's own terms, written once there
     rhs = ca.mtimes(L, u) - ca.mtimes(_damping(lm.base, sp), qd) - h - Q
     f = list(lm.free)
     qdd = ca.solve(M[f, f], rhs[f])

@@ -199,7 +199,9 @@ class Plant:
                                  motor_tau=motor_tau)
         self.data = mujoco.MjData(self.model)
         self.events = PlantEvents()
-        self._motors = np.zeros(2)
+        #: The motor thrusts applied now (2,), after clipping; ``apply`` replaces the array, never edits it,
+        #: so a reader may keep it without a copy (the rig's log does).
+        self.applied_motors = np.zeros(2)
         self._limit_jnt = {self.model.joint(n).id: n for n in ("x", "y")}
         self._limit_qpos = np.array([self.model.jnt_qposadr[j] for j in self._limit_jnt])
         self._state_size = mujoco.mj_stateSize(self.model, _STATE)
@@ -258,7 +260,7 @@ class Plant:
         clipped, applied, was_clipped = coords.clip_motors(u, self.params.a1, self.params.thrust_max)
         if was_clipped:
             self.events.motor_clips += 1
-        self._motors = clipped
+        self.applied_motors = clipped
         self.data.ctrl[:] = clipped
         return applied
 
@@ -276,12 +278,12 @@ class Plant:
     @property
     def motors(self) -> np.ndarray:
         """Applied motor thrusts [T_l, T_r] (2,) [N] (the controls; a lagging motor is approaching them)."""
-        return self._motors.copy()
+        return self.applied_motors.copy()
 
     @property
     def motor_thrusts(self) -> np.ndarray:
         """The thrusts the propellers give now [T_l, T_r] (2,) [N]: the lag's state, or the controls without one."""
-        return self.data.act.copy() if self.model.na else self._motors.copy()
+        return self.data.act.copy() if self.model.na else self.applied_motors.copy()
 
     @property
     def limit_qpos(self) -> np.ndarray:
@@ -308,7 +310,7 @@ class Plant:
 
         """
         mujoco.mj_setState(self.model, self.data, buf, _STATE)
-        self._motors = np.array(motors, dtype=float)
+        self.applied_motors = np.array(motors, dtype=float)
         self.events.motor_clips = motor_clips
 
     def step_unchecked(self, nsteps: int = 1) -> None:
@@ -339,7 +341,7 @@ class Plant:
                 self._record_limits()
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise DivergenceError(f"simulation diverged at t = {d.time:.3f} s (non-finite state)")
-        self._collect_warnings()
+        self.collect_warnings()
         if self.events.warnings.get("BADQACC"):
             raise DivergenceError(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
 
@@ -357,7 +359,8 @@ class Plant:
             if self.events.first_limit_time is None:
                 self.events.first_limit_time = float(d.time)
 
-    def _collect_warnings(self) -> None:
+    def collect_warnings(self) -> None:
+        """Turn MuJoCo's warning counters into the plant's warning events (the rig calls it once per sample)."""
         numbers = self.data.warning.number  # MuJoCo's counters, one array read
         if numbers.any():
             for name, w in _WARNINGS:

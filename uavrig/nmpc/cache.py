@@ -196,7 +196,7 @@ def compiled_library(
     _note(f"building compiled functions for {label} (one-off, can take a minute) -> {lib}")
     t0 = time.perf_counter()
     try:
-        _build(source, name, lib, compiler, flags)
+        build(source, name, lib, compiler, flags)
         loaded = [ca.external(f.name(), str(lib)) for f in fns]
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
         detail = getattr(exc, "stderr", None) or str(exc)
@@ -206,7 +206,7 @@ def compiled_library(
     return loaded, True, lib
 
 
-def _build(
+def build(
     source: str, name: str, lib: Path, compiler: str, flags: tuple[str, ...], libs: tuple[str, ...] = ()
 ) -> None:
     """Compile ``source`` to ``lib`` atomically (concurrent builders never see a half-written file).

@@ -36,106 +36,8 @@ from uavrig.nmpc.rti import FusedRTI
 #: HPIPM's ``enum hpipm_mode``.
 HPIPM_MODES: dict[str, int] = {"speed_abs": 0, "speed": 1, "balance": 2, "robust": 3}
 
-SHIM = r"""
-#include <stdlib.h>
-#include <string.h>
-#include "hpipm_d_ocp_qp_dim.h"
-#include "hpipm_d_ocp_qp.h"
-#include "hpipm_d_ocp_qp_sol.h"
-#include "hpipm_d_ocp_qp_ipm.h"
-
-typedef struct {
-  int N, nx, nu, nnz;
-  struct d_ocp_qp_dim dim; struct d_ocp_qp qp; struct d_ocp_qp_sol sol;
-  struct d_ocp_qp_ipm_arg arg; struct d_ocp_qp_ipm_ws ws;
-  void *m_dim, *m_qp, *m_sol, *m_arg, *m_ws;
-  int *a_map; double *AB; double *tmp;
-} shim_t;
-
-/* a_map[e]: where nonzero e of the gap Jacobian goes in AB (stage k: A_k nx*nx, then B_k nx*nu,
-   column-major), -1 for the -I entries. Qd: (N+1)*nx state weights (HPIPM's Q = H/2), Rm: nu*nu. */
-void *uavrig_hpipm_create(int N, int nx, int nu, int nnz, const int *a_map, const double *Qd,
-                          const double *Rm, int mode, double mu0) {
-  shim_t *s = calloc(1, sizeof(shim_t));
-  int k, i;
-  if (!s) return NULL;
-  int *nxs = malloc((N + 1) * sizeof(int)), *nus = malloc((N + 1) * sizeof(int));
-  int *zeros = calloc(N + 1, sizeof(int));
-  int *idx = malloc((nx + nu) * sizeof(int));
-  double *Q = calloc(nx * nx, sizeof(double));
-  s->N = N; s->nx = nx; s->nu = nu; s->nnz = nnz;
-  for (k = 0; k <= N; k++) { nxs[k] = nx; nus[k] = k < N ? nu : 0; }
-  s->m_dim = malloc(d_ocp_qp_dim_memsize(N));
-  d_ocp_qp_dim_create(N, &s->dim, s->m_dim);
-  d_ocp_qp_dim_set_all(nxs, nus, nxs, nus, zeros, zeros, &s->dim);
-  s->m_qp = malloc(d_ocp_qp_memsize(&s->dim));
-  d_ocp_qp_create(&s->dim, &s->qp, s->m_qp);
-  d_ocp_qp_set_all_zero(&s->qp);
-  s->m_sol = malloc(d_ocp_qp_sol_memsize(&s->dim));
-  d_ocp_qp_sol_create(&s->dim, &s->sol, s->m_sol);
-  s->m_arg = malloc(d_ocp_qp_ipm_arg_memsize(&s->dim));
-  d_ocp_qp_ipm_arg_create(&s->dim, &s->arg, s->m_arg);
-  d_ocp_qp_ipm_arg_set_default((enum hpipm_mode) mode, &s->arg);
-  d_ocp_qp_ipm_arg_set_mu0(&mu0, &s->arg);
-  s->m_ws = malloc(d_ocp_qp_ipm_ws_memsize(&s->dim, &s->arg));
-  d_ocp_qp_ipm_ws_create(&s->dim, &s->arg, &s->ws, s->m_ws);
-  for (i = 0; i < nx + nu; i++) idx[i] = i;
-  for (k = 0; k <= N; k++) {
-    memset(Q, 0, nx * nx * sizeof(double));
-    for (i = 0; i < nx; i++) Q[i * nx + i] = Qd[k * nx + i];
-    d_ocp_qp_set_Q(k, Q, &s->qp);
-    d_ocp_qp_set_idxbx(k, idx, &s->qp);
-    if (k < N) { d_ocp_qp_set_R(k, (double *) Rm, &s->qp); d_ocp_qp_set_idxbu(k, idx, &s->qp); }
-  }
-  s->a_map = malloc(nnz * sizeof(int)); memcpy(s->a_map, a_map, nnz * sizeof(int));
-  s->AB = calloc(N * nx * (nx + nu), sizeof(double));
-  s->tmp = malloc((nx + nu) * sizeof(double));
-  free(nxs); free(nus); free(zeros); free(idx); free(Q);
-  return s;
-}
-
-/* Everything uavrig_hpipm_create allocated (NULL: nothing). */
-void uavrig_hpipm_free(void *p) {
-  shim_t *s = p;
-  if (!s) return;
-  free(s->m_dim); free(s->m_qp); free(s->m_sol); free(s->m_arg); free(s->m_ws);
-  free(s->a_map); free(s->AB); free(s->tmp); free(s);
-}
-
-/* One QP: A's nonzeros, g (nw), b (N nx: A dw = b), step bounds lbx/ubx (nw) -> dw (nw); status. */
-int uavrig_hpipm_solve(void *p, const double *Anz, const double *g, const double *b,
-                       const double *lbx, const double *ubx, double *dw, int *iter) {
-  shim_t *s = p;
-  int N = s->N, nx = s->nx, nu = s->nu, n = nx + nu, e, k, i, status;
-  double *t = s->tmp;
-  for (e = 0; e < s->nnz; e++) if (s->a_map[e] >= 0) s->AB[s->a_map[e]] = Anz[e];
-  for (k = 0; k <= N; k++) {
-    const int o = k * n;
-    if (k < N) {
-      d_ocp_qp_set_A(k, s->AB + k * nx * n, &s->qp);
-      d_ocp_qp_set_B(k, s->AB + k * nx * n + nx * nx, &s->qp);
-      for (i = 0; i < nx; i++) t[i] = -b[k * nx + i];
-      d_ocp_qp_set_b(k, t, &s->qp);
-      for (i = 0; i < nu; i++) t[i] = 0.5 * g[o + nx + i];
-      d_ocp_qp_set_r(k, t, &s->qp);
-      d_ocp_qp_set_lbu(k, (double *) lbx + o + nx, &s->qp);
-      d_ocp_qp_set_ubu(k, (double *) ubx + o + nx, &s->qp);
-    }
-    for (i = 0; i < nx; i++) t[i] = 0.5 * g[o + i];
-    d_ocp_qp_set_q(k, t, &s->qp);
-    d_ocp_qp_set_lbx(k, (double *) lbx + o, &s->qp);
-    d_ocp_qp_set_ubx(k, (double *) ubx + o, &s->qp);
-  }
-  d_ocp_qp_ipm_solve(&s->qp, &s->sol, &s->arg, &s->ws);
-  d_ocp_qp_ipm_get_status(&s->ws, &status);
-  d_ocp_qp_ipm_get_iter(&s->ws, iter);
-  for (k = 0; k <= N; k++) {
-    d_ocp_qp_sol_get_x(k, &s->sol, dw + k * n);
-    if (k < N) d_ocp_qp_sol_get_u(k, &s->sol, dw + k * n + nx);
-  }
-  return status;
-}
-"""
+#: The C shim's source (hpipm_shim.c beside this module), compiled once per machine and source.
+SHIM = (Path(__file__).resolve().parent / "hpipm_shim.c").read_text()
 
 
 def shim_library() -> Path | None:
@@ -155,7 +57,7 @@ def shim_library() -> Path | None:
     try:
         lib = cache.cache_dir() / f"uavrig_hpipm_shim_{h.hexdigest()[:16]}.so"
         if not lib.exists():
-            cache._build(SHIM, "uavrig_hpipm_shim", lib, compiler, flags, libs)
+            cache.build(SHIM, "uavrig_hpipm_shim", lib, compiler, flags, libs)
     except (OSError, subprocess.CalledProcessError):
         return None
     return lib
@@ -239,7 +141,7 @@ class DirectRTI:
         ocp: OCP = fused.ocp
         self.ocp, self.fused = ocp, fused
         N, nw, nr = ocp.N, ocp.nw, 2 * (ocp.N + 1)
-        nnz = ocp._a_sp.nnz()
+        nnz = ocp.a_sparsity.nnz()
         z = np.zeros
         self.x_pred, self.P_pred = z(NX), z(NX * NX)  # the EKF's state between samples
         self.x_upd, self.P_upd = z(NX), z(NX * NX)
@@ -251,7 +153,7 @@ class DirectRTI:
         self.dw = z(nw)
         self.ok = [z(1), np.ones(1)]
         self.u, self.cost = z(2), z(1)
-        self.p = np.asarray(ocp._pargs[0].nonzeros(), float) if ocp._pargs else None
+        self.p = np.asarray(ocp.param_args[0].nonzeros(), float) if ocp.param_args else None
         self.cur = 0
         dll = ctypes.CDLL(str(fused.library))
         gin, gout = fused.rti_in, fused.rti_out
@@ -273,8 +175,8 @@ class DirectRTI:
         sdll.uavrig_hpipm_solve.restype = ctypes.c_int
         sdll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
         self._amap = a_map(ocp)
-        self._qd = np.ascontiguousarray(np.asarray(ocp._qdiag, float).ravel())
-        self._rm = np.ascontiguousarray(np.asarray(ocp._Rv, float).T.ravel())
+        self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
+        self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
         opts = {**HPIPM_DEFAULTS, **hpipm_options}
         self._handle = sdll.uavrig_hpipm_create(N, NX, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
                                                 _ptr(self._rm), HPIPM_MODES[str(opts["mode"])], float(opts["mu0"]))
@@ -313,7 +215,7 @@ class DirectRTI:
     def export(self) -> tuple[ca.DM, ca.DM, ca.DM, ca.DM, tuple[ca.DM, ...]]:
         """(x, P, plan, reference vector, QP data) as CasADi matrices, as :meth:`load` takes them."""
         c = self.cur
-        A = ca.DM(self.ocp._a_sp, self.A.tolist())
+        A = ca.DM(self.ocp.a_sparsity, self.A.tolist())
         data = (A, ca.DM(self.g), ca.DM(self.b), ca.DM(self.lbx), ca.DM(self.ubx))
         return (ca.DM(self.x_pred), ca.DM(self.P_pred.reshape(NX, NX, order="F")), ca.DM(self.W[c]), ca.DM(self.R[c]),
                 data)
@@ -354,7 +256,7 @@ class DirectRTI:
 def a_map(ocp: OCP) -> np.ndarray:
     """For each nonzero of the gap Jacobian (CCS order), its place in the stage blocks A_k, B_k; -1 for -I."""
     n = NX + NV
-    sp = ocp._a_sp
+    sp = ocp.a_sparsity
     colind, row = sp.colind(), sp.row()
     out = np.full(sp.nnz(), -1, dtype=np.int32)
     for j in range(sp.size2()):

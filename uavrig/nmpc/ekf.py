@@ -76,7 +76,7 @@ class EKF:
     ) -> None:
         self.settings = settings or EKFSettings()
         self.parametric = parametric
-        self._pargs: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
+        self.param_args: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
         s = self.settings
         self.Q = np.diag(default_process_noise(s.Ts) if s.Q is None else np.array(s.Q))
         self.R = np.diag(np.array(s.R))
@@ -88,8 +88,10 @@ class EKF:
             label = f"EKF RK4x{s.substeps}" + (", parametric" if parametric else "")
             fns, self.compiled = cache.compiled_many(fns, label=label)
         self._update_fn, self._predict_fn = fns
-        self._x: ca.DM | None = None
-        self._P = ca.DM(NX, NX)
+        #: The estimate (8x1) and its covariance (8x8) in the compiled functions' own form: the fused RTI
+        #: step (``uavrig.nmpc.rti``) reads and writes them in place of ``x`` / ``P`` (no numpy round trip).
+        self.x_dm: ca.DM | None = None
+        self.P_dm = ca.DM(NX, NX)
 
     def _functions(self, params: Params) -> list[ca.Function]:
         """``update(x, P, y) -> (x, P)`` and ``predict(x, P, u) -> (x, P)`` as CasADi functions.
@@ -125,25 +127,25 @@ class EKF:
     @property
     def x(self) -> np.ndarray | None:
         """The current estimate (8,) (after :meth:`update`: x_k|k; after :meth:`predict`: x_k+1|k), or None."""
-        return None if self._x is None else self._x.full().ravel()
+        return None if self.x_dm is None else self.x_dm.full().ravel()
 
     @x.setter
     def x(self, value: Sequence[float] | None) -> None:
-        self._x = None if value is None else ca.DM(np.asarray(value, dtype=float).ravel())
+        self.x_dm = None if value is None else ca.DM(np.asarray(value, dtype=float).ravel())
 
     @property
     def P(self) -> np.ndarray:
         """Covariance (8, 8) of the current estimate."""
-        return self._P.full()
+        return self.P_dm.full()
 
     @P.setter
     def P(self, value: np.ndarray) -> None:
-        self._P = ca.DM(np.asarray(value, dtype=float))
+        self.P_dm = ca.DM(np.asarray(value, dtype=float))
 
     def reset(self, x0: Sequence[float] | None = None) -> None:
         """Forget the estimate; the next :meth:`update` initialises from its measurement (or from x0)."""
         if x0 is None:
-            self._x = None
+            self.x_dm = None
         else:
             self.x = x0
             self.P = self._initial_covariance()
@@ -153,12 +155,12 @@ class EKF:
 
     def update_dm(self, y: np.ndarray) -> ca.DM:
         """:meth:`update` returning the estimate as a CasADi matrix (8, 1) (what the OCP takes)."""
-        if self._x is None:  # the runs start at rest: positions from y, zero rates
+        if self.x_dm is None:  # the runs start at rest: positions from y, zero rates
             self.x = np.concatenate([np.asarray(y, dtype=float).ravel(), np.zeros(NX - NY)])
             self.P = self._initial_covariance()
         else:
-            self._x, self._P = self._update_fn(self._x, self._P, y)
-        return self._x
+            self.x_dm, self.P_dm = self._update_fn(self.x_dm, self.P_dm, y)
+        return self.x_dm
 
     def update(self, y: np.ndarray) -> np.ndarray:
         """Correct with the measurement y (4,); returns the filtered estimate x_k|k (8,)."""
@@ -167,11 +169,11 @@ class EKF:
     def predict(self, u: np.ndarray) -> np.ndarray:
         """Propagate with the input u (2,) applied over the coming sample; returns x_k+1|k (8,)."""
         self.predict_dm(u)
-        assert self._x is not None
-        return self._x.full().ravel()
+        assert self.x_dm is not None
+        return self.x_dm.full().ravel()
 
     def predict_dm(self, u: np.ndarray) -> None:
         """:meth:`predict` without converting the result (the controller's path)."""
-        if self._x is None:
+        if self.x_dm is None:
             raise RuntimeError("EKF.predict called before the first update")
-        self._x, self._P = self._predict_fn(self._x, self._P, u, *self._pargs)
+        self.x_dm, self.P_dm = self._predict_fn(self.x_dm, self.P_dm, u, *self.param_args)

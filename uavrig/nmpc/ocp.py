@@ -364,7 +364,7 @@ class OCP:
         #: The parameters the functions are built on: numbers (folded in) or symbols (an input).
         self._sym = SymbolicParams(params) if parametric else None
         #: The extra arguments of the parametric functions: the parameter vector, or nothing.
-        self._pargs: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
+        self.param_args: tuple[ca.DM, ...] = (ca.DM(param_vector(params)),) if parametric else ()
         self.s = settings
         N = settings.N
         self.N = N
@@ -383,8 +383,14 @@ class OCP:
             label = f"NMPC N={N}, {settings.input_set}, RK4x{settings.substeps}"
             label += ", parametric" if parametric else ""
             fns, self.compiled = cache.compiled_many(fns, label=label)
-        self._lin, self._prep, self._shift_prep, self._fix_x0 = fns
-        self._a_sp = self._lin.sparsity_out(0)
+        # The OCP's interface to the fused and direct paths (uavrig.nmpc.rti, uavrig.nmpc.direct) and the
+        # C export: the compiled functions (see :meth:`_functions`), the constraint matrix's sparsity, the
+        # rig-parameter arguments of a parametric OCP, and the cost weights (``stage_state_weights``,
+        # ``input_weight``, set in the cost's construction).
+        #: The four functions as built (compiled where ``compile``): lin, prep, shift_prep, fix_x0.
+        self.functions: tuple[ca.Function, ...] = tuple(fns)
+        self._lin, self._prep, self.shift_prepare_fn, self.fix_x0_fn = fns
+        self.a_sparsity = self._lin.sparsity_out(0)
         #: ``lin(w, r) -> (A, g, b)`` for this OCP's parameters (see :meth:`_functions`).
         self.lin: ca.Function = self._lin if not parametric else self._bound(self._lin, 2)
         self._user_qp_options = dict(qp_options or {})
@@ -395,7 +401,7 @@ class OCP:
     def _bound(self, fn: ca.Function, n_in: int) -> ca.Function:
         """``fn`` with its last input (the parameter vector) fixed to this OCP's parameters."""
         args = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(n_in)]
-        return ca.Function(fn.name(), args, fn(*args, *self._pargs), fn.name_in()[:n_in], fn.name_out())
+        return ca.Function(fn.name(), args, fn(*args, *self.param_args), fn.name_in()[:n_in], fn.name_out())
 
     def _qp_solver(self, hpipm_options: dict[str, Any]) -> ca.Function:
         """CasADi's HPIPM interface for this OCP's stage-wise QP, with the given HPIPM options."""
@@ -410,7 +416,7 @@ class OCP:
             "print_problem": False,
             "print_time": False,
         }
-        return ca.conic("qp", "hpipm", {"h": self.H.sparsity(), "a": self._a_sp}, qp_opts)
+        return ca.conic("qp", "hpipm", {"h": self.H.sparsity(), "a": self.a_sparsity}, qp_opts)
 
     def accurate_qp(self) -> ca.Function:
         """The QP solver with the options of :data:`HPIPM_ACCURATE` (multipliers computed), made on first use."""
@@ -438,11 +444,11 @@ class OCP:
     def _build_cost(self) -> None:
         s, N = self.s, self.N
         Rv = self.G.T @ np.diag(s.R) @ self.G  # weight on v (a dense 2x2 block for the motor set)
-        self._Rv = Rv
+        self.input_weight = Rv
         hdiag = np.empty(self.nw)
         for k in range(N + 1):
             hdiag[k * (NX + NV) : k * (NX + NV) + NX] = np.array(s.Q) * (s.gamma if k == N else 1.0)
-        self._qdiag = hdiag[self._x_idx].reshape(N + 1, NX)  # state weights per stage
+        self.stage_state_weights = hdiag[self._x_idx].reshape(N + 1, NX)  # state weights per stage
         # H = 2 blockdiag(Q, Rv, Q, Rv, ..., gamma Q): stage-wise blocks, as HPIPM wants them.
         H = ca.DM(self.nw, self.nw)
         for k in range(N + 1):
@@ -636,12 +642,12 @@ class OCP:
         X[N] = w[N * n :]
         X[:, :2] -= np.asarray(r, float).reshape(N + 1, 2)
         V = w[: N * n].reshape(N, n)[:, NX:]
-        return float(np.sum(self._qdiag * X * X) + np.sum((V @ self._Rv) * V))
+        return float(np.sum(self.stage_state_weights * X * X) + np.sum((V @ self.input_weight) * V))
 
     # ----- the QP and the SQP -----
     def prepare(self, w: np.ndarray | ca.DM, r: np.ndarray) -> tuple[ca.DM, ...]:
         """Preparation phase: the QP data (A, g, b, lbx, ubx) at the linearization point w (nw,)."""
-        return tuple(self._prep(w, r, *self._pargs))
+        return tuple(self._prep(w, r, *self.param_args))
 
     def shift_prepare(
         self, w: np.ndarray | ca.DM, r_now: np.ndarray, r_next: np.ndarray
@@ -651,7 +657,7 @@ class OCP:
         Returns (the objective of the plan w for the reference r_now, the warm start = w shifted one
         stage as in :meth:`shift`, the QP data there for the next sample's reference r_next).
         """
-        cost, ws, *data = self._shift_prep(w, r_now, r_next, *self._pargs)
+        cost, ws, *data = self.shift_prepare_fn(w, r_now, r_next, *self.param_args)
         return float(cost), ws, tuple(data)
 
     def feedback(
@@ -667,13 +673,13 @@ class OCP:
         ``qp`` is the QP solver to use (default :attr:`qp`, the real-time iteration's).
         """
         A, g, b, lbx, ubx = data
-        lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
+        lbx, ubx = self.fix_x0_fn(lbx, ubx, w, x0)
         return self.qp_step((A, g, b, lbx, ubx), qp=qp)
 
     def fix_x0(self, data: tuple[ca.DM, ...], w: np.ndarray | ca.DM, x0: np.ndarray | ca.DM) -> tuple[ca.DM, ...]:
         """The QP data of :meth:`prepare` (at w) with the x_0 block of its step bounds set to x0 - w_0."""
         A, g, b, lbx, ubx = data
-        lbx, ubx = self._fix_x0(lbx, ubx, w, x0)
+        lbx, ubx = self.fix_x0_fn(lbx, ubx, w, x0)
         return A, g, b, lbx, ubx
 
     def qp_step(self, data: tuple[ca.DM, ...], *, qp: ca.Function | None = None) -> QPResult:

@@ -57,7 +57,7 @@ class FusedRTI:
         else:
             self.library = None
         self.rti_in, self.rti_out = fns
-        self._pargs = ocp._pargs
+        self.param_args = ocp.param_args
         self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
 
     def _functions(self) -> list[ca.Function]:
@@ -108,8 +108,8 @@ class FusedRTI:
         """EKF update with y (4,) and the prepared ``data`` at w with x_0 fixed; returns (x_u, the QP data)."""
         ekf = self.ekf
         A, g, b, lbx, ubx = data
-        ekf._x, ekf._P, lb0, ub0 = self.rti_in(ekf._x, ekf._P, y, lbx, ubx, w)
-        return ekf._x, (A, g, b, lb0, ub0)
+        ekf.x_dm, ekf.P_dm, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w)
+        return ekf.x_dm, (A, g, b, lb0, ub0)
 
     def advance(self, w: Any, dx: Any, ok: bool, r: Any, r_next: Any) -> tuple[Any, float, Any, tuple[Any, ...]]:
         """The applied input and the next sample's preparation; see the module doc.
@@ -118,7 +118,7 @@ class FusedRTI:
         the EKF holds its prediction afterwards.
         """
         ekf = self.ekf
-        u, ekf._x, ekf._P, cost, w_s, *data = self.rti_out(
-            w, dx, self._flag[ok], ekf._x, ekf._P, r, r_next, *self._pargs
+        u, ekf.x_dm, ekf.P_dm, cost, w_s, *data = self.rti_out(
+            w, dx, self._flag[ok], ekf.x_dm, ekf.P_dm, r, r_next, *self.param_args
         )
         return u, float(cost), w_s, tuple(data)

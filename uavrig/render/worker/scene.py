@@ -154,7 +154,7 @@ class RigRenderer:
             xs = np.asarray(xs, dtype=float).reshape(-1, 8)
             idx = np.unique(np.linspace(0, len(xs) - 1, min(len(xs), _WORK_SAMPLES)).astype(int))
             for x in xs[idx]:
-                self._set(x, None)
+                self.set_state(x, None)
                 d = self.data
                 load = d.site_xpos[self._load_site]
                 pts += [load[[0, 2]] + [LOAD_RADIUS, LOAD_RADIUS], load[[0, 2]] - [LOAD_RADIUS, LOAD_RADIUS]]
@@ -176,7 +176,8 @@ class RigRenderer:
         return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
     # -- frames -----------------------------------------------------------------------------------
-    def _set(self, x: np.ndarray, reference: np.ndarray | None) -> None:
+    def set_state(self, x: np.ndarray, reference: np.ndarray | None) -> None:
+        """Pose the rig at state ``x`` (8,) and, when given, the target disc at ``reference`` (2,)."""
         from uavrig import coords
 
         qpos, qvel = coords.mujoco_from_state(np.asarray(x, dtype=float))
@@ -195,7 +196,7 @@ class RigRenderer:
         """
         from uavrig.render.worker.overlay import draw_text
 
-        self._set(x, reference)
+        self.set_state(x, reference)
         s, mj = self.settings, self._mj
         r = self.renderer
         r.update_scene(self.data, camera=self.camera_id, scene_option=self._option)
@@ -234,7 +235,7 @@ class RigRenderer:
 
     def load_pixel(self, x: np.ndarray) -> np.ndarray:
         """Pixel coordinates (column, row) (2,) of the load's centre at state ``x`` (8,)."""
-        self._set(x, None)
+        self.set_state(x, None)
         return self.project(self.data.site_xpos[self._load_site])
 
     def close(self) -> None:

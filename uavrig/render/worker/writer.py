@@ -97,7 +97,7 @@ class Compositor:
         times = np.arange(0.0, tr.duration + 1e-9, _TRAIL_STEP)
         pos = np.empty((times.size, 3))
         for i, x in enumerate(tr.state_at(times)):
-            r._set(x, None)
+            r.set_state(x, None)
             pos[i] = r.load_position()
         return times, pos
 
