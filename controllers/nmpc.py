@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -20,16 +21,18 @@ import numpy as np
 from uavrig.controllers._linear import check_keys
 
 from uavrig import coords, validate
-from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.controller import STEP_PATHS, Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
 from uavrig.nmpc.rti import FusedRTI
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
-#: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) where
-#: it applies (compiled, EKF, real-time iteration, HPIPM options mode/mu0 only), else CasADi's;
-#: ``casadi``: CasADi's HPIPM interface and function calls throughout.
+#: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) for
+#: every sample after a run's first, with either estimator, any number of SQP iterations and every
+#: HPIPM option CasADi accepts, wherever a C compiler is (else the fused or CasADi path, with one
+#: warning); ``casadi``: CasADi's HPIPM interface throughout. The path that ran each sample is the
+#: value ``step_path`` (:data:`uavrig.controller.STEP_PATHS`).
 QP_INTERFACES: tuple[str, ...] = ("direct", "casadi")
 _COMMON: dict[str, Any] = {"R": list(R_THESIS), "gamma": 20.0, "input_set": "box"}
 PRESETS: dict[str, dict[str, Any]] = {
@@ -44,6 +47,19 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 _EKF_OWNER = "nmpc: ekf"
+
+
+def _same_time(prepared_for: float, t: float) -> bool:
+    """Whether t is the sample time something was prepared for (to round-off of the time grid)."""
+    return abs(prepared_for - t) <= 1e-9 * max(1.0, abs(t))
+_warned: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """A UserWarning, once per process for each text (a sweep builds many controllers)."""
+    if message not in _warned:
+        _warned.add(message)
+        warnings.warn(message, UserWarning, stacklevel=4)
 
 
 class _AnyMapping(validate.Spec):
@@ -94,7 +110,7 @@ class NMPCController(Controller):
         sqp_tol: Stop iterating when max |dw| is below this.
         compile: Compile the OCP functions to C (cached); False runs them uncompiled.
         qp_interface: ``direct`` (default: HPIPM's C API with its workspace made once, and the compiled
-            functions on numpy buffers, where it applies) or ``casadi`` (CasADi's HPIPM interface).
+            functions on numpy buffers) or ``casadi`` (CasADi's HPIPM interface); see :attr:`path`.
         parametric: The rig parameters as a runtime input of the compiled functions (True, default:
             one library serves every parameter set of the same structure, so a sweep over the
             parameters compiles once); False folds them into the code as constants.
@@ -142,15 +158,14 @@ class NMPCController(Controller):
         self.ocp = OCP(p, self.ocp_settings, compile=own.compile, parametric=own.parametric,
                        qp_options=own.qp_options)
         self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric)
-        # the real-time iteration with the EKF: the work around the QP in two compiled calls
-        fuse = self.estimator == "ekf" and self.sqp_iterations == 1 and self._prepares
-        self._fused = FusedRTI(self.ocp, self.ekf, compile=own.compile) if fuse else None
         self._zero_step = ca.DM.zeros(self.ocp.nw)
-        self._direct: DirectRTI | None = None
-        if self._fused is not None and self._fused.library is not None and own.qp_interface == "direct":
-            lib = shim_library()
-            if lib is not None and set(own.qp_options) <= {"mode", "mu0"}:
-                self._direct = DirectRTI(self._fused, lib, own.qp_options)
+        self._fused, self._direct, why = self._build_paths(own)
+        #: The execution path of the steps after a run's first (``uavrig.controller.STEP_PATHS``):
+        #: ``direct``, ``fused`` or ``casadi``; :attr:`path_note` says why it is not ``direct``.
+        self.path = "direct" if self._direct is not None else ("fused" if self._fused is not None else "casadi")
+        self.path_note = why
+        if why and own.qp_interface == "direct" and own.compile and self._prepares:  # not the user's own choice
+            _warn_once(f"nmpc: the {self.path} path runs instead of the direct one: {why}")
         self._direct_live = False  # the estimate, the plan and the prepared QP are in the direct buffers
         self._direct_next = math.nan  # the time they were prepared for
         self._leave_state: tuple[Any, Any] | None = None
@@ -168,6 +183,28 @@ class NMPCController(Controller):
         self.warm_up_error = ""
         self.failures = 0
         self.overruns = 0
+
+    def _build_paths(self, own: Any) -> tuple[FusedRTI | None, DirectRTI | None, str]:
+        """The fused functions and the direct path this set-up can have, and why not the direct one ('' if it can)."""
+        if not self._prepares:
+            return None, None, "this controller prepares no QP between samples"
+        ekf = self.ekf if self.estimator == "ekf" else None
+        sqp = self.sqp_iterations > 1
+        lib = shim_library() if own.compile and own.qp_interface == "direct" else None
+        if own.qp_interface != "direct":
+            why = "qp_interface is 'casadi'"
+        elif not own.compile:
+            why = "compile is off"
+        elif lib is None:
+            why = "no C compiler, or HPIPM's shim did not build"
+        else:
+            fused = FusedRTI(self.ocp, ekf, compile=True, sqp=sqp)
+            if fused.library is not None:
+                return fused, DirectRTI(fused, lib, own.qp_options), ""
+            why = "the fused functions did not compile"
+        # without the direct path the fused one serves the EKF's real-time iteration only
+        fused = FusedRTI(self.ocp, self.ekf, compile=own.compile) if ekf is not None and not sqp else None
+        return fused, None, why
 
     # ----- interface -----
     def reset(self, reference: Reference) -> None:
@@ -230,77 +267,117 @@ class NMPCController(Controller):
         """One sample: outputs y (4,) at time t [s] -> input u = [T, M] (2,).
 
         Feedback first (estimate, one QP on the data prepared during the previous sample, the input),
-        then the preparation of the next sample's QP (EKF prediction, shift, linearization).
+        then the preparation of the next sample's QP (EKF prediction, shift, linearization). The
+        path that runs it (:attr:`path` once a run has started) is logged as ``step_path``.
         """
         if self._reference is None:
             raise RuntimeError("nmpc: step() called before reset(reference)")
         c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
         if self._direct_live:
-            if abs(self._direct_next - t) <= 1e-9 * max(1.0, abs(t)):
+            if _same_time(self._direct_next, t):
                 return self._step_direct(t, y, c_start, t_start)
             self._leave_direct()
         prepared = self._prepared
-        if (
-            self._fused is not None
-            and prepared is not None
-            and self.ekf.x_dm is not None
-            and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t))
-        ):
+        if self._fused is not None and prepared is not None and self._has_estimate() and _same_time(prepared[0], t):
             if self._direct is not None:
-                _, r, guess, data = prepared
-                self._direct.load(self.ekf.x_dm, self.ekf.P_dm, guess, r, data)
-                self._prepared, self._direct_live = None, True
+                self._enter_direct(prepared)
                 return self._step_direct(t, y, c_start, t_start)
             return self._step_fused(t, y, prepared, c_start, t_start)
-        ocp = self.ocp
+        return self._step_general(t, y, c_start, t_start)
+
+    def _has_estimate(self) -> bool:
+        """Whether the state to start from is there: the EKF's prediction, or (truth) always."""
+        return self.estimator == "truth" or self.ekf.x_dm is not None
+
+    def _enter_direct(self, prepared: tuple[Any, ...]) -> None:
+        """The estimate, the plan and the prepared QP into the direct path's buffers."""
+        assert self._direct is not None
+        _, r, guess, data = prepared
+        x, P = (None, None) if self._direct.truth else (self.ekf.x_dm, self.ekf.P_dm)
+        self._direct.load(x, P, guess, r, data)
+        self._prepared, self._direct_live = None, True
+
+    def _take_true_state(self) -> np.ndarray:
+        """The true state given for this sample (``estimator: truth``), used once."""
+        if self._x_true is None:
+            raise RuntimeError("nmpc: estimator 'truth' needs observe_true_state(x) before each step")
+        x, self._x_true = self._x_true, None
+        return x
+
+    def _estimate(self, y: np.ndarray) -> tuple[Any, np.ndarray]:
+        """The state the QP starts from: (as passed to the OCP, as numpy (8,))."""
         if self.estimator == "truth":
-            if self._x_true is None:
-                raise RuntimeError("nmpc: estimator 'truth' needs observe_true_state(x) before each step")
-            x_hat = self._x_true
-            x0: Any = x_hat
-            self._x_true = None
-        else:
-            x0 = self.ekf.update_dm(y)
-            x_hat = np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
-        if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
+            x_hat = self._take_true_state()
+            return x_hat, x_hat
+        x0 = self.ekf.update_dm(y)
+        return x0, np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
+
+    def _problem(self, t: float, x_hat: np.ndarray) -> tuple[Any, Any, tuple[Any, ...]]:
+        """(reference vector, warm start, QP data) for the sample at t: the prepared ones, or made now."""
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and _same_time(prepared[0], t):
             _, r, guess, data = prepared
-        else:  # first sample, or not at the time the preparation was made for: prepare now
-            r = ocp.reference_vector(self._reference, t)
-            guess = ca.DM(ocp.initial_guess(x_hat)) if self._guess is None else self._guess
-            data = ocp.prepare(guess, r)
-        self._prepared = None
-        t0 = time.perf_counter()
+            return r, guess, data
+        # first sample, or not at the time the preparation was made for: prepare now
+        assert self._reference is not None
+        r = self.ocp.reference_vector(self._reference, t)
+        guess = ca.DM(self.ocp.initial_guess(x_hat)) if self._guess is None else self._guess
+        return r, guess, self.ocp.prepare(guess, r)
+
+    def _guarded_solve(
+        self, x0: Any, r: Any, guess: Any, data: tuple[Any, ...]
+    ) -> tuple[bool, Any, int, int, str, float]:
+        """:meth:`_solve`, any solver error turned into a failed step (the fallback, not a crash)."""
         try:
-            failed, w, iterations, qp_iters, message, qp_time = self._solve(x0, r, guess, data)
+            return self._solve(x0, r, guess, data)
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
-            failed, w, iterations, qp_iters, qp_time = True, guess, 0, 0, math.nan
-            message = f"solver raised {type(exc).__name__}: {exc}"
-        feedback_time = time.perf_counter() - t_start
-        overrun = feedback_time > self.budget_s
-        status, message = self._outcome(failed, overrun, message)
+            return True, guess, 0, 0, f"solver raised {type(exc).__name__}: {exc}", math.nan
+
+    def _input_from(self, plan: Any) -> np.ndarray:
+        """The plan's first input u = [T, M] (2,), its decision input clipped to the bounds (QP round-off only)."""
+        ocp = self.ocp
+        v = np.clip(np.array(plan[coords.NX : coords.NX + 2].nonzeros()), ocp.v_lo, ocp.v_hi)
+        return ocp.G @ v
+
+    def _prepare_next(self, t: float, plan: Any, r: Any) -> float:
+        """The next sample's preparation from the applied plan (or just the shift); returns the plan's cost."""
+        ocp = self.ocp
+        if not self._prepares:
+            cost, self._guess = ocp.cost(plan, r), ca.DM(ocp.shift(plan))
+            return cost
+        assert self._reference is not None
+        t_next = t + self.design.Ts
+        # as a CasADi matrix once: it is passed twice (here and as the next sample's r), and each
+        # numpy argument of a CasADi function is converted on every call (10-40 us for this size)
+        r_next = ca.DM(ocp.reference_vector(self._reference, t_next))
+        cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
+        self._prepared = (t_next, r_next, self._guess, data_next)
+        return cost
+
+    def _step_general(self, t: float, y: np.ndarray, c_start: float, t_start: float) -> np.ndarray:
+        """:meth:`step` through the separate functions and CasADi's QP interface.
+
+        The first sample of a run, and every sample of a set-up without the fused functions.
+        """
+        x0, x_hat = self._estimate(y)
+        r, guess, data = self._problem(t, x_hat)
+        t0 = time.perf_counter()
+        failed, w, iterations, qp_iters, message, qp_time = self._guarded_solve(x0, r, guess, data)
+        feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         # on a fallback, the next input of the previous plan: the first input of the shifted plan
         # (with no plan yet, the initial guess's hover input)
         plan = guess if status is Status.FALLBACK else w
-        v = np.clip(np.array(plan[coords.NX : coords.NX + 2].nonzeros()), ocp.v_lo, ocp.v_hi)  # QP round-off only
-        u = ocp.G @ v
+        u = self._input_from(plan)
         t1 = time.perf_counter()
         if self.estimator == "ekf":
             self.ekf.predict_dm(coords.clip_motors(u, self._a1, self._thrust_max)[1])
         t2 = time.perf_counter()
-        if self._prepares:  # preparation phase for the next sample (before its measurement)
-            t_next = t + self.design.Ts
-            # as a CasADi matrix once: it is passed twice (here and as the next sample's r), and each
-            # numpy argument of a CasADi function is converted on every call (10-40 us for this size)
-            r_next = ca.DM(ocp.reference_vector(self._reference, t_next))
-            cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
-            self._prepared = (t_next, r_next, self._guess, data_next)
-        else:
-            cost, self._guess = ocp.cost(plan, r), ca.DM(ocp.shift(plan))
+        cost = self._prepare_next(t, plan, r)
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
         self._log(status, x_hat, t1 - t0 + (t_end - t2 if self._prepares else 0.0), cpu, t_end - t_start,
-                  feedback_time, qp_time, iterations, qp_iters, failed, overrun, cost, message)
+                  feedback_time, qp_time, iterations, qp_iters, failed, overrun, cost, message, path="casadi")
         return u
 
     def _step_fused(self, t: float, y: np.ndarray, prepared: tuple[Any, ...], c_start: float, t_start: float) -> Any:
@@ -333,20 +410,18 @@ class NMPCController(Controller):
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
         self._log(status, x_hat, t_end - t0, cpu, t_end - t_start, feedback_time, qp_time, iterations, qp_iters,
-                  failed, overrun, cost, message)
+                  failed, overrun, cost, message, path="fused")
         return u
 
     def _step_direct(self, t: float, y: np.ndarray, c_start: float, t_start: float) -> np.ndarray:
         """:meth:`step` on the direct buffers (:class:`uavrig.nmpc.direct.DirectRTI`): the same sequence."""
         d = self._direct
         assert d is not None and self._reference is not None
-        x_hat = d.update(y)
+        x_hat = d.set_state(self._take_true_state()) if d.truth else d.update(y)
         t0 = time.perf_counter()
         try:
-            code, qp_iters = d.solve_qp()
+            failed, iterations, qp_iters, message = self._direct_iterations(d)
             qp_time = time.perf_counter() - t0
-            failed, iterations = code != 0 or not d.step_is_finite(), 1
-            message = f"QP failed: {qp_status_text(code) if code else 'non-finite step'}" if failed else ""
         except Exception as exc:  # noqa: BLE001 - any solver error must end in the fallback, not a crash
             failed, iterations, qp_iters, qp_time = True, 0, 0, math.nan
             message = f"solver raised {type(exc).__name__}: {exc}"
@@ -357,15 +432,30 @@ class NMPCController(Controller):
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
         self._log(status, x_hat, t_end - t0, cpu, t_end - t_start, feedback_time, qp_time, iterations, qp_iters,
-                  failed, overrun, cost, message)
+                  failed, overrun, cost, message, path="direct")
         return u
+
+    def _direct_iterations(self, d: DirectRTI) -> tuple[bool, int, int, str]:
+        """The SQP iterations on the direct buffers: (failed, iterations, QP iterations, message)."""
+        qp_iters = 0
+        for i in range(self.sqp_iterations):
+            if i:
+                d.next_iteration()
+            code, n = d.solve_qp()
+            qp_iters += n
+            if code != 0 or not d.step_is_finite():
+                return True, i + 1, qp_iters, f"QP failed: {qp_status_text(code) if code else 'non-finite step'}"
+            if self.sqp_iterations > 1 and float(np.max(np.abs(d.dw))) < self.sqp_tol:
+                break
+        return False, i + 1, qp_iters, ""
 
     def _leave_direct(self) -> None:
         """The state of the direct buffers back into the EKF and the prepared data (CasADi matrices)."""
         assert self._direct is not None
         x, P, w, r, data = self._direct.export()
         self._leave_state = (x, w)  # what was handed back (kept for inspection)
-        self.ekf.x_dm, self.ekf.P_dm = x, P
+        if not self._direct.truth:
+            self.ekf.x_dm, self.ekf.P_dm = x, P
         self._guess = w
         self._prepared = (self._direct_next, r, w, data)
         self._direct_live = False
@@ -389,8 +479,8 @@ class NMPCController(Controller):
 
     def _log(self, status: Status, x_hat: np.ndarray, solve_s: float, cpu_s: float, step_s: float,
              feedback_s: float, qp_s: float, iterations: int, qp_iters: int, failed: bool, overrun: bool,
-             cost: float, message: str) -> None:
-        """The step's :class:`StepInfo` (the values docs/nmpc.md lists)."""
+             cost: float, message: str, *, path: str) -> None:
+        """The step's :class:`StepInfo` (the values docs/nmpc.md lists); ``path`` the one that ran it."""
         excess = float(np.max(np.abs(x_hat) - self._x_max))
         self._info = StepInfo(
             status=status,
@@ -407,6 +497,7 @@ class NMPCController(Controller):
                 "budget_overrun": float(overrun),
                 "cost": cost if not failed else float("nan"),
                 "state_bound_excess": max(excess, 0.0),
+                "step_path": float(STEP_PATHS.index(path)),
             },
             message=message,
         )

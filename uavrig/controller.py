@@ -115,6 +115,12 @@ class StepInfo:
     message: str = ""
 
 
+#: The execution paths a controller with several logs as its value ``step_path`` (the index into
+#: this tuple), slowest first: ``casadi`` (CasADi's function calls and QP interface), ``fused``
+#: (compiled work fused around CasADi's QP interface), ``direct`` (compiled code and the QP solver's
+#: C API on preallocated buffers). The run's metrics count the samples of each (``step_paths``).
+STEP_PATHS: tuple[str, ...] = ("casadi", "fused", "direct")
+
 #: The estimator label of a controller that sets no :attr:`Controller.estimator_label`.
 DEFAULT_ESTIMATOR_LABEL = "controller's own, from the measured outputs"
 

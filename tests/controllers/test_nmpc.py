@@ -577,3 +577,49 @@ def test_close_frees_the_direct_path_and_the_controller_still_steps(design: Desi
         direct.solve_qp()
     u = ctrl.step(5 * 0.05, np.zeros(4))
     assert np.all(np.isfinite(u)) and ctrl.info().status is Status.OK
+
+
+def _short(duration: float = 3.0):
+    from uavrig.scenario.schema import Scenario
+
+    sc = load_scenario("scenario3")
+    return Scenario.from_dict({**sc.raw, "duration": duration, "name": sc.name}, source=f"scenario3, {duration} s")
+
+
+@pytest.mark.slow  # each set-up compiles its own fused functions once (10-40 s each on a cold cache)
+@pytest.mark.parametrize(("extra", "tol"), [
+    ({"estimator": "truth"}, 0.0),
+    ({"qp_options": {"iter_max": 30, "mode": "speed"}}, 0.0),
+    ({"qp_options": {"warm_start": 1, "mode": "balance", "res_g_max": 1e-8, "pred_corr": 1}}, 0.0),
+    ({"sqp_iterations": 3}, 1e-9),
+])
+def test_direct_path_serves_every_set_up(extra: dict, tol: float) -> None:
+    """The true state, every HPIPM option and SQP iterations run on the direct path (its values say
+    so: every sample but a run's first), with the CasADi path's inputs: bit for bit where the same
+    compiled functions and the same QP run (the shim sets HPIPM's options as CasADi's interface
+    does), to round-off for SQP iterations (the fused functions there against the separate ones:
+    2.4e-12 N measured on n30; 1e-9 N as the issue's bound)."""
+    if cache.find_compiler() is None:
+        pytest.skip("no C compiler here: the direct path cannot be built")
+    sc = _short()
+    direct = sim.run(sc, "nmpc", preset=FAST, overrides=extra)
+    slow = sim.run(sc, "nmpc", preset=FAST, overrides={**extra, "qp_interface": "casadi"})
+    n = len(direct.t)
+    assert direct.metrics["step_paths"] == {"casadi": 1, "direct": n - 1}
+    assert "direct" not in slow.metrics["step_paths"]
+    assert np.max(np.abs(direct.u_cmd - slow.u_cmd)) <= tol
+
+
+def test_a_fallback_from_the_direct_path_warns_once(design: DesignModel, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without HPIPM's shim (no C compiler) the controller says so once per process, and names its path."""
+    import uavrig.controllers.nmpc as mod
+
+    monkeypatch.setattr(mod, "shim_library", lambda: None)
+    monkeypatch.setattr(mod, "_warned", set())
+    with pytest.warns(UserWarning, match="fused path runs instead of the direct one: no C compiler") as got:
+        first = _controller(design)
+        second = _controller(design)
+    assert len([w for w in got if "direct one" in str(w.message)]) == 1
+    assert first.path == second.path == "fused" and "no C compiler" in first.path_note
+    chosen = _controller(design, qp_interface="casadi")  # the user's own choice: no warning, named
+    assert chosen.path == "fused" and chosen.path_note == "qp_interface is 'casadi'"

@@ -1,8 +1,9 @@
 """The real-time iteration's sample without CasADi's Python layer: compiled code and HPIPM through ctypes.
 
 :class:`DirectRTI` runs the same three pieces as :class:`uavrig.nmpc.rti.FusedRTI` with the QP
-between them: ``rti_in`` (EKF update, x_0 into the step bounds), the QP, ``rti_out`` (the input, the
-EKF prediction, the next preparation). Here the two compiled functions are called through their
+between them: ``rti_in`` (EKF update, or the true state, x_0 into the step bounds), the QP (and, for
+SQP iterations after the first, ``rti_prep`` at the moved plan and another QP), ``rti_out`` (the
+input, the EKF prediction, the next preparation). Here the two compiled functions are called through their
 generated C API (``name(arg, res, iw, w, mem)``, from the same cached library) on preallocated
 numpy buffers, and the QP through HPIPM's own C API (the ``libhpipm`` and ``libblasfeo`` of the
 casadi wheel, with its headers) by a small C shim whose HPIPM structures and workspace are created
@@ -14,7 +15,9 @@ the interface's, with the same step bit for bit (benchmarks/nmpc_hpipm_direct.py
 The QP is the interface's: HPIPM's stage-wise OCP QP with x_{k+1} = A_k x_k + B_k v_k + b_k (A_k,
 B_k the stage Jacobian's blocks, b_k minus the gap), Q, R the weights (H / 2, the gradient g / 2,
 as CasADi passes them), every state and input bounded, x_0 fixed by equal bounds, HPIPM's options
-from the mode's defaults and mu0 as :data:`uavrig.nmpc.ocp.HPIPM_DEFAULTS` set them.
+from the mode's defaults and then each option given (:data:`HPIPM_OPTIONS`, over
+:data:`uavrig.nmpc.ocp.HPIPM_DEFAULTS`) set as CasADi's interface sets it, a field of HPIPM's
+argument structure; with ``warm_start`` the guess is zero, as the interface's without an x0.
 """
 
 from __future__ import annotations
@@ -35,6 +38,28 @@ from uavrig.nmpc.rti import FusedRTI
 
 #: HPIPM's ``enum hpipm_mode``.
 HPIPM_MODES: dict[str, int] = {"speed_abs": 0, "speed": 1, "balance": 2, "robust": 3}
+
+#: The HPIPM options CasADi's ``hpipm`` interface accepts besides ``mode`` (fields of HPIPM's
+#: ``d_ocp_qp_ipm_arg``, set after the mode's defaults), in the shim's order: the real ones, then
+#: the integer ones. The direct path takes every one of them.
+HPIPM_REAL_OPTIONS: tuple[str, ...] = ("mu0", "alpha_min", "res_g_max", "res_b_max", "res_d_max", "res_m_max",
+                                       "reg_prim", "lam_min", "t_min")
+HPIPM_INT_OPTIONS: tuple[str, ...] = ("iter_max", "stat_max", "pred_corr", "cond_pred_corr", "itref_pred_max",
+                                      "itref_corr_max", "lq_fact", "warm_start", "abs_form", "comp_dual_sol_eq",
+                                      "comp_res_exit")
+HPIPM_OPTIONS: tuple[str, ...] = ("mode", *HPIPM_REAL_OPTIONS, *HPIPM_INT_OPTIONS)
+
+
+def option_arrays(hpipm_options: dict[str, Any]) -> tuple[int, np.ndarray, np.ndarray]:
+    """(mode number, option values, which are set) for the shim; ValueError naming an unknown option."""
+    extra = set(hpipm_options) - set(HPIPM_OPTIONS)
+    if extra:
+        raise ValueError(f"unknown HPIPM option(s) {sorted(extra)}; known: {', '.join(HPIPM_OPTIONS)}")
+    opts = {**HPIPM_DEFAULTS, **hpipm_options}
+    names = (*HPIPM_REAL_OPTIONS, *HPIPM_INT_OPTIONS)
+    values = np.array([float(opts.get(k, 0)) for k in names])
+    given = np.array([int(k in opts) for k in names], dtype=np.int32)
+    return HPIPM_MODES[str(opts["mode"])], values, given
 
 #: The C shim's source (hpipm_shim.c beside this module), compiled once per machine and source.
 SHIM = (Path(__file__).resolve().parent / "hpipm_shim.c").read_text()
@@ -123,10 +148,10 @@ class DirectRTI:
     """The sample of :class:`~uavrig.nmpc.rti.FusedRTI` on numpy buffers with HPIPM's C API (module doc).
 
     Args:
-        fused: The compiled fused functions (``fused.library`` must be set).
+        fused: The compiled fused functions (``fused.library`` must be set); with the EKF or for the
+            true state (``fused.ekf`` None), with ``rti_prep`` for SQP iterations after the first.
         shim: The compiled shim library (:func:`shim_library`).
-        hpipm_options: The real-time iteration's HPIPM options; only ``mode`` and ``mu0`` are
-            supported here (other options: use the CasADi interface).
+        hpipm_options: The HPIPM options (any of :data:`HPIPM_OPTIONS`, over :data:`HPIPM_DEFAULTS`).
 
     The state (estimate, covariance, plan, prepared QP data, reference vectors) lives in the buffers
     while it runs: :meth:`load` puts it there from CasADi matrices, :meth:`export` gives it back.
@@ -135,51 +160,46 @@ class DirectRTI:
     def __init__(self, fused: FusedRTI, shim: Path, hpipm_options: dict[str, Any]) -> None:
         if fused.library is None:
             raise ValueError("DirectRTI needs the compiled fused functions")
-        extra = set(hpipm_options) - {"mode", "mu0"}
-        if extra:
-            raise ValueError(f"DirectRTI supports the HPIPM options mode and mu0 only, not {sorted(extra)}")
+        mode, opt_values, opt_set = option_arrays(hpipm_options)
         ocp: OCP = fused.ocp
         self.ocp, self.fused = ocp, fused
+        self.truth = fused.ekf is None
         N, nw, nr = ocp.N, ocp.nw, 2 * (ocp.N + 1)
         nnz = ocp.a_sparsity.nnz()
         z = np.zeros
         self.x_pred, self.P_pred = z(NX), z(NX * NX)  # the EKF's state between samples
-        self.x_upd, self.P_upd = z(NX), z(NX * NX)
+        self.x_upd, self.P_upd = z(NX), z(NX * NX)  # the estimate (or the true state) of this sample
         self.y = z(4)
         self.lbx, self.ubx, self.lb0, self.ub0 = z(nw), z(nw), z(nw), z(nw)
         self.A, self.g, self.b = z(nnz), z(nw), z(N * NX)
         self.W = [z(nw), z(nw)]  # the plan, double-buffered (rti_out reads one, writes the other)
+        self.w_sqp = z(nw)  # SQP iterations: the plan after all steps but the last
         self.R = [z(nr), z(nr)]  # this sample's and the next sample's reference vectors
         self.dw = z(nw)
         self.ok = [z(1), np.ones(1)]
         self.u, self.cost = z(2), z(1)
         self.p = np.asarray(ocp.param_args[0].nonzeros(), float) if ocp.param_args else None
         self.cur = 0
+        self._base = 0  # 0: the step is from W[cur]; 1: from w_sqp (after an SQP iteration)
         dll = ctypes.CDLL(str(fused.library))
-        gin, gout = fused.rti_in, fused.rti_out
-        in_sets = [([self.x_pred, self.P_pred, self.y, self.lbx, self.ubx, self.W[c]],
-                    [self.x_upd, self.P_upd, self.lb0, self.ub0]) for c in (0, 1)]
-        pin = [] if self.p is None else [self.p]
-        out_sets = []
-        for c in (0, 1):
-            for ok in (0, 1):
-                inputs = [self.W[c], self.dw, self.ok[ok], self.x_upd, self.P_upd, self.R[c], self.R[1 - c], *pin]
-                outputs = [self.u, self.x_pred, self.P_pred, self.cost, self.W[1 - c], self.A, self.g, self.b,
-                           self.lbx, self.ubx]
-                out_sets.append((inputs, outputs))
-        self._in = _CFunction(dll, gin, in_sets)
-        self._out = _CFunction(dll, gout, out_sets)
+        fns = fused.functions
+        self._in = _CFunction(dll, fns["rti_in"], [self._bind(fns["rti_in"], c) for c in (0, 1)])
+        out_sets = [self._bind(fns["rti_out"], c, base, ok) for base in (0, 1) for c in (0, 1) for ok in (0, 1)]
+        self._out = _CFunction(dll, fns["rti_out"], out_sets)
+        self._prep = (_CFunction(dll, fns["rti_prep"], [self._bind(fns["rti_prep"], c) for c in (0, 1)])
+                      if "rti_prep" in fns else None)
         sdll = ctypes.CDLL(str(shim))
         sdll.uavrig_hpipm_create.restype = ctypes.c_void_p
-        sdll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int, ctypes.c_double]
+        sdll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int] + [
+            ctypes.c_void_p] * 2
         sdll.uavrig_hpipm_solve.restype = ctypes.c_int
         sdll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
         self._amap = a_map(ocp)
         self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
         self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
-        opts = {**HPIPM_DEFAULTS, **hpipm_options}
+        self._opt, self._opt_set = opt_values, opt_set
         self._handle = sdll.uavrig_hpipm_create(N, NX, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
-                                                _ptr(self._rm), HPIPM_MODES[str(opts["mode"])], float(opts["mu0"]))
+                                                _ptr(self._rm), mode, _ptr(self._opt), _ptr(self._opt_set))
         if not self._handle:
             raise MemoryError("HPIPM's workspace could not be allocated")
         sdll.uavrig_hpipm_free.restype = None
@@ -191,6 +211,38 @@ class DirectRTI:
                             _ptr(self.dw), ctypes.addressof(self._iter))
         self._keep = (dll, sdll)
 
+    def buffers(self, c: int, base: int = 0, ok: int = 0) -> dict[str, np.ndarray]:
+        """The buffers of the fused functions' inputs and outputs by name, for plan buffer c.
+
+        ``base`` 1 makes the step's starting plan ``w_sqp``; ``ok`` picks the flag's buffer.
+        """
+        w = self.w_sqp if base else self.W[c]
+        named = {
+            "in": {"x": self.x_upd if self.truth else self.x_pred, "P": self.P_pred, "y": self.y, "lbx": self.lbx,
+                   "ubx": self.ubx, "w": self.W[c]},
+            "in_out": {"x_u": self.x_upd, "P_u": self.P_upd, "lbx_0": self.lb0, "ubx_0": self.ub0},
+            "out": {"w": w, "dx": self.dw, "ok": self.ok[ok], "x": self.x_upd, "P": self.P_upd, "r": self.R[c],
+                    "r_next": self.R[1 - c]},
+            "out_out": {"u": self.u, "x_p": self.x_pred, "P_p": self.P_pred, "cost": self.cost, "w_s": self.W[1 - c],
+                        "A": self.A, "g": self.g, "b": self.b, "lbx": self.lbx, "ubx": self.ubx},
+            "prep": {"w": self.w_sqp, "r": self.R[c]},
+            "prep_out": {"A": self.A, "g": self.g, "b": self.b, "lbx": self.lbx, "ubx": self.ubx},
+        }
+        if self.p is not None:
+            named["out"]["p"] = named["prep"]["p"] = self.p
+        return named
+
+    def _bind(self, fn: ca.Function, c: int, base: int = 0, ok: int = 0) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The buffers for ``fn``'s inputs and outputs, matched by their names."""
+        kind = {"rti_in": "in", "rti_out": "out", "rti_prep": "prep"}[
+            next(k for k, f in self.fused.functions.items() if f.name() == fn.name())]
+        named = self.buffers(c, base, ok)
+        ins, outs = named[kind], named[f"{kind}_out"]
+        try:
+            return [ins[n] for n in fn.name_in()], [outs[n] for n in fn.name_out()]
+        except KeyError as exc:
+            raise ValueError(f"DirectRTI: {fn.name()} has an argument {exc} it has no buffer for") from None
+
     # ----- state in and out -----
     def close(self) -> None:
         """Free HPIPM's workspace and the compiled functions' memory (once; the object is unusable after)."""
@@ -198,14 +250,19 @@ class DirectRTI:
         self._solve_args = ()  # a solve after this raises instead of touching freed memory
         if handle:
             self._free(handle)
-            self._in.release()
-            self._out.release()
+            for fn in (self._in, self._out, self._prep):
+                if fn is not None:
+                    fn.release()
 
     def load(self, x: Any, P: Any, w: Any, r: Any, data: tuple[Any, ...]) -> None:
-        """Put the EKF's predicted state, the plan, its reference vector and its prepared QP data in the buffers."""
+        """Put the EKF's predicted state, the plan, its reference vector and its prepared QP data in the buffers.
+
+        ``x`` and ``P`` are None for the true state (nothing of the EKF's to keep).
+        """
         self.cur = 0
-        self.x_pred[:] = np.asarray(ca.DM(x).nonzeros())
-        self.P_pred[:] = np.asarray(ca.DM(P).nonzeros())
+        if x is not None:
+            self.x_pred[:] = np.asarray(ca.DM(x).nonzeros())
+            self.P_pred[:] = np.asarray(ca.DM(P).nonzeros())
         self.W[0][:] = np.asarray(ca.DM(w).nonzeros())
         self.R[0][:] = np.asarray(ca.DM(r).nonzeros())
         A, g, b, lbx, ubx = data
@@ -232,6 +289,12 @@ class DirectRTI:
         self._in(self.cur)
         return self.x_upd.copy()
 
+    def set_state(self, x: np.ndarray) -> np.ndarray:
+        """(The true state) x (8,) into the step bounds' x_0 block; returns it (a copy)."""
+        self.x_upd[:] = x
+        self._in(self.cur)
+        return self.x_upd.copy()
+
     def solve_qp(self) -> tuple[int, int]:
         """The QP (HPIPM, C API): (HPIPM's status, its iterations); the step is in :attr:`dw`."""
         status = self._solve(*self._solve_args)
@@ -241,15 +304,32 @@ class DirectRTI:
         """Whether every entry of the QP's step is finite."""
         return math.isfinite(float(self.dw @ self.dw))
 
+    def next_iteration(self) -> None:
+        """An SQP iteration after a step: the plan moved by it, the QP prepared there with x_0 fixed."""
+        if self._prep is None:
+            raise RuntimeError("DirectRTI: SQP iterations need the fused functions built with sqp=True")
+        c = self.cur
+        if self._base:
+            self.w_sqp += self.dw
+        else:
+            np.add(self.W[c], self.dw, out=self.w_sqp)
+        self._base = 1
+        self._prep(c)
+        self.lb0[:] = self.lbx  # fix_x0: the x_0 block of the step bounds x_0 - w_0
+        self.ub0[:] = self.ubx
+        np.subtract(self.x_upd, self.w_sqp[:NX], out=self.lb0[:NX])
+        self.ub0[:NX] = self.lb0[:NX]
+
     def advance(self, ok: bool, r_next: np.ndarray) -> tuple[np.ndarray, float]:
         """The input and the next preparation (the step applied when ``ok``, else the plan's next input).
 
         Returns (u = [T, M] (2,), the plan's cost for this sample's reference).
         """
         c = self.cur
+        base = self._base if ok else 0  # the fallback is the previous plan, shifted
         self.R[1 - c][:] = r_next
-        self._out(2 * c + int(ok))
-        self.cur = 1 - c
+        self._out(4 * base + 2 * c + int(ok))
+        self.cur, self._base = 1 - c, 0
         return self.u.copy(), float(self.cost[0])
 
 

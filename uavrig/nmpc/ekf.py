@@ -148,16 +148,17 @@ class EKF:
             self.x_dm = None
         else:
             self.x = x0
-            self.P = self._initial_covariance()
+            self.P = self.initial_covariance()
 
-    def _initial_covariance(self) -> np.ndarray:
+    def initial_covariance(self) -> np.ndarray:
+        """The covariance (8, 8) an estimate starts from: R on the measured positions, p0_velocity^2 on the rates."""
         return np.diag(np.concatenate([np.diag(self.R), np.full(NX - NY, self.settings.p0_velocity**2)]))
 
     def update_dm(self, y: np.ndarray) -> ca.DM:
         """:meth:`update` returning the estimate as a CasADi matrix (8, 1) (what the OCP takes)."""
         if self.x_dm is None:  # the runs start at rest: positions from y, zero rates
             self.x = np.concatenate([np.asarray(y, dtype=float).ravel(), np.zeros(NX - NY)])
-            self.P = self._initial_covariance()
+            self.P = self.initial_covariance()
         else:
             self.x_dm, self.P_dm = self._update_fn(self.x_dm, self.P_dm, y)
         return self.x_dm

@@ -15,10 +15,23 @@ typedef struct {
   int *a_map; double *AB; double *tmp;
 } shim_t;
 
+/* HPIPM's options after the mode's defaults, as CasADi's interface sets them (the fields of the
+   argument structure): opt[i] where set[i], in the order of uavrig.nmpc.direct.HPIPM_OPTIONS. */
+static void set_options(struct d_ocp_qp_ipm_arg *a, const double *opt, const int *set) {
+  double *d[] = {&a->mu0, &a->alpha_min, &a->res_g_max, &a->res_b_max, &a->res_d_max, &a->res_m_max,
+                 &a->reg_prim, &a->lam_min, &a->t_min};
+  int *n[] = {&a->iter_max, &a->stat_max, &a->pred_corr, &a->cond_pred_corr, &a->itref_pred_max,
+              &a->itref_corr_max, &a->lq_fact, &a->warm_start, &a->abs_form, &a->comp_dual_sol_eq,
+              &a->comp_res_exit};
+  int i, nd = (int) (sizeof d / sizeof d[0]), nn = (int) (sizeof n / sizeof n[0]);
+  for (i = 0; i < nd; i++) if (set[i]) *d[i] = opt[i];
+  for (i = 0; i < nn; i++) if (set[nd + i]) *n[i] = (int) opt[nd + i];
+}
+
 /* a_map[e]: where nonzero e of the gap Jacobian goes in AB (stage k: A_k nx*nx, then B_k nx*nu,
    column-major), -1 for the -I entries. Qd: (N+1)*nx state weights (HPIPM's Q = H/2), Rm: nu*nu. */
 void *uavrig_hpipm_create(int N, int nx, int nu, int nnz, const int *a_map, const double *Qd,
-                          const double *Rm, int mode, double mu0) {
+                          const double *Rm, int mode, const double *opt, const int *set) {
   shim_t *s = calloc(1, sizeof(shim_t));
   int k, i;
   if (!s) return NULL;
@@ -39,7 +52,7 @@ void *uavrig_hpipm_create(int N, int nx, int nu, int nnz, const int *a_map, cons
   s->m_arg = malloc(d_ocp_qp_ipm_arg_memsize(&s->dim));
   d_ocp_qp_ipm_arg_create(&s->dim, &s->arg, s->m_arg);
   d_ocp_qp_ipm_arg_set_default((enum hpipm_mode) mode, &s->arg);
-  d_ocp_qp_ipm_arg_set_mu0(&mu0, &s->arg);
+  set_options(&s->arg, opt, set);
   s->m_ws = malloc(d_ocp_qp_ipm_ws_memsize(&s->dim, &s->arg));
   d_ocp_qp_ipm_ws_create(&s->dim, &s->arg, &s->ws, s->m_ws);
   for (i = 0; i < nx + nu; i++) idx[i] = i;
@@ -88,6 +101,13 @@ int uavrig_hpipm_solve(void *p, const double *Anz, const double *g, const double
     d_ocp_qp_set_q(k, t, &s->qp);
     d_ocp_qp_set_lbx(k, (double *) lbx + o, &s->qp);
     d_ocp_qp_set_ubx(k, (double *) ubx + o, &s->qp);
+  }
+  if (s->arg.warm_start) {  /* the guess CasADi's interface gives without x0: zero */
+    memset(t, 0, (nx + nu) * sizeof(double));
+    for (k = 0; k <= N; k++) {
+      d_ocp_qp_sol_set_x(k, t, &s->sol);
+      if (k < N) d_ocp_qp_sol_set_u(k, t, &s->sol);
+    }
   }
   d_ocp_qp_ipm_solve(&s->qp, &s->sol, &s->arg, &s->ws);
   d_ocp_qp_ipm_get_status(&s->ws, &status);

@@ -16,6 +16,12 @@ compiled into one library (cached like the others):
     the motors, clipped to 0..thrust_max and mixed back (:func:`uavrig.coords.clip_motors`), the
     plan's cost for r and the shifted plan with the next sample's QP data (``shift_prep``).
 
+For the true state (``ekf`` None) the pair is ``rti_in(x, lbx, ubx, w) -> (lbx_0, ubx_0)`` and
+``rti_out(w, dx, ok, r, r_next[, p]) -> (u, cost, w_s, A, g, b, lbx, ubx)`` (no EKF); with ``sqp``
+a third function, ``rti_prep(w, r[, p]) -> (A, g, b, lbx, ubx)`` (the OCP's ``prep``), prepares
+the QP at the plan of an SQP iteration after the first. The direct path and the C export bind
+their arguments by these names (:attr:`FusedRTI.functions`).
+
 The same numbers as the separate calls to round-off (the C compiler may fuse a multiply-add).
 """
 
@@ -42,38 +48,52 @@ class FusedRTI:
 
     """
 
-    def __init__(self, ocp: OCP, ekf: EKF, *, compile: bool = True) -> None:
-        if ocp.parametric != ekf.parametric:
+    def __init__(self, ocp: OCP, ekf: EKF | None, *, compile: bool = True, sqp: bool = False) -> None:
+        if ekf is not None and ocp.parametric != ekf.parametric:
             raise ValueError("FusedRTI: the OCP and the EKF must both be parametric or both not")
         self.ocp, self.ekf = ocp, ekf
         fns = self._functions()
+        if sqp:  # the preparation at a new plan, for the SQP iterations after the first
+            prep = ocp.graphs[1]
+            args = prep.mx_in()
+            fns.append(ca.Function("uavrig_nmpc_rti_prep", args, prep.call(args), prep.name_in(), prep.name_out()))
         self.compiled = False
         #: The compiled library's path (None uncompiled): :mod:`uavrig.nmpc.direct` calls it directly.
         self.library: Path | None = None
         if compile:
             s = ocp.s
             label = f"NMPC step N={ocp.N}, {s.input_set}, RK4x{s.substeps}" + (", parametric" if ocp.parametric else "")
+            label += ", true state" if ekf is None else ""
+            label += ", SQP" if sqp else ""
             fns, self.compiled, self.library = cache.compiled_library(fns, label=label)
         else:
             self.library = None
-        self.rti_in, self.rti_out = fns
+        #: The functions by name: ``rti_in``, ``rti_out`` and, with ``sqp``, ``rti_prep`` (module doc).
+        roles = ("rti_in", "rti_out", "rti_prep")[: len(fns)]
+        self.functions: dict[str, ca.Function] = dict(zip(roles, fns, strict=True))
+        self.rti_in, self.rti_out = fns[:2]
         self.param_args = ocp.param_args
         self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
 
     def _functions(self) -> list[ca.Function]:
         ocp, ekf = self.ocp, self.ekf
         _lin, _prep, shift_prep, fix_x0 = ocp.graphs
-        update, predict = ekf.graphs
         nw = ocp.nw
         x, y = ca.MX.sym("x", NX), ca.MX.sym("y", NY)
         P = ca.MX.sym("P", NX, NX)
         lbx, ubx, w = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw), ca.MX.sym("w", nw)
-        x_u, P_u = update(x, P, y)
-        lb0, ub0 = fix_x0(lbx, ubx, w, x_u)
-        rti_in = ca.Function(
-            "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w], [x_u, P_u, lb0, ub0],
-            ["x", "P", "y", "lbx", "ubx", "w"], ["x_u", "P_u", "lbx_0", "ubx_0"],
-        )
+        if ekf is None:  # the true state: x_0 fixed to it
+            lb0, ub0 = fix_x0(lbx, ubx, w, x)
+            rti_in = ca.Function("uavrig_nmpc_rti_in_truth", [x, lbx, ubx, w], [lb0, ub0],
+                                 ["x", "lbx", "ubx", "w"], ["lbx_0", "ubx_0"])
+        else:
+            update, predict = ekf.graphs
+            x_u, P_u = update(x, P, y)
+            lb0, ub0 = fix_x0(lbx, ubx, w, x_u)
+            rti_in = ca.Function(
+                "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w], [x_u, P_u, lb0, ub0],
+                ["x", "P", "y", "lbx", "ubx", "w"], ["x_u", "P_u", "lbx_0", "ubx_0"],
+            )
         dx, ok = ca.MX.sym("dx", nw), ca.MX.sym("ok")
         r, r_next = ca.MX.sym("r", 2 * (ocp.N + 1)), ca.MX.sym("r_next", 2 * (ocp.N + 1))
         pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
@@ -93,8 +113,13 @@ class FusedRTI:
         left, right = 0.5 * (u[0] - u[1] / a1), 0.5 * (u[0] + u[1] / a1)
         clipped = ca.vertcat(ca.fmin(ca.fmax(left, 0.0), t_max), ca.fmin(ca.fmax(right, 0.0), t_max))
         u_motors = ca.mtimes(G_mix, clipped)
-        x_p, P_p = predict(x, P, u_motors, *pm)
         cost, w_s, *data = shift_prep(plan, r, r_next, *pm)
+        if ekf is None:
+            return [rti_in, ca.Function(
+                "uavrig_nmpc_rti_out_truth", [w, dx, ok, r, r_next, *pm], [u, cost, w_s, *data],
+                ["w", "dx", "ok", "r", "r_next", *["p"] * len(pm)], ["u", "cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+            )]
+        x_p, P_p = predict(x, P, u_motors, *pm)
         rti_out = ca.Function(
             "uavrig_nmpc_rti_out",
             [w, dx, ok, x, P, r, r_next, *pm],
@@ -105,7 +130,7 @@ class FusedRTI:
         return [rti_in, rti_out]
 
     def feedback_in(self, y: Any, data: tuple[Any, ...], w: Any) -> tuple[ca.DM, tuple[Any, ...]]:
-        """EKF update with y (4,) and the prepared ``data`` at w with x_0 fixed; returns (x_u, the QP data)."""
+        """(With the EKF) its update with y (4,) and the ``data`` prepared at w with x_0 fixed: (x_u, the QP data)."""
         ekf = self.ekf
         A, g, b, lbx, ubx = data
         ekf.x_dm, ekf.P_dm, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w)

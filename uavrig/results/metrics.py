@@ -41,7 +41,8 @@ Definitions (all on the TRUE state; ``null`` in JSON where a quantity is undefin
   applied [s] (see docs/lab.md).
 * From StepInfo.values, when logged: ``solve_time_ms`` {median, p95, max}, ``solver_failures``
   (sum of ``solver_failed``), ``budget_overruns`` (sum of ``budget_overrun``), ``iterations``
-  {median, max}.
+  {median, max}, ``step_paths`` (samples per execution path of ``step_path``, named as
+  :data:`uavrig.controller.STEP_PATHS`).
 """
 
 from __future__ import annotations
@@ -166,6 +167,12 @@ def value_metrics(values: dict[str, np.ndarray]) -> dict[str, Any]:
         out["solver_failures"] = int(np.nansum(values["solver_failed"]))
     if "budget_overrun" in values:
         out["budget_overruns"] = int(np.nansum(values["budget_overrun"]))
+    if "step_path" in values:
+        from uavrig.controller import STEP_PATHS
+
+        codes = np.asarray(values["step_path"], float)
+        out["step_paths"] = {name: int(np.sum(codes == i)) for i, name in enumerate(STEP_PATHS)
+                             if np.any(codes == i)}
     if "iterations" in values:
         it = np.asarray(values["iterations"], float)
         it = it[np.isfinite(it)]
