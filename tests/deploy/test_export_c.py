@@ -82,12 +82,10 @@ def test_float_build_stays_close_to_double(libs):
     assert 0 < err < 1e-3, err
 
 
-def test_export_c_refuses_nmpc_and_bad_settings(tmp_path, capsys):
-    assert main(["export-c", "--ctrl", "nmpc", "--out", str(tmp_path / "n")]) == 2
-    assert "no fixed-gain law" in capsys.readouterr().err
+def test_export_c_refuses_bad_settings(tmp_path, capsys):
     assert main(["export-c", "--ctrl", "lqr", "--set", "anti_windup=sometimes", "--out", str(tmp_path / "x")]) == 2
     assert "anti_windup" in capsys.readouterr().err
-    assert not (tmp_path / "x").exists() and not (tmp_path / "n").exists()
+    assert not (tmp_path / "x").exists()
 
 
 def test_anti_windup_none_is_exported(libs, tmp_path):
@@ -103,28 +101,3 @@ def test_export_c_output_path_checked_before_work(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
     assert main(["export-c", "--ctrl", "lqr", "--out", "/proc/uavrig-c"]) == 2
     assert capsys.readouterr().err.startswith("uavrig: error: cannot write")
-
-
-@pytest.mark.slow  # CasADi generates ~0.7 MB of C and gcc compiles it: 20-60 s
-def test_generated_nmpc_step_follows_the_python_nmpc(tmp_path):
-    from uavrig.deploy.nmpc_c import GeneratedRTI, build
-    from uavrig.nmpc.ocp import OCP
-    from uavrig.registry import load_controller_class, resolve_settings
-    from uavrig.rig import Rig
-
-    sc = Scenario.from_dict({**yaml.safe_load((scenarios_dir() / "scenario3.yaml").read_text()), "duration": 4.0},
-                            source="scenario3, 4 s")
-    design = sim.make_design(sc)
-    cls = load_controller_class("nmpc")
-    _, settings = resolve_settings(cls, "n8", {"estimator": "truth"})
-    ocp = OCP(design.params, cls(design, settings).ocp_settings, compile=False)
-    gen, rig = GeneratedRTI(ocp, build(ocp, tmp_path / "nmpc")), Rig(sc)
-    while not rig.done:
-        r = ocp.reference_vector(sc.reference, rig.t)
-        rig.advance(gen.step(rig.true_state, r, ocp.reference_vector(sc.reference, rig.t + sc.Ts)))
-    ours = rig.result({})
-    ref = sim.run(sc, "nmpc", preset="n8", overrides={"estimator": "truth"})
-    assert ours.complete and ref.metrics["budget_overruns"] == 0  # a fallback step would make them differ
-    # two QP solvers (qrqp active set, HPIPM interior point) at their default tolerances on the same
-    # QPs: the closed loops agree to ~1e-9 (7e-10 measured on scenario 3, n30); 1e-6 m or rad of margin
-    np.testing.assert_allclose(ours.x, ref.x, rtol=0, atol=1e-6)

@@ -10,7 +10,6 @@ from typing import Any
 
 from uavrig.cli.common import (
     EXIT_INTERRUPTED,
-    LINEAR_CTRL_HELP,
     CLIError,
     add_controller_options,
     add_rig_options,
@@ -27,14 +26,21 @@ from uavrig.timegrid import TS_DEFAULT
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``export-c`` and ``hil``."""
     p = sub.add_parser(
-        "export-c", help="write a linear design as a self-contained C99 library (for a board)",
+        "export-c", help="write a controller as a C library (for a board): a linear design or the NMPC",
         description="Write a linear controller design (pole placement, LQR) as a C99 library: uavrig_ctrl.h/.c "
                     "(observer, integrator, anti-windup, mixer; static memory, no allocation), the design's "
                     "numbers in uavrig_ctrl_data.h, a Makefile, an example (main.c, a replay tool) and a "
-                    "hardware-in-the-loop client (hil_client.c). Build with `make -C DIR`.")
-    add_controller_options(p, ctrl_help=LINEAR_CTRL_HELP)
+                    "hardware-in-the-loop client (hil_client.c). With --ctrl nmpc: the NMPC's real-time iteration "
+                    "(EKF, HPIPM's OCP QP through its C API, CasADi's generated code; buffers sized at export, "
+                    "allocated once at init) as uavrig_nmpc.h/.c with the same example and HIL client, against "
+                    "the casadi wheel's HPIPM and BLASFEO. Build with `make -C DIR`.")
+    add_controller_options(p, ctrl_help=EXPORT_CTRL_HELP)
     add_rig_options(p)
     p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
+    p.add_argument("--scenario", metavar="S",
+                   help="design for this scenario (built-in name or YAML): its rig parameters, sample period and "
+                        "controller choices, as `uavrig sim` and `uavrig hil client` do (instead of --params/--param "
+                        "and --Ts)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
     p.set_defaults(func=cmd_export_c)
 
@@ -89,6 +95,48 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=float, default=10.0, metavar="S",
                    help="wait this long for the server [s] (default %(default)s)")
     p.set_defaults(func=cmd_hil_client)
+
+
+def _export_nmpc(args: argparse.Namespace, cls: Any, settings: dict[str, Any], out: Path) -> int:
+    """``uavrig export-c --ctrl nmpc``: the NMPC's real-time iteration as a C library (uavrig.deploy.export_nmpc)."""
+    from uavrig import sim
+    from uavrig.controller import DesignModel
+    from uavrig.deploy.export_c import ExportError
+    from uavrig.deploy.export_nmpc import write_nmpc_library
+    from uavrig.registry import RegistryError, build_controller, resolve_settings
+    from uavrig.scenario import ScenarioError
+
+    ctrl = None
+    try:
+        if args.scenario is not None:  # the scenario's rig, Ts and controller choices, as sim and hil client
+            sc, cls, _name, preset, merged = sim.resolve(args.scenario, cls, preset=args.preset, overrides=settings)
+            Ts, source = sc.Ts, f"scenario {sc.name}"
+        else:
+            p = rig_params(args)
+            (preset, merged), Ts, source = resolve_settings(cls, args.preset, settings), args.Ts, "parameters"
+        cls.check_settings(merged, Ts=Ts)  # a bad value, or a set-up that cannot be exported, before any build
+        if merged.get("estimator", "ekf") != "ekf":
+            raise ExportError(f"estimator '{merged['estimator']}' needs the true state, which a board does not "
+                              "have: export with estimator=ekf")
+        if args.scenario is not None:
+            ctrl = build_controller(cls, sim.make_design(sc), preset=preset, settings=merged)
+        else:
+            from uavrig.model.linearize import linearize
+
+            design = DesignModel(params=p, linear=linearize(p, Ts=Ts), Ts=Ts)
+            ctrl = build_controller(cls, design, preset=preset, settings=merged)
+        files = write_nmpc_library(ctrl, out, preset=ctrl.preset, source=source)
+    except (RegistryError, ExportError, ScenarioError, ValueError) as exc:
+        hint = rig_parameter_hint(settings)
+        raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from None
+    except OSError as exc:
+        raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
+    finally:
+        if ctrl is not None:
+            ctrl.close()
+    print(f"wrote {len(files)} files to {out}/ (nmpc / {ctrl.preset or '-'}, {source}, Ts = {ctrl.design.Ts} s, "
+          f"N = {ctrl.ocp.N}); build with: make -C {out}")
+    return 0
 
 
 def _output_folder(path: str, what: str) -> Path:
@@ -232,14 +280,23 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
     return 0
 
 
+EXPORT_CTRL_HELP = "a linear controller (pole-placement, lqr, ...), nmpc, or path/to/file.py:ClassName"
+
+
 def cmd_export_c(args: argparse.Namespace) -> int:
     """``uavrig export-c --ctrl NAME --out DIR``."""
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
     out = _output_folder(args.out, "library folder")
     settings = parse_assignments(args.settings, "--set")
-    p = rig_params(args)
     cls = check_controller(args.ctrl, args.preset)
+    if args.scenario is not None and (args.rig_items or args.params):
+        raise CLIError("--scenario gives the rig parameters: give --param/--params in the scenario instead")
+    if cls.name == "nmpc":
+        return _export_nmpc(args, cls, settings, out)
+    if args.scenario is not None:
+        raise CLIError("--scenario: only the NMPC export designs for a scenario; the linear export takes --params")
+    p = rig_params(args)
     if not cls.implements("export"):
         raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
     from uavrig.controller import DesignModel
