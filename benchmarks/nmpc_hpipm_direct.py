@@ -37,7 +37,8 @@ def load_shim() -> ctypes.CDLL:
         raise SystemExit("uavrig: error: no C compiler (or the shim did not build): nothing to measure")
     dll = ctypes.CDLL(str(lib))
     dll.uavrig_hpipm_create.restype = ctypes.c_void_p
-    dll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int, ctypes.c_double]
+    dll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int] + [
+        ctypes.c_void_p] * 2
     dll.uavrig_hpipm_solve.restype = ctypes.c_int
     dll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
     return dll
@@ -58,7 +59,7 @@ def qp_case() -> tuple:
         y = plant.measure()
         if k in (10, 40, 100):  # a transient and a converged point
             _, r, guess, data = ctrl._prepared
-            x_u, _ = ctrl.ekf._update_fn(ctrl.ekf._x, ctrl.ekf._P, y)
+            x_u, _ = ctrl.ekf._update_fn(ctrl.ekf.x_dm, ctrl.ekf.P_dm, y)
             cases.append(ctrl.ocp.fix_x0(data, guess, x_u))
         u = ctrl.step(k * 0.05, y)
         plant.apply(u)
@@ -71,21 +72,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=500, help="calls per QP and way")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    from uavrig.nmpc.ocp import HPIPM_DEFAULTS
 
     load_start = os.getloadavg()
     ctrl, cases = qp_case()
     ocp = ctrl.ocp
-    from uavrig.nmpc.direct import HPIPM_MODES, a_map
+    from uavrig.nmpc.direct import a_map, option_arrays
 
     dll = load_shim()
     if dll:
         qd = np.ascontiguousarray(np.array(ocp.stage_state_weights).ravel())
         rm = np.ascontiguousarray(ocp.input_weight.T.ravel())  # HPIPM's Q, R: H's blocks / 2, i.e. the weights
         amap = a_map(ocp)
-        mode = HPIPM_MODES[HPIPM_DEFAULTS["mode"]]
+        mode, opt, given = option_arrays({})  # HPIPM_DEFAULTS, as the controller's direct path
         handle = dll.uavrig_hpipm_create(ocp.N, 8, 2, len(amap), amap.ctypes.data, qd.ctypes.data, rm.ctypes.data,
-                                         mode, float(HPIPM_DEFAULTS["mu0"]))
+                                         mode, opt.ctypes.data, given.ctypes.data)
         rows = []
         for case in cases:
             A, g, b, lb, ub = case
