@@ -43,9 +43,9 @@ def build(out: Path, *args: str) -> Path:
     return out
 
 
-def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray, overrides: dict | None = None) -> np.ndarray:
     """The Python NMPC's inputs on the measurements y with the reference held (as the HIL client does)."""
-    _, cls, _, preset, settings = sim.resolve(sc, "nmpc")
+    _, cls, _, preset, settings = sim.resolve(sc, "nmpc", overrides=overrides)
     ctrl = build_controller(cls, sim.make_design(sc), preset=preset, settings=settings)
     held = HeldReference()
     ctrl.reset(held)
@@ -57,18 +57,38 @@ def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+def replay(lib: Path, sc: Scenario, overrides: dict | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+    """The example on a closed-loop run's samples: (its output (K, 5), the Python NMPC's inputs, its stderr)."""
+    run = sim.run(sc, "nmpc", overrides=overrides)
+    lines = "\n".join(" ".join(repr(float(v)) for v in (*r, *y)) for r, y in zip(run.reference, run.y, strict=True))
+    r = subprocess.run([str(lib / "example")], input=lines + "\n", capture_output=True, text=True, check=True)
+    return np.loadtxt(r.stdout.splitlines(), ndmin=2), python_inputs(sc, run.y, run.reference, overrides), r.stderr
+
+
 @needs_cc
 def test_exported_nmpc_builds_clean_and_replays_the_python_nmpc(tmp_path):
     lib = build(tmp_path / "nmpc")
     assert {"uavrig_nmpc.h", "uavrig_nmpc_data.h", "uavrig_nmpc_fns.c", "nmpc.json"} <= {p.name for p in lib.iterdir()}
-    sc = shortened("scenario3", 5.0)
-    run = sim.run(sc, "nmpc")
-    lines = "\n".join(" ".join(repr(float(v)) for v in (*r, *y)) for r, y in zip(run.reference, run.y, strict=True))
-    r = subprocess.run([str(lib / "example")], input=lines + "\n", capture_output=True, text=True, check=True)
-    c = np.loadtxt(r.stdout.splitlines(), ndmin=2)
-    assert c.shape == (len(run.t), 5) and np.all(c[:, 2] == 0)  # every step OK (no fallback)
-    np.testing.assert_allclose(c[:, :2], python_inputs(sc, run.y, run.reference), rtol=0, atol=TOL_N)
-    assert "static_bytes" in r.stderr and "workspace_bytes" in r.stderr
+    c, py, err = replay(lib, shortened("scenario3", 5.0))
+    assert c.shape == (100, 5) and np.all(c[:, 2] == 0)  # every step OK (no fallback)
+    np.testing.assert_allclose(c[:, :2], py, rtol=0, atol=TOL_N)
+    assert "static_bytes" in err and "workspace_bytes" in err
+
+
+@pytest.mark.slow  # a build per set-up: 10-20 s each
+@needs_cc
+@pytest.mark.parametrize("overrides", [
+    {"input_set": "motors"},  # the motor polytope, its mixer in the generated code and the first sample's
+    {"parametric": False},  # the rig parameters folded into the code (no parameter vector)
+    {"N": 8, "sqp_iterations": 3, "qp_options": {"mode": "speed", "warm_start": 1}},
+])
+def test_exported_nmpc_set_ups_replay_the_python_nmpc(tmp_path, overrides):
+    import json
+
+    args = [a for k, v in overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
+    lib = build(tmp_path / "nmpc", *args)
+    c, py, _ = replay(lib, shortened("scenario3", 10.0), overrides)
+    np.testing.assert_allclose(c[:, :2], py, rtol=0, atol=TOL_N)
 
 
 def test_export_nmpc_refuses_what_a_board_cannot_run(tmp_path, capsys):
