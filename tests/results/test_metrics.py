@@ -118,3 +118,11 @@ def test_compute_on_a_synthetic_run() -> None:
     # a partial run is never reported as settled, even where it ended inside the band (y above)
     assert d["settling_time"] == {"x": None, "y": None} and d["settled"] == {"x": False, "y": False}
     assert d["residual_swing"] is None
+
+
+def test_step_paths_count_the_samples_of_each_execution_path() -> None:
+    from uavrig.controller import STEP_PATHS
+
+    codes = np.array([STEP_PATHS.index(p) for p in ("casadi", "direct", "direct", "fused", "direct")], float)
+    assert value_metrics({"step_path": codes})["step_paths"] == {"casadi": 1, "fused": 1, "direct": 3}
+    assert value_metrics({"step_path": np.full(4, 2.0)})["step_paths"] == {"direct": 4}
