@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 #: The fixed sources copied next to the generated header.
-SOURCES: tuple[str, ...] = ("uavrig_ctrl.h", "uavrig_ctrl.c", "main.c", "hil_client.c", "Makefile")
+SOURCES: tuple[str, ...] = ("uavrig_ctrl.h", "uavrig_ctrl.c", "main.c", "hil_client.c", "hil_controller.h", "Makefile")
 DATA_HEADER = "uavrig_ctrl_data.h"
 DESIGN_JSON = "design.json"
 

@@ -37,8 +37,10 @@ import numpy as np
 
 from uavrig.deploy.export_c import ExportError
 
-#: The fixed sources copied into the library folder (the Makefile from its template).
-SOURCES: tuple[str, ...] = ("uavrig_nmpc.h", "uavrig_nmpc.c", "main.c", "hil_client.c")
+#: The fixed sources copied into the library folder (the Makefile from its template); the HIL client
+#: is the linear library's (``deploy/c/hil_client.c``), with this library behind its hil_controller.h.
+SOURCES: tuple[str, ...] = ("uavrig_nmpc.h", "uavrig_nmpc.c", "main.c", "hil_controller.h")
+SHARED_SOURCES: tuple[str, ...] = ("hil_client.c",)
 GENERATED = "uavrig_nmpc_fns"
 DATA_HEADER = "uavrig_nmpc_data.h"
 INFO_JSON = "nmpc.json"
@@ -247,9 +249,12 @@ def write_nmpc_library(
     with atomic_folder(out) as tmp:
         for name in SOURCES:
             (tmp / name).write_bytes((src_dir / name).read_bytes())
+        for name in SHARED_SOURCES:
+            (tmp / name).write_bytes((resources.files("uavrig.deploy") / "c" / name).read_bytes())
         (tmp / "Makefile").write_text(makefile)
         (tmp / f"{GENERATED}.c").write_text(src)
         (tmp / f"{GENERATED}.h").write_text(header)
         (tmp / DATA_HEADER).write_text("\n".join(lines))
         (tmp / INFO_JSON).write_text(json.dumps(info, indent=1, default=str))
-    return [out / n for n in (*SOURCES, "Makefile", f"{GENERATED}.c", f"{GENERATED}.h", DATA_HEADER, INFO_JSON)]
+    written = (*SOURCES, *SHARED_SOURCES, "Makefile", f"{GENERATED}.c", f"{GENERATED}.h", DATA_HEADER, INFO_JSON)
+    return [out / n for n in written]

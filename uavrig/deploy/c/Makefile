@@ -21,7 +21,7 @@ libuavrig_ctrl.a: uavrig_ctrl.o
 example: main.c libuavrig_ctrl.a
 	$(CC) $(CFLAGS) main.c libuavrig_ctrl.a -o $@
 
-hil_client: hil_client.c libuavrig_ctrl.a
+hil_client: hil_client.c hil_controller.h libuavrig_ctrl.a
 	$(CC) $(CFLAGS) -D_POSIX_C_SOURCE=200112L hil_client.c libuavrig_ctrl.a -o $@
 
 clean:

@@ -1,6 +1,8 @@
 /*
- * hil_client.c: the uavrig_ctrl library as the controller end of uavrig's hardware-in-the-loop link
- * (protocol version 1, docs/hil.md). What a board runs against `uavrig hil serve`.
+ * hil_client.c: an exported uavrig controller library as the controller end of uavrig's
+ * hardware-in-the-loop link (protocol version 1, docs/hil.md). What a board runs against
+ * `uavrig hil serve`. The library it runs is the one of its folder, through hil_controller.h
+ * (uavrig_ctrl: a linear design; uavrig_nmpc: the NMPC).
  *
  *     ./hil_client [HOST [PORT]]      (default 127.0.0.1 9000)
  *
@@ -20,7 +22,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "uavrig_ctrl.h"
+#include "hil_controller.h"
 
 enum { HELLO = 1, SETUP = 2, MEASUREMENT = 3, COMMAND = 4, BYE = 5 };
 enum { HEADER_SIZE = 12, HELLO_SIZE = 44, SETUP_SIZE = 244, MEASUREMENT_SIZE = 68, COMMAND_SIZE = 28,
@@ -79,8 +81,7 @@ int main(int argc, char **argv)
     struct sockaddr_in server;
     struct timeval tv;
     unsigned char buf[512], out[64];
-    uavrig_ctrl c;
-    uavrig_real y[4], r[2], motors[2];
+    double y[4], r[2], motors[2];
     long answered = 0;
     uint32_t seq, last_seq = 0, reason = 0;
     int s, i, tries, started = 0;
@@ -98,7 +99,7 @@ int main(int argc, char **argv)
        the kernel reports the refused datagram at the next recv, which returns at once) */
     memset(out, 0, sizeof out);
     header(out, HELLO, 0);
-    memcpy(out + HEADER_SIZE, "uavrig_ctrl C", 13);
+    memcpy(out + HEADER_SIZE, HIL_CONTROLLER_NAME, sizeof HIL_CONTROLLER_NAME - 1);
     tv.tv_sec = 0;
     tv.tv_usec = 200000;
     setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
@@ -113,15 +114,11 @@ int main(int argc, char **argv)
         }
     }
     if (tries == 150) { fprintf(stderr, "no SETUP from %s:%d within 30 s\n", host, port); return 1; }
-    {
-        double Ts = get_f64(buf + HEADER_SIZE);
-        if (Ts != uavrig_ctrl_Ts())
-            fprintf(stderr, "warning: the server's Ts = %g s, this design's Ts = %g s\n", Ts, uavrig_ctrl_Ts());
-    }
+    hil_controller_setup(get_f64(buf + HEADER_SIZE), get_f64(buf + HEADER_SIZE + 20)); /* Ts, a1 */
     tv.tv_sec = 10;
     tv.tv_usec = 0;
     setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-    uavrig_ctrl_init(&c);
+    if (hil_controller_init() != 0) { fprintf(stderr, "the controller could not be set up (no memory)\n"); return 1; }
 
     for (;;) {
         n = recv(s, buf, sizeof buf, 0);
@@ -138,17 +135,18 @@ int main(int argc, char **argv)
             continue;                                            /* older: overtaken */
         }
         last_seq = seq;
-        for (i = 0; i < 4; ++i) y[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 8 + 8 * i);
-        for (i = 0; i < 2; ++i) r[i] = (uavrig_real)get_f64(buf + HEADER_SIZE + 40 + 8 * i);
-        if (!started) { uavrig_ctrl_reset(&c, r); started = 1; } else uavrig_ctrl_set_reference(&c, r);
-        uavrig_ctrl_step(&c, y, motors);
+        for (i = 0; i < 4; ++i) y[i] = get_f64(buf + HEADER_SIZE + 8 + 8 * i);
+        for (i = 0; i < 2; ++i) r[i] = get_f64(buf + HEADER_SIZE + 40 + 8 * i);
+        hil_controller_step(!started, y, r, motors);
+        started = 1;
         header(out, COMMAND, seq);
-        put_f64(out + HEADER_SIZE, (double)motors[0]);
-        put_f64(out + HEADER_SIZE + 8, (double)motors[1]);
+        put_f64(out + HEADER_SIZE, motors[0]);
+        put_f64(out + HEADER_SIZE + 8, motors[1]);
         send(s, out, COMMAND_SIZE, 0);
         ++answered;
     }
     fprintf(stderr, "answered %ld measurements (the server said BYE: %s)\n", answered, bye_text(reason));
+    hil_controller_finish(answered);
     close(s);
     return 0;
 }
