@@ -55,14 +55,13 @@ class Run:
 
 def closed_loop(scenario: Any, controller: str, preset: str, overrides: dict[str, Any], steps: int | None) -> Any:
     """One closed-loop run through uavrig.sim.run (the scenario cut to ``steps`` samples if given)."""
-    from dataclasses import replace
 
     from uavrig import sim
     from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario(scenario)
     if steps is not None and steps < sc.n_steps:
-        sc = replace(sc, duration=steps * sc.Ts)
+        sc = sc.replace(duration=steps * sc.Ts)
     return sim.run(sc, controller, preset=preset, overrides=overrides)
 
 

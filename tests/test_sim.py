@@ -57,7 +57,7 @@ def test_same_seed_same_result_with_noise(example: str) -> None:
     assert not a.equals(b)  # the timing really is left out only on request
     assert not np.array_equal(a.y[:, :2], a.x[:, :2])  # the noise is really on
     other = load_scenario("disturbance")
-    c = sim.run(Scenario(**{**other.__dict__, "seed": other.seed + 1}), example)
+    c = sim.run(other.replace(seed=other.seed + 1), example)
     assert not np.array_equal(a.y, c.y)
 
 

@@ -146,10 +146,21 @@ class HeldOverHorizon:
         return np.tile(np.asarray(self.reference(tt.ravel()[0]), dtype=float), (tt.size, 1)).reshape(*tt.shape, 2)
 
 
+def held_nmpc() -> type:
+    """The NMPC controller planning with the reference held over its horizon (:class:`HeldOverHorizon`)."""
+    from uavrig.registry import load_controller_class
+
+    nmpc = load_controller_class("nmpc")
+
+    class HeldNMPC(nmpc):  # type: ignore[misc, valid-type]
+        def reset(self, reference: object) -> None:
+            super().reset(HeldOverHorizon(reference))
+
+    return HeldNMPC
+
+
 def nmpc_study() -> None:
     """What the NMPC's preview of the shaped reference buys, and a heavier swing weight in its cost."""
-    import dataclasses
-
     base = load_scenario("scenario3")
     print("### The NMPC's preview (scenario 3, n30)\n")
     print("| reference | preview | max abs phi [rad] | residual swing [rad] | settle x [s] | settle y [s] | "
@@ -157,8 +168,7 @@ def nmpc_study() -> None:
     for sh in ("none", "zvd", "min-jerk"):
         sc = base if sh == "none" else with_shaping(base, sh)
         for preview in (True, False):
-            run_sc = sc if preview else dataclasses.replace(sc, reference=HeldOverHorizon(sc.reference))
-            m = sim.run(run_sc, "nmpc", preset="n30").metrics
+            m = sim.run(sc, "nmpc" if preview else held_nmpc(), preset="n30").metrics
             t = m.get("target", m)
             print(f"| {'step' if sh == 'none' else sh} | {'yes' if preview else 'no (held)'} | "
                   f"{_fmt(m['max_abs_phi'], 3)} | {_fmt(t['residual_swing'], 3)} | {_fmt(t['settling_time']['x'])} | "

@@ -131,6 +131,11 @@ class Params:
         """All values as a plain dict (YAML/JSON friendly)."""
         return dataclasses.asdict(self)
 
+    def changes(self) -> dict[str, Any]:
+        """The values that differ from Table 1's (the overrides that give these parameters)."""
+        default = Params()
+        return {k: v for k, v in self.to_dict().items() if v != getattr(default, k)}
+
     @classmethod
     def from_yaml(cls, path: str | Path, *, base: Params | None = None) -> Params:
         """Load parameters from a YAML mapping; keys not given keep the value of ``base``.

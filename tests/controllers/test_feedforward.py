@@ -45,7 +45,7 @@ def _short(shaping=None, duration=1.5):
     from uavrig.scenario.schema import load_scenario, with_shaping
 
     sc = load_scenario("scenario3")
-    sc = dataclasses.replace(sc, duration=duration)
+    sc = sc.replace(duration=duration)
     return sc if shaping is None else with_shaping(sc, shaping)
 
 

@@ -7,7 +7,6 @@ are then shared through the cache by every test here. The long horizons run in t
 from __future__ import annotations
 
 import importlib.util
-from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 
@@ -177,7 +176,7 @@ def test_parametric_closed_loop_equals_constants_folded(params: Params) -> None:
     margin while any real difference of the model would be far above it.
     """
     sc = load_scenario("scenario3")
-    sc = replace(sc, duration=4.0)
+    sc = sc.replace(duration=4.0)
     a = sim.run(sc, "nmpc", preset=FAST)
     b = sim.run(sc, "nmpc", preset=FAST, overrides={"parametric": False, "compile": False})
     assert np.max(np.abs(a.u_cmd - b.u_cmd)) <= 1e-6
@@ -534,7 +533,7 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
     budget takes the wall clock out of it (a late solve would fall back)."""
     from uavrig.rig import Rig
 
-    sc = replace(load_scenario("scenario3"), duration=2.0)
+    sc = load_scenario("scenario3").replace(duration=2.0)
     runs = []
     for warm in (True, False):
         ctrl = _controller(design, budget_fraction=1e6)

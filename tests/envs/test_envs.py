@@ -83,6 +83,21 @@ def test_seeds_reproduce_episodes():
     assert not np.array_equal(a, c)
 
 
+def test_an_episode_saves_its_own_scenario():
+    env = gym.make("uavrig/RigSwing-v0", scenario=short("swing", 0.2), randomize={"m1": {"uniform": [0.3, 0.6]}},
+                   initial_phi=(0.1, 0.2))
+    env.reset(seed=4)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(env.unwrapped.input_to_action(env.unwrapped.rig.hover_input))
+        done = term or trunc
+    sc, data = env.unwrapped.scenario, env.unwrapped.result.meta["scenario_data"]
+    assert data["seed"] == sc.seed == 4 and data["params"]["m1"] == sc.params.m1 != short("swing").params.m1
+    assert data["initial_state"][3] == sc.x0[3] and 0.1 <= sc.x0[3] <= 0.2
+    assert Scenario.from_dict(data, source=sc.source) == sc  # the saved data rebuilds the episode's scenario
+    env.close()
+
+
 def test_lqr_policy_reproduces_uavrig_sim_bit_for_bit():
     base = short("scenario3", 4.0)
     sc = Scenario.from_dict({**base.raw, "sensors": NOISY, "seed": 5}, source="noisy")

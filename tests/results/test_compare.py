@@ -181,19 +181,18 @@ def test_an_edited_plugin_file_runs_again_with_its_new_code(tmp_path, capsys):
 
 
 def test_a_replaced_seed_and_a_same_named_scenario_are_not_reused(tmp_path):
-    import dataclasses
 
     from uavrig.results.compare import run_or_reuse
-    from uavrig.scenario.schema import Scenario, StepReference, Waypoint
+    from uavrig.scenario.schema import Scenario
 
     folder = tmp_path / "runs" / "mine_lqr"
-    a = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, 0.3, 0.0),)))
+    a = Scenario({"name": "mine", "duration": 0.2, "reference": {"steps": [{"t": 0.0, "x": 0.3, "y": 0.0}]}})
     _, reused = run_or_reuse(a, "lqr", folder)
     assert not reused
     assert run_or_reuse(a, "lqr", folder)[1]  # the same scenario object: reused
     assert not run_or_reuse(a, "lqr", folder, fresh=True)[1]  # --fresh
-    assert not run_or_reuse(dataclasses.replace(a, seed=7), "lqr", folder)[1]
-    b = Scenario(name="mine", duration=0.2, reference=StepReference(steps=(Waypoint(0.0, -0.3, 0.0),)))
+    assert not run_or_reuse(a.replace(seed=7), "lqr", folder)[1]
+    b = a.replace(reference={"steps": [{"t": 0.0, "x": -0.3, "y": 0.0}]})
     res, reused = run_or_reuse(b, "lqr", folder)
     assert not reused and res.reference[-1, 0] == -0.3
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import shutil
 from pathlib import Path
 
 from uavrig.results import provenance
 from uavrig.results.provenance import canonical, controller_code
-from uavrig.scenario.schema import Scenario, StepReference, Waypoint, load_scenario
+from uavrig.scenario.schema import Scenario, load_scenario
 from uavrig.sim import run_fingerprint
 
 TOY = (Path(__file__).parents[1] / "toy_controller.py")
@@ -23,19 +22,19 @@ def test_seed_preset_settings_and_params_change_it():
     sc = load_scenario("scenario1")
     base = run_fingerprint(sc, "lqr")
     changed = {
-        run_fingerprint(dataclasses.replace(sc, seed=sc.seed + 1), "lqr"),
-        run_fingerprint(dataclasses.replace(sc, params=sc.params.replace(m1=sc.params.m1 * 1.01)), "lqr"),
+        run_fingerprint(sc.replace(seed=sc.seed + 1), "lqr"),
+        run_fingerprint(sc.replace(params=sc.params.replace(m1=sc.params.m1 * 1.01)), "lqr"),
         run_fingerprint(sc, "lqr", preset="design1"),
         run_fingerprint(sc, "pole-placement"),
     }
     assert base not in changed and len(changed) == 4
 
 
-def test_the_raw_text_does_not_count_but_the_fields_do():
-    ref = StepReference(steps=(Waypoint(0.0, 0.5, 0.0),))
-    a = Scenario(name="mine", duration=1.0, reference=ref, raw={"comment": "one"})
-    b = Scenario(name="mine", duration=1.0, reference=ref, raw={"comment": "two"})
-    c = Scenario(name="mine", duration=1.0, reference=StepReference(steps=(Waypoint(0.0, 0.4, 0.0),)))
+def test_where_the_data_came_from_does_not_count_but_its_values_do():
+    data = {"name": "mine", "duration": 1.0, "reference": {"steps": [{"t": 0.0, "x": 0.5, "y": 0.0}]}}
+    a = Scenario(data, source="one.yaml")
+    b = Scenario({**data, "seed": 0, "Ts": 0.05}, source="two.yaml")  # the defaults, written out
+    c = a.replace(reference={"steps": [{"t": 0.0, "x": 0.4, "y": 0.0}]})
     assert run_fingerprint(a, "lqr") == run_fingerprint(b, "lqr")
     assert run_fingerprint(a, "lqr") != run_fingerprint(c, "lqr")  # same name, other reference
 

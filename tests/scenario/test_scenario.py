@@ -11,10 +11,12 @@ import pytest
 
 from uavrig.scenario.schema import (
     ENCODER_RESOLUTIONS,
+    Scenario,
     ScenarioError,
     SensorModel,
     builtin_scenarios,
     load_scenario,
+    with_shaping,
 )
 
 GOOD = """\
@@ -198,3 +200,33 @@ def test_every_integrator_name_is_a_mujoco_integrator() -> None:
     assert list(plant.INTEGRATORS) == list(sampling.INTEGRATORS)
     assert plant.INTEGRATORS["RK4"] == int(mujoco.mjtIntegrator.mjINT_RK4)
     assert sampling.INTEGRATOR_DEFAULT in sampling.INTEGRATORS
+
+
+def test_replace_changes_the_data_and_checks_it_like_a_file():
+    s = load_scenario("scenario3")
+    short = s.replace(duration=1.0)
+    assert short.duration == 1.0 and short.raw["duration"] == 1.0 and s.duration == 20.0
+    assert with_shaping(short, "zvd").duration == 1.0  # the change is the data: shaping keeps it
+    assert with_shaping(short, "zvd").name == "scenario3-zvd"
+    with pytest.raises(ScenarioError, match=r"scenario3.yaml: duration: expected .*got -5"):
+        s.replace(duration=-5)
+    with pytest.raises(ScenarioError, match=r"initial_state\[3\]: expected .*\(phi, rad\), got 2.0"):
+        s.replace(x0=(0, 0, 0, 2.0, 0, 0, 0, 0))
+    with pytest.raises(ScenarioError, match="durationn: not a scenario key"):
+        s.replace(durationn=1.0)
+    moved = s.replace(x0=(0.1, 0, 0, 0, 0, 0, 0, 0), params=s.params.replace(m1=0.5), physics_timestep=0.0005)
+    assert (moved.x0[0], moved.params.m1, moved.physics_timestep) == (0.1, 0.5, 0.0005)
+    assert moved.raw["params"] == {"m1": 0.5} and moved.reference.start == (0.1, 0.0)  # the start moved too
+
+
+def test_a_scenario_is_its_data_read_once():
+    import dataclasses
+
+    s = load_scenario("scenario1")
+    assert Scenario(s.raw, source=s.source, name=s.name) == s
+    with pytest.raises(ValueError, match="init=False"):
+        dataclasses.replace(s, duration=1.0)  # a derived value cannot be set apart from the data
+    data = {"duration": 1.0, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.0}]}}
+    sc = Scenario(data)
+    data["duration"] = 9.0  # the scenario keeps its own copy
+    assert sc.raw["duration"] == sc.duration == 1.0

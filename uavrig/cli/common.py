@@ -395,21 +395,15 @@ def scenario_with_rig(sc: Any, args: argparse.Namespace) -> Any:
     scenario loader (so the same rules hold as for a file: the rig must be able to hover, the start and
     the reference must lie within the travel).
     """
-    import copy
-    import dataclasses
-
-    from uavrig.scenario.schema import Scenario, ScenarioError
+    from uavrig.scenario.schema import ScenarioError
 
     merged, where = rig_overrides(args)
     if not merged:
         return sc
-    data = copy.deepcopy(dict(sc.raw))
-    data["params"] = {**dict(data.get("params") or {}), **merged}
     try:
-        new = Scenario.from_dict(data, source=f"{sc.source or sc.name} with {where}", name=sc.name)
+        return sc.replace(params={**dict(sc.raw.get("params") or {}), **merged})
     except ScenarioError as exc:
-        raise CLIError(str(exc)) from None
-    return dataclasses.replace(new, source=sc.source)
+        raise CLIError(f"{exc} (rig parameters from {where})") from None
 
 
 def rig_parameter_hint(settings: Mapping[str, Any]) -> str:

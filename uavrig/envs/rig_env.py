@@ -8,7 +8,6 @@ options.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import sys
@@ -134,7 +133,7 @@ class RigEnv(gym.Env):
         changes: dict[str, Any] = {}
         if self.randomize:
             values = {name: float(draw(self.np_random)) for name, draw in self.randomize.items()}
-            changes["params"] = sc.params.with_overrides(values, source="randomize")
+            changes["params"] = {**dict(sc.raw.get("params") or {}), **values}
         if self.initial_phi is not None:
             x0 = list(sc.x0)
             x0[3] = float(self.np_random.uniform(*self.initial_phi))
@@ -142,7 +141,7 @@ class RigEnv(gym.Env):
         # the sensor noise: the scenario's own seed, or the seed given to reset (so that
         # reset(seed=S) is the run `uavrig sim` makes of the scenario with seed S)
         changes["seed"] = sc.seed if seed is None else int(seed)
-        return dataclasses.replace(sc, **changes)
+        return sc.replace(**changes)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         """Start an episode (see the class docstring; ``seed`` seeds the randomization and the noise)."""

@@ -205,7 +205,6 @@ def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
                    base: Params | None = None) -> tuple[Dataset, dict]:
     """The excitation experiment, run in closed loop by :func:`uavrig.sim.run` (the loop every run uses)."""
     from uavrig.controllers.lqr import LQRController
-    from uavrig.scenario.references import StepReference, Waypoint
     from uavrig.scenario.schema import Scenario
     from uavrig.sim import run
 
@@ -217,16 +216,19 @@ def run_excitation(values: Mapping[str, Any] | None = None, seed: int = 0,
         raise LabError(f"--set dt: {s['dt']} s is not a whole number of physics steps of {DEFAULT_TIMESTEP} s")
     rng = np.random.default_rng([seed, 1])  # the excitation's own stream; the sensor noise uses the run's seed
     n_ref = int(s["duration"] // s["ref_period"])
-    steps = tuple(Waypoint(float(i * s["ref_period"]), *(rng.choice([-1.0, 1.0], 2) * s["ref_amp"]).tolist())
-                  for i in range(1, max(n_ref, 1) + 1) if i * s["ref_period"] < s["duration"])
+    steps = [(float(i * s["ref_period"]), *(rng.choice([-1.0, 1.0], 2) * s["ref_amp"]).tolist())
+             for i in range(1, max(n_ref, 1) + 1) if i * s["ref_period"] < s["duration"]]
     n_bits = int(math.ceil(s["duration"] / s["prbs_period"])) + 1
     exc = rng.choice([-1.0, 1.0], (n_bits, 2)) * np.array([s["thrust_amp"], s["torque_amp"]])
     cls = type("ExcitedLQR", (_ExcitedLQR, LQRController),
                {"name": "lqr+prbs", "excitation": exc, "sample_time": s["dt"],
                 "samples_per_bit": max(1, int(round(s["prbs_period"] / s["dt"])))})
-    ref = StepReference(steps) if steps else StepReference((Waypoint(0.0, 0.0, 0.0),))
-    sc = Scenario(name="excitation", duration=s["duration"], reference=ref, sensors=sensor_model(sensors), params=p,
-                  seed=int(seed), Ts=s["dt"])
+    sc = Scenario({
+        "name": "excitation", "duration": s["duration"], "Ts": s["dt"], "seed": int(seed), "params": p.changes(),
+        "reference": {"steps": [{"t": t, "x": x, "y": y} for t, x, y in steps] or [{"t": 0.0, "x": 0.0, "y": 0.0}]},
+        "sensors": {"noise_std": {n: float(sensors[f"noise_{n}"]) for n in OUTPUT_NAMES},
+                    "quantization": bool(sensors["quantization"])},
+    }, source="the excitation experiment")
     res = run(sc, cls)
     if res.meta.get("end_reason") != "completed":
         raise LabError(f"the excitation run did not complete ({res.meta.get('end_reason')}: "

@@ -93,8 +93,15 @@ class ControllerChoice:
 class Scenario:
     """A closed-loop experiment. See ``docs/scenarios.md`` for every key of the YAML form.
 
+    A scenario holds its data once: ``raw``, the mapping of the YAML form. Every other attribute is
+    that mapping's checked reading, made when the scenario is built (``Scenario(raw, source=...)``
+    checks every value like a file's and raises :class:`ScenarioError` with the key path) and never
+    set apart from it. A change is a new scenario from changed data: :meth:`replace`.
+
     Attributes:
-        name: Short name (the file's stem unless given).
+        raw: The scenario's data, as written in the file (or given to :meth:`from_dict`).
+        source: Where the data came from, named in every error ("" if built in code).
+        name: Short name (``name`` in the data, else the name given when building, e.g. the file's stem).
         description: One line for ``uavrig list``.
         duration: Simulated time [s].
         x0: Initial state (8,), thesis order.
@@ -108,29 +115,33 @@ class Scenario:
         Ts: Controller sample period [s].
         physics_timestep: MuJoCo step [s] (Ts must be a whole multiple of it).
         integrator: MuJoCo integrator.
-        source: File the scenario came from ("" if built in code).
         realism: Motors, timing, sensor faults and travel safety of the real rig (:mod:`uavrig.realism.settings`;
             all default: the ideal rig).
 
     """
 
-    name: str
-    duration: float
-    reference: ScenarioReference
-    description: str = ""
-    x0: tuple[float, ...] = (0.0,) * coords.NX
-    sensors: SensorModel = field(default_factory=SensorModel)
-    disturbances: tuple[LoadImpulse, ...] = ()
-    params: Params = field(default_factory=Params)
-    param_overrides: Mapping[str, Any] = field(default_factory=dict)
-    seed: int = 0
-    controllers: Mapping[str, ControllerChoice] = field(default_factory=dict)
-    Ts: float = TS_DEFAULT
-    physics_timestep: float = PHYSICS_TIMESTEP_DEFAULT
-    integrator: str = INTEGRATOR_DEFAULT
+    raw: Mapping[str, Any] = field(compare=False, repr=False)
     source: str = ""
-    realism: _realism.Realism = field(default_factory=_realism.Realism)
-    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    name: str = "scenario"
+    duration: float = field(init=False)
+    reference: ScenarioReference = field(init=False)
+    description: str = field(init=False)
+    x0: tuple[float, ...] = field(init=False)
+    sensors: SensorModel = field(init=False)
+    disturbances: tuple[LoadImpulse, ...] = field(init=False)
+    params: Params = field(init=False)
+    param_overrides: Mapping[str, Any] = field(init=False)
+    seed: int = field(init=False)
+    controllers: Mapping[str, ControllerChoice] = field(init=False)
+    Ts: float = field(init=False)
+    physics_timestep: float = field(init=False)
+    integrator: str = field(init=False)
+    realism: _realism.Realism = field(init=False)
+
+    def __post_init__(self) -> None:
+        for key, value in _parse(self.raw, self.source or "<scenario>", default_name=self.name).items():
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "raw", dict(self.raw))  # a copy: the caller's mapping may change later
 
     @property
     def n_steps(self) -> int:
@@ -149,7 +160,39 @@ class Scenario:
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "<scenario>", name: str | None = None) -> Scenario:
         """Build and check a scenario from a mapping (as read from YAML); ``source`` names it in errors."""
-        return _parse(data, source, default_name=name or "scenario")
+        return cls(data, source=source, name=name or "scenario")
+
+    def replace(self, **changes: Any) -> Scenario:
+        """The scenario with some values changed, checked like a file's (the one way to change one).
+
+        Each keyword is a key of the YAML form (``duration``, ``seed``, ``initial_state``,
+        ``reference``, ``params``, ``sensors``, ``actuators``, ...: docs/scenarios.md) with a value of
+        that form, or one of the attributes ``x0`` (8 numbers), ``params`` (a :class:`~uavrig.params.Params`
+        or a mapping of overrides), ``physics_timestep`` and ``integrator``. The data is changed and
+        read again, so the result holds its data once and a bad value raises :class:`ScenarioError`
+        naming its key path, e.g. ``scenario3: duration: expected seconds > 0 ..., got -5``.
+        """
+        data = dict(self.raw)
+        for key, value in changes.items():
+            _put(data, key, value, self.source or self.name)
+        return Scenario(data, source=self.source, name=self.name)
+
+
+def _put(data: dict[str, Any], key: str, value: Any, source: str) -> None:
+    """Write one change of :meth:`Scenario.replace` into the data (the YAML form)."""
+    if key == "x0":
+        data["initial_state"] = [float(v) for v in value]
+    elif key == "params" and isinstance(value, Params):
+        data["params"] = value.changes()
+    elif key in ("physics_timestep", "integrator"):
+        physics = dict(data.get("physics") or {})
+        physics["timestep" if key == "physics_timestep" else "integrator"] = value
+        data["physics"] = physics
+    elif key in _TOP_KEYS:
+        data[key] = value
+    else:
+        raise ScenarioError(f"{source}: {key}: not a scenario key (expected one of {', '.join(_TOP_KEYS)}, x0, "
+                            "physics_timestep or integrator)")
 
 
 # --- loading -----------------------------------------------------------------------------------------
@@ -161,15 +204,13 @@ def with_shaping(sc: Scenario, shaping: str | Mapping[str, Any]) -> Scenario:
     The result is named ``<name>-<shaping>`` (a different run from the unshaped one); its values are
     checked like a file's, so a bad shaping raises ScenarioError naming ``reference.shaping``.
     """
-    raw = dict(sc.raw)
-    raw["reference"] = {**dict(raw.get("reference") or {}), "shaping": shaping}
     label = shaping if isinstance(shaping, str) else (
         str(shaping.get("type", "shaped")) if isinstance(shaping, Mapping) else "shaped")
     if isinstance(shaping, Mapping) and "type" not in shaping and {"x", "y"} & set(shaping):  # per axis
         label = "-".join(f"{ax}{v if isinstance(v, str) else (v or {}).get('type', 'shaped')}"
                          for ax, v in shaping.items() if isinstance(v, (str, Mapping)))
-    raw["name"] = f"{sc.name}-{label}"
-    return Scenario.from_dict(raw, source=sc.source, name=raw["name"])
+    reference = {**dict(sc.raw.get("reference") or {}), "shaping": shaping}
+    return sc.replace(reference=reference, name=f"{sc.name}-{label}")
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -211,7 +252,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
         path = builtins[text]
     source = display_path(path)
     data = read_yaml(path, what="scenario", error=ScenarioError, source=source, not_found=True)
-    return _parse(data, source, default_name=path.stem)
+    return Scenario(data, source=source, name=path.stem)
 
 
 # --- checking ----------------------------------------------------------------------------------------
@@ -222,7 +263,8 @@ _TOP_KEYS = (
 )
 
 
-def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
+def _parse(data: Any, source: str, *, default_name: str) -> dict[str, Any]:
+    """The checked reading of a scenario's data: each derived attribute of :class:`Scenario` by name."""
     c = Checker(source)
     if data is None:
         raise ScenarioError(f"{source}: the file is empty (expected a mapping with at least duration and reference)")
@@ -277,11 +319,10 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     c.raise_if_any(ScenarioError)
     assert seed is not None and duration is not None and reference is not None and x0 is not None
     assert Ts is not None and timestep is not None and integrator is not None
-    return Scenario(
+    return dict(
         name=name, description=description, duration=duration, x0=tuple(x0), reference=reference,
         sensors=sensors, disturbances=disturbances, params=params, param_overrides=overrides, seed=seed,
-        controllers=controllers, Ts=Ts, physics_timestep=timestep, integrator=integrator, source=source,
-        realism=realism, raw=dict(data),
+        controllers=controllers, Ts=Ts, physics_timestep=timestep, integrator=integrator, realism=realism,
     )
 
 
