@@ -29,6 +29,8 @@ import uuid
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from uavrig.errors import OutputError
+
 #: File name extensions each kind of output accepts (None: any).
 KIND_EXTENSIONS: dict[str, tuple[str, ...] | None] = {
     # what Matplotlib's Agg, PDF, PS and SVG backends write
@@ -48,7 +50,7 @@ LOCK_NAME = ".uavrig.lock"
 _TMP_MARK = ".tmp-"
 
 
-class OutputPathError(RuntimeError):
+class OutputPathError(OutputError, RuntimeError):
     """An output path cannot be written (the message names the path and why)."""
 
 

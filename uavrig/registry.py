@@ -25,11 +25,12 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.controller import Controller, DesignModel
+from uavrig.errors import InputError
 
 GROUP = "uavrig.controllers"
 
 
-class RegistryError(LookupError):
+class RegistryError(InputError, LookupError):
     """A controller name, file, class or preset could not be resolved; the message says what is available."""
 
 

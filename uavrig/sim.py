@@ -38,6 +38,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
+from uavrig.errors import InputError
 from uavrig.model.plant import Plant
 from uavrig.progress import Progress
 from uavrig.realism.rig import make_rig
@@ -57,11 +58,11 @@ from uavrig.scenario.schema import Scenario, load_scenario
 TRUTH_LABEL = "truth (study only)"
 
 
-class ControllerSetupError(ValueError):
+class ControllerSetupError(InputError, ValueError):
     """The controller refused its settings (or could not be designed); the message names it and its preset."""
 
 
-class ControllerContractError(TypeError):
+class ControllerContractError(InputError, TypeError):
     """The controller broke the plugin interface (docs/plugins.md), e.g. step() returned the wrong shape."""
 
 

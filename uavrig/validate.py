@@ -66,6 +66,8 @@ from collections.abc import Sequence as _SequenceABC
 from pathlib import Path
 from typing import Any as _AnyT
 
+from uavrig.errors import InputError
+
 __all__ = [
     "MISSING", "Any", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "Mapping", "Number", "Optional",
     "Sequence", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
@@ -79,7 +81,7 @@ _SPEC_KEY = "uavrig.validate.spec"
 _DOC_KEY = "uavrig.validate.doc"
 
 
-class BadValueError(ValueError):
+class BadValueError(InputError, ValueError):
     """One bad value: ``path`` (the key path, "" for the value itself) and ``message`` ("expected X, got Y")."""
 
     def __init__(self, path: str, message: str) -> None:
@@ -88,7 +90,7 @@ class BadValueError(ValueError):
         self.message = message
 
 
-class ValidationError(ValueError):
+class ValidationError(InputError, ValueError):
     """Several problems at once; ``problems`` holds one line each, the message is :func:`one_line` of them
     (``sep``: joined with it instead).
     """

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from toy_controller import plugin_example
 
-from uavrig.cli.app import CLIError, main
+from uavrig.cli import CLIError, main
 from uavrig.cli.sim import parse_settings
 
 TOY = (Path(__file__).parents[1] / "toy_controller.py")

@@ -21,15 +21,8 @@ import warnings
 from collections.abc import Sequence
 
 from uavrig import __version__
-from uavrig.cli.common import (
-    EXIT_BROKEN_PIPE,
-    EXIT_CONTROLLER_ERROR,
-    EXIT_INTERRUPTED,
-    EXIT_USAGE,
-    CLIError,
-    ControllerRaised,
-    OneLineParser,
-)
+from uavrig.cli.common import OneLineParser
+from uavrig.errors import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, ControllerError, UavrigError
 
 # Modules that contribute subcommands (each has register(subparsers)).
 COMMAND_MODULES: tuple[str, ...] = (
@@ -42,7 +35,7 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
-__all__ = ["CLIError", "build_parser", "main"]
+__all__ = ["build_parser", "main"]
 
 EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad input, 3 the controller raised, "
           "4 hil serve: the link was lost or the client said BYE, 130 interrupted (hil serve: the partial run "
@@ -86,17 +79,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
-    try:
-        return int(args.func(args) or 0)
-    except CLIError as exc:
-        print(f"uavrig: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
-    except ControllerRaised as exc:
-        print(f"uavrig: error: {exc.message}", file=sys.stderr)
-        if exc.details:
-            print(exc.details.rstrip("\n"), file=sys.stderr)
-        return EXIT_CONTROLLER_ERROR
+    try:
+        return int(args.func(args) or EXIT_OK)
+    except ControllerError as exc:  # one line, then the plugin's traceback
+        print(f"uavrig: error: {exc}", file=sys.stderr)
+        details = getattr(exc, "details", "")
+        if details:
+            print(details.rstrip("\n"), file=sys.stderr)
+        return exc.exit_code
+    except UavrigError as exc:  # every other kind: one line, the kind's exit code (uavrig.errors)
+        print(f"uavrig: error: {_one_line(str(exc))}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("uavrig: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -16,20 +16,15 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-# --- exit codes and errors -------------------------------------------------------------------------------
-EXIT_OK = 0
-EXIT_DIVERGED = 1  # a run diverged (its partial run is saved and marked); `check`: a row failed
-EXIT_USAGE = 2  # bad input: one line "uavrig: error: ..." on stderr
-EXIT_CONTROLLER_ERROR = 3  # the controller's own code raised (its traceback is printed below one line)
-EXIT_INTERRUPTED = 130  # Ctrl-C
-EXIT_BROKEN_PIPE = 141  # the reader of stdout went away
+from uavrig.errors import EXIT_USAGE, ControllerError, InputError
 
 
-class CLIError(Exception):
+# --- errors (the exit codes: uavrig.errors) ---------------------------------------------------------------
+class CLIError(InputError):
     """A user-facing error: printed as 'uavrig: error: ...' with exit code 2."""
 
 
-class ControllerRaised(Exception):  # noqa: N818 - it names what happened, as the message does
+class ControllerRaised(ControllerError):  # noqa: N818 - it names what happened, as the message does
     """The controller's own code raised; printed as one line, the plugin's traceback below it, exit code 3.
 
     Attributes:
@@ -57,7 +52,7 @@ class OneLineParser(argparse.ArgumentParser):
         command = self.prog.removeprefix("uavrig").strip()
         where = f"{command}: " if command else ""
         sys.stderr.write(f"uavrig: error: {where}{message} (see {self.prog} --help)\n")
-        sys.exit(2)
+        sys.exit(EXIT_USAGE)
 
     def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201, D102 - argparse's hook
         # A subcommand's parser gets every word after the subcommand: what it does not know is the
@@ -76,12 +71,14 @@ def hold_folder_lock(held: contextlib.ExitStack, folder: str | Path) -> None:
         CLIError: another uavrig process holds it (naming its pid), or the folder cannot be made.
 
     """
-    from uavrig.files import OutputPathError, folder_lock
+    from uavrig.files import OutputLockError, OutputPathError, folder_lock
 
     try:
         held.enter_context(folder_lock(folder))
+    except OutputLockError as exc:  # its message names the folder and the process that holds it
+        raise CLIError(str(exc)) from exc
     except OutputPathError as exc:
-        raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
+        raise CLIError(f"--out {folder}: {exc}") from exc
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -286,14 +283,11 @@ def check_controller(spec: str, preset: str | None = None) -> Any:
         CLIError: an unknown controller or preset (the message lists the known ones).
 
     """
-    from uavrig.registry import RegistryError, load_controller_class, resolve_settings
+    from uavrig.registry import load_controller_class, resolve_settings
 
-    try:
-        cls = load_controller_class(spec)
-        if preset is not None:
-            resolve_settings(cls, preset)
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from None
+    cls = load_controller_class(spec)  # a RegistryError (an input error) names what is available
+    if preset is not None:
+        resolve_settings(cls, preset)
     return cls
 
 
@@ -477,11 +471,11 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
 # --- scenarios and outputs ------------------------------------------------------------------------------
 def load_scenario_arg(spec: Any) -> Any:
     """The scenario named or given by ``spec`` (a CLIError with the loader's message otherwise)."""
-    from uavrig.scenario.schema import ScenarioError, load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     try:
         return load_scenario(spec)
-    except (ScenarioError, FileNotFoundError) as exc:
+    except FileNotFoundError as exc:  # (a ScenarioError is an input error: main prints it)
         raise CLIError(str(exc)) from None
 
 
@@ -493,12 +487,9 @@ def check_output(path: str | Path, kinds: str | Sequence[str] = "file", what: st
         CLIError: one line naming the path and what is wrong.
 
     """
-    from uavrig.files import OutputPathError, check_writable
+    from uavrig.files import check_writable
 
-    try:
-        return check_writable(path, kinds=kinds, what=what)
-    except OutputPathError as exc:
-        raise CLIError(str(exc)) from None
+    return check_writable(path, kinds=kinds, what=what)
 
 
 def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
@@ -519,8 +510,7 @@ def render_error(exc: Exception) -> CLIError:
 
 
 __all__ = [
-    "CLIError", "ControllerRaised", "EXIT_OK", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_CONTROLLER_ERROR",
-    "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
+    "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",
     "LINEAR_CTRL_HELP",

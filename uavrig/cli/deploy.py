@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.cli.common import (
-    EXIT_INTERRUPTED,
     LINEAR_CTRL_HELP,
     CLIError,
     add_controller_options,
@@ -21,6 +20,7 @@ from uavrig.cli.common import (
     rig_parameter_hint,
     rig_params,
 )
+from uavrig.errors import EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_LINK_LOST, EXIT_OK, EXIT_USAGE, InputError
 from uavrig.timegrid import TS_DEFAULT
 
 
@@ -110,7 +110,7 @@ def _output_folder(path: str, what: str) -> Path:
 
 def _hil_usage(parser: argparse.ArgumentParser) -> int:
     parser.print_help()
-    return 2
+    return EXIT_USAGE
 
 
 def _check_port(port: int, *, allow_zero: bool) -> None:
@@ -131,12 +131,9 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
         raise CLIError(f"--resends: expected 0..100, got {args.resends}")
     if not 0 <= args.drop < 1:
         raise CLIError(f"--drop: expected a fraction in [0, 1), got {args.drop}")
-    from uavrig.scenario.schema import ScenarioError, load_scenario
+    from uavrig.scenario.schema import load_scenario
 
-    try:
-        sc = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        raise CLIError(str(exc)) from None
+    sc = load_scenario(args.scenario)
     out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
     from uavrig.hil.server import ServeOptions
 
@@ -200,13 +197,13 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
         if reason == "completed":  # otherwise the line below says where the partial run is
             print(f"saved the run in {out}")
     if reason == "completed":
-        return 0
+        return EXIT_OK
     what = "diverged" if reason == "diverged" else "ended early"
     print(f"uavrig: the run {what}: {result.meta.get('message', reason)} (saved the partial run in {out})",
           file=sys.stderr)
     if interrupted:
         return EXIT_INTERRUPTED
-    return 1 if reason == "diverged" else 4
+    return EXIT_DIVERGED if reason == "diverged" else EXIT_LINK_LOST
 
 
 def cmd_hil_client(args: argparse.Namespace) -> int:
@@ -216,20 +213,18 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
     _check_port(args.port, allow_zero=False)
     settings = parse_assignments(args.settings, "--set")
     check_controller(args.ctrl, args.preset)
-    from uavrig.hil.client import HILClientError, run_client
-    from uavrig.registry import RegistryError
-    from uavrig.scenario.schema import ScenarioError
+    from uavrig.hil.client import run_client
 
     try:
         report = run_client(args.ctrl, host=args.host, port=args.port, preset=args.preset, overrides=settings,
                             scenario=args.scenario, timeout=args.timeout)
-    except (HILClientError, RegistryError, ScenarioError, ValueError) as exc:
+    except ValueError as exc:  # a bad setting from the controller's own checks (uavrig's errors: by kind, in main)
         raise CLIError(str(exc)) from None
     for text in report.warnings:
         print(f"uavrig hil client: warning: {text}", file=sys.stderr)
     print(f"uavrig hil client: {report.controller} answered {report.answered} measurements of {report.scenario} "
           f"({report.end or 'ended'})", file=sys.stderr)
-    return 0
+    return EXIT_OK
 
 
 def cmd_export_c(args: argparse.Namespace) -> int:
@@ -243,16 +238,16 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     if not cls.implements("export"):
         raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
     from uavrig.controller import DesignModel
-    from uavrig.deploy.export_c import ExportError, write_library
+    from uavrig.deploy.export_c import write_library
     from uavrig.model.linearize import linearize
-    from uavrig.registry import RegistryError, build_controller
+    from uavrig.registry import build_controller
 
     try:
         lm = linearize(p, Ts=args.Ts)
         ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset,
                                 overrides=settings)
         files = write_library({**ctrl.export(), "params": p.to_dict()}, out)
-    except (RegistryError, ExportError, ValueError) as exc:
+    except (InputError, ValueError) as exc:  # a bad name, setting or gain (ValueError: a plugin's own check)
         hint = rig_parameter_hint(settings)
         raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from None
     except OSError as exc:
@@ -260,4 +255,4 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     data = ctrl.export()
     print(f"wrote {len(files)} files to {out}/ ({data['controller']} / {data['preset'] or '-'}, Ts = {args.Ts} s); "
           f"build with: make -C {out}")
-    return 0
+    return EXIT_OK

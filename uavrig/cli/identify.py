@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.cli.common import CLIError, add_rig_options, check_output, parse_assignments, rig_params
+from uavrig.errors import EXIT_OK
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -81,7 +82,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                                  for k, v in r["settings"].items())
                 print(f"{n:16s} {r['description']}\n{'':16s} settings: {sets}")
             print("units: SI and radians, but drag-x's tilt in degrees; cmd_* on the ESC's 0..180 servo scale")
-        return 0
+        return EXIT_OK
     if not args.name:
         raise CLIError("experiment: name an experiment (uavrig experiment --list shows them)")
     if args.out is None:
@@ -91,19 +92,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     check_output(args.out, "file", "data file")
     values = parse_assignments(args.settings)
     base = rig_params(args)
-    try:
-        if args.name == "thrust-stand":
-            run, doc = lab.run_thrust_stand(values, seed=args.seed)
-        elif args.name == "excitation":
-            run, doc = lab.run_excitation(values, seed=args.seed, base=base)
-        else:
-            lab.split_settings(args.name, values, base)  # everything checked before the run
-            run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
-    except lab.LabError as exc:
-        raise CLIError(str(exc)) from exc
+    if args.name == "thrust-stand":
+        run, doc = lab.run_thrust_stand(values, seed=args.seed)
+    elif args.name == "excitation":
+        run, doc = lab.run_excitation(values, seed=args.seed, base=base)
+    else:
+        lab.split_settings(args.name, values, base)  # everything checked before the run
+        run, doc = lab.run_experiment(args.name, values, seed=args.seed, base=base)
     csv_path, yml = lab.write_run(args.out, run, doc)
     print(f"wrote {csv_path} ({len(run.t)} samples) and {yml}", file=sys.stderr)
-    return 0
+    return EXIT_OK
 
 
 def _split_list(text: str | None) -> list[str]:
@@ -112,7 +110,7 @@ def _split_list(text: str | None) -> list[str]:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """Run ``uavrig identify``."""
-    from uavrig.identify.data import DataError, load_experiment, parse_locked, read_csv
+    from uavrig.identify.data import load_experiment, parse_locked, read_csv
 
     for path, kind, what in ((args.out, "file", "parameter file"), (args.plot, "figure", "figure")):
         if path is not None:
@@ -120,31 +118,25 @@ def cmd_identify(args: argparse.Namespace) -> int:
     base = rig_params(args)
     names = _split_list(args.fit)
     tmap = _thrust_map(args.thrust_map)
-    try:
-        locked = parse_locked(args.locked, "--locked") if args.locked is not None else None
-        loaded = []  # (dataset, locked joints from the command line or None); read before the heavy imports
-        for f in args.files:
-            path = Path(f)
-            if path.suffix.lower() in (".yaml", ".yml"):
-                if locked is not None:
-                    raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
-                loaded += [(d, None) for d in load_experiment(path)]
-            elif path.suffix.lower() == ".csv":
-                loaded.append((read_csv(path), locked or {}))
-            else:
-                raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
-        if not 0 < args.max_step <= 0.1:
-            raise CLIError(f"--max-step: expected 0 < S <= 0.1 s, got {args.max_step}")
-    except DataError as exc:
-        raise CLIError(str(exc)) from exc
+    locked = parse_locked(args.locked, "--locked") if args.locked is not None else None
+    loaded = []  # (dataset, locked joints from the command line or None); read before the heavy imports
+    for f in args.files:
+        path = Path(f)
+        if path.suffix.lower() in (".yaml", ".yml"):
+            if locked is not None:
+                raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
+            loaded += [(d, None) for d in load_experiment(path)]
+        elif path.suffix.lower() == ".csv":
+            loaded.append((read_csv(path), locked or {}))
+        else:
+            raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
+    if not 0 < args.max_step <= 0.1:
+        raise CLIError(f"--max-step: expected 0 < S <= 0.1 s, got {args.max_step}")
     from uavrig.identify import fit as fitmod  # CasADi, SciPy
 
-    try:
-        datasets = [fitmod.apply_locked(d, lk) for d, lk in loaded]
-        result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap,
-                            max_step=args.max_step)
-    except (DataError, fitmod.FitError) as exc:
-        raise CLIError(str(exc)) from exc
+    datasets = [fitmod.apply_locked(d, lk) for d, lk in loaded]
+    result = fitmod.fit(datasets, names, base, offsets=_split_list(args.offsets), thrust_map=tmap,
+                        max_step=args.max_step)
     quick = closed_form_checks(datasets, base)
     if args.out is not None:
         fitmod.write_params_yaml(args.out, result, sources=[str(f) for f in args.files])
@@ -161,7 +153,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
                   f"{q['c_phi']:.4g} +- {q['c_phi_std']:.2g} N m s, I_S1 from the frequency {q['I_S1_from_omega']:.4g}")
     for w in result.warnings:
         print(f"uavrig: warning: {w}", file=sys.stderr)
-    return 0
+    return EXIT_OK
 
 
 def closed_form_checks(datasets: Any, base: Any) -> list[dict[str, Any]]:

@@ -17,6 +17,7 @@ from uavrig.cli.common import (
     check_output,
     rig_params,
 )
+from uavrig.errors import EXIT_DIVERGED, EXIT_OK
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
 
 if TYPE_CHECKING:
@@ -117,7 +118,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(json.dumps(report.to_json(), indent=2))
     else:
         print(report.table())
-    return 0 if report.passed else 1
+    return EXIT_OK if report.passed else EXIT_DIVERGED
 
 
 def _matrix_text(name: str, m: np.ndarray) -> str:
@@ -143,11 +144,11 @@ def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
 def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> Any:
     """The controller class ``cls`` (see :func:`_linear_class`) with ``--preset`` designed on ``lm``."""
     from uavrig.controller import DesignModel
-    from uavrig.registry import RegistryError, build_controller
+    from uavrig.registry import build_controller
 
     try:
         return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
-    except (RegistryError, ValueError) as exc:
+    except ValueError as exc:  # a plugin's own check (uavrig's errors: by kind, in main)
         raise CLIError(str(exc)) from None
 
 
@@ -217,7 +218,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(out, indent=2))
-    return 0
+    return EXIT_OK
 
 
 def cmd_sim_free(args: argparse.Namespace) -> int:
@@ -278,7 +279,7 @@ def cmd_sim_free(args: argparse.Namespace) -> int:
         print(msg, file=sys.stderr)
     else:
         print(msg)
-    return 0
+    return EXIT_OK
 
 
 def cmd_export_controller(args: argparse.Namespace) -> int:
@@ -299,7 +300,7 @@ def cmd_export_controller(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
     print(f"wrote {out} ({data['controller']} / {data['preset']}, Ts = {data['Ts']} s)")
-    return 0
+    return EXIT_OK
 
 
 def cmd_export_model(args: argparse.Namespace) -> int:
@@ -317,4 +318,4 @@ def cmd_export_model(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CLIError(f"cannot write {out} ({exc.strerror or exc})") from None
     print(f"wrote {out}")
-    return 0
+    return EXIT_OK

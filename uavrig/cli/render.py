@@ -27,6 +27,7 @@ from uavrig.cli.common import (
     video_settings,
     warn,
 )
+from uavrig.errors import EXIT_OK, InputError
 
 DEMO_SCENARIO = "scenario3"
 DEMO_CONTROLLER = "nmpc"
@@ -108,7 +109,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             print(f"video: {path}")
     except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
         raise render_error(exc) from exc
-    return 0
+    return EXIT_OK
 
 
 def _load_run(run_cls: Any, run_dir: str) -> Any:
@@ -150,16 +151,14 @@ def _out_dir(path: Path) -> Path:
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
     from uavrig.files import OutputPathError
-    from uavrig.registry import RegistryError
     from uavrig.render.frames import RenderError
     from uavrig.results.compare import compare
-    from uavrig.sim import ControllerSetupError
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
                        fresh=args.fresh, progress=not args.no_progress and sys.stderr.isatty(), log=print,
                        render_settings=args.render_settings, settings=settings)
-    except (RegistryError, ControllerSetupError) as exc:
+    except InputError as exc:  # a bad controller name, preset or setting
         hint = rig_parameter_hint({k: v for s in (settings or {}).values() for k, v in s.items()})
         raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
     except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
@@ -185,7 +184,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print("wrote:")
     for f in res.files():
         print(f"  {f}")
-    return 0
+    return EXIT_OK
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -193,7 +192,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = _out_dir(Path(args.out))
     sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
 
-    from uavrig.files import OutputPathError, folder_lock
+    from uavrig.files import folder_lock
     from uavrig.results.compare import slug
 
     video_settings(args)
@@ -202,11 +201,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
 
     print(f"[1/2] {sc.name} with {DEMO_CONTROLLER}")
-    try:
-        with folder_lock(out):
-            return _demo(sc, out, runs_dir, stem, args, progress)
-    except OutputPathError as exc:  # e.g. another run writes into this folder (the message names its pid)
-        raise CLIError(str(exc)) from exc
+    with folder_lock(out):  # an OutputLockError when another run writes into this folder (naming its pid)
+        return _demo(sc, out, runs_dir, stem, args, progress)
 
 
 def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespace, progress: bool) -> int:
@@ -250,4 +246,4 @@ def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespac
     for f in written + res.files():
         print(f"  {f}")
     print(f"  saved runs: {runs_dir}/ (render one again with: uavrig render {runs_dir / stem} --video FILE.mp4)")
-    return 0
+    return EXIT_OK

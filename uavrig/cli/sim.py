@@ -39,6 +39,7 @@ from uavrig.cli.common import (
     video_settings,
     warn,
 )
+from uavrig.errors import EXIT_DIVERGED, EXIT_OK, InputError
 from uavrig.results.tables import metrics_table
 
 DEFAULT_OUT = Path("out")
@@ -111,11 +112,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     check_controller(args.ctrl, args.preset)  # before the loop's modules (MuJoCo) are imported
 
-    from uavrig.params import ParamsError
-    from uavrig.registry import RegistryError
     from uavrig.results.run import META_FILE, METRICS_FILE, SERIES_FILE, to_jsonable
-    from uavrig.scenario.schema import ScenarioError
-    from uavrig.sim import ControllerContractError, ControllerSetupError, run
+    from uavrig.sim import run
 
     if args.video:
         video_settings(args)
@@ -130,7 +128,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 sc = with_shaping(sc, args.shaping)
             result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
                          progress=tty and not args.quiet and not args.json)
-        except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
+        except InputError as exc:  # a bad scenario, controller name, parameter or setting
             hint = rig_parameter_hint(overrides)
             raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
 
@@ -168,8 +166,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if result.diverged:
         print(f"uavrig: the run diverged: {result.meta.get('message', '')} (saved the partial run in {out})",
               file=sys.stderr)
-        return 1
-    return 0
+        return EXIT_DIVERGED
+    return EXIT_OK
 
 
 def _video_module() -> Any:
@@ -201,13 +199,10 @@ def _check_video_path(path: Path) -> None:
 
 def cmd_list(args: argparse.Namespace) -> int:
     """Run ``uavrig list``."""
-    from uavrig.registry import RegistryError, load_controller_class, registered
+    from uavrig.registry import load_controller_class, registered
     from uavrig.scenario.schema import list_scenarios
 
-    try:
-        entries = registered()
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from exc
+    entries = registered()
     controllers = []
     for name, entry in entries.items():
         row: dict[str, Any] = {"name": name, "target": entry.target}
@@ -220,7 +215,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     scenarios = [{"name": n, "description": d} for n, d in list_scenarios()]
     if args.json:
         print(json.dumps({"controllers": controllers, "scenarios": scenarios}))
-        return 0
+        return EXIT_OK
     print("controllers (uavrig sim SCENARIO --ctrl NAME [--preset P]):")
     width = max((len(c["name"]) for c in controllers), default=4)
     for c in controllers:
@@ -232,4 +227,4 @@ def cmd_list(args: argparse.Namespace) -> int:
     width = max((len(s["name"]) for s in scenarios), default=4)
     for s in scenarios:
         print(f"  {s['name']:<{width}}  {s['description']}")
-    return 0
+    return EXIT_OK

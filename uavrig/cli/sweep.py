@@ -18,13 +18,13 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.cli.common import (
-    EXIT_INTERRUPTED,
     CLIError,
     OneLineParser,
     add_rig_options,
     check_output_dir,
     rig_overrides,
 )
+from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
 
 _SUBCOMMANDS = ("report", "show")
 
@@ -125,8 +125,7 @@ def _error(exc: Exception) -> CLIError:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig sweep SWEEP.yaml --out DIR ...``."""
-    from uavrig.files import OutputPathError
-    from uavrig.sweep import SweepError, SweepInterruptedError, load_sweep, make_report, plan, run_sweep
+    from uavrig.sweep import SweepInterruptedError, load_sweep, make_report, plan, run_sweep
 
     if args.address and args.backend != "ray":
         raise CLIError("--address names a Ray cluster: add --backend ray")
@@ -149,13 +148,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     except SweepInterruptedError as exc:
         print(f"uavrig: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (SweepError, OutputPathError) as exc:
-        raise _error(exc) from exc
     summary = make_report(args.out, with_figures=not args.no_figures)
     summary["run"] = {"backend": outcome.backend, "workers": outcome.workers, "ran": outcome.ran,
                       "reused": outcome.reused, "elapsed_s": round(outcome.elapsed_s, 3)}
     _print_report(summary, args.json, args.out)
-    return 0
+    return EXIT_OK
 
 
 def _print_report(summary: dict[str, Any], as_json: bool, folder: Path) -> None:
@@ -170,7 +167,6 @@ def _print_report(summary: dict[str, Any], as_json: bool, folder: Path) -> None:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``uavrig sweep report DIR [--json]``."""
-    from uavrig.files import OutputPathError
     from uavrig.sweep import make_report, store
 
     if not args.folder.is_dir() or store.read_manifest(args.folder) is None:
@@ -182,30 +178,24 @@ def cmd_report(args: argparse.Namespace) -> int:
         if len(success_map) != 2 or any(q not in known for q in success_map):
             raise CLIError(f"--map expects two of the sweep's quantities ({', '.join(known)}) as Q1,Q2, "
                            f"got {args.map!r}")
-    try:
-        summary = make_report(args.folder, with_figures=not args.no_figures, success_map=success_map)
-    except OutputPathError as exc:
-        raise _error(exc) from exc
+    summary = make_report(args.folder, with_figures=not args.no_figures, success_map=success_map)
     _print_report(summary, args.json, args.folder)
-    return 0
+    return EXIT_OK
 
 
 def cmd_show(args: argparse.Namespace) -> int:
     """``uavrig sweep show RESULTS --sample K``: the sample as a scenario YAML on stdout."""
     import yaml
 
-    from uavrig.sweep import SweepError, store
+    from uavrig.sweep import store
     from uavrig.sweep.show import sample_yaml_data
 
     folder = args.results if args.results.is_dir() else args.results.parent
     if store.read_manifest(folder) is None:
         raise CLIError(f"{args.results}: not a sweep folder (no {store.MANIFEST}); give the --out of `uavrig sweep`")
-    try:
-        data, note = sample_yaml_data(folder, args.sample, args.controller)
-    except SweepError as exc:
-        raise _error(exc) from exc
+    data, note = sample_yaml_data(folder, args.sample, args.controller)
     if note:
         print(f"uavrig: warning: {note}", file=sys.stderr)
     sys.stdout.write(f"# sample {args.sample} of the sweep in {folder}\n")
     sys.stdout.write(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
-    return 0
+    return EXIT_OK

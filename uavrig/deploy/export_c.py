@@ -17,13 +17,15 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.errors import InputError
+
 #: The fixed sources copied next to the generated header.
 SOURCES: tuple[str, ...] = ("uavrig_ctrl.h", "uavrig_ctrl.c", "main.c", "hil_client.c", "Makefile")
 DATA_HEADER = "uavrig_ctrl_data.h"
 DESIGN_JSON = "design.json"
 
 
-class ExportError(ValueError):
+class ExportError(InputError, ValueError):
     """The design cannot be written as this C library (the text says why)."""
 
 

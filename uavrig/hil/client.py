@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.errors import LinkError
 from uavrig.hil import protocol as wire
 
 
-class HILClientError(RuntimeError):
+class HILClientError(LinkError, RuntimeError):
     """The link could not be set up or was lost (the text says why)."""
 
 

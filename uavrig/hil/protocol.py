@@ -12,6 +12,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+from uavrig.errors import LinkError
+
 MAGIC = b"UVRG"
 VERSION = 1
 
@@ -52,7 +54,7 @@ OUTPUTS_TEXT = "x:m,y:m,theta:rad,phi:rad"
 INPUTS_TEXT = "T_l:N,T_r:N"
 
 
-class ProtocolError(ValueError):
+class ProtocolError(LinkError, ValueError):
     """A datagram that is not a valid message of this protocol version (the text says why)."""
 
 

@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from uavrig.coords import OUTPUT_NAMES
+from uavrig.errors import InputError
 
 #: Columns of the data format, in the order they are written.
 INPUT_GROUPS: dict[str, tuple[str, str]] = {"u": ("T", "M"), "motors": ("T_l", "T_r"), "cmd": ("cmd_l", "cmd_r")}
@@ -39,7 +40,7 @@ LIMITS: dict[str, float] = {"theta": 2 * math.pi, "phi": 2 * math.pi, "x": 10.0,
 LOCKABLE: tuple[str, ...] = OUTPUT_NAMES
 
 
-class DataError(ValueError):
+class DataError(InputError, ValueError):
     """A data or experiment file is malformed; the message names the file, the line and the column."""
 
 

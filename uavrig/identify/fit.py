@@ -21,6 +21,7 @@ import yaml
 from scipy import optimize, stats
 
 from uavrig.coords import OUTPUT_NAMES, input_from_motors
+from uavrig.errors import InputError
 from uavrig.identify.data import DataError, Dataset
 from uavrig.identify.simulate import DEFAULT_MAX_STEP, MODEL_PARAMS, LockedModel, Simulator
 from uavrig.params import Params, limits
@@ -34,7 +35,7 @@ MIN_RESIDUALS_PER_UNKNOWN = 3
 _HORIZONS = (0.25, 0.5, 1.0)  # the fit is warmed up on growing parts of long records (a wrong start frequency)
 
 
-class FitError(ValueError):
+class FitError(InputError, ValueError):
     """The fit cannot be set up as asked (the message says why)."""
 
 

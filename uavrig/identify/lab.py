@@ -19,6 +19,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.coords import OUTPUT_NAMES
+from uavrig.errors import InputError
 from uavrig.identify.data import Dataset, write_csv, write_experiment
 from uavrig.model.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
 from uavrig.params import Params, param_names
@@ -29,7 +30,7 @@ from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
 LAB_NOISE: dict[str, float] = {"x": 5e-4, "y": 5e-4, "theta": 2e-3, "phi": 2e-3}
 
 
-class LabError(ValueError):
+class LabError(InputError, ValueError):
     """An experiment name or setting is not valid (the message names it)."""
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig import timegrid as sampling
+from uavrig.errors import RunError
 from uavrig.params import Params
 from uavrig.resources import rig_path, scene_path
 
@@ -35,7 +36,7 @@ _STATE = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # everything mj_step reads: s
 _PLACEHOLDER_INERTIA = 1e-3  # rotational inertia of the two sliding bodies: they never rotate
 
 
-class DivergenceError(RuntimeError):
+class DivergenceError(RunError, RuntimeError):
     """The simulation left the physically meaningful region (NaN, or MuJoCo flagged bad accelerations)."""
 
 

@@ -38,6 +38,8 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from uavrig.errors import InputError
+
 #: One kilogram-force [N] (standard gravity), the unit of the thesis's thrust measurements.
 KGF = 9.80665
 
@@ -45,7 +47,7 @@ ThrustUnit = Literal["N", "kgf", "g"]
 _UNIT_TO_N: dict[str, float] = {"N": 1.0, "kgf": KGF, "g": KGF / 1000.0}
 
 
-class ThrustMapError(ValueError):
+class ThrustMapError(InputError, ValueError):
     """A thrust map cannot be built from the given values or file; the message says which value and why."""
 
 

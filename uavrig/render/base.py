@@ -19,10 +19,13 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.errors import OutputError
 from uavrig.files import OutputPathError as OutputPathError  # re-exported: raised for output paths
 
 BACKEND_FAILED = 3
 """Exit code of the worker when its GL backend cannot start."""
+WORKER_FAILED = 1
+"""Exit code of the worker when its job failed otherwise (a bad setting, an error it reports)."""
 
 # The box [m] in the camera's view plane that must stay in the picture, beyond the travel range.
 _RAIL_TOP = 1.35  # rail (models/rig.xml: z = 1.25, half height 0.02) plus margin
@@ -36,7 +39,7 @@ _MAX_SWING = 0.6  # [rad] largest pendulum swing kept in the picture
 FRAMINGS: tuple[str, ...] = ("work", "travel")
 
 
-class RenderError(RuntimeError):
+class RenderError(OutputError, RuntimeError):
     """Rendering failed (the message says why)."""
 
 

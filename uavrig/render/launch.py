@@ -29,6 +29,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from uavrig.errors import EXIT_OK
 from uavrig.render.base import BACKEND_FAILED, RenderBackendError, RenderError, Track
 
 BACKENDS: tuple[str, ...] = ("egl", "osmesa")
@@ -100,7 +101,7 @@ def _run_worker(job: Mapping[str, Any], tracks: Iterable[Track], base_env: dict[
             [sys.executable, "-m", "uavrig.render.worker.main", str(workdir / "job.json")],
             env=child_env, quiet=not job.get("progress"),
         )
-        if proc.returncode == 0:
+        if proc.returncode == EXIT_OK:
             return workdir
         info = json.loads(status.read_text()) if status.exists() else {}
         if proc.returncode == BACKEND_FAILED:

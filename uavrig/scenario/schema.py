@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from uavrig import coords
+from uavrig.errors import InputError
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.realism import settings as _realism
 from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
@@ -54,7 +55,7 @@ _ANGLE_LIMIT = math.pi / 2
 _RATE_LIMIT = 10.0
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError, ValueError):
     """A scenario file is malformed; each line names the file, the key path and what was expected."""
 
 

@@ -12,12 +12,14 @@ import re
 from collections.abc import Mapping, MutableMapping
 from typing import Any
 
+from uavrig.errors import InputError
+
 _KEY = r"[^.\[\]\s]+"
 _FULL = re.compile(rf"{_KEY}(?:\.{_KEY}|\[-?\d+\])*")
 _TOKEN = re.compile(rf"\.?({_KEY})|\[(-?\d+)\]")
 
 
-class PathError(ValueError):
+class PathError(InputError, ValueError):
     """A path is malformed or does not fit the mapping it is applied to (the message says why)."""
 
 

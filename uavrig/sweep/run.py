@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uavrig.errors import InterruptError
 from uavrig.sweep import store
 from uavrig.sweep.sampling import sample_scenario, sample_values
 from uavrig.sweep.spec import Sweep, SweepError, describe_sweep
@@ -34,7 +35,7 @@ from uavrig.sweep.worker import Task, run_chunks, run_tasks, warm_up
 BACKENDS: tuple[str, ...] = ("local", "ray")
 
 
-class SweepInterruptedError(Exception):
+class SweepInterruptedError(InterruptError):
     """The sweep was stopped (Ctrl-C) before every run finished; what finished is kept."""
 
     def __init__(self, done: int, total: int) -> None:

@@ -31,6 +31,7 @@ from typing import Any
 import yaml
 
 from uavrig import validate as v
+from uavrig.errors import InputError
 from uavrig.resources import display_path
 from uavrig.sweep.paths import PathError, parse_path, set_path, with_values
 
@@ -41,7 +42,7 @@ MAX_TASKS = 1_000_000
 _BUILTIN_DIR = Path(__file__).resolve().parent / "builtin"
 
 
-class SweepError(ValueError):
+class SweepError(InputError, ValueError):
     """A sweep file is malformed or cannot be resolved; the message names the key path of each problem."""
 
 

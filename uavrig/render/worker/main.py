@@ -21,7 +21,8 @@ import sys
 import traceback
 from pathlib import Path
 
-from uavrig.render.base import BACKEND_FAILED
+from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
+from uavrig.render.base import BACKEND_FAILED, WORKER_FAILED
 
 
 def _fail(status: Path, message: str, code: int) -> int:
@@ -39,7 +40,7 @@ def main(argv: list[str]) -> int:
     try:
         return _main(argv)
     except KeyboardInterrupt:
-        return 130
+        return EXIT_INTERRUPTED
 
 
 def _main(argv: list[str]) -> int:
@@ -99,10 +100,10 @@ def _main(argv: list[str]) -> int:
     except RenderBackendError as exc:  # no GL context: raised by the first RigRenderer, before any output
         return _fail(status, str(exc), BACKEND_FAILED)
     except ValueError as exc:  # a bad setting or input (camera name, size, track): the message says which
-        return _fail(status, str(exc), 1)
+        return _fail(status, str(exc), WORKER_FAILED)
     except Exception as exc:  # reported to the parent, which raises it with this text
-        return _fail(status, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", 1)
-    return 0
+        return _fail(status, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", WORKER_FAILED)
+    return EXIT_OK
 
 
 if __name__ == "__main__":
