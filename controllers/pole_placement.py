@@ -88,7 +88,7 @@ class PolePlacementSettings(LinearSettings):
     poles: np.ndarray = validate.setting(spec=Poles(N_AUG), doc=f"a list of {N_AUG} closed-loop poles")
     observer_factor: float = validate.setting(
         OBSERVER_FACTOR, validate.Number(0.0, lo_open=True, expect="a positive number"))
-    observer_poles: np.ndarray | None = validate.setting(None, validate.Optional(Poles(coords.NX)))
+    observer_poles: np.ndarray | None = validate.setting(None, validate.Nullable(Poles(coords.NX)))
     poles_Ts: float = validate.setting(
         POLES_TS, validate.Number(0.0, lo_open=True, expect="a positive number of seconds"))
 

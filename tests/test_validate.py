@@ -24,9 +24,9 @@ from uavrig import validate as v
         (v.Boolean(), 1, "expected true or false, got int 1"),
         (v.Choice(["a", "b"]), "c", "expected one of ['a', 'b'], got 'c'"),
         (v.Choice([1, 2]), True, "expected one of [1, 2], got True"),
-        (v.Sequence(v.Number(lo=0), 2), [1, 2, 3], "expected a list of 2 a finite number >= 0, got 3"),
-        (v.Sequence(v.Number(lo=0)), "ab", "got a string 'ab'"),
-        (v.Mapping({"a": v.Number()}), {"b": 1}, "unknown key (expected one of: a)"),
+        (v.ListOf(v.Number(lo=0), 2), [1, 2, 3], "expected a list of 2 items, each a finite number >= 0, got 3"),
+        (v.ListOf(v.Number(lo=0)), "ab", "got a string 'ab'"),
+        (v.MappingOf({"a": v.Number()}), {"b": 1}, "unknown key (expected one of: a)"),
     ],
 )
 def test_specs_refuse_with_what_was_expected(spec: v.Spec, value: object, message: str) -> None:
@@ -38,11 +38,11 @@ def test_specs_refuse_with_what_was_expected(spec: v.Spec, value: object, messag
 def test_specs_return_canonical_values() -> None:
     assert v.Number(0, 1).check(1) == 1.0 and isinstance(v.Number().check(np.int64(3)), float)
     assert v.Integer(lo=1).check(np.int32(4)) == 4
-    assert v.Sequence(v.Number(), 2).check(np.array([1, 2])) == (1.0, 2.0)
-    assert v.Optional(v.Integer()).check(None) is None
-    assert v.Mapping({"a": v.Integer()}, required=("a",)).check({"a": 2}) == {"a": 2}
+    assert v.ListOf(v.Number(), 2).check(np.array([1, 2])) == (1.0, 2.0)
+    assert v.Nullable(v.Integer()).check(None) is None
+    assert v.MappingOf({"a": v.Integer()}, required=("a",)).check({"a": 2}) == {"a": 2}
     with pytest.raises(v.BadValueError, match=r"^x\[1\]: expected a finite number"):
-        v.Sequence(v.Number()).check([1, "no"], "x")  # the index is in the key path
+        v.ListOf(v.Number()).check([1, "no"], "x")  # the index is in the key path
 
 
 def test_checker_collects_every_problem_with_source_and_path() -> None:
@@ -72,7 +72,7 @@ def test_one_line() -> None:
 class _Demo:
     N: int = v.setting(30, v.Integer(lo=1))
     gamma: float = v.setting(20.0, v.Number(0, lo_open=True))
-    Q: tuple = v.setting(spec=v.Sequence(v.Number(lo=0), 2), doc="two weights")
+    Q: tuple = v.setting(spec=v.ListOf(v.Number(lo=0), 2), doc="two weights")
 
     def __post_init__(self) -> None:
         v.check_fields(self, owner="demo")

@@ -17,11 +17,11 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
   used when the value is not a number at all.
 * ``Integer(lo=None, hi=None, *, what="")``: an ``int`` (or numpy integer); booleans and floats refused.
 * ``Boolean()``, ``String()``, ``Choice(options)``.
-* ``Sequence(item, length=None, *, min_length=0, what="")``: a list (not a string) checked item by
+* ``ListOf(item, length=None, *, min_length=0, what="")``: a list (not a string) checked item by
   item; problems name the index (``Q[3]``).
-* ``Mapping(fields, *, required=())``: a mapping with known keys, each checked by its spec;
+* ``MappingOf(fields, *, required=())``: a mapping with known keys, each checked by its spec;
   unknown keys are named with the known ones; returns a dict.
-* ``Optional(spec)``: ``None`` or what ``spec`` accepts. ``Any()``: anything.
+* ``Nullable(spec)``: ``None`` or what ``spec`` accepts. ``AnyValue()``: anything.
 * Your own: subclass :class:`Spec` and implement ``check(value, path)``; raise
   ``BadValueError(path, "expected ..., got ...")``. :func:`describe` words a value for the "got" part.
 
@@ -43,7 +43,7 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
     class MySettings:
         N: int = setting(30, Integer(lo=1), doc="horizon")
         gamma: float = setting(20.0, Number(lo=0, lo_open=True))
-        poles: tuple = setting(spec=Sequence(Number(), length=4))   # no default: required
+        poles: tuple = setting(spec=ListOf(Number(), length=4))   # no default: required
 
         def __post_init__(self) -> None:
             check_fields(self, owner="mine")                 # checks and canonicalizes every field
@@ -69,8 +69,8 @@ from typing import Any as _AnyT
 from uavrig.errors import InputError
 
 __all__ = [
-    "MISSING", "Any", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "Mapping", "Number", "Optional",
-    "Sequence", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
+    "MISSING", "AnyValue", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "MappingOf", "Number",
+    "Nullable", "ListOf", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
     "named_numbers", "one_line", "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
 ]
 
@@ -179,7 +179,7 @@ class Spec:
         return BadValueError(path, f"expected {expect or self.expect}, got {describe(value)}")
 
 
-class Any(Spec):
+class AnyValue(Spec):
     """Anything (the value is returned as is)."""
 
     expect = "any value"
@@ -304,7 +304,7 @@ class Choice(Spec):
         raise BadValueError(path, f"expected {self.expect}, got {value!r}")
 
 
-class Optional(Spec):
+class Nullable(Spec):
     """``None`` (YAML ``null``) or what ``spec`` accepts."""
 
     def __init__(self, spec: Spec) -> None:
@@ -316,11 +316,11 @@ class Optional(Spec):
         return None if value is None else self.spec.check(value, path)
 
 
-class Sequence(Spec):
+class ListOf(Spec):
     """A list (not a string or a mapping) of items each checked by ``item``; returns a tuple.
 
     Args:
-        item: Spec of every item (``Any()`` for no check).
+        item: Spec of every item (``AnyValue()`` for no check).
         length: Required length, or None.
         min_length: Smallest length.
         what: What the list holds, for the message ("{t, x, y} entries").
@@ -329,9 +329,9 @@ class Sequence(Spec):
 
     def __init__(self, item: Spec | None = None, length: int | None = None, *, min_length: int = 0,
                  what: str = "") -> None:
-        self.item = item or Any()
+        self.item = item or AnyValue()
         self.length, self.min_length = length, min_length
-        noun = what or (f"{self.item.expect}" if item is not None else "values")
+        noun = what or (f"items, each {self.item.expect}" if item is not None else "values")
         self.expect = f"a list of {length} {noun}" if length is not None else f"a list of {noun}"
 
     def check(self, value: _AnyT, path: str = "") -> tuple:
@@ -352,7 +352,7 @@ def _np_array_type() -> type:
     return np.ndarray
 
 
-class Mapping(Spec):
+class MappingOf(Spec):
     """A mapping whose keys are among ``fields`` (key -> spec); ``required`` keys must be present.
 
     Returns a dict of the checked values (keys that were not given are left out). Unknown keys are
@@ -511,7 +511,7 @@ def setting(default: _AnyT = MISSING, spec: Spec | None = None, *, doc: str = ""
     No ``default`` (and no ``default_factory``) makes the setting required (use ``kw_only=True`` on
     the dataclass). Other keyword arguments go to :func:`dataclasses.field`.
     """
-    metadata = {**kwargs.pop("metadata", {}), _SPEC_KEY: spec or Any(), _DOC_KEY: doc}
+    metadata = {**kwargs.pop("metadata", {}), _SPEC_KEY: spec or AnyValue(), _DOC_KEY: doc}
     if default_factory is not None:
         return dataclasses.field(default_factory=default_factory, metadata=metadata, **kwargs)
     return dataclasses.field(default=default, metadata=metadata, **kwargs)

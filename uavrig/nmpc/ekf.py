@@ -46,10 +46,10 @@ class EKFSettings:
     Ts: float = validate.setting(TS_DEFAULT, validate.Number(lo=0, lo_open=True, what="s"))
     substeps: int = validate.setting(2, validate.Integer(lo=1))
     Q: tuple[float, ...] | None = validate.setting(
-        None, validate.Optional(validate.Sequence(validate.Number(lo=0), length=NX, what="finite numbers >= 0"))
+        None, validate.Nullable(validate.ListOf(validate.Number(lo=0), length=NX, what="finite numbers >= 0"))
     )
     R: tuple[float, ...] = validate.setting(
-        DEFAULT_R, validate.Sequence(validate.Number(lo=0, lo_open=True), length=NY, what="finite numbers > 0")
+        DEFAULT_R, validate.ListOf(validate.Number(lo=0, lo_open=True), length=NY, what="finite numbers > 0")
     )
     p0_velocity: float = validate.setting(0.5, validate.Number(lo=0, lo_open=True, what="m/s, rad/s"))
 

@@ -33,8 +33,8 @@ Q_THESIS: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.
 R_THESIS: tuple[float, float] = (0.001, 0.001)
 
 
-def _weights(n: int) -> validate.Sequence:
-    return validate.Sequence(validate.Number(lo=0), length=n, what="finite numbers >= 0")
+def _weights(n: int) -> validate.ListOf:
+    return validate.ListOf(validate.Number(lo=0), length=n, what="finite numbers >= 0")
 
 
 @dataclass(frozen=True, kw_only=True)

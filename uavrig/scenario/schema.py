@@ -32,6 +32,7 @@ from uavrig.validate import (
     Checker,
     Choice,
     Integer,
+    ListOf,
     Number,
     String,
     describe,
@@ -39,7 +40,6 @@ from uavrig.validate import (
     named_numbers,
     read_yaml,
 )
-from uavrig.validate import Sequence as ValSequence
 
 # Re-exported: these lived here before the references and the sensor model got their own modules.
 __all__ = [
@@ -489,7 +489,7 @@ def _parse_one_shaping(c: Checker, value: Any, path: str, target: ScenarioRefere
     found = _mode(c, m, path, params)
     tol = c.get(m, "tolerance", path, Number(lo=0.0, hi=1.0, lo_open=True, hi_open=True, what="fraction"),
                 default=shaping.EI_TOLERANCE)
-    axes = c.get(m, "axes", path, ValSequence(Choice(shaping.AXES), min_length=1),
+    axes = c.get(m, "axes", path, ListOf(Choice(shaping.AXES), min_length=1),
                  default=shaping.AXES if axis is None else (axis,))
     if "tolerance" in m and kind != "ei":
         c.fail(join_path(path, "tolerance"), f"only the EI shaper has a tolerance, not {kind}")
