@@ -119,3 +119,31 @@ def test_named_numbers_by_list_or_by_name() -> None:
         "f.yaml: o: expected a list of 3 numbers [x, y, theta] (in m) or a mapping like {x: 1}, got a string 'x'",
         "f.yaml: o[2]: expected a finite number <= 1, got 3",
     ]
+
+
+def test_every_settings_dataclass_declares_its_checks():
+    """The realism settings, the HIL server's options and the environment's options: each field carries its
+    spec (validate.setting), so a bad value is refused where it is built, with the setting named."""
+    import dataclasses
+
+    from uavrig.hil.server import ServeOptions
+    from uavrig.realism.actuators import EscChainSettings
+    from uavrig.realism.measurement import EncoderModel
+    from uavrig.realism.supervisor import SupervisorSettings
+
+    classes = [SupervisorSettings, EscChainSettings, EncoderModel, ServeOptions]
+    try:
+        from uavrig.envs.rig_env import EnvOptions
+    except ImportError:  # gymnasium is an extra
+        pass
+    else:
+        classes.append(EnvOptions)
+    for cls in classes:
+        assert all(v.spec_of(f) is not None for f in dataclasses.fields(cls)), cls
+        cls()  # the defaults pass their own checks
+    with pytest.raises(v.SettingsError, match=r"safety: setting 'horizon': expected a finite number >= 0 and <= 5"):
+        SupervisorSettings(horizon=9.0)
+    with pytest.raises(v.SettingsError, match=r"setting 'thrust_scale': expected a finite number >= 0.1"):
+        EscChainSettings(thrust_scale=0.0)
+    with pytest.raises(v.SettingsError, match=r"setting 'resends': expected"):
+        ServeOptions(resends=-1)

@@ -206,9 +206,13 @@ class Number(Spec):
         self, lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
         what: str = "", expect: str | None = None, type_expect: str | None = None,
     ) -> None:
-        self.lo, self.hi, self.lo_open, self.hi_open = lo, hi, lo_open, hi_open
+        self.lo, self.hi, self.lo_open, self.hi_open, self.what = lo, hi, lo_open, hi_open, what
         self.expect = expect or range_text(lo, hi, lo_open, hi_open, what)
         self.type_expect = type_expect or self.expect
+
+    def below(self, hi: float | None, *, hi_open: bool = True) -> Number:
+        """The same spec with an upper bound known only where it is used (the travel, the sample period)."""
+        return Number(self.lo, hi, lo_open=self.lo_open, hi_open=hi_open, what=self.what)
 
     def check(self, value: _AnyT, path: str = "") -> float:
         """``float(value)`` when it is a finite number in range."""

@@ -12,11 +12,14 @@ import math
 import os
 import sys
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+from uavrig import validate
 
 #: Default weights of the reward terms (docs/envs.md).
 DEFAULT_WEIGHTS: dict[str, float] = {"tracking": 1.0, "swing": 0.5, "effort": 0.01, "action_rate": 0.01,
@@ -24,6 +27,49 @@ DEFAULT_WEIGHTS: dict[str, float] = {"tracking": 1.0, "swing": 0.5, "effort": 0.
 ACTIONS: tuple[str, ...] = ("motors", "thrust_torque")
 OBS_NAMES: tuple[str, ...] = ("x", "y", "theta", "phi", "x_ref", "y_ref", "e_x", "e_y", "a_prev_0", "a_prev_1")
 _FAR_TRAVEL = 0.5  # the loop ends a run 0.5 m beyond the travel (uavrig.rig.FAR_TRAVEL)
+RENDER_MODES: tuple[str, ...] = ("rgb_array", "human")
+
+
+def _weights(value: Any, path: str = "") -> dict[str, float]:
+    """The reward weights: the defaults with the given terms changed."""
+    given = validate.MappingOf({k: validate.Number(lo=0.0) for k in DEFAULT_WEIGHTS}).check(value or {}, path)
+    return {**DEFAULT_WEIGHTS, **given}
+
+
+class _Weights(validate.Spec):
+    expect = f"a mapping of reward terms ({', '.join(DEFAULT_WEIGHTS)}) to numbers >= 0"
+
+    def check(self, value: Any, path: str = "") -> dict[str, float]:
+        return _weights(value, path)
+
+
+class _PhiRange(validate.Spec):
+    expect = "(low, high) within (-pi/2, pi/2), low <= high"
+
+    def check(self, value: Any, path: str = "") -> tuple[float, float] | None:
+        if value is None:
+            return None
+        lo, hi = validate.ListOf(validate.Number(lo=-math.pi / 2, hi=math.pi / 2, lo_open=True, hi_open=True),
+                                 length=2).check(value, path)
+        if lo > hi:
+            raise self.fail(path, value)
+        return lo, hi
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """The environment's options, each checked by its declared spec (see :class:`RigEnv` for each)."""
+
+    action: str = validate.setting("motors", validate.Choice(ACTIONS))
+    weights: Mapping[str, float] = validate.setting(spec=_Weights(), default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    terminate_on_limit: bool = validate.setting(True, validate.Boolean())
+    state_in_info: bool = validate.setting(False, validate.Boolean())
+    initial_phi: tuple[float, float] | None = validate.setting(None, _PhiRange())
+    render_mode: str | None = validate.setting(None, validate.Nullable(validate.Choice(RENDER_MODES)))
+    render_size: tuple[int, int] = validate.setting((640, 480), validate.ListOf(validate.Integer(lo=16), length=2))
+
+    def __post_init__(self) -> None:
+        validate.check_fields(self, owner="RigEnv")
 
 
 class RigEnv(gym.Env):
@@ -48,7 +94,7 @@ class RigEnv(gym.Env):
 
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 20}
 
     def __init__(
         self,
@@ -63,36 +109,23 @@ class RigEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (640, 480),
     ) -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            modes = self.metadata["render_modes"]
-            raise ValueError(f"render_mode: expected one of {modes} or None, got {render_mode!r}")
-        if render_mode is not None and "mujoco" not in sys.modules and "MUJOCO_GL" not in os.environ:
-            os.environ["MUJOCO_GL"] = "egl" if render_mode == "rgb_array" else "glfw"  # before MuJoCo loads
+        opts = EnvOptions(action=action, weights=weights, terminate_on_limit=terminate_on_limit,  # type: ignore[arg-type]
+                          state_in_info=state_in_info, initial_phi=initial_phi, render_mode=render_mode,
+                          render_size=render_size)
+        if opts.render_mode is not None and "mujoco" not in sys.modules and "MUJOCO_GL" not in os.environ:
+            os.environ["MUJOCO_GL"] = "egl" if opts.render_mode == "rgb_array" else "glfw"  # before MuJoCo loads
         from uavrig.scenario.schema import load_scenario
 
-        if action not in ACTIONS:
-            raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
-        w = dict(DEFAULT_WEIGHTS)
-        for key, value in (weights or {}).items():
-            if key not in DEFAULT_WEIGHTS:
-                raise ValueError(f"weights.{key}: unknown term (expected one of {', '.join(DEFAULT_WEIGHTS)})")
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"weights.{key}: expected a finite number >= 0, got {value!r}")
-            w[key] = float(value)
-        self.weights = w
+        self.options = opts
+        self.weights = dict(opts.weights)
         self.base = load_scenario(scenario)
-        self.action_mode = action
-        self.terminate_on_limit = bool(terminate_on_limit)
-        self.state_in_info = bool(state_in_info)
+        self.action_mode = opts.action
+        self.terminate_on_limit = opts.terminate_on_limit
+        self.state_in_info = opts.state_in_info
         self.randomize = _check_randomize(randomize or {}, self.base.params)
-        if initial_phi is not None:
-            lo, hi = (float(v) for v in initial_phi)
-            if not -math.pi / 2 < lo <= hi < math.pi / 2:
-                raise ValueError(f"initial_phi: expected (low, high) within (-pi/2, pi/2), got {initial_phi!r}")
-            initial_phi = (lo, hi)
-        self.initial_phi = initial_phi
-        self.render_mode = render_mode
-        self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.initial_phi = opts.initial_phi
+        self.render_mode = opts.render_mode
+        self.render_size = opts.render_size
         p = self.base.params
         self.thrust_max, self.a1 = p.thrust_max, p.a1
         self.action_space, self.observation_space = make_spaces(p, action)

@@ -36,6 +36,7 @@ from uavrig.hil import protocol as wire
 from uavrig.realism.rig import RealRig, realism_of
 from uavrig.rig import Rig
 from uavrig.scenario.schema import Scenario, load_scenario
+from uavrig.validate import Boolean, Choice, Integer, Number, String, check_fields, setting
 
 FAILSAFES: tuple[str, ...] = ("cut", "hover")
 PRINTED_BAD = 20  # bad datagrams said on the log before it goes quiet (all are counted and logged)
@@ -63,17 +64,20 @@ class ServeOptions:
 
     """
 
-    host: str = "127.0.0.1"
-    port: int = 9000
-    realtime: bool = False
-    watchdog: float = 0.1
-    failsafe: str = "cut"
-    command_timeout: float = 0.25
-    resends: int = 2
-    give_up: float = 2.0
-    wait: float = 60.0
-    drop: float = 0.0
-    drop_seed: int = 0
+    host: str = setting("127.0.0.1", String(nonempty=True))
+    port: int = setting(9000, Integer(lo=0, hi=65535))
+    realtime: bool = setting(False, Boolean())
+    watchdog: float = setting(0.1, Number(lo=0.0, lo_open=True, what="plant time, s"))
+    failsafe: str = setting("cut", Choice(FAILSAFES))
+    command_timeout: float = setting(0.25, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    resends: int = setting(2, Integer(lo=0, hi=100))
+    give_up: float = setting(2.0, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    wait: float = setting(60.0, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    drop: float = setting(0.0, Number(lo=0.0, hi=1.0, hi_open=True, what="fraction of the commands"))
+    drop_seed: int = setting(0, Integer(lo=0))
+
+    def __post_init__(self) -> None:
+        check_fields(self, owner="hil serve")
 
 
 @dataclass
@@ -196,10 +200,6 @@ def serve(
 
     """
     sc = load_scenario(scenario)
-    if options.failsafe not in FAILSAFES:
-        raise ValueError(f"failsafe: expected one of {list(FAILSAFES)}, got {options.failsafe!r}")
-    if options.resends < 0:
-        raise ValueError(f"resends: expected 0 or more, got {options.resends}")
     say = log or (lambda text: None)
     stats = LinkStats()
     rng = np.random.default_rng(options.drop_seed)

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uavrig.errors import InputError
+from uavrig.validate import Number, check_fields, setting
 
 #: One kilogram-force [N] (standard gravity), the unit of the thesis's thrust measurements.
 KGF = 9.80665
@@ -512,11 +513,14 @@ class EscChainSettings:
 
     """
 
-    rate_limit: float = 0.0
-    quantization_us: float = 0.0
-    dead_band_us: float = 0.0
-    thrust_scale: float = 1.0
-    command_offset: float = 0.0
+    rate_limit: float = setting(0.0, Number(lo=0.0, what="normalized command per second, 0 = none"))
+    quantization_us: float = setting(0.0, Number(lo=0.0, hi=100.0, what="PWM step in us, 0 = none"))
+    dead_band_us: float = setting(0.0, Number(lo=0.0, hi=100.0, what="us, 0 = none"))
+    thrust_scale: float = setting(1.0, Number(lo=0.1, hi=10.0, what="the plant's thrust / the map's"))
+    command_offset: float = setting(0.0, Number(lo=-1000.0, hi=1000.0, what="raw command units"))
+
+    def __post_init__(self) -> None:
+        check_fields(self, owner="actuators")
 
 
 class EscChain:

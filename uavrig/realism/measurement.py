@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavrig import coords
+from uavrig.validate import Boolean, ListOf, Number, check_fields, setting
 
 #: Counts per turn of the AS5048A absolute magnetic angle encoder (14-bit chip read as 12 bits by the rig).
 ANGLE_COUNTS = 4096
@@ -98,10 +99,17 @@ class EncoderModel:
 
     """
 
-    offset: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    scale_error: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    absolute_angles: bool = False
-    mount_angle: tuple[float, float] = (0.0, 0.0)
+    offset: tuple[float, float, float, float] = setting(
+        (0.0, 0.0, 0.0, 0.0), ListOf(Number(lo=-1.0, hi=1.0, what="zero offset in m or rad"), length=4))
+    scale_error: tuple[float, float, float, float] = setting(
+        (0.0, 0.0, 0.0, 0.0), ListOf(Number(lo=-0.5, hi=0.5, what="relative scale error, 0.01 = reads 1 % long"),
+                                     length=4))
+    absolute_angles: bool = setting(False, Boolean())
+    mount_angle: tuple[float, float] = setting(
+        (0.0, 0.0), ListOf(Number(lo=-2 * math.pi, hi=2 * math.pi, what="rad"), length=2))
+
+    def __post_init__(self) -> None:
+        check_fields(self, owner="sensors")
 
     @property
     def active(self) -> bool:

@@ -8,6 +8,7 @@ all default runs exactly as it did before these keys existed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -26,8 +27,8 @@ from uavrig.realism.actuators import (
     eq18,
 )
 from uavrig.realism.measurement import EncoderModel
-from uavrig.realism.supervisor import SAFE_ACTIONS, SupervisorSettings
-from uavrig.validate import Boolean, Checker, Choice, Number, String, describe, join_path, named_numbers
+from uavrig.realism.supervisor import SupervisorSettings
+from uavrig.validate import Checker, Choice, Number, Spec, String, describe, join_path, named_numbers, spec_of
 
 #: Top-level scenario sections this module reads.
 TOP_KEYS: tuple[str, ...] = ("actuators", "timing", "safety")
@@ -118,6 +119,27 @@ def _per_name(c: Checker, value: Any, path: str, names: tuple[str, ...], spec: N
     return None if out is None else tuple(out)
 
 
+def _declared(c: Checker, m: Mapping[str, Any], path: str, cls: type, *, names: Mapping[str, tuple[str, ...]] = {},
+              specs: Mapping[str, Spec] = {}) -> dict[str, Any]:
+    """The settings of ``cls`` that the mapping ``m`` gives, each checked by the spec its field declares
+    (:func:`uavrig.validate.setting`; ``specs`` narrows one by what only the scenario knows). A list
+    field in ``names`` is given by name or as a list; a refused value is left out (``c`` records it).
+    """
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in m:
+            continue
+        spec = specs.get(f.name) or spec_of(f)
+        where = join_path(path, f.name)
+        if f.name in names:
+            value = _per_name(c, m[f.name], where, names[f.name], spec.item, f.default)
+        else:
+            value = c.check(m[f.name], where, spec)
+        if value is not None:
+            out[f.name] = value
+    return out
+
+
 def parse(c: Checker, top: Mapping[str, Any], *, Ts: float | None, travel: float, hover_per_motor: float,
           source: str) -> Realism:
     """The realism settings of a scenario's top-level mapping; every problem is recorded on ``c``.
@@ -159,17 +181,7 @@ def _parse_actuators(c: Checker, value: Any, rz: Realism, *, source: str, hover_
             esc_command = EscCommand(raw_min, raw_max, pmin, pmax)
         except ThrustMapError as exc:
             c.fail(p, str(exc))
-    chain = EscChainSettings(
-        rate_limit=c.get(a, "rate_limit", p, Number(lo=0.0, what="normalized command per second, 0 = none"),
-                         default=0.0) or 0.0,
-        quantization_us=c.get(a, "quantization_us", p, Number(lo=0.0, hi=100.0, what="PWM step in us, 0 = none"),
-                              default=0.0) or 0.0,
-        dead_band_us=c.get(a, "dead_band_us", p, Number(lo=0.0, hi=100.0, what="us, 0 = none"), default=0.0) or 0.0,
-        thrust_scale=c.get(a, "thrust_scale", p, Number(lo=0.1, hi=10.0, what="the plant's thrust / the map's"),
-                           default=1.0) or 1.0,
-        command_offset=c.get(a, "command_offset", p, Number(lo=-1000.0, hi=1000.0, what="raw command units"),
-                             default=0.0) or 0.0,
-    )
+    chain = EscChainSettings(**_declared(c, a, p, EscChainSettings))
     tau = c.get(a, "motor_tau", p, Number(lo=0.0, hi=2.0, what="motor time constant, s, 0 = none"), default=0.0)
     if spec is not None and spec not in ("ideal", "eq18"):
         path = Path(spec).expanduser()
@@ -211,23 +223,10 @@ def _parse_timing(c: Checker, value: Any, rz: Realism, Ts: float | None) -> Real
 def _parse_sensors(c: Checker, s: Mapping[str, Any], rz: Realism) -> Realism:
     p = "sensors"
     names = coords.OUTPUT_NAMES
-    enc = EncoderModel()
-    offset = enc.offset
-    if "offset" in s:
-        offset = _per_name(c, s["offset"], join_path(p, "offset"), names,
-                           Number(lo=-1.0, hi=1.0, what="zero offset in m or rad"), enc.offset) or offset
-    scale = enc.scale_error
-    if "scale_error" in s:
-        scale = _per_name(c, s["scale_error"], join_path(p, "scale_error"), names,
-                          Number(lo=-0.5, hi=0.5, what="relative scale error, 0.01 = reads 1 % long"),
-                          enc.scale_error) or scale
-    absolute = c.get(s, "absolute_angles", p, Boolean(), default=False)
-    mount = enc.mount_angle
-    if "mount_angle" in s:
-        mount = _per_name(c, s["mount_angle"], join_path(p, "mount_angle"), ANGLE_NAMES,
-                          Number(lo=-2 * math.pi, hi=2 * math.pi, what="rad"), enc.mount_angle) or mount
-        if not absolute:
-            c.fail(join_path(p, "mount_angle"), "only meaningful with absolute_angles: true")
+    encoders = EncoderModel(**_declared(c, s, p, EncoderModel, names={"offset": names, "scale_error": names,
+                                                                        "mount_angle": ANGLE_NAMES}))
+    if "mount_angle" in s and not encoders.absolute_angles:
+        c.fail(join_path(p, "mount_angle"), "only meaningful with absolute_angles: true")
     dropout = c.get(s, "dropout", p, Number(lo=0.0, hi=1.0, hi_open=True, what="probability per sample"),
                     default=0.0)
     outputs: tuple[int, ...] = (0, 1, 2, 3)
@@ -240,37 +239,19 @@ def _parse_sensors(c: Checker, s: Mapping[str, Any], rz: Realism) -> Realism:
                                                         f"got {seq!r}")
             else:
                 outputs = tuple(sorted({names.index(v) for v in seq}))
-    encoders = EncoderModel(offset=tuple(offset), scale_error=tuple(scale),  # type: ignore[arg-type]
-                            absolute_angles=bool(absolute), mount_angle=tuple(mount))  # type: ignore[arg-type]
     return rz.replace(encoders=encoders, dropout=dropout or 0.0, dropout_outputs=outputs)
 
 
 def _parse_safety(c: Checker, value: Any, rz: Realism, travel: float) -> Realism:
     p = "safety"
     s = c.mapping(value, p, optional=SAFETY_KEYS)
-    d = SupervisorSettings()
-    rate = d.rate_max
-    if "rate_max" in s:
-        rate = _per_name(c, s["rate_max"], join_path(p, "rate_max"), RATE_NAMES,
-                         Number(lo=0.0, lo_open=True, what="m/s or rad/s"), d.rate_max) or rate
-    settings = SupervisorSettings(
-        enabled=bool(c.get(s, "enabled", p, Boolean(), default=True)),
-        horizon=c.get(s, "horizon", p, Number(lo=0.0, hi=5.0, what="prediction, s"), default=d.horizon),
-        travel_margin=c.get(s, "travel_margin", p, Number(lo=0.0, hi=travel, hi_open=True,
-                                                          what="m before the end of travel"), default=d.travel_margin),
-        angle_max=c.get(s, "angle_max", p, Number(lo=0.0, lo_open=True, hi=math.pi, what="rad"),
-                        default=d.angle_max),
-        rate_max=tuple(rate),  # type: ignore[arg-type]
-        action=c.get(s, "action", p, Choice(SAFE_ACTIONS), default=d.action),
-        brake_gain=c.get(s, "brake_gain", p, Number(lo=0.0, what="N s/m"), default=d.brake_gain),
-        tilt_gain=c.get(s, "tilt_gain", p, Number(lo=0.0, what="rad s/m"), default=d.tilt_gain),
-        tilt_max=c.get(s, "tilt_max", p, Number(lo=0.0, hi=math.pi / 4, what="rad"), default=d.tilt_max),
-        level_kp=c.get(s, "level_kp", p, Number(lo=0.0, what="N m/rad"), default=d.level_kp),
-        level_kd=c.get(s, "level_kd", p, Number(lo=0.0, what="N m s/rad"), default=d.level_kd),
-    )
-    if None in (settings.horizon, settings.travel_margin, settings.angle_max, settings.action, settings.brake_gain,
-                settings.tilt_gain, settings.tilt_max, settings.level_kp, settings.level_kd):
+    before = len(c.errors)
+    travel_margin = spec_of(SupervisorSettings.__dataclass_fields__["travel_margin"]).below(travel)
+    given = _declared(c, s, p, SupervisorSettings, names={"rate_max": RATE_NAMES},
+                      specs={"travel_margin": travel_margin})
+    if len(c.errors) > before:
         return rz  # a problem was recorded
+    settings = SupervisorSettings(**{"enabled": True, **given})  # a safety section switches it on
     return rz.replace(safety=settings)
 
 

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavrig.validate import Boolean, Choice, ListOf, Number, check_fields, setting
+
 SAFE_ACTIONS: tuple[str, ...] = ("level", "cut")
 
 
@@ -50,17 +52,22 @@ class SupervisorSettings:
 
     """
 
-    enabled: bool = False
-    horizon: float = 0.3
-    travel_margin: float = 0.05
-    angle_max: float = math.pi / 4
-    rate_max: tuple[float, float, float, float] = (2.0, 2.0, math.pi, math.pi)
-    action: str = "level"
-    brake_gain: float = 20.0
-    tilt_gain: float = 0.3
-    tilt_max: float = 0.3
-    level_kp: float = 1.0
-    level_kd: float = 0.15
+    enabled: bool = setting(False, Boolean())
+    horizon: float = setting(0.3, Number(lo=0.0, hi=5.0, what="prediction, s"))
+    #: below the travel too, which the scenario knows (:func:`uavrig.realism.settings.parse`)
+    travel_margin: float = setting(0.05, Number(lo=0.0, what="m before the end of travel"))
+    angle_max: float = setting(math.pi / 4, Number(lo=0.0, lo_open=True, hi=math.pi, what="rad"))
+    rate_max: tuple[float, float, float, float] = setting(
+        (2.0, 2.0, math.pi, math.pi), ListOf(Number(lo=0.0, lo_open=True, what="m/s or rad/s"), length=4))
+    action: str = setting("level", Choice(SAFE_ACTIONS))
+    brake_gain: float = setting(20.0, Number(lo=0.0, what="N s/m"))
+    tilt_gain: float = setting(0.3, Number(lo=0.0, what="rad s/m"))
+    tilt_max: float = setting(0.3, Number(lo=0.0, hi=math.pi / 4, what="rad"))
+    level_kp: float = setting(1.0, Number(lo=0.0, what="N m/rad"))
+    level_kd: float = setting(0.15, Number(lo=0.0, what="N m s/rad"))
+
+    def __post_init__(self) -> None:
+        check_fields(self, owner="safety")
 
 
 @dataclass(frozen=True)
