@@ -290,7 +290,7 @@ def _parse(data: Any, source: str, *, default_name: str, folder: Path) -> Sweep:
     if "report" in top:
         r = c.mapping(top["report"], "report", optional=("map",))
         if "map" in r:
-            m = c.check(r["map"], "report.map", v.Sequence(v.String(nonempty=True), length=2, what="key paths"))
+            m = c.check(r["map"], "report.map", v.ListOf(v.String(nonempty=True), length=2, what="key paths"))
             if m is not None:
                 paths = [q.path for q in quantities]
                 for i, p in enumerate(m):
@@ -360,7 +360,7 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
         if not isinstance(item, Mapping) or "controller" not in e:
             continue
         ctrl = c.get(e, "controller", p, v.String(nonempty=True))
-        preset = c.get(e, "preset", p, v.Optional(v.String(nonempty=True)), default=None)
+        preset = c.get(e, "preset", p, v.Nullable(v.String(nonempty=True)), default=None)
         settings = e.get("settings", {})
         if not isinstance(settings, Mapping):
             c.fail(f"{p}.settings", f"expected a mapping of setting name to value, got {v.describe(settings)}")
@@ -373,7 +373,7 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
                 c.fail(f"{p}.grid", f"expected a mapping of setting name to a list of values, got {v.describe(g)}")
             else:
                 for key, vals in g.items():
-                    vs = c.check(vals, f"{p}.grid.{key}", v.Sequence(min_length=1, what="setting values"))
+                    vs = c.check(vals, f"{p}.grid.{key}", v.ListOf(min_length=1, what="setting values"))
                     if vs is not None:
                         grid[str(key)] = vs
         if ctrl is None:
@@ -443,11 +443,11 @@ def _parse_uncertain(c: v.Checker, value: Any) -> tuple[Quantity, ...]:
         if "num" in e:
             args["num"] = c.get(e, "num", p, v.Integer(lo=1, hi=100_000))
         if "values" in e:
-            args["values"] = c.check(e["values"], f"{p}.values", v.Sequence(min_length=1, what="values"))
+            args["values"] = c.check(e["values"], f"{p}.values", v.ListOf(min_length=1, what="values"))
         if "value" in e:
             args["value"] = e["value"]
         if "clip" in e:
-            args["clip"] = c.check(e["clip"], f"{p}.clip", v.Sequence(v.Number(), length=2, what="numbers [lo, hi]"))
+            args["clip"] = c.check(e["clip"], f"{p}.clip", v.ListOf(v.Number(), length=2, what="numbers [lo, hi]"))
         if len(c.errors) > n_err or any(a is None for a in args.values()):
             continue
         if dist == "uniform" and not args["low"] < args["high"]:
