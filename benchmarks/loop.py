@@ -43,7 +43,7 @@ import numpy as np
 from mujoco import rollout as mujoco_rollout
 
 from uavrig import coords, sim
-from uavrig.rig import Rig
+from uavrig.rig import Rig, make_plant
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -52,7 +52,7 @@ def one_repetition(scenario: str, controller: str) -> dict[str, float]:
     """One raw / loop / run measurement, side by side."""
     t0 = time.perf_counter()
     sc, cls, name, preset, settings = sim.resolve(scenario, controller)
-    plant = sim.make_plant(sc)
+    plant = make_plant(sc)
     design = sim.make_design(sc)
     ctrl = cls(design, settings)
     ctrl.reset(sc.reference)
@@ -60,7 +60,7 @@ def one_repetition(scenario: str, controller: str) -> dict[str, float]:
     setup = time.perf_counter() - t0
 
     # raw MuJoCo: the same number of physics steps on the same model, one call
-    raw_rig = Rig(sc, sim.make_plant(sc))
+    raw_rig = Rig(sc, make_plant(sc))
     m, d = raw_rig.plant.model, raw_rig.plant.data
     n = rig.n_steps * rig.substeps
     t0, c0 = time.perf_counter(), time.process_time()
@@ -94,7 +94,7 @@ def one_repetition(scenario: str, controller: str) -> dict[str, float]:
 
     rollout_s, same = math.nan, False
     if not sc.disturbances:
-        rr = Rig(sc, sim.make_plant(sc))
+        rr = Rig(sc, make_plant(sc))
         m, d = rr.plant.model, rr.plant.data
         s0 = np.empty(mujoco.mj_stateSize(m, _FULL))
         mujoco.mj_getState(m, d, s0, _FULL)

@@ -14,13 +14,14 @@ from uavrig.controllers._linear_design import clear_place_cache
 
 from uavrig import sim
 from uavrig.registry import load_controller_class, resolve_settings
+from uavrig.rig import make_plant
 from uavrig.scenario.schema import load_scenario
 
 sc = load_scenario("scenario3")
 for _ in range(3):  # the first pass includes importing what the design needs
     clear_place_cache()
     t0 = time.perf_counter()
-    sim.make_plant(sc)
+    make_plant(sc)
     t1 = time.perf_counter()
     design = sim.make_design(sc)
     t2 = time.perf_counter()

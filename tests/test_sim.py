@@ -11,6 +11,7 @@ from toy_controller import Broken, FullThrust, TruthLQR, plugin_example
 
 from uavrig import sim
 from uavrig.results.run import RunResult
+from uavrig.rig import make_plant
 from uavrig.scenario.schema import Scenario, load_scenario
 
 SHORT = """\
@@ -112,7 +113,7 @@ def test_load_impulse_pushes_the_load(tmp_path: Path) -> None:
 
 def test_heavier_load_is_seen_by_plant_and_design() -> None:
     light, heavy = load_scenario("scenario3"), load_scenario("heavy")
-    p_light, p_heavy = sim.make_plant(light), sim.make_plant(heavy)
+    p_light, p_heavy = make_plant(light), make_plant(heavy)
     assert p_heavy.model.body("pendulum").mass[0] == 0.6 and p_light.model.body("pendulum").mass[0] == 0.3
     d_light, d_heavy = sim.make_design(light), sim.make_design(heavy)
     assert d_heavy.params.m1 == 0.6

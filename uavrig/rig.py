@@ -117,8 +117,7 @@ class Rig:
 
     def __init__(self, scenario: Scenario | str, plant: Plant | None = None) -> None:
         self.scenario = sc = load_scenario(scenario)
-        self.plant = plant if plant is not None else Plant(
-            sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False)
+        self.plant = plant if plant is not None else make_plant(sc)
         self.Ts = sc.Ts
         self.dt = self.plant.timestep
         self.substeps = sc.substeps
@@ -461,6 +460,17 @@ class Rig:
         )
         result.metrics = metrics.compute(result)
         return result
+
+
+def make_plant(scenario: Scenario | str, *, motor_tau: float | None = None) -> Plant:
+    """The plant a scenario runs on: its parameters, physics step, integrator and motor lag (rig only, no scene).
+
+    The one place where a run's plant is built (a choice of plant model for a scenario belongs here).
+    ``motor_tau`` [s] replaces the scenario's motor lag, for a rig given other realism settings.
+    """
+    sc = load_scenario(scenario)
+    tau = sc.realism.motor_tau if motor_tau is None else motor_tau
+    return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False, motor_tau=tau)
 
 
 def _states(z: np.ndarray, nq: int) -> np.ndarray:

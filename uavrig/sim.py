@@ -39,7 +39,6 @@ import numpy as np
 from uavrig import coords
 from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
 from uavrig.errors import InputError
-from uavrig.model.plant import Plant
 from uavrig.progress import Progress
 from uavrig.realism.rig import make_rig
 from uavrig.registry import (
@@ -64,11 +63,6 @@ class ControllerSetupError(InputError, ValueError):
 
 class ControllerContractError(InputError, TypeError):
     """The controller broke the plugin interface (docs/plugins.md), e.g. step() returned the wrong shape."""
-
-
-def make_plant(scenario: Scenario) -> Plant:
-    """The MuJoCo plant for the scenario's parameters, physics step and integrator (rig only, no scene)."""
-    return Plant(scenario.params, timestep=scenario.physics_timestep, integrator=scenario.integrator, scene=False)
 
 
 def make_design(scenario: Scenario) -> DesignModel:
@@ -324,4 +318,4 @@ def _controller_error(rig: Rig, meta: dict[str, Any], name: str, phase: str, exc
     }
 
 
-__all__ = ["run", "drive", "resolve", "make_plant", "make_design", "run_fingerprint", "run_description"]
+__all__ = ["run", "drive", "resolve", "make_design", "run_fingerprint", "run_description"]

@@ -531,7 +531,7 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
     """The first reset's throw-away steps change nothing the run sees: the same commands and
     estimates as a controller that skipped them (tolerance 0: it is the same computation). A huge
     budget takes the wall clock out of it (a late solve would fall back)."""
-    from uavrig.rig import Rig
+    from uavrig.rig import Rig, make_plant
 
     sc = load_scenario("scenario3").replace(duration=2.0)
     runs = []
@@ -551,7 +551,7 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
         assert ctrl.warm_up_error == ""
         if ctrl._direct is not None:  # the warm-up's second step went through the direct path
             assert entered["n"] == (1 if warm else 0)
-        rig = Rig(sc, sim.make_plant(sc))
+        rig = Rig(sc, make_plant(sc))
         sim.drive(rig, ctrl, {}, name="nmpc")
         runs.append(rig.result({}))
         ctrl.close()

@@ -168,7 +168,7 @@ def test_level_action_keeps_the_torque_inside_the_motors():
 
 
 def test_make_plant_and_the_environment_use_the_lab_models():
-    from uavrig.realism.rig import make_plant
+    from uavrig.rig import make_plant
     from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario("lab")
@@ -182,4 +182,17 @@ def test_make_plant_and_the_environment_use_the_lab_models():
 
     env = RigEnv("lab")
     env.reset(seed=0)
-    assert isinstance(env._rig, RealRig)  # the environment runs the real rig's models too
+    assert isinstance(env.rig, RealRig)  # the environment runs the real rig's models too
+
+
+def test_one_plant_builder_and_one_rig_builder():
+    from uavrig.hil import server
+    from uavrig.rig import make_plant
+    from uavrig.scenario.schema import load_scenario
+
+    lab, s3 = load_scenario("lab"), load_scenario("scenario3")
+    assert Rig(lab).plant.model.na == 2 and make_plant(s3).model.na == 0  # the motor lag wherever a plant is built
+    assert make_plant(lab, motor_tau=0.0).model.na == 0
+    link = server._link_rig(lab)  # the HIL link's rig: make_rig's choice with the realtime arrivals mixed in
+    assert isinstance(link, RealRig) and type(link) is type(server._link_rig(lab))
+    assert type(server._link_rig(s3)).__mro__[2] is Rig

@@ -179,7 +179,8 @@ class RigEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         """Start an episode (see the class docstring; ``seed`` seeds the randomization and the noise)."""
         super().reset(seed=seed)
-        from uavrig.realism.rig import make_plant, make_rig
+        from uavrig.realism.rig import make_rig
+        from uavrig.rig import make_plant
 
         sc = self._episode_scenario(seed)
         self._scenario = sc

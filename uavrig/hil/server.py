@@ -33,7 +33,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.hil import protocol as wire
-from uavrig.realism.rig import RealRig, realism_of
+from uavrig.realism.rig import make_rig
 from uavrig.rig import Rig
 from uavrig.scenario.schema import Scenario, load_scenario
 from uavrig.validate import Boolean, Choice, Integer, Number, String, check_fields, setting
@@ -147,18 +147,9 @@ class _Arrival:
         return [(0, self._held)] + [(off + self.arrival_steps, u) for off, u in plan]
 
 
-class _LinkRig(_Arrival, Rig):
-    """The plain rig (every realism key at its default) on the link."""
-
-
-class _RealLinkRig(_Arrival, RealRig):
-    """The rig with the scenario's actuator, sensor, timing and safety models on the link."""
-
-
 def _link_rig(sc: Scenario) -> Rig:
-    """The rig :func:`uavrig.realism.rig.make_rig` would build for ``sc``, with realtime arrivals."""
-    rz = realism_of(sc)
-    return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
+    """The rig :func:`uavrig.realism.rig.make_rig` builds for ``sc``, with realtime arrivals."""
+    return make_rig(sc, mixin=_Arrival)
 
 
 class ServeInterrupted(KeyboardInterrupt):

@@ -10,7 +10,7 @@ EXPORTS: dict[str, tuple[str, ...]] = {
         "ACTUATOR_KEYS", "DEFAULT_REALISM", "SAFETY_KEYS", "SENSOR_KEYS", "TIMING_KEYS", "TOP_KEYS", "Realism",
         "parse"
     ),
-    ".rig": ("CommandDelay", "RealRig", "make_plant", "make_rig", "realism_of"),
+    ".rig": ("CommandDelay", "RealRig", "make_rig", "realism_of", "rig_class"),
     ".actuators": (
         "EQ18_COEFFICIENTS", "KGF", "EscChain", "EscChainSettings", "EscCommand", "LinearThrustMap",
         "QuadraticThrustMap", "TableThrustMap", "ThrustMap", "ThrustMapError", "eq18", "lag_step_response"

@@ -22,6 +22,7 @@ Where the true output becomes the measurement (:meth:`RealRig.output_to_measurem
 from __future__ import annotations
 
 import collections
+import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -34,7 +35,7 @@ from uavrig.realism.measurement import DelayLine, Dropout, Encoders
 from uavrig.realism.settings import DEFAULT_REALISM, Realism
 from uavrig.realism.supervisor import Supervisor
 from uavrig.results.run import RunResult
-from uavrig.rig import Rig
+from uavrig.rig import Rig, make_plant
 from uavrig.scenario.schema import Scenario, load_scenario
 
 
@@ -87,8 +88,7 @@ class RealRig(Rig):
         self.realism = rz = realism if realism is not None else realism_of(sc)
         p = sc.params
         if plant is None:
-            plant = Plant(p, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False,
-                          motor_tau=rz.motor_tau)
+            plant = make_plant(sc, motor_tau=rz.motor_tau)
         dt = plant.timestep
         self._cmd_steps = int(round(rz.command_delay / dt))
         self.chain: EscChain | None = None
@@ -169,22 +169,29 @@ class RealRig(Rig):
         return super().result({**(meta or {}), "realism": self.realism_meta()})
 
 
-def make_plant(scenario: Scenario | str) -> Plant:
-    """The MuJoCo plant for a scenario, with its motor lag (rig only, no scene)."""
-    sc = load_scenario(scenario)
-    return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False,
-                 motor_tau=realism_of(sc).motor_tau)
+def rig_class(scenario: Scenario, mixin: type | None = None) -> type[Rig]:
+    """The class of a scenario's rig: :class:`Rig` when its realism settings are all default, else
+    :class:`RealRig`; with ``mixin`` (e.g. the HIL link's realtime arrivals) placed before it.
+    """
+    base = Rig if realism_of(scenario).is_default else RealRig
+    return base if mixin is None else _mixed(mixin, base)
 
 
-def make_rig(scenario: Scenario | str, plant: Plant | None = None) -> Rig:
-    """The rig for a scenario: a plain :class:`Rig` when its realism settings are all default, else a RealRig."""
+@functools.cache
+def _mixed(mixin: type, base: type[Rig]) -> type[Rig]:
+    return type(f"{mixin.__name__.lstrip('_')}{base.__name__}", (mixin, base), {"__doc__": mixin.__doc__})
+
+
+def make_rig(scenario: Scenario | str, plant: Plant | None = None, *, mixin: type | None = None) -> Rig:
+    """The rig for a scenario (the one place a run's rig is built): a plain :class:`Rig` when its
+    realism settings are all default, else a :class:`RealRig`; ``plant`` by default
+    :func:`uavrig.rig.make_plant`'s; ``mixin`` as for :func:`rig_class`.
+    """
     sc = load_scenario(scenario)
     rz = realism_of(sc)
-    if rz.is_default:
-        return Rig(sc, plant)
-    if plant is not None and (rz.motor_tau > 0) != bool(plant.model.na):
+    if not rz.is_default and plant is not None and (rz.motor_tau > 0) != bool(plant.model.na):
         raise ValueError("the plant's motor lag does not match the scenario's (build it with make_plant)")
-    return RealRig(sc, rz, plant)
+    return rig_class(sc, mixin)(sc, plant=plant)
 
 
-__all__ = ["CommandDelay", "RealRig", "make_plant", "make_rig", "realism_of"]
+__all__ = ["CommandDelay", "RealRig", "make_rig", "realism_of", "rig_class"]
