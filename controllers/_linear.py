@@ -152,14 +152,6 @@ def parse_weight(value: Any, key: str, n: int, *, definite: bool) -> np.ndarray:
         raise _as_setting_error(exc) from None
 
 
-def check_choice(settings: Mapping[str, Any], key: str, choices: Sequence[str], default: str) -> str:
-    """A string setting that must be one of ``choices``; ValueError naming the key otherwise."""
-    try:
-        return str(validate.Choice(choices).check(settings.get(key, default), key))
-    except validate.BadValueError as exc:
-        raise _as_setting_error(exc) from None
-
-
 def check_keys(settings: Mapping[str, Any], known: Sequence[str], controller: str) -> None:
     """Refuse unknown setting keys, naming them and the known ones."""
     unknown = sorted(set(settings) - set(known))

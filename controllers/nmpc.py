@@ -20,11 +20,12 @@ import numpy as np
 from uavrig.controllers._linear import check_keys
 
 from uavrig import coords, validate
-from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.controller import TRUTH_LABEL, Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
 from uavrig.nmpc.rti import FusedRTI
+from uavrig.timegrid import same_time
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
 #: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) where
@@ -155,7 +156,7 @@ class NMPCController(Controller):
         self._direct_next = math.nan  # the time they were prepared for
         self._leave_state: tuple[Any, Any] | None = None
         self.wants_true_state = self.estimator == "truth"
-        self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
+        self.estimator_label = TRUTH_LABEL if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
         self._x_max = np.array(self.ocp_settings.x_max)
         self._reference: Reference | None = None
@@ -186,7 +187,7 @@ class NMPCController(Controller):
         under the reference's first point, then everything they changed is reset.
 
         The first call of each compiled function and of the QP solver allocates and initialises what
-        it keeps (about 2 ms of a 3.9 ms first step here); a real-time controller does that before its
+        it keeps (a large part of the first step's time: docs/nmpc.md); a real-time controller does that before its
         loop starts. The run that follows is the same bit for bit as without it (tested). An error
         here is left for the run's own first step to raise, with its context.
         """
@@ -237,7 +238,7 @@ class NMPCController(Controller):
         c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
         if self._direct_live:
-            if abs(self._direct_next - t) <= 1e-9 * max(1.0, abs(t)):
+            if same_time(self._direct_next, t):
                 return self._step_direct(t, y, c_start, t_start)
             self._leave_direct()
         prepared = self._prepared
@@ -245,7 +246,7 @@ class NMPCController(Controller):
             self._fused is not None
             and prepared is not None
             and self.ekf.x_dm is not None
-            and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t))
+            and same_time(prepared[0], t)
         ):
             if self._direct is not None:
                 _, r, guess, data = prepared
@@ -263,7 +264,7 @@ class NMPCController(Controller):
         else:
             x0 = self.ekf.update_dm(y)
             x_hat = np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
-        if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
+        if prepared is not None and same_time(prepared[0], t):
             _, r, guess, data = prepared
         else:  # first sample, or not at the time the preparation was made for: prepare now
             r = ocp.reference_vector(self._reference, t)

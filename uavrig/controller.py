@@ -117,6 +117,8 @@ class StepInfo:
 
 #: The estimator label of a controller that sets no :attr:`Controller.estimator_label`.
 DEFAULT_ESTIMATOR_LABEL = "controller's own, from the measured outputs"
+#: The estimator label of a run whose controller is given the true state (a study set-up, not the rig).
+TRUTH_LABEL = "truth (study only)"
 
 #: The optional methods a controller may override (see :meth:`Controller.implements`).
 OPTIONAL_HOOKS: tuple[str, ...] = ("poles", "export", "observe_true_state")
@@ -157,7 +159,7 @@ class Controller(ABC):
     preset: str = ""
     #: True for a study set-up that is given the true state: the loop then calls
     #: :meth:`observe_true_state` before every :meth:`step` and labels the run's estimator
-    #: "truth (study only)". May be set per instance in ``__init__`` (from a setting).
+    #: :data:`TRUTH_LABEL`. May be set per instance in ``__init__`` (from a setting).
     wants_true_state: bool = False
     #: The controller's estimator as the run's ``meta["estimator"]`` reads it; "" gives
     #: :data:`DEFAULT_ESTIMATOR_LABEL`. May be set per instance in ``__init__``.

@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import shutil
 import threading
 import time
@@ -56,6 +57,19 @@ class OutputPathError(OutputError, RuntimeError):
 
 class OutputLockError(OutputPathError):
     """An output folder is in use by another running uavrig process (the message names its pid)."""
+
+
+#: Where outputs go when no path is given (``out/<scenario>-<controller>-<preset>``, ``out/demo``, ...).
+DEFAULT_OUT = Path("out")
+#: The characters a generated file or folder name keeps; every other run of characters becomes "-".
+NAME_CHARACTERS = "A-Za-z0-9_.=+-"
+
+
+def slug(text: object, *, empty: str = "run") -> str:
+    """A file-name-safe form of a name (scenario, controller, preset, settings): the one rule for
+    every generated file and folder name (``empty`` when nothing is left).
+    """
+    return re.sub(f"[^{NAME_CHARACTERS}]+", "-", str(text)).strip("-") or empty
 
 
 def _kinds(kinds: str | Sequence[str]) -> tuple[str, ...]:

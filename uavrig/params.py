@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 from uavrig import validate
-from uavrig.validate import yaml_problem  # noqa: F401 - re-exported for older imports
 
 DampingConvention = Literal["relative", "absolute"]
 DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
@@ -40,6 +39,8 @@ MAX_ROTARY_DAMPING = 10.0  # [N m s] (Table 1's 0.013)
 MAX_G = 30.0  # [m/s^2] (any planet's surface but a gas giant's; Earth 9.81)
 MAX_THRUST = 1000.0  # [N] per propeller (enough to lift three 50 kg bodies)
 MAX_TRAVEL = 1000.0  # [m] the half-range of the end stops (the free-response checks use 1000 m: no stops)
+#: [m] a trolley this far beyond its travel has broken through the end stops: the loop ends the run there.
+FAR_TRAVEL = 0.5
 
 
 def _positive(hi: float, unit: str) -> validate.Number:

@@ -66,6 +66,7 @@ import numpy as np
 from uavrig import __version__, coords
 from uavrig.controller import StepInfo
 from uavrig.model.plant import DivergenceError, Plant
+from uavrig.params import FAR_TRAVEL
 from uavrig.results import metrics
 from uavrig.results.run import RunResult, sample_log, to_jsonable
 from uavrig.scenario import shaping
@@ -74,7 +75,6 @@ from uavrig.scenario.schema import Scenario, load_scenario
 FINE_INTERVAL = 0.01  # [s] the fine log is at least this dense
 FAR_ANGLE = math.pi  # [rad] |theta| or |phi| beyond half a turn: the rig has toppled
 FAR_RATE = 50.0  # [m/s, rad/s] no physical motion of this rig is that fast
-FAR_TRAVEL = 0.5  # [m] beyond the travel limits by this much: the limits have been broken through
 
 LIMIT_GUARD = 0.05  # [m] the one-call path is taken only this far (or farther) from a travel limit
 MAX_ACCEL = 4000.0  # [m/s^2] the acceleration that LIMIT_GUARD assumes the trolley never reaches

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from uavrig import coords
-from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, Controller, DesignModel, StepInfo
+from uavrig.controller import DEFAULT_ESTIMATOR_LABEL, TRUTH_LABEL, Controller, DesignModel, StepInfo
 from uavrig.errors import InputError
 from uavrig.progress import Progress
 from uavrig.realism.rig import make_rig
@@ -53,8 +53,6 @@ from uavrig.registry import (
 from uavrig.results.run import RunResult, to_jsonable
 from uavrig.rig import Rig
 from uavrig.scenario.schema import Scenario, load_scenario
-
-TRUTH_LABEL = "truth (study only)"
 
 
 class ControllerSetupError(InputError, ValueError):

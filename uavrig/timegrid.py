@@ -15,3 +15,10 @@ PHYSICS_TIMESTEP_DEFAULT = 0.001
 INTEGRATORS: tuple[str, ...] = ("Euler", "RK4", "implicit", "implicitfast")
 #: The integrator of every run that names none.
 INTEGRATOR_DEFAULT = "RK4"
+#: Relative tolerance within which two times name the same sample (times summed from Ts round apart).
+SAME_TIME_RTOL = 1e-9
+
+
+def same_time(a: float, b: float) -> bool:
+    """True when the times ``a`` and ``b`` [s] name the same instant of the grid (:data:`SAME_TIME_RTOL`)."""
+    return abs(a - b) <= SAME_TIME_RTOL * max(1.0, abs(b))

@@ -679,7 +679,7 @@ def read_yaml(path: str | os.PathLike[str], *, what: str, error: type[Exception]
 def load_yaml(text: str | bytes) -> _AnyT:
     """Parse one YAML document safely; a key given twice in one mapping is an error.
 
-    Uses PyYAML's C parser when available (about ten times faster on long files).
+    Uses PyYAML's C parser when available (faster on long files).
 
     Raises:
         yaml.YAMLError: a syntax error or a duplicate key; :func:`yaml_problem` words it on one line.

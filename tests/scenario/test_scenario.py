@@ -9,11 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
 from uavrig.scenario.schema import (
-    ENCODER_RESOLUTIONS,
     Scenario,
     ScenarioError,
-    SensorModel,
     builtin_scenarios,
     load_scenario,
     with_shaping,
@@ -59,7 +58,7 @@ def test_swing_heavy_and_disturbance_scenarios() -> None:
     assert heavy.params.m1 == 0.6 and heavy.param_overrides == {"m1": 0.6}
     d = load_scenario("disturbance")
     assert d.sensors.noisy and d.sensors.quantized and len(d.disturbances) == 1
-    assert d.disturbances[0].active(12.05) and not d.disturbances[0].active(12.1)
+    assert (d.disturbances[0].t, d.disturbances[0].duration) == (12.0, pytest.approx(0.1))
 
 
 def test_encoder_resolutions() -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uavrig.scenario import shaping
-from uavrig.scenario.schema import StepReference, Waypoint
+from uavrig.scenario.references import StepReference, Waypoint
 
 # The shapers' defining property is exact cancellation at the design mode: residuals at round-off
 # (1e-12 is ~1e4 ulps of the O(1) sums involved).

@@ -450,6 +450,8 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
     import hashlib
     import json
 
+    from uavrig.files import slug
+
     def pairs(prefix: str, d: Mapping[str, Any]) -> list[str]:
         out = []
         for k, v in d.items():
@@ -463,7 +465,7 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
     if not given:
         return ""
     readable = "_".join(p for d in given.values() for p in pairs("", d))
-    readable = re.sub(r"[^A-Za-z0-9_.=+-]+", "-", readable).strip("-")[:40].rstrip("-_")
+    readable = slug(readable, empty="")[:40].rstrip("-_")
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()[:6]
     return f"{readable}-{digest}" if readable else digest
 
@@ -492,12 +494,16 @@ def check_output(path: str | Path, kinds: str | Sequence[str] = "file", what: st
     return check_writable(path, kinds=kinds, what=what)
 
 
-def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
-    """Fail at once when ``path`` cannot be used as an output folder (made when missing)."""
+def check_output_dir(path: str | Path, flag: str = "--out", *, what: str = "output folder", make: bool = True) -> Path:
+    """Fail at once, before any work, when ``path`` cannot be used as an output folder: it exists and is
+    not a folder, or it cannot be made and written; with ``make=False`` (a folder that appears, complete,
+    when the work is done) its parent is checked instead and the folder is not made.
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise CLIError(f"{flag} {path}: exists and is not a folder")
-    return check_output(path, "folder")
+    check_output(path if make else path.parent, "folder", what if make else f"folder of the {what}")
+    return path
 
 
 def render_error(exc: Exception) -> CLIError:

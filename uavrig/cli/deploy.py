@@ -15,12 +15,14 @@ from uavrig.cli.common import (
     add_rig_options,
     add_settings_option,
     check_controller,
+    check_output_dir,
     hold_folder_lock,
     parse_assignments,
     rig_parameter_hint,
     rig_params,
 )
 from uavrig.errors import EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_LINK_LOST, EXIT_OK, EXIT_USAGE, InputError
+from uavrig.files import DEFAULT_OUT, slug
 from uavrig.timegrid import TS_DEFAULT
 
 
@@ -91,23 +93,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_hil_client)
 
 
-def _output_folder(path: str, what: str) -> Path:
-    """An output folder checked before any work: its parent can be written, it is not a file.
-
-    The folder itself is not made here (it appears, complete, when the work is done).
-    """
-    from uavrig.files import OutputPathError, check_writable
-
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise CLIError(f"cannot write the {what} {out}: it exists and is not a folder")
-    try:
-        check_writable(out.parent, kinds="folder", what=what)
-    except OutputPathError as exc:
-        raise CLIError(f"cannot write the {what} {out}: {str(exc).rpartition(': ')[2]}") from None
-    return out
-
-
 def _hil_usage(parser: argparse.ArgumentParser) -> int:
     parser.print_help()
     return EXIT_USAGE
@@ -134,7 +119,7 @@ def cmd_hil_serve(args: argparse.Namespace) -> int:
     from uavrig.scenario.schema import load_scenario
 
     sc = load_scenario(args.scenario)
-    out = _output_folder(args.out or f"out/hil-{sc.name}", "run folder")
+    out = check_output_dir(args.out or DEFAULT_OUT / f"hil-{slug(sc.name)}", what="run folder", make=False)
     from uavrig.hil.server import ServeOptions
 
     opts = ServeOptions(host=args.host, port=args.port, realtime=args.realtime, watchdog=args.watchdog,
@@ -231,7 +216,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     """``uavrig export-c --ctrl NAME --out DIR``."""
     if not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
-    out = _output_folder(args.out, "library folder")
+    out = check_output_dir(args.out, what="library folder", make=False)
     settings = parse_assignments(args.settings, "--set")
     p = rig_params(args)
     cls = check_controller(args.ctrl, args.preset)

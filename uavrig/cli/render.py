@@ -143,11 +143,6 @@ def _controllers(text: str) -> list[str]:
     return names
 
 
-def _out_dir(path: Path) -> Path:
-    """The output folder ``path``, checked (and made) before any work (CLIError naming it when it cannot be)."""
-    return check_output_dir(path, "--out")
-
-
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
     from uavrig.files import OutputPathError
@@ -170,11 +165,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     ctrls = _controllers(args.ctrl)
     given = parse_assignments(args.settings, "--set")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
-    from uavrig.results.compare import slug
+    from uavrig.files import DEFAULT_OUT, slug
 
     classes = {name: check_controller(name) for name in ctrls}
     settings = settings_per_controller(given, classes)
-    out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
+    out = check_output_dir(Path(args.out) if args.out else DEFAULT_OUT / f"compare_{slug(sc.name)}")
     video_settings(args)
     res = _run_compare(sc, ctrls, out, args, video=args.video, settings=settings)
     for r in res.results:
@@ -189,11 +184,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
-    out = _out_dir(Path(args.out))
+    out = check_output_dir(Path(args.out))
     sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
 
-    from uavrig.files import folder_lock
-    from uavrig.results.compare import slug
+    from uavrig.files import folder_lock, slug
 
     video_settings(args)
     runs_dir = out / "runs"

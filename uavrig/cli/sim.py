@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -40,9 +39,8 @@ from uavrig.cli.common import (
     warn,
 )
 from uavrig.errors import EXIT_DIVERGED, EXIT_OK, InputError
+from uavrig.files import DEFAULT_OUT, slug
 from uavrig.results.tables import metrics_table
-
-DEFAULT_OUT = Path("out")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -84,10 +82,6 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     return parse_assignments(items, "--set")
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+-]+", "-", text).strip("-") or "run"
-
-
 def default_out(result: Any, overrides: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
     """out/<scenario>-<controller>-<preset>[-<overrides tag>] (the preset part left out for a controller
     without presets; the tag, see :func:`uavrig.cli.common.override_tag`, only when ``--set`` or rig
@@ -98,7 +92,7 @@ def default_out(result: Any, overrides: Mapping[str, Mapping[str, Any]] | None =
     if meta.get("preset"):
         parts.append(meta["preset"])
     tag = override_tag(overrides or {})
-    return DEFAULT_OUT / (_slug("-".join(str(p) for p in parts)) + (f"-{tag}" if tag else ""))
+    return DEFAULT_OUT / (slug("-".join(str(p) for p in parts)) + (f"-{tag}" if tag else ""))
 
 
 def cmd_sim(args: argparse.Namespace) -> int:

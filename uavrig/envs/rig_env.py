@@ -20,13 +20,13 @@ import numpy as np
 from gymnasium import spaces
 
 from uavrig import validate
+from uavrig.params import FAR_TRAVEL
 
 #: Default weights of the reward terms (docs/envs.md).
 DEFAULT_WEIGHTS: dict[str, float] = {"tracking": 1.0, "swing": 0.5, "effort": 0.01, "action_rate": 0.01,
                                      "travel": 10.0}
 ACTIONS: tuple[str, ...] = ("motors", "thrust_torque")
 OBS_NAMES: tuple[str, ...] = ("x", "y", "theta", "phi", "x_ref", "y_ref", "e_x", "e_y", "a_prev_0", "a_prev_1")
-_FAR_TRAVEL = 0.5  # the loop ends a run 0.5 m beyond the travel (uavrig.rig.FAR_TRAVEL)
 RENDER_MODES: tuple[str, ...] = ("rgb_array", "human")
 
 
@@ -317,7 +317,7 @@ def make_spaces(params: Any, action: str) -> tuple[spaces.Box, spaces.Box]:
     else:
         m_max = params.a1 * params.thrust_max
         act = spaces.Box(np.array([0.0, -m_max]), np.array([2 * params.thrust_max, m_max]), dtype=np.float64)
-    reach = params.travel + _FAR_TRAVEL + 0.1  # the loop ends an episode 0.5 m beyond the travel
+    reach = params.travel + FAR_TRAVEL + 0.1  # the loop ends an episode 0.5 m beyond the travel
     angle = math.pi + 0.1  # ... and beyond half a turn
     high = np.array([reach, reach, angle, angle, params.travel, params.travel, 2 * reach, 2 * reach])
     obs = spaces.Box(np.concatenate([-high, act.low]), np.concatenate([high, act.high]), dtype=np.float64)

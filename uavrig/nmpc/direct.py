@@ -8,8 +8,8 @@ numpy buffers, and the QP through HPIPM's own C API (the ``libhpipm`` and ``libb
 casadi wheel, with its headers) by a small C shim whose HPIPM structures and workspace are created
 once. CasADi's ``conic`` interface creates HPIPM's dimension, QP, solution, argument and workspace
 structures on every call and needs its data as CasADi matrices (every numpy conversion of these
-vectors costs 10-400 us): measured side by side on the same QPs, the shim's call took 0.55-0.62 of
-the interface's, with the same step bit for bit (benchmarks/nmpc_hpipm_direct.py; docs/nmpc.md).
+vectors costs time): measured side by side on the same QPs, the shim's call is the faster, with the
+same step bit for bit (benchmarks/nmpc_hpipm_direct.py; the figures in docs/nmpc.md).
 
 The QP is the interface's: HPIPM's stage-wise OCP QP with x_{k+1} = A_k x_k + B_k v_k + b_k (A_k,
 B_k the stage Jacobian's blocks, b_k minus the gap), Q, R the weights (H / 2, the gradient g / 2,

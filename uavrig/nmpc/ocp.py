@@ -83,8 +83,8 @@ class QPResult:
         lam_bounds: The solver's multipliers of the variable bounds (casadi DM); see :attr:`lam_x`.
         qp_time_s: Wall time of the QP solver call alone [s].
 
-    The vectors stay casadi matrices until asked for: converting one of this size to numpy costs
-    10-20 us here, and the real-time iteration passes them on to the next compiled function instead.
+    The vectors stay casadi matrices until asked for: converting one to numpy costs time, and the
+    real-time iteration passes them on to the next compiled function instead.
     """
 
     ok: bool

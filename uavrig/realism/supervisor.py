@@ -108,7 +108,6 @@ class Supervisor:
         self.trips: list[Trip] = []
         self.tripped = False
         self._prev: np.ndarray | None = None
-        self.samples_in_control = 0
 
     def check(self, y: np.ndarray) -> tuple[np.ndarray, str]:
         """The rate estimate (4,) and the reason to trip ('' when all is well) for the measurement y (4,)."""
@@ -153,7 +152,6 @@ class Supervisor:
             self.trips.append(Trip(round(float(t), 12), reason))
         if self.tripped:
             return self.safe_action(y, v)
-        self.samples_in_control += 1
         return np.asarray(u, dtype=float)
 
 

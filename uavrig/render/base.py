@@ -20,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from uavrig.errors import OutputError
-from uavrig.files import OutputPathError as OutputPathError  # re-exported: raised for output paths
 
 BACKEND_FAILED = 3
 """Exit code of the worker when its GL backend cannot start."""

@@ -11,11 +11,12 @@ The output prints which runs were reused. ``fresh=True`` (``--fresh``) runs ever
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from uavrig.files import slug
 
 
 @dataclass(frozen=True)
@@ -46,11 +47,6 @@ class CompareOutputs:
         """Every file written (figures, tables, video)."""
         out = [self.states_figure, self.inputs_figure, self.table_md, self.table_json]
         return out + ([self.video] if self.video else [])
-
-
-def slug(text: str) -> str:
-    """A file-name-safe form of a scenario or controller name."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "run"
 
 
 def expected_meta(scenario: Any, controller: str, preset: str | None = None,

@@ -41,11 +41,9 @@ from uavrig.validate import (
     read_yaml,
 )
 
-# Re-exported: these lived here before the references and the sensor model got their own modules.
 __all__ = [
-    "ENCODER_RESOLUTIONS", "ControllerChoice", "LoadImpulse", "Scenario", "ScenarioError", "ScenarioReference",
-    "SensorModel", "StepReference", "Waypoint", "WaypointReference", "builtin_scenarios", "list_scenarios",
-    "load_scenario",
+    "ControllerChoice", "LoadImpulse", "Scenario", "ScenarioError", "builtin_scenarios", "list_scenarios",
+    "load_scenario", "with_shaping",
 ]
 
 MAX_DURATION = 3600.0  # [s]; longer runs are almost certainly a unit mistake
@@ -76,10 +74,6 @@ class LoadImpulse:
     t: float
     duration: float
     force: tuple[float, float]
-
-    def active(self, t: float) -> bool:
-        """True when the force acts at time t [s] (start included, end excluded)."""
-        return self.t <= t < self.t + self.duration
 
 
 @dataclass(frozen=True)

@@ -284,9 +284,9 @@ def _ray(chunks: list[list[Task]], workers: int, address: str | None,
 
     A Ray task runs ``samples_per_task`` chunks (default 1: one sample per task); each chunk's rows are
     yielded apart, so the log is the same as the local backend's whatever the grouping. More than one
-    sample per task saves Ray's hand-over per task (about 1.5 ms on a local Ray here, against runs of
-    0.1-2 s: nothing to save there; more on a remote cluster), but the rows of a task come back
-    together, so an interrupted task loses the runs it had finished.
+    sample per task saves Ray's hand-over per task (small against a run on a local Ray; more on a
+    remote cluster), but the rows of a task come back together, so an interrupted task loses the runs
+    it had finished.
     """
     try:
         import ray

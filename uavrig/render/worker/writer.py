@@ -22,7 +22,7 @@ from uavrig.render.base import RenderSettings, Track, check_size, frame_times, o
 BACKGROUND = (24, 26, 30)
 TILE_GAP = 4  # [px] between tiles
 CHART_FRACTION = 0.3  # of a tile's height, for the strip chart under the view
-# x264's "veryfast" preset encodes 720p about 1.6x faster than its default here, for files ~10 % larger.
+# x264's "veryfast" preset: faster than its default, for slightly larger files (docs/rendering.md).
 X264_ARGS = ["-preset", "veryfast"]
 _TRAIL_STEP = 1 / 60  # [s] between the trail's points
 
