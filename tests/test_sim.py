@@ -10,6 +10,7 @@ import pytest
 from toy_controller import Broken, FullThrust, TruthLQR, plugin_example
 
 from uavrig import sim
+from uavrig.params import Params
 from uavrig.results.run import RunResult
 from uavrig.rig import make_plant
 from uavrig.scenario.schema import Scenario, load_scenario
@@ -117,10 +118,10 @@ def test_heavier_load_is_seen_by_plant_and_design() -> None:
     assert p_heavy.model.body("pendulum").mass[0] == 0.6 and p_light.model.body("pendulum").mass[0] == 0.3
     d_light, d_heavy = sim.make_design(light), sim.make_design(heavy)
     assert d_heavy.params.m1 == 0.6
-    assert d_heavy.u_e[0] == pytest.approx((0.6 + 0.72 + 1.0) * 9.81, rel=1e-12)
+    assert d_heavy.u_e[0] == pytest.approx(Params().replace(m1=0.6).hover_thrust, rel=1e-12)
     # the linearization changes: B_d's ydd/T entry scales like 1 / (m1 + m2 + m3) (1 % is far below the 13 % change)
     ratio = d_light.linear.B_c[5, 0] / d_heavy.linear.B_c[5, 0]
-    assert ratio == pytest.approx((0.6 + 0.72 + 1.0) / (0.3 + 0.72 + 1.0), rel=1e-2)
+    assert ratio == pytest.approx(heavy.params.m123 / light.params.m123, rel=1e-2)
     r = sim.run("heavy", TruthLQR)
     assert r.meta["params"]["m1"] == 0.6 and r.metrics["final_error"]["y"] < 5e-3
     # held at the reference, the rig needs the heavier hover thrust: the design's u_e made that exact

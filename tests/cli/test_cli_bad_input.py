@@ -113,10 +113,10 @@ def test_huge_size_refused_before_anything_runs(capsys):
     assert exc.value.code == 2 and "size at most 7680x4320" in capsys.readouterr().err
 
 
-def test_render_at_outside_the_run_is_refused(tmp_path, capsys):
-    from test_video import _result
+def test_render_at_outside_the_run_is_refused(tmp_path, capsys, short_scenario):
+    from uavrig import sim
 
-    run_dir = _result(2.0).save(tmp_path / "run")
+    run_dir = sim.run(short_scenario(duration=2.0), "lqr").save(tmp_path / "run")
     png = tmp_path / "f.png"
     assert main(["render", str(run_dir), "--png", str(png), "--at", "99"]) == 2
     err = capsys.readouterr().err

@@ -41,32 +41,25 @@ def test_the_map_is_the_quasi_steady_physics(linear, params):
     assert F_x[2, 2] == pytest.approx(-(params.m123 + params.m4) / (params.m123 * params.g), rel=1e-6)
 
 
-def _short(shaping=None, duration=1.5):
-    from uavrig.scenario.schema import load_scenario, with_shaping
-
-    sc = load_scenario("scenario3")
-    sc = sc.replace(duration=duration)
-    return sc if shaping is None else with_shaping(sc, shaping)
-
-
-def test_feedforward_is_off_by_default_and_changes_nothing_on_a_step():
+def test_feedforward_is_off_by_default_and_changes_nothing_on_a_step(short_scenario):
     from uavrig.controllers._linear import LinearSettings
 
     from uavrig import sim
 
     assert {f.name: f.default for f in dataclasses.fields(LinearSettings)}["feedforward"] is False
-    off = sim.run(_short(), "lqr", preset="design2")
-    on = sim.run(_short(), "lqr", preset="design2", overrides={"feedforward": True})
+    off = sim.run(short_scenario(duration=1.5), "lqr", preset="design2")
+    on = sim.run(short_scenario(duration=1.5), "lqr", preset="design2", overrides={"feedforward": True})
     # a step has no derivatives: the law runs as without feed-forward, bit for bit
     np.testing.assert_array_equal(on.x_fine, off.x_fine)
     np.testing.assert_array_equal(on.u_cmd, off.u_cmd)
     np.testing.assert_array_equal(on.values["T_ff"], 0.0)
 
 
-def test_feedforward_tracks_a_smooth_move_closely():
+def test_feedforward_tracks_a_smooth_move_closely(short_scenario):
     from uavrig import sim
+    from uavrig.scenario.schema import with_shaping
 
-    sc = _short({"type": "min-jerk", "v_max": 1.0, "a_max": 2.0}, duration=3.0)
+    sc = with_shaping(short_scenario(duration=3.0), {"type": "min-jerk", "v_max": 1.0, "a_max": 2.0})
     errs = {}
     for ff in (False, True):
         r = sim.run(sc, "pole-placement", overrides={"feedforward": ff})

@@ -106,14 +106,13 @@ def test_export_c_output_path_checked_before_work(tmp_path, capsys):
 
 
 @pytest.mark.slow  # CasADi generates ~0.7 MB of C and gcc compiles it: 20-60 s
-def test_generated_nmpc_step_follows_the_python_nmpc(tmp_path):
+def test_generated_nmpc_step_follows_the_python_nmpc(tmp_path, short_scenario):
     from uavrig.deploy.nmpc_c import GeneratedRTI, build
     from uavrig.nmpc.ocp import OCP
     from uavrig.registry import load_controller_class, resolve_settings
     from uavrig.rig import Rig
 
-    sc = Scenario.from_dict({**yaml.safe_load((scenarios_dir() / "scenario3.yaml").read_text()), "duration": 4.0},
-                            source="scenario3, 4 s")
+    sc = short_scenario("scenario3", 4.0)
     design = sim.make_design(sc)
     cls = load_controller_class("nmpc")
     _, settings = resolve_settings(cls, "n8", {"estimator": "truth"})

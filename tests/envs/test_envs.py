@@ -9,14 +9,9 @@ gym = pytest.importorskip("gymnasium")
 
 from uavrig import sim  # noqa: E402
 from uavrig.envs import ControllerPolicy, PolicyController, register_envs  # noqa: E402
-from uavrig.scenario.schema import Scenario, load_scenario  # noqa: E402
+from uavrig.scenario.schema import Scenario  # noqa: E402
 
 register_envs()  # importing uavrig.envs did it already; calling it again is harmless
-
-
-def short(name: str = "scenario3", duration: float = 2.0) -> Scenario:
-    sc = load_scenario(name)
-    return Scenario.from_dict({**sc.raw, "duration": duration, "name": f"{name}-short"}, source=f"{name}, shortened")
 
 
 NOISY = {"noise_std": {"x": 0.0005, "y": 0.0005, "theta": 0.002, "phi": 0.002}, "quantization": "encoders"}
@@ -27,16 +22,17 @@ NOISY = {"noise_std": {"x": 0.0005, "y": 0.0005, "theta": 0.002, "phi": 0.002}, 
 @pytest.mark.parametrize("options", [{}, {"action": "thrust_torque"}, {"state_in_info": True},
                                      {"randomize": {"m1": {"uniform": [0.3, 0.6]}, "c_y": {"normal": [0.1, 0.01]}}},
                                      {"weights": {"swing": 2.0}, "terminate_on_limit": False}])
-def test_check_env_passes(env_id, options):
+def test_check_env_passes(env_id, options, short_scenario):
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make(env_id, scenario=short("scenario3" if env_id.endswith("Rig-v0") else "swing", 1.0), **options)
+    name = "scenario3" if env_id.endswith("Rig-v0") else "swing"
+    env = gym.make(env_id, scenario=short_scenario(name, 1.0), **options)
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
 
-def test_spaces_bounds_and_info():
-    base = short()
+def test_spaces_bounds_and_info(short_scenario):
+    base = short_scenario()
     env = gym.make("uavrig/Rig-v0", scenario=Scenario.from_dict({**base.raw, "sensors": NOISY}, source="noisy"),
                    state_in_info=True)
     obs, info = env.reset(seed=3)
@@ -51,8 +47,8 @@ def test_spaces_bounds_and_info():
     env.close()
 
 
-def test_episode_truncates_at_the_duration_with_metrics():
-    env = gym.make("uavrig/Rig-v0", scenario=short(duration=0.5))
+def test_episode_truncates_at_the_duration_with_metrics(short_scenario):
+    env = gym.make("uavrig/Rig-v0", scenario=short_scenario(duration=0.5))
     env.reset(seed=0)
     hover = env.unwrapped.input_to_action(env.unwrapped.rig.hover_input)
     steps, done = 0, False
@@ -64,9 +60,9 @@ def test_episode_truncates_at_the_duration_with_metrics():
     assert info["metrics"]["samples"] == 10 and info["end_reason"] == "completed"
 
 
-def test_seeds_reproduce_episodes():
+def test_seeds_reproduce_episodes(short_scenario):
     def episode(seed):
-        env = gym.make("uavrig/RigSwing-v0", scenario=short("swing", 1.0),
+        env = gym.make("uavrig/RigSwing-v0", scenario=short_scenario("swing", 1.0),
                        randomize={"m1": {"uniform": [0.3, 0.6]}})
         obs, _ = env.reset(seed=seed)
         env.action_space.seed(seed)
@@ -83,23 +79,23 @@ def test_seeds_reproduce_episodes():
     assert not np.array_equal(a, c)
 
 
-def test_an_episode_saves_its_own_scenario():
-    env = gym.make("uavrig/RigSwing-v0", scenario=short("swing", 0.2), randomize={"m1": {"uniform": [0.3, 0.6]}},
-                   initial_phi=(0.1, 0.2))
+def test_an_episode_saves_its_own_scenario(short_scenario):
+    env = gym.make("uavrig/RigSwing-v0", scenario=short_scenario("swing", 0.2),
+                   randomize={"m1": {"uniform": [0.3, 0.6]}}, initial_phi=(0.1, 0.2))
     env.reset(seed=4)
     done = False
     while not done:
         _, _, term, trunc, _ = env.step(env.unwrapped.input_to_action(env.unwrapped.rig.hover_input))
         done = term or trunc
     sc, data = env.unwrapped.scenario, env.unwrapped.result.meta["scenario_data"]
-    assert data["seed"] == sc.seed == 4 and data["params"]["m1"] == sc.params.m1 != short("swing").params.m1
+    assert data["seed"] == sc.seed == 4 and data["params"]["m1"] == sc.params.m1 != short_scenario("swing").params.m1
     assert data["initial_state"][3] == sc.x0[3] and 0.1 <= sc.x0[3] <= 0.2
     assert Scenario.from_dict(data, source=sc.source) == sc  # the saved data rebuilds the episode's scenario
     env.close()
 
 
-def test_lqr_policy_reproduces_uavrig_sim_bit_for_bit():
-    base = short("scenario3", 4.0)
+def test_lqr_policy_reproduces_uavrig_sim_bit_for_bit(short_scenario):
+    base = short_scenario("scenario3", 4.0)
     sc = Scenario.from_dict({**base.raw, "sensors": NOISY, "seed": 5}, source="noisy")
     ref = sim.run(sc, "lqr")
     env = gym.make("uavrig/Rig-v0", scenario=sc, action="thrust_torque")
@@ -118,7 +114,7 @@ def test_lqr_policy_reproduces_uavrig_sim_bit_for_bit():
         k: v for k, v in ref.metrics.items() if k not in skip}
 
 
-def test_policy_controller_runs_in_uavrig_sim():
+def test_policy_controller_runs_in_uavrig_sim(short_scenario):
     hover_calls = []
 
     def hover_policy(obs):
@@ -126,7 +122,7 @@ def test_policy_controller_runs_in_uavrig_sim():
         return np.array([-0.27, -0.27])  # both propellers a little below their middle: roughly hover
 
     cls = PolicyController.wrap(hover_policy, name="hover")
-    res = sim.run(short(duration=1.0), cls)
+    res = sim.run(short_scenario(duration=1.0), cls)
     assert res.complete and len(hover_calls) == len(res.t) == 20
     assert hover_calls[0].shape == (10,)
     np.testing.assert_allclose(res.u_cmd[0], [(1 - 0.27) * res.params.thrust_max, 0.0], atol=1e-12)
@@ -134,7 +130,7 @@ def test_policy_controller_runs_in_uavrig_sim():
         PolicyController.wrap("not callable")
 
 
-def test_bad_options_are_refused():
+def test_bad_options_are_refused(short_scenario):
     for kwargs, words in (({"action": "torque"}, "action"), ({"weights": {"speed": 1.0}}, "weights.speed"),
                           ({"weights": {"swing": -1}}, "weights.swing"),
                           ({"randomize": {"mass": {"uniform": [1, 2]}}}, "randomize.mass"),
@@ -144,7 +140,7 @@ def test_bad_options_are_refused():
                           ({"initial_phi": (0.5, 0.1)}, "initial_phi"),
                           ({"render_mode": "ascii"}, "render_mode")):
         with pytest.raises(ValueError, match=words):
-            gym.make("uavrig/Rig-v0", scenario=short(), **kwargs)
+            gym.make("uavrig/Rig-v0", scenario=short_scenario(), **kwargs)
 
 
 @pytest.mark.slow  # a fresh interpreter importing Gymnasium, MuJoCo and the rig: 3-20 s on a shared machine
@@ -162,8 +158,8 @@ def test_gymnasium_make_needs_no_uavrig_import():
     assert r.stdout.split() == ["uavrig.envs.rig_env", "(10,)"]
 
 
-def test_make_vec_async_runs_two_workers():
-    venv = gym.make_vec("uavrig/Rig-v0", num_envs=2, vectorization_mode="async", scenario=short(duration=0.5))
+def test_make_vec_async_runs_two_workers(short_scenario):
+    venv = gym.make_vec("uavrig/Rig-v0", num_envs=2, vectorization_mode="async", scenario=short_scenario(duration=0.5))
     try:
         obs, _ = venv.reset(seed=1)
         assert obs.shape == (2, 10)
@@ -176,8 +172,9 @@ def test_make_vec_async_runs_two_workers():
 
 @pytest.mark.slow  # a GL context, or the render worker process when this process has none: 2-10 s
 @pytest.mark.filterwarnings("ignore::UserWarning")  # GLFW's complaint when it is not the backend
-def test_rgb_array_render():
-    env = gym.make("uavrig/Rig-v0", scenario=short(duration=0.5), render_mode="rgb_array", render_size=(160, 120))
+def test_rgb_array_render(short_scenario):
+    env = gym.make("uavrig/Rig-v0", scenario=short_scenario(duration=0.5), render_mode="rgb_array",
+                   render_size=(160, 120))
     env.reset(seed=0)
     frame = env.render()
     env.step(np.zeros(2))

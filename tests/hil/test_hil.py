@@ -19,11 +19,6 @@ from uavrig.hil.server import ServeOptions, serve
 from uavrig.scenario.schema import Scenario, load_scenario
 
 
-def short(duration: float = 2.0) -> Scenario:
-    sc = load_scenario("scenario3")
-    return Scenario.from_dict({**sc.raw, "duration": duration, "name": "hil-short"}, source="scenario3, shortened")
-
-
 class Server:
     """serve() in a thread on a free port."""
 
@@ -57,8 +52,8 @@ class Server:
         return self.result
 
 
-def test_lockstep_python_client_equals_sim():
-    sc = short(6.0)  # the move and the first swings; the whole scenario 3 runs in the C client's test
+def test_lockstep_python_client_equals_sim(short_scenario):
+    sc = short_scenario("scenario3", 6.0)  # the move and the first swings; all of scenario 3: the C client's test
     srv = Server(sc)
     report = run_client("lqr", port=srv.port, scenario=sc)
     res = srv.join()
@@ -101,8 +96,8 @@ def test_c_hil_client_completes_scenario3(tmp_path):
     np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
 
 
-def test_ten_percent_loss_is_counted_and_survived():
-    sc = short(2.0)
+def test_ten_percent_loss_is_counted_and_survived(short_scenario):
+    sc = short_scenario("scenario3", 2.0)
     srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.05, resends=0)
     run_client("lqr", port=srv.port, scenario=sc)
     res = srv.join()
@@ -121,8 +116,8 @@ def test_ten_percent_loss_is_counted_and_survived():
     assert m["measurements_resent"] == 0
 
 
-def test_lockstep_resends_recover_ten_percent_loss():
-    sc = short(2.0)
+def test_lockstep_resends_recover_ten_percent_loss(short_scenario):
+    sc = short_scenario("scenario3", 2.0)
     srv = Server(sc, drop=0.1, drop_seed=3, command_timeout=0.3)  # two re-sends, 0.1 s apart
 
     def answer(k, msg, sock, hover):
@@ -141,8 +136,8 @@ def test_lockstep_resends_recover_ten_percent_loss():
     assert m["measurements_resent"] >= dropped
 
 
-def test_lockstep_resends_the_measurement_of_a_lost_command_a_bounded_number_of_times():
-    sc = short(1.0)
+def test_lockstep_resends_the_measurement_of_a_lost_command_a_bounded_number_of_times(short_scenario):
+    sc = short_scenario("scenario3", 1.0)
     srv = Server(sc, command_timeout=0.6, resends=2)  # 0.2 s apart: a loaded machine answers well within
     copies: dict[int, int] = {}
 
@@ -161,8 +156,8 @@ def test_lockstep_resends_the_measurement_of_a_lost_command_a_bounded_number_of_
     assert m["packets_duplicate"] == 0 and res.meta["end_reason"] == "completed"
 
 
-def test_every_duplicate_is_counted_the_first_samples_too():
-    sc = short(1.0)
+def test_every_duplicate_is_counted_the_first_samples_too(short_scenario):
+    sc = short_scenario("scenario3", 1.0)
     srv = Server(sc, command_timeout=1.0)
 
     def answer(k, msg, sock, hover):
@@ -200,8 +195,8 @@ def _raw_client(port: int, answer, *, timeout: float = 5.0) -> list[int]:
     return byes
 
 
-def test_stall_of_three_samples_trips_the_watchdog_once_in_realtime():
-    sc = short(1.5)
+def test_stall_of_three_samples_trips_the_watchdog_once_in_realtime(short_scenario):
+    sc = short_scenario("scenario3", 1.5)
     srv = Server(sc, realtime=True, watchdog=0.1)
     u_hover = sc.params.u_hover
 
@@ -221,8 +216,8 @@ def test_stall_of_three_samples_trips_the_watchdog_once_in_realtime():
     assert np.any(np.all(res.motors == 0.0, axis=1))
 
 
-def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path):
-    srv = Server(short(2.0), command_timeout=0.05, give_up=0.3)
+def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path, short_scenario):
+    srv = Server(short_scenario("scenario3", 2.0), command_timeout=0.05, give_up=0.3)
 
     def answer(k, msg, sock, hover):
         if k == 8:
@@ -238,8 +233,8 @@ def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path):
     assert (saved / "meta.json").exists()
 
 
-def test_garbage_is_refused_and_logged_never_crashes_the_server():
-    sc = short(1.0)
+def test_garbage_is_refused_and_logged_never_crashes_the_server(short_scenario):
+    sc = short_scenario("scenario3", 1.0)
     srv = Server(sc)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.connect(("127.0.0.1", srv.port))
@@ -303,9 +298,8 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, words, capsys):
     assert len(err) == 1 and err[0].startswith("uavrig: error:") and words in err[0]
 
 
-def test_lockstep_with_the_realism_models_equals_sim():
-    lab = load_scenario("lab")  # motor lag, thrust map, delays, sensor faults, the supervisor
-    sc = Scenario.from_dict({**lab.raw, "duration": 3.0, "name": "lab-short"}, source="lab, shortened")
+def test_lockstep_with_the_realism_models_equals_sim(short_scenario):
+    sc = short_scenario("lab", 3.0)  # motor lag, thrust map, delays, sensor faults, the supervisor
     srv = Server(sc)
     run_client("lqr", port=srv.port, scenario=sc, preset="design1")
     res = srv.join()
@@ -316,20 +310,20 @@ def test_lockstep_with_the_realism_models_equals_sim():
     assert res.metrics["command_delay_s"] == ref.metrics["command_delay_s"] > 0
 
 
-def test_bye_reasons_tell_completed_diverged_and_link_lost_apart():
-    sc = short(0.5)
+def test_bye_reasons_tell_completed_diverged_and_link_lost_apart(short_scenario):
+    sc = short_scenario("scenario3", 0.5)
     srv = Server(sc)
     assert _raw_client(srv.port, lambda k, msg, sock, hover: sock.send(wire.command(k, (hover, hover)))) == [
         wire.BYE_DONE]
     assert srv.join().meta["end_reason"] == "completed"
 
-    srv = Server(short(3.0))  # one propeller at full thrust, the other off: the rig flips over
+    srv = Server(short_scenario("scenario3", 3.0))  # one propeller at full thrust, the other off: the rig flips over
     tmax = load_scenario("scenario3").params.thrust_max
     assert _raw_client(srv.port, lambda k, msg, sock, hover: sock.send(wire.command(k, (0.0, tmax)))) == [
         wire.BYE_DIVERGED]
     assert srv.join().meta["end_reason"] == "diverged"
 
-    srv = Server(short(2.0), command_timeout=0.02, give_up=0.2)  # answers sample 0, then listens only
+    srv = Server(short_scenario("scenario3", 2.0), command_timeout=0.02, give_up=0.2)  # answers sample 0, then listens
 
     def silent(k, msg, sock, hover):
         if k == 0:
@@ -339,8 +333,8 @@ def test_bye_reasons_tell_completed_diverged_and_link_lost_apart():
     assert srv.join().meta["end_reason"] == "link_lost"
 
 
-def test_bad_datagrams_from_the_client_are_counted_and_said_alike():
-    srv = Server(short(0.5), resends=0)  # no re-sent measurement to be answered twice on a slow machine
+def test_bad_datagrams_from_the_client_are_counted_and_said_alike(short_scenario):
+    srv = Server(short_scenario("scenario3", 0.5), resends=0)  # no re-sent measurement answered twice when slow
 
     def answer(k, msg, sock, hover):
         if k == 3:
@@ -368,8 +362,8 @@ def test_flags_other_than_zero_are_refused_by_decode():
         wire.decode(bytes(data))
 
 
-def test_a_client_that_never_answers_the_first_measurement_is_no_run():
-    srv = Server(short(1.0), wait=0.4, give_up=0.1)
+def test_a_client_that_never_answers_the_first_measurement_is_no_run(short_scenario):
+    srv = Server(short_scenario("scenario3", 1.0), wait=0.4, give_up=0.1)
     byes = _raw_client(srv.port, lambda k, msg, sock, hover: None, timeout=3.0)  # HELLO, then silence
     with pytest.raises(TimeoutError, match="answered no MEASUREMENT within 0.4 s"):
         srv.join()
@@ -405,11 +399,11 @@ def test_cli_link_lost_says_so_once_and_prints_no_nan(tmp_path, capsys):
     assert "0 out of order" in link and "samples without command" in link
 
 
-def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatch, capsys):
+def test_cli_ctrl_c_saves_the_partial_run_over_an_older_one(tmp_path, monkeypatch, capsys, short_scenario):
     from uavrig.hil import server as hil_server
     from uavrig.results.run import RunResult
 
-    sim.run(short(0.5), "lqr").save(tmp_path / "run")  # an older, completed run in the same folder
+    sim.run(short_scenario("scenario3", 0.5), "lqr").save(tmp_path / "run")  # an older, completed run there
     real = hil_server._link_rig
 
     def link_rig(sc):
@@ -442,8 +436,8 @@ def test_client_help_names_no_option_it_lacks(capsys):
     assert "--set" in text and "--param" not in text and "rig parameters" in text.lower()
 
 
-def test_client_warns_when_it_designs_for_another_rig_than_the_served_one():
-    sc = short(0.5)
+def test_client_warns_when_it_designs_for_another_rig_than_the_served_one(short_scenario):
+    sc = short_scenario("scenario3", 0.5)
     other = Scenario.from_dict({**sc.raw, "params": {"a1": 0.25}}, source="scenario3, other arm")
     srv = Server(sc)
     report = run_client("lqr", port=srv.port, scenario=other)

@@ -154,7 +154,7 @@ def test_table_from_csv(tmp_path):
 
 def test_hover_needs_most_of_eq18():
     """Eq. 18's peak against the thesis's 1.8 kgf and the hover thrust per motor (Table 1 masses)."""
-    hover_per_motor = (0.3 + 0.72 + 1.0) * 9.81 / 2
+    hover_per_motor = Params().hover_thrust / 2
     m = eq18()
     assert m.peak_thrust / KGF < 1.8
     assert 0.75 < hover_per_motor / m.peak_thrust < 0.80  # 9.91 N of 12.66 N: 78 % of the map's peak

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from uavrig import coords
+from uavrig.params import Params
 from uavrig.realism.actuators import EscChainSettings, eq18
 from uavrig.realism.measurement import EncoderModel
 from uavrig.realism.rig import CommandDelay, RealRig, make_rig
@@ -24,7 +25,7 @@ def scenario(duration: float = 1.0, **extra) -> Scenario:
 
 def commands(n: int) -> np.ndarray:
     """An open-loop command sequence: hover, then a thrust and torque wobble from sample 3 on."""
-    T_e = 0.5 * (0.3 + 0.72 + 1.0) * 9.81 * 2
+    T_e = Params().hover_thrust
     k = np.arange(n)
     on = k >= 3
     return np.stack([T_e + on * 2.0 * np.sin(0.7 * k), on * 0.05 * np.cos(0.4 * k)], axis=1)

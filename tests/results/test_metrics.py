@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from uavrig.params import Params
 from uavrig.results import metrics
 from uavrig.results.metrics import last_step, step_metrics, value_metrics
 from uavrig.results.run import RunResult
@@ -87,7 +88,7 @@ def synthetic_result(diverge: bool = False) -> RunResult:
     xf = np.zeros((tf.size, 8))
     xf[:, 0] = 0.5 * (1 - np.exp(-tf / 0.5))
     xf[:, 3] = 0.1 * np.exp(-tf) * np.sin(3 * tf)
-    T_e = (0.3 + 0.72 + 1.0) * 9.81
+    T_e = Params().hover_thrust
     u = np.tile([T_e, 0.0], (K, 1))
     u[:10, 0] = 40.0
     sat = np.zeros(K, bool)
@@ -97,7 +98,7 @@ def synthetic_result(diverge: bool = False) -> RunResult:
         reference=np.tile([0.5, 0.0], (K, 1)), u_cmd=u, u_applied=np.minimum(u, 35.3), motors=u / 2,
         compute_time=np.full(K, 1e-4), status=np.array(["ok"] * K), saturated=sat, t_fine=tf, x_fine=xf,
         reference_fine=np.tile([0.5, 0.0], (tf.size, 1)),
-        meta={"params": {"m1": 0.3, "m2": 0.72, "m3": 1.0, "g": 9.81}, "Ts": Ts,
+        meta={"params": Params().to_dict(), "Ts": Ts,
               "end_reason": "diverged" if diverge else "completed", "complete": not diverge},
     )
 
@@ -109,7 +110,7 @@ def test_compute_on_a_synthetic_run() -> None:
     assert m["peak_T"] == 35.3 and m["peak_T_cmd"] == 40.0
     assert m["saturated_fraction"] == 10 / 200  # exact count
     # effort: 10 samples at 35.3 N, the rest exactly at hover (add 0); rel 1e-9 is summation round-off
-    T_e = (0.3 + 0.72 + 1.0) * 9.81
+    T_e = Params().hover_thrust
     assert m["control_effort"]["T"] == pytest.approx(0.05 * 10 * (35.3 - T_e) ** 2, rel=1e-9)
     assert m["max_abs_phi"] < 0.1 and m["residual_swing"] is not None and m["residual_swing"] <= m["max_abs_phi"]
     assert m["outside_bounds_fraction"] == 0.0 and m["diverged"] is False
