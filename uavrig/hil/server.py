@@ -138,13 +138,13 @@ class _Arrival:
     """A rig whose command takes effect part-way through the sample (realtime arrivals)."""
 
     arrival_steps = 0  # physics steps into the sample at which this sample's command arrived
-    _held: np.ndarray | None = None  # what the plant had before it
+    held_input: np.ndarray | None = None  # the input the plant had before this sample's command arrived
 
     def input_plan(self, u_cmd: np.ndarray) -> list[tuple[int, np.ndarray]]:
         plan = list(super().input_plan(u_cmd))  # type: ignore[misc]
-        if self.arrival_steps <= 0 or self._held is None:
+        if self.arrival_steps <= 0 or self.held_input is None:
             return plan
-        return [(0, self._held)] + [(off + self.arrival_steps, u) for off, u in plan]
+        return [(0, self.held_input)] + [(off + self.arrival_steps, u) for off, u in plan]
 
 
 def _link_rig(sc: Scenario) -> Rig:
@@ -345,7 +345,7 @@ def serve(
                             say(f"watchdog at t = {t:.2f} s: failsafe '{options.failsafe}'")
                             in_failsafe = True
                         u = failsafe_u
-                rig._held = held
+                rig.held_input = held
                 # the round trip as the step's compute time (not the first: it holds the client's start-up)
                 rig.advance(u, compute_time=(arrived - sent_at[k]) if cmd is not None and not first else math.nan)
                 held = rig.last_command
