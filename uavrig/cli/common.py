@@ -1,4 +1,4 @@
-"""What the ``uavrig`` command modules share: the error type and exit codes, argparse types, the one
+"""What the ``uavrig`` command modules share: the error type (the exit codes are :mod:`uavrig.errors`'), argparse types, the one
 ``KEY=VALUE`` parser, the rig-parameter options, the video options and the early output checks.
 
 This module imports nothing heavy at import time (no NumPy, MuJoCo, python-control), so every

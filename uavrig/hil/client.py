@@ -100,77 +100,97 @@ def run_client(
         HILClientError: no server, a refusal, a sample period that differs from the scenario's, or
             a lost link.
     """
-    from uavrig import coords, sim
-    from uavrig.registry import build_controller
-
     report = ClientReport()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.connect((host, port))
         setup = handshake(sock, f"uavrig {controller}", timeout)
-        from uavrig.scenario.schema import ScenarioError
-
-        try:
-            sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,
-                                                               overrides=overrides)
-        except ScenarioError as exc:
-            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
-            if scenario is None:
-                raise HILClientError(f"the server runs scenario '{setup.scenario}', which is neither a built-in "
-                                     f"name nor a file here: give the scenario (--scenario FILE)") from exc
-            raise
-        if abs(sc.Ts - setup.Ts) > 1e-12:
-            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
-            raise HILClientError(f"the server samples at Ts = {setup.Ts:g} s, scenario {sc.name} at {sc.Ts:g} s")
-        try:
-            ctrl = build_controller(cls, sim.make_design(sc), preset=preset_name, settings=settings)
-        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
-            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
-            raise HILClientError(f"controller '{name}' ({preset_name or 'no preset'}): {exc}") from exc
-        if ctrl.wants_true_state:
-            sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
-            raise HILClientError(f"controller '{name}' asks for the true state; the link carries measurements only")
-        report.scenario, report.controller = sc.name, name
-        for key, served in (("a1", setup.a1), ("thrust_max", setup.thrust_max)):
-            mine = float(getattr(sc.params, key))
-            if abs(mine - served) > 1e-12 * max(1.0, abs(served)):
-                report.warnings.append(f"the server's rig has {key} = {served:g}, the design's ({sc.name}) "
-                                       f"{mine:g}: the controller is designed for another rig")
+        ctrl = _design(sock, setup, controller, preset, overrides, scenario, report)
         ref = HeldReference()
         ctrl.reset(ref)
-        a1 = setup.a1
         sock.settimeout(idle_timeout)
-        last_seq: int | None = None
-        last_answer = b""
         try:
-            while True:
-                try:
-                    data = sock.recv(wire.MAX_DATAGRAM + 64)
-                except TimeoutError:
-                    raise HILClientError(f"no message from the server for {idle_timeout:g} s") from None
-                try:
-                    msg = wire.decode(data)
-                except wire.ProtocolError:
-                    report.bad_packets += 1
-                    continue
-                if msg.type == wire.BYE:
-                    report.end = wire.BYE_REASONS.get(msg.fields[0], "bye")
-                    break
-                if msg.type != wire.MEASUREMENT:
-                    continue
-                if last_seq is not None and msg.seq <= last_seq:
-                    if msg.seq == last_seq:  # sent again (our answer may be lost): the same answer
-                        sock.send(last_answer)
-                    continue  # an older one, overtaken: nothing to do
-                t, y, r = msg.fields
-                ref.value = np.array(r, dtype=float)
-                u = np.asarray(ctrl.step(t, np.array(y, dtype=float)), dtype=float)
-                m = coords.motors_from_input(u, a1)
-                last_seq, last_answer = msg.seq, wire.command(msg.seq, (float(m[0]), float(m[1])))
-                sock.send(last_answer)
-                report.answered += 1
+            _answer_measurements(sock, ctrl, ref, setup.a1, idle_timeout, report)
         except KeyboardInterrupt:
             sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
             raise
         finally:
             ctrl.close()
     return report
+
+
+def _quit(sock: socket.socket, error: Exception) -> Exception:
+    """Tell the server the client quits (BYE), and give back the error that says why."""
+    sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+    return error
+
+
+def _design(sock: socket.socket, setup: wire.Setup, controller: str, preset: str | None,
+            overrides: Mapping[str, Any] | None, scenario: Any, report: ClientReport) -> Any:
+    """The controller designed for the served scenario (or ``scenario``), checked against the SETUP: the
+    same sample period, measurements only; a rig that differs from the design's is a warning in ``report``.
+    """
+    from uavrig import sim
+    from uavrig.registry import build_controller
+    from uavrig.scenario.schema import ScenarioError
+
+    try:
+        sc, cls, name, preset_name, settings = sim.resolve(scenario or setup.scenario, controller, preset=preset,
+                                                           overrides=overrides)
+    except ScenarioError as exc:
+        if scenario is None:
+            raise _quit(sock, HILClientError(f"the server runs scenario '{setup.scenario}', which is neither a "
+                                             f"built-in name nor a file here: give the scenario (--scenario FILE)")
+                        ) from exc
+        raise _quit(sock, exc) from None
+    if abs(sc.Ts - setup.Ts) > 1e-12:
+        raise _quit(sock, HILClientError(f"the server samples at Ts = {setup.Ts:g} s, scenario {sc.name} at "
+                                         f"{sc.Ts:g} s"))
+    try:
+        ctrl = build_controller(cls, sim.make_design(sc), preset=preset_name, settings=settings)
+    except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
+        raise _quit(sock, HILClientError(f"controller '{name}' ({preset_name or 'no preset'}): {exc}")) from exc
+    if ctrl.wants_true_state:
+        raise _quit(sock, HILClientError(f"controller '{name}' asks for the true state; the link carries "
+                                         "measurements only"))
+    report.scenario, report.controller = sc.name, name
+    for key, served in (("a1", setup.a1), ("thrust_max", setup.thrust_max)):
+        mine = float(getattr(sc.params, key))
+        if abs(mine - served) > 1e-12 * max(1.0, abs(served)):
+            report.warnings.append(f"the server's rig has {key} = {served:g}, the design's ({sc.name}) "
+                                   f"{mine:g}: the controller is designed for another rig")
+    return ctrl
+
+
+def _answer_measurements(sock: socket.socket, ctrl: Any, ref: HeldReference, a1: float, idle_timeout: float,
+                         report: ClientReport) -> None:
+    """Answer each new MEASUREMENT with the controller's COMMAND until BYE (a re-sent one: the same answer)."""
+    from uavrig import coords
+
+    last_seq: int | None = None
+    last_answer = b""
+    while True:
+        try:
+            data = sock.recv(wire.MAX_DATAGRAM + 64)
+        except TimeoutError:
+            raise HILClientError(f"no message from the server for {idle_timeout:g} s") from None
+        try:
+            msg = wire.decode(data)
+        except wire.ProtocolError:
+            report.bad_packets += 1
+            continue
+        if msg.type == wire.BYE:
+            report.end = wire.BYE_REASONS.get(msg.fields[0], "bye")
+            return
+        if msg.type != wire.MEASUREMENT:
+            continue
+        if last_seq is not None and msg.seq <= last_seq:
+            if msg.seq == last_seq:  # sent again (our answer may be lost): the same answer
+                sock.send(last_answer)
+            continue  # an older one, overtaken: nothing to do
+        t, y, r = msg.fields
+        ref.value = np.array(r, dtype=float)
+        u = np.asarray(ctrl.step(t, np.array(y, dtype=float)), dtype=float)
+        m = coords.motors_from_input(u, a1)
+        last_seq, last_answer = msg.seq, wire.command(msg.seq, (float(m[0]), float(m[1])))
+        sock.send(last_answer)
+        report.answered += 1

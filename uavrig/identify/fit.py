@@ -180,6 +180,29 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
     """
     base = base or Params()
     fit = tuple(dict.fromkeys(fit_names))
+    stands = _check_request(datasets, fit, offsets)
+    if stands:
+        return fit_thrust_map(datasets, fit, base)
+    blocks = _blocks(datasets, base, fit, offsets, thrust_map)
+    names = _names(blocks, fit)
+    _check_sample_count(blocks, fit, names)
+    prob = _Problem(blocks, fit, base, max_step)
+    z, lower, upper = prob.start()
+    total_nfev, res, sims = 0, None, []
+    stages = [f for f in _HORIZONS if f >= 1 or f * min(len(b.ds) for b in blocks) > 4 * len(names)]
+    for stage, frac in enumerate(stages + [1.0]):  # the last pass re-weights by the residuals
+        sims, ks = prob.simulators(frac, len(names))
+        if stage == len(stages):
+            prob.reweight(res.x, sims, ks)
+        res = _least_squares(prob, z, sims, ks, lower, upper, max_nfev)
+        z = res.x
+        total_nfev += res.nfev
+    assert res is not None
+    return _report(res, fit, names, blocks, base, prob.pscale, prob.split, sims, total_nfev)
+
+
+def _check_request(datasets: Sequence[Dataset], fit: tuple[str, ...], offsets: Sequence[str]) -> bool:
+    """Refuse what cannot be fitted; True when the datasets are thrust-stand records (a fit of the map)."""
     if not fit:
         raise FitError("--fit: name at least one parameter")
     stands = [d for d in datasets if d.is_thrust_stand]
@@ -187,55 +210,77 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
         if len(stands) != len(datasets):
             raise FitError("thrust-stand records and rig experiments cannot be fitted together: fit the map first, "
                            "then the rig (its cmd_l/cmd_r go through --thrust-map)")
-        return fit_thrust_map(datasets, fit, base)
+        return True
     for n in fit:
         if n not in MODEL_PARAMS:
             raise FitError(f"--fit: '{n}' is not a parameter of the model (fittable: {', '.join(MODEL_PARAMS)})")
     for o in offsets:
         if o not in OUTPUT_NAMES:
             raise FitError(f"--offsets: unknown output '{o}' (outputs: {', '.join(OUTPUT_NAMES)})")
-    blocks = _blocks(datasets, base, fit, offsets, thrust_map)
-    names = _names(blocks, fit)
+    return False
+
+
+def _check_sample_count(blocks: Sequence[_Block], fit: tuple[str, ...], names: list[str]) -> None:
+    """Refuse a fit with fewer than MIN_RESIDUALS_PER_UNKNOWN measured values per unknown."""
     m = sum(b.y.size for b in blocks)
     if m < MIN_RESIDUALS_PER_UNKNOWN * len(names):
         raise FitError(f"too few samples: {m} measured values for {len(names)} unknowns ({len(fit)} parameters "
                        f"and {len(names) - len(fit)} initial states/offsets); at least "
                        f"{MIN_RESIDUALS_PER_UNKNOWN} values per unknown are needed")
 
-    # the starting values: the base's, but Table 1's for one that is 0 (a damping set to 0 with --param),
-    # which lies on the bound the fit keeps the parameters above
-    p0 = np.array([getattr(base, n) if getattr(base, n) > 0 else getattr(Params(), n) for n in fit])
-    pscale = np.where(np.abs(p0) > 0, np.abs(p0), 1.0)
-    z = np.concatenate([p0 / pscale] + [np.concatenate([b.x0_guess, np.zeros(len(b.offsets))]) for b in blocks])
-    lower = np.full(z.size, -np.inf)
-    lower[: len(fit)] = 1e-9  # physical parameters stay positive (dampings may reach ~0)
-    upper = np.full(z.size, np.inf)  # ... and within the limits Params accepts (docs/model.md)
-    upper[: len(fit)] = [limits(n)[1] / s for n, s in zip(fit, pscale, strict=True)]
-    # weights: first the outputs' own scales, then the residuals' (one noise level per output and dataset)
-    sigma = [np.maximum(np.ptp(b.y, axis=0), 1e-12) * 0.01 for b in blocks]
 
-    def problem(frac: float) -> tuple[list[Simulator], list[int]]:
+class _Problem:
+    """The output-error problem: unknowns z = [parameters / scale, then per block x0 and offsets], the
+    weighted residuals of every block and their Jacobian.
+    """
+
+    def __init__(self, blocks: Sequence[_Block], fit: tuple[str, ...], base: Params, max_step: float) -> None:
+        self.blocks, self.fit, self.base, self.max_step = blocks, fit, base, max_step
+        # the starting values: the base's, but Table 1's for one that is 0 (a damping set to 0 with --param),
+        # which lies on the bound the fit keeps the parameters above
+        self.p0 = np.array([getattr(base, n) if getattr(base, n) > 0 else getattr(Params(), n) for n in fit])
+        self.pscale = np.where(np.abs(self.p0) > 0, np.abs(self.p0), 1.0)
+        self.size = len(fit) + sum(b.lm.nx + len(b.offsets) for b in blocks)
+        # weights: first the outputs' own scales, then the residuals' (one noise level per output and dataset)
+        self.sigma = [np.maximum(np.ptp(b.y, axis=0), 1e-12) * 0.01 for b in blocks]
+
+    def start(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(z0, lower, upper): the starting point and the bounds of the unknowns."""
+        fit, pscale = self.fit, self.pscale
+        z = np.concatenate([self.p0 / pscale]
+                           + [np.concatenate([b.x0_guess, np.zeros(len(b.offsets))]) for b in self.blocks])
+        lower = np.full(z.size, -np.inf)
+        lower[: len(fit)] = 1e-9  # physical parameters stay positive (dampings may reach ~0)
+        upper = np.full(z.size, np.inf)  # ... and within the limits Params accepts (docs/model.md)
+        upper[: len(fit)] = [limits(n)[1] / s for n, s in zip(fit, pscale, strict=True)]
+        return z, lower, upper
+
+    def simulators(self, frac: float, n_unknowns: int) -> tuple[list[Simulator], list[int]]:
+        """The simulators of a stage that fits the first ``frac`` of each record, and their sample counts."""
         sims, ks = [], []
-        for b in blocks:
-            k = len(b.ds) if frac >= 1 else max(2 * len(names), int(frac * len(b.ds)))
+        for b in self.blocks:
+            k = len(b.ds) if frac >= 1 else max(2 * n_unknowns, int(frac * len(b.ds)))
             k = min(k, len(b.ds))
-            sims.append(Simulator(b.lm, b.ds.t[:k], b.u[:k], b.outputs, max_step))
+            sims.append(Simulator(b.lm, b.ds.t[:k], b.u[:k], b.outputs, self.max_step))
             ks.append(k)
         return sims, ks
 
-    def split(zv: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
-        p = zv[: len(fit)] * pscale
-        out, i = [], len(fit)
-        for b in blocks:
+    def split(self, zv: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+        """(parameters, [(x0, offsets) per block]) of the unknowns ``zv``."""
+        p = zv[: len(self.fit)] * self.pscale
+        out, i = [], len(self.fit)
+        for b in self.blocks:
             nx, no = b.lm.nx, len(b.offsets)
             out.append((zv[i:i + nx], zv[i + nx:i + nx + no]))
             i += nx + no
         return p, out
 
-    def evaluate(zv: np.ndarray, sims: list[Simulator], ks: list[int], jac: bool):
-        p, parts = split(zv)
+    def evaluate(self, zv: np.ndarray, sims: list[Simulator], ks: list[int], jac: bool) -> Any:
+        """The weighted residuals at ``zv`` (and their Jacobian with ``jac``)."""
+        fit, pscale = self.fit, self.pscale
+        p, parts = self.split(zv)
         rs, Js, col = [], [], len(fit)
-        for b, s, k, sg, (x0, off) in zip(blocks, sims, ks, sigma, parts, strict=True):
+        for b, s, k, sg, (x0, off) in zip(self.blocks, sims, ks, self.sigma, parts, strict=True):
             if jac:
                 Y, J = s.outputs_and_jacobian(x0, p)
             else:
@@ -246,7 +291,7 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
             w = np.repeat(1.0 / sg, k)  # residuals stacked output by output (column-major)
             rs.append((b.y[:k] - Y).T.ravel() * w)
             if jac:
-                full = np.zeros((k * len(b.outputs), z.size))
+                full = np.zeros((k * len(b.outputs), self.size))
                 full[:, : len(fit)] = -J[:, b.lm.nx:] * pscale
                 full[:, col:col + b.lm.nx] = -J[:, : b.lm.nx]
                 for j, o in enumerate(b.offsets):
@@ -257,38 +302,35 @@ def fit(datasets: Sequence[Dataset], fit_names: Sequence[str], base: Params | No
         r = np.concatenate(rs)
         return (r, np.vstack(Js)) if jac else r
 
-    total_nfev, res = 0, None
-    stages = [f for f in _HORIZONS if f >= 1 or f * min(len(b.ds) for b in blocks) > 4 * len(names)]
-    for stage, frac in enumerate(stages + [1.0]):  # the last pass re-weights by the residuals
-        sims, ks = problem(frac)
-        cache: dict[bytes, Any] = {}
+    def reweight(self, x: np.ndarray, sims: list[Simulator], ks: list[int]) -> None:
+        """Weigh each output of each block by the RMS of its residuals at ``x`` (the last pass)."""
+        r = self.evaluate(x, sims, ks, False)
+        i = 0
+        for bi, b in enumerate(self.blocks):
+            k = len(b.ds)
+            rb = r[i:i + k * len(b.outputs)].reshape(len(b.outputs), k) * self.sigma[bi][:, None]
+            self.sigma[bi] = np.maximum(np.sqrt(np.mean(rb**2, axis=1)), 1e-12)
+            i += rb.size
 
-        def fun(zv: np.ndarray, sims=sims, ks=ks, cache=cache) -> np.ndarray:
-            key = zv.tobytes()
-            if key not in cache:
-                cache.clear()
-                cache[key] = evaluate(zv, sims, ks, True)
-            return cache[key][0]
 
-        def jacf(zv: np.ndarray, sims=sims, ks=ks, cache=cache) -> np.ndarray:
-            fun(zv)
-            return cache[zv.tobytes()][1]
+def _least_squares(prob: _Problem, z: np.ndarray, sims: list[Simulator], ks: list[int], lower: np.ndarray,
+                   upper: np.ndarray, max_nfev: int) -> Any:
+    """One stage: SciPy's trust-region least squares from ``z`` (residuals and Jacobian computed together)."""
+    cache: dict[bytes, Any] = {}
 
-        if stage == len(stages):
-            _, parts = split(res.x)
-            r = evaluate(res.x, sims, ks, False)
-            i = 0
-            for bi, b in enumerate(blocks):
-                k = len(b.ds)
-                rb = r[i:i + k * len(b.outputs)].reshape(len(b.outputs), k) * sigma[bi][:, None]
-                sigma[bi] = np.maximum(np.sqrt(np.mean(rb**2, axis=1)), 1e-12)
-                i += rb.size
-        res = optimize.least_squares(fun, z, jac=jacf, bounds=(lower, upper), method="trf",
-                                     x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=max_nfev)
-        z = res.x
-        total_nfev += res.nfev
-    assert res is not None
-    return _report(res, fit, names, blocks, base, pscale, split, sims, total_nfev)
+    def fun(zv: np.ndarray) -> np.ndarray:
+        key = zv.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = prob.evaluate(zv, sims, ks, True)
+        return cache[key][0]
+
+    def jacf(zv: np.ndarray) -> np.ndarray:
+        fun(zv)
+        return cache[zv.tobytes()][1]
+
+    return optimize.least_squares(fun, z, jac=jacf, bounds=(lower, upper), method="trf",
+                                  x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=max_nfev)
 
 
 def _report(res: Any, fit: tuple[str, ...], names: list[str], blocks: Sequence[_Block], base: Params,
