@@ -1,5 +1,6 @@
-"""What the ``uavrig`` command modules share: the error type (the exit codes are :mod:`uavrig.errors`'), argparse types, the one
-``KEY=VALUE`` parser, the rig-parameter options, the video options and the early output checks.
+"""What the ``uavrig`` command modules share: the error type, argparse types, the one ``KEY=VALUE``
+parser, the rig-parameter options, the video options and the early output checks (the exit codes
+are :mod:`uavrig.errors`'s).
 
 This module imports nothing heavy at import time (no NumPy, MuJoCo, python-control), so every
 command can check its arguments before it loads what its work needs. It imports no command module
