@@ -27,7 +27,7 @@ from uavrig.cli.common import (
     video_settings,
     warn,
 )
-from uavrig.errors import EXIT_OK, InputError
+from uavrig.errors import EXIT_OK, InputError, OutputError
 
 DEMO_SCENARIO = "scenario3"
 DEMO_CONTROLLER = "nmpc"
@@ -86,8 +86,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.video:
         check_output(args.video, "video", what="video")
 
-    from uavrig.files import OutputPathError
-    from uavrig.render.frames import RenderError, render_run_frame
+    from uavrig.render.frames import render_run_frame
     from uavrig.render.video import render_run_video
     from uavrig.results.run import RunResult
 
@@ -107,7 +106,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
                                     progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
-    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
+    except OutputError as exc:  # no GL backend (what to install), a failed render, an unwritable file
         raise render_error(exc) from exc
     return EXIT_OK
 
@@ -145,8 +144,6 @@ def _controllers(text: str) -> list[str]:
 
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
-    from uavrig.files import OutputPathError
-    from uavrig.render.frames import RenderError
     from uavrig.results.compare import compare
 
     try:
@@ -156,7 +153,7 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
     except InputError as exc:  # a bad controller name, preset or setting
         hint = rig_parameter_hint({k: v for s in (settings or {}).values() for k, v in s.items()})
         raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
-    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
+    except OutputError as exc:  # no GL backend (what to install), a failed render, an unwritable file
         raise render_error(exc) from exc
 
 
@@ -200,8 +197,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespace, progress: bool) -> int:
-    from uavrig.files import OutputPathError, atomic_write_text
-    from uavrig.render.frames import RenderError, run_label
+    from uavrig.files import atomic_write_text
+    from uavrig.render.frames import run_label
     from uavrig.results import plots
     from uavrig.results.compare import run_or_reuse
     from uavrig.results.run import to_jsonable
@@ -228,7 +225,7 @@ def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespac
             try:
                 video.render_run_video(result, path, fps=args.fps, size=args.size, progress=progress,
                                        settings=args.render_settings)
-            except (RenderError, OutputPathError) as exc:
+            except OutputError as exc:
                 raise render_error(exc) from exc
         written.append(path)
 
