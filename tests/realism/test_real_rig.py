@@ -187,13 +187,15 @@ def test_make_plant_and_the_environment_use_the_lab_models():
 
 
 def test_one_plant_builder_and_one_rig_builder():
-    from uavrig.hil import server
     from uavrig.rig import make_plant
     from uavrig.scenario.schema import load_scenario
 
     lab, s3 = load_scenario("lab"), load_scenario("scenario3")
     assert Rig(lab).plant.model.na == 2 and make_plant(s3).model.na == 0  # the motor lag wherever a plant is built
     assert make_plant(lab, motor_tau=0.0).model.na == 0
-    link = server._link_rig(lab)  # the HIL link's rig: make_rig's choice with the realtime arrivals mixed in
-    assert isinstance(link, RealRig) and type(link) is type(server._link_rig(lab))
-    assert type(server._link_rig(s3)).__mro__[2] is Rig
+    class Marked:
+        """A mixin, as the HIL link's realtime arrivals are one."""
+
+    link = make_rig(lab, mixin=Marked)  # make_rig's choice of rig, with the mixin before it
+    assert isinstance(link, RealRig) and isinstance(link, Marked) and type(link) is type(make_rig(lab, mixin=Marked))
+    assert type(make_rig(s3, mixin=Marked)).__mro__[1:3] == (Marked, Rig)
