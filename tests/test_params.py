@@ -5,12 +5,9 @@ import pytest
 from uavrig.params import Params, ParamsError, limits, param_names
 
 
-def test_defaults_are_table_1(params):
-    assert (params.m1, params.m2, params.m3, params.m4) == (0.3, 0.72, 1.0, 0.4)
-    assert (params.a1, params.a2, params.a3, params.l) == (0.225, 0.07, 0.066, 0.7)
-    assert (params.I_S1, params.I_S2) == (0.061, 0.02)
-    assert (params.c_x, params.c_y, params.c_theta, params.c_phi, params.g) == (0.04, 0.3, 0.013, 0.013, 9.81)
-    # 1.8 kgf per motor; the hover thrust (m1 + m2 + m3) g
+def test_the_derived_values_of_table_1(params):
+    # Table 1 itself is docs/model.md's table, which test_the_docs_table_states_table_1_and_the_limits ties
+    # to Params; here what follows from it: 1.8 kgf per motor, the hover thrust (m1 + m2 + m3) g
     assert params.thrust_max == pytest.approx(17.65, abs=0.01)
     assert params.u_hover == pytest.approx((2.02 * 9.81, 0.0), rel=1e-12)
 
@@ -115,6 +112,9 @@ def test_the_docs_table_states_table_1_and_the_limits():
         if name == "phi_damping":
             assert default.strip() == p.phi_damping
             continue
-        assert float(default) == pytest.approx(getattr(p, name), abs=5e-4), name  # printed to 3 decimals
+        if name == "thrust_max":  # 1.8 kgf in N, printed to 3 decimals
+            assert float(default) == pytest.approx(p.thrust_max, abs=5e-4)
+        else:  # Table 1's values, printed as they are
+            assert float(default) == getattr(p, name), name
         lo, hi = limits(name)
         assert re.match(rf"(>|>=) {lo:g} and <= {hi:g}\b", accepted.strip()), (name, accepted)
