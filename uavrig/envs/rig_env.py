@@ -52,7 +52,7 @@ class _PhiRange(validate.Spec):
         lo, hi = validate.ListOf(validate.Number(lo=-math.pi / 2, hi=math.pi / 2, lo_open=True, hi_open=True),
                                  length=2).check(value, path)
         if lo > hi:
-            raise self.fail(path, value)
+            raise validate.BadValueError(path, f"expected {self.expect}, got ({lo:g}, {hi:g})")
         return lo, hi
 
 
