@@ -20,16 +20,24 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 
 
+#: The reference of a scenario built in a test from nothing but a duration: one step to (0.2, 0.1) m.
+STEP = {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]}
+
+
 @pytest.fixture(scope="session")
 def short_scenario():  # noqa: ANN201 - returns the factory below
-    """A built-in scenario cut short, the one builder of the tests' short runs.
+    """The one builder of the tests' short scenarios.
 
     ``short_scenario("swing", 1.0, seed=5)`` is the built-in ``swing`` with a duration of 1 s, named
-    ``swing-short``, and any other key changed through :meth:`uavrig.scenario.Scenario.replace`.
+    ``swing-short``, and any other key changed through :meth:`uavrig.scenario.Scenario.replace`;
+    ``short_scenario(None, 0.5, ...)`` is a bare scenario of that duration (a step to :data:`STEP`,
+    every other key at its default), named ``short``.
     """
     from uavrig.scenario.schema import Scenario, load_scenario
 
-    def make(name: str = "scenario3", duration: float = 2.0, **changes: object) -> Scenario:
+    def make(name: str | None = "scenario3", duration: float = 2.0, **changes: object) -> Scenario:
+        if name is None:
+            return Scenario({"duration": duration, "reference": STEP}, source="test", name="short").replace(**changes)
         return load_scenario(name).replace(duration=duration, name=f"{name}-short", **changes)
 
     return make

@@ -11,12 +11,6 @@ import pytest
 from uavrig import sim
 from uavrig.controller import Controller, Reference
 from uavrig.rig import Rig
-from uavrig.scenario.schema import Scenario
-
-
-def short(duration: float = 0.5, **extra: object) -> Scenario:
-    data = {"duration": duration, "reference": {"steps": [{"t": 0.0, "x": 0.3, "y": 0.2}]}, **extra}
-    return Scenario.from_dict(data, source="short", name="short")
 
 
 class Hover(Controller):
@@ -67,8 +61,8 @@ class RefusesSettings(Hover):
         raise ValueError("gain must be positive")
 
 
-def test_rig_driven_by_hand_is_the_loop_of_sim_run() -> None:
-    sc = short(sensors={"noise_std": {"x": 1e-3, "y": 1e-3, "theta": 0, "phi": 0}})
+def test_rig_driven_by_hand_is_the_loop_of_sim_run(short_scenario) -> None:
+    sc = short_scenario(None, 0.5, sensors={"noise_std": {"x": 1e-3, "y": 1e-3, "theta": 0, "phi": 0}})
     ref = sim.run(sc, Hover)
     rig = Rig(sc)
     design = sim.make_design(sc)
@@ -91,8 +85,8 @@ def test_rig_driven_by_hand_is_the_loop_of_sim_run() -> None:
     np.testing.assert_array_equal(rig.reset(), ref.y[0])
 
 
-def test_none_holds_the_last_command_and_bad_commands_are_refused() -> None:
-    rig = Rig(short(0.2))
+def test_none_holds_the_last_command_and_bad_commands_are_refused(short_scenario) -> None:
+    rig = Rig(short_scenario(None, 0.2))
     np.testing.assert_array_equal(rig.last_command, rig.hover_input)
     rig.advance(rig.hover_input + [1.0, 0.0])
     rig.advance(None)
@@ -121,8 +115,8 @@ class Offset(Rig):
         return y_true + np.array([0.0, 0.01, 0.0, 0.0])
 
 
-def test_the_two_seams() -> None:
-    sc = short(0.2)
+def test_the_two_seams(short_scenario) -> None:
+    sc = short_scenario(None, 0.2)
     push = np.array(sc.params.u_hover) + [4.0, 0.0]
     now, late = Rig(sc), HalfSampleDelay(sc)
     for rig in (now, late):
@@ -149,8 +143,9 @@ def test_the_two_seams() -> None:
     (ResetFails, "RuntimeError", 0, "reset()"),
     (InitFails, "RuntimeError", 0, "__init__()"),
 ])
-def test_a_controller_error_ends_the_run_as_a_partial_result(cls: type, etype: str, samples: int, phase: str) -> None:
-    r = sim.run(short(), cls)
+def test_a_controller_error_ends_the_run_as_a_partial_result(cls: type, etype: str, samples: int, phase: str,
+                                                              short_scenario) -> None:
+    r = sim.run(short_scenario(None, 0.5), cls)
     assert r.meta["end_reason"] == "controller_error" and not r.complete and not r.diverged
     assert r.t.size == samples and r.metrics["samples"] == samples  # the samples before it, nothing invented
     exc = r.meta["exception"]
@@ -160,9 +155,9 @@ def test_a_controller_error_ends_the_run_as_a_partial_result(cls: type, etype: s
     assert r.metrics["settling_time"] == {"x": None, "y": None}
 
 
-def test_refused_settings_stay_an_exception() -> None:
+def test_refused_settings_stay_an_exception(short_scenario) -> None:
     with pytest.raises(sim.ControllerSetupError, match="gain must be positive"):
-        sim.run(short(), RefusesSettings)
+        sim.run(short_scenario(None, 0.5), RefusesSettings)
 
 
 def test_cli_sim_reports_a_controller_error_with_exit_code_3(tmp_path, capsys) -> None:  # noqa: ANN001
@@ -185,15 +180,15 @@ def test_cli_sim_reports_a_controller_error_with_exit_code_3(tmp_path, capsys) -
     assert (out / "meta.json").is_file()  # the partial run is saved
 
 
-def test_samples_far_from_the_travel_limits_take_the_one_call_path() -> None:
+def test_samples_far_from_the_travel_limits_take_the_one_call_path(short_scenario) -> None:
     """Each sample is one mj_step(nstep) call per fine-log chunk unless a travel limit is near; near it
     (full thrust climbs into the top stop) the rig steps one physics step at a time and counts the steps
     with the limit active."""
-    free = Rig(short(0.5))
+    free = Rig(short_scenario(None, 0.5))
     while not free.done:
         free.advance(free.hover_input + [0.5, 0.0])
     assert free.one_call_samples == free.n_steps and free.stepped_samples == 0
-    climb = Rig(short(3.0))
+    climb = Rig(short_scenario(None, 3.0))
     while not climb.done:
         climb.advance([100.0, 0.0])
     assert climb.one_call_samples > 0 and climb.stepped_samples > 0

@@ -15,12 +15,6 @@ from uavrig.realism.rig import CommandDelay, RealRig, make_rig
 from uavrig.realism.settings import Realism
 from uavrig.realism.supervisor import Supervisor, SupervisorSettings
 from uavrig.rig import Rig
-from uavrig.scenario.schema import Scenario
-
-
-def scenario(duration: float = 1.0, **extra) -> Scenario:
-    return Scenario.from_dict({"duration": duration, "reference": {"steps": [{"t": 0.0, "x": 0.2, "y": 0.1}]},
-                               **extra}, source="test", name="test")
 
 
 def commands(n: int) -> np.ndarray:
@@ -42,8 +36,8 @@ def drive(rig: Rig) -> tuple[np.ndarray, np.ndarray]:
     return np.array(ys), r.x_fine
 
 
-def test_default_realism_is_a_plain_rig_and_changes_nothing():
-    sc = scenario()
+def test_default_realism_is_a_plain_rig_and_changes_nothing(short_scenario):
+    sc = short_scenario(None, 1.0)
     assert type(make_rig(sc)) is Rig
     y0, x0 = drive(Rig(sc))
     y1, x1 = drive(RealRig(sc, Realism()))
@@ -52,13 +46,13 @@ def test_default_realism_is_a_plain_rig_and_changes_nothing():
     assert type(make_rig(sc)) is Rig and Realism().is_default
 
 
-def test_command_delay_shifts_the_response():
+def test_command_delay_shifts_the_response(short_scenario):
     """From rest at hover, a delay of two fine-log intervals shifts the whole response by two entries.
 
     Tolerance 1e-12: at rest under hover thrust the plant is at equilibrium only to round-off, so the
     two runs are the same computation up to that.
     """
-    sc = scenario()
+    sc = short_scenario(None, 1.0)
     _, x_plain = drive(Rig(sc))
     rig = RealRig(sc, Realism(command_delay=0.02))
     assert rig.command_delay_s == pytest.approx(0.02)
@@ -78,8 +72,8 @@ def test_command_delay_plan_carries_over_samples():
     assert [off for off, _ in p2] == [0, 20] and np.array_equal(p2[0][1], one) and np.array_equal(p2[1][1], two)
 
 
-def test_measurement_delay_shifts_the_measurement():
-    sc = scenario()
+def test_measurement_delay_shifts_the_measurement(short_scenario):
+    sc = short_scenario(None, 1.0)
     y_plain, x_plain = drive(Rig(sc))
     y_late, x_late = drive(RealRig(sc, Realism(measurement_delay=0.1)))  # 2 samples
     np.testing.assert_array_equal(x_late, x_plain)  # an open-loop run: the plant does not see it
@@ -87,8 +81,8 @@ def test_measurement_delay_shifts_the_measurement():
     np.testing.assert_array_equal(y_late[:2], y_plain[:1].repeat(2, axis=0))
 
 
-def test_eq18_map_in_the_loop_gives_what_the_map_gives():
-    sc = scenario(params={"thrust_max": float(eq18().peak_thrust)})
+def test_eq18_map_in_the_loop_gives_what_the_map_gives(short_scenario):
+    sc = short_scenario(None, 1.0, params={"thrust_max": float(eq18().peak_thrust)})
     rig = RealRig(sc, Realism(thrust_map="eq18", esc=EscChainSettings(thrust_scale=0.95)))
     rig.advance(np.array([20.0, 0.1]))
     demand = coords.motors_from_input(np.array([20.0, 0.1]), sc.params.a1)
@@ -97,8 +91,8 @@ def test_eq18_map_in_the_loop_gives_what_the_map_gives():
     assert r.meta["realism"]["thrust_map"] == "eq18"
 
 
-def test_dropout_and_encoders_are_counted_and_seeded():
-    sc = scenario(duration=2.0, seed=4)
+def test_dropout_and_encoders_are_counted_and_seeded(short_scenario):
+    sc = short_scenario(None, 2.0, seed=4)
     rz = Realism(dropout=0.3, encoders=EncoderModel(absolute_angles=True, mount_angle=(1.0, 2.0)))
     y1, _ = drive(RealRig(sc, rz))
     rig = RealRig(sc, rz)
@@ -110,8 +104,8 @@ def test_dropout_and_encoders_are_counted_and_seeded():
     assert held.sum() >= r.metrics["sensor_dropouts"]  # every loss holds the previous reading
 
 
-def test_min_travel_margin_metric():
-    r = Rig(scenario()).result()
+def test_min_travel_margin_metric(short_scenario):
+    r = Rig(short_scenario(None, 1.0)).result()
     travel = r.params.travel
     assert r.metrics["min_travel_margin"] == pytest.approx(travel - np.max(np.abs(r.x_fine[:, :2])))
     assert r.metrics["safety_trips"] == 0 and r.metrics["sensor_dropouts"] == 0 and r.metrics["command_delay_s"] == 0
@@ -147,8 +141,8 @@ def test_supervisor_trips_on_angle_and_rate_and_cuts():
     assert r.tripped and "phid" in r.trips[0].reason
 
 
-def test_supervisor_in_the_loop_reports_trips():
-    sc = scenario(duration=2.0)
+def test_supervisor_in_the_loop_reports_trips(short_scenario):
+    sc = short_scenario(None, 2.0)
     rig = RealRig(sc, Realism(safety=SupervisorSettings(enabled=True, angle_max=0.05)))
     for _ in range(40):  # a torque that tips the quadrotor beyond 0.05 rad
         if rig.advance(np.array([19.8, 0.3])).done:
