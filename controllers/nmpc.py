@@ -21,11 +21,12 @@ import numpy as np
 from uavrig.controllers._linear import check_keys
 
 from uavrig import coords, validate
-from uavrig.controller import STEP_PATHS, Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.controller import STEP_PATHS, TRUTH_LABEL, Controller, DesignModel, Reference, Status, StepInfo
 from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
 from uavrig.nmpc.rti import FusedRTI
+from uavrig.timegrid import same_time
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
 #: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) for
@@ -48,10 +49,6 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 _EKF_OWNER = "nmpc: ekf"
 
-
-def _same_time(prepared_for: float, t: float) -> bool:
-    """Whether t is the sample time something was prepared for (to round-off of the time grid)."""
-    return abs(prepared_for - t) <= 1e-9 * max(1.0, abs(t))
 _warned: set[str] = set()
 
 
@@ -170,7 +167,7 @@ class NMPCController(Controller):
         self._direct_next = math.nan  # the time they were prepared for
         self._leave_state: tuple[Any, Any] | None = None
         self.wants_true_state = self.estimator == "truth"
-        self.estimator_label = "truth (study only)" if self.wants_true_state else "EKF on the analytic model"
+        self.estimator_label = TRUTH_LABEL if self.wants_true_state else "EKF on the analytic model"
         self._x_true: np.ndarray | None = None
         self._x_max = np.array(self.ocp_settings.x_max)
         self._reference: Reference | None = None
@@ -223,7 +220,7 @@ class NMPCController(Controller):
         under the reference's first point, then everything they changed is reset.
 
         The first call of each compiled function and of the QP solver allocates and initialises what
-        it keeps (about 2 ms of a 3.9 ms first step here); a real-time controller does that before its
+        it keeps (a large part of the first step's time: docs/nmpc.md); a real-time controller does that before its
         loop starts. The run that follows is the same bit for bit as without it (tested). An error
         here is left for the run's own first step to raise, with its context.
         """
@@ -275,11 +272,11 @@ class NMPCController(Controller):
         c_start = time.thread_time()  # CPU clock read outside the timed phases (a system call)
         t_start = time.perf_counter()
         if self._direct_live:
-            if _same_time(self._direct_next, t):
+            if same_time(self._direct_next, t):
                 return self._step_direct(t, y, c_start, t_start)
             self._leave_direct()
         prepared = self._prepared
-        if self._fused is not None and prepared is not None and self._has_estimate() and _same_time(prepared[0], t):
+        if self._fused is not None and prepared is not None and self._has_estimate() and same_time(prepared[0], t):
             if self._direct is not None:
                 self._enter_direct(prepared)
                 return self._step_direct(t, y, c_start, t_start)
@@ -316,7 +313,7 @@ class NMPCController(Controller):
     def _problem(self, t: float, x_hat: np.ndarray) -> tuple[Any, Any, tuple[Any, ...]]:
         """(reference vector, warm start, QP data) for the sample at t: the prepared ones, or made now."""
         prepared, self._prepared = self._prepared, None
-        if prepared is not None and _same_time(prepared[0], t):
+        if prepared is not None and same_time(prepared[0], t):
             _, r, guess, data = prepared
             return r, guess, data
         # first sample, or not at the time the preparation was made for: prepare now

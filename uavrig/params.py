@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 from uavrig import validate
-from uavrig.validate import yaml_problem  # noqa: F401 - re-exported for older imports
 
 DampingConvention = Literal["relative", "absolute"]
 DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
@@ -40,6 +39,8 @@ MAX_ROTARY_DAMPING = 10.0  # [N m s] (Table 1's 0.013)
 MAX_G = 30.0  # [m/s^2] (any planet's surface but a gas giant's; Earth 9.81)
 MAX_THRUST = 1000.0  # [N] per propeller (enough to lift three 50 kg bodies)
 MAX_TRAVEL = 1000.0  # [m] the half-range of the end stops (the free-response checks use 1000 m: no stops)
+#: [m] a trolley this far beyond its travel has broken through the end stops: the loop ends the run there.
+FAR_TRAVEL = 0.5
 
 
 def _positive(hi: float, unit: str) -> validate.Number:
@@ -130,6 +131,11 @@ class Params:
     def to_dict(self) -> dict[str, Any]:
         """All values as a plain dict (YAML/JSON friendly)."""
         return dataclasses.asdict(self)
+
+    def changes(self) -> dict[str, Any]:
+        """The values that differ from Table 1's (the overrides that give these parameters)."""
+        default = Params()
+        return {k: v for k, v in self.to_dict().items() if v != getattr(default, k)}
 
     @classmethod
     def from_yaml(cls, path: str | Path, *, base: Params | None = None) -> Params:

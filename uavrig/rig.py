@@ -66,6 +66,7 @@ import numpy as np
 from uavrig import __version__, coords
 from uavrig.controller import StepInfo
 from uavrig.model.plant import DivergenceError, Plant
+from uavrig.params import FAR_TRAVEL
 from uavrig.results import metrics
 from uavrig.results.run import RunResult, sample_log, to_jsonable
 from uavrig.scenario import shaping
@@ -74,7 +75,6 @@ from uavrig.scenario.schema import Scenario, load_scenario
 FINE_INTERVAL = 0.01  # [s] the fine log is at least this dense
 FAR_ANGLE = math.pi  # [rad] |theta| or |phi| beyond half a turn: the rig has toppled
 FAR_RATE = 50.0  # [m/s, rad/s] no physical motion of this rig is that fast
-FAR_TRAVEL = 0.5  # [m] beyond the travel limits by this much: the limits have been broken through
 
 LIMIT_GUARD = 0.05  # [m] the one-call path is taken only this far (or farther) from a travel limit
 MAX_ACCEL = 4000.0  # [m/s^2] the acceleration that LIMIT_GUARD assumes the trolley never reaches
@@ -117,8 +117,7 @@ class Rig:
 
     def __init__(self, scenario: Scenario | str, plant: Plant | None = None) -> None:
         self.scenario = sc = load_scenario(scenario)
-        self.plant = plant if plant is not None else Plant(
-            sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False)
+        self.plant = plant if plant is not None else make_plant(sc)
         self.Ts = sc.Ts
         self.dt = self.plant.timestep
         self.substeps = sc.substeps
@@ -461,6 +460,17 @@ class Rig:
         )
         result.metrics = metrics.compute(result)
         return result
+
+
+def make_plant(scenario: Scenario | str, *, motor_tau: float | None = None) -> Plant:
+    """The plant a scenario runs on: its parameters, physics step, integrator and motor lag (rig only, no scene).
+
+    The one place where a run's plant is built (a choice of plant model for a scenario belongs here).
+    ``motor_tau`` [s] replaces the scenario's motor lag, for a rig given other realism settings.
+    """
+    sc = load_scenario(scenario)
+    tau = sc.realism.motor_tau if motor_tau is None else motor_tau
+    return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False, motor_tau=tau)
 
 
 def _states(z: np.ndarray, nq: int) -> np.ndarray:

@@ -17,11 +17,11 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
   used when the value is not a number at all.
 * ``Integer(lo=None, hi=None, *, what="")``: an ``int`` (or numpy integer); booleans and floats refused.
 * ``Boolean()``, ``String()``, ``Choice(options)``.
-* ``Sequence(item, length=None, *, min_length=0, what="")``: a list (not a string) checked item by
+* ``ListOf(item, length=None, *, min_length=0, what="")``: a list (not a string) checked item by
   item; problems name the index (``Q[3]``).
-* ``Mapping(fields, *, required=())``: a mapping with known keys, each checked by its spec;
+* ``MappingOf(fields, *, required=())``: a mapping with known keys, each checked by its spec;
   unknown keys are named with the known ones; returns a dict.
-* ``Optional(spec)``: ``None`` or what ``spec`` accepts. ``Any()``: anything.
+* ``Nullable(spec)``: ``None`` or what ``spec`` accepts. ``AnyValue()``: anything.
 * Your own: subclass :class:`Spec` and implement ``check(value, path)``; raise
   ``BadValueError(path, "expected ..., got ...")``. :func:`describe` words a value for the "got" part.
 
@@ -43,7 +43,7 @@ canonical form (``float`` for a number, ``tuple`` for a sequence, ...) or raises
     class MySettings:
         N: int = setting(30, Integer(lo=1), doc="horizon")
         gamma: float = setting(20.0, Number(lo=0, lo_open=True))
-        poles: tuple = setting(spec=Sequence(Number(), length=4))   # no default: required
+        poles: tuple = setting(spec=ListOf(Number(), length=4))   # no default: required
 
         def __post_init__(self) -> None:
             check_fields(self, owner="mine")                 # checks and canonicalizes every field
@@ -66,9 +66,11 @@ from collections.abc import Sequence as _SequenceABC
 from pathlib import Path
 from typing import Any as _AnyT
 
+from uavrig.errors import InputError
+
 __all__ = [
-    "MISSING", "Any", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "Mapping", "Number", "Optional",
-    "Sequence", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
+    "MISSING", "AnyValue", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "MappingOf", "Number",
+    "Nullable", "ListOf", "SettingsError", "Spec", "String", "ValidationError", "check_fields", "describe", "join_path",
     "named_numbers", "one_line", "range_text", "refuse_unknown", "setting", "setting_names", "settings_from", "spec_of",
 ]
 
@@ -79,7 +81,7 @@ _SPEC_KEY = "uavrig.validate.spec"
 _DOC_KEY = "uavrig.validate.doc"
 
 
-class BadValueError(ValueError):
+class BadValueError(InputError, ValueError):
     """One bad value: ``path`` (the key path, "" for the value itself) and ``message`` ("expected X, got Y")."""
 
     def __init__(self, path: str, message: str) -> None:
@@ -88,7 +90,7 @@ class BadValueError(ValueError):
         self.message = message
 
 
-class ValidationError(ValueError):
+class ValidationError(InputError, ValueError):
     """Several problems at once; ``problems`` holds one line each, the message is :func:`one_line` of them
     (``sep``: joined with it instead).
     """
@@ -177,7 +179,7 @@ class Spec:
         return BadValueError(path, f"expected {expect or self.expect}, got {describe(value)}")
 
 
-class Any(Spec):
+class AnyValue(Spec):
     """Anything (the value is returned as is)."""
 
     expect = "any value"
@@ -204,9 +206,13 @@ class Number(Spec):
         self, lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
         what: str = "", expect: str | None = None, type_expect: str | None = None,
     ) -> None:
-        self.lo, self.hi, self.lo_open, self.hi_open = lo, hi, lo_open, hi_open
+        self.lo, self.hi, self.lo_open, self.hi_open, self.what = lo, hi, lo_open, hi_open, what
         self.expect = expect or range_text(lo, hi, lo_open, hi_open, what)
         self.type_expect = type_expect or self.expect
+
+    def below(self, hi: float | None, *, hi_open: bool = True) -> Number:
+        """The same spec with an upper bound known only where it is used (the travel, the sample period)."""
+        return Number(self.lo, hi, lo_open=self.lo_open, hi_open=hi_open, what=self.what)
 
     def check(self, value: _AnyT, path: str = "") -> float:
         """``float(value)`` when it is a finite number in range."""
@@ -302,7 +308,7 @@ class Choice(Spec):
         raise BadValueError(path, f"expected {self.expect}, got {value!r}")
 
 
-class Optional(Spec):
+class Nullable(Spec):
     """``None`` (YAML ``null``) or what ``spec`` accepts."""
 
     def __init__(self, spec: Spec) -> None:
@@ -314,11 +320,11 @@ class Optional(Spec):
         return None if value is None else self.spec.check(value, path)
 
 
-class Sequence(Spec):
+class ListOf(Spec):
     """A list (not a string or a mapping) of items each checked by ``item``; returns a tuple.
 
     Args:
-        item: Spec of every item (``Any()`` for no check).
+        item: Spec of every item (``AnyValue()`` for no check).
         length: Required length, or None.
         min_length: Smallest length.
         what: What the list holds, for the message ("{t, x, y} entries").
@@ -327,9 +333,9 @@ class Sequence(Spec):
 
     def __init__(self, item: Spec | None = None, length: int | None = None, *, min_length: int = 0,
                  what: str = "") -> None:
-        self.item = item or Any()
+        self.item = item or AnyValue()
         self.length, self.min_length = length, min_length
-        noun = what or (f"{self.item.expect}" if item is not None else "values")
+        noun = what or (f"items, each {self.item.expect}" if item is not None else "values")
         self.expect = f"a list of {length} {noun}" if length is not None else f"a list of {noun}"
 
     def check(self, value: _AnyT, path: str = "") -> tuple:
@@ -350,7 +356,7 @@ def _np_array_type() -> type:
     return np.ndarray
 
 
-class Mapping(Spec):
+class MappingOf(Spec):
     """A mapping whose keys are among ``fields`` (key -> spec); ``required`` keys must be present.
 
     Returns a dict of the checked values (keys that were not given are left out). Unknown keys are
@@ -509,7 +515,7 @@ def setting(default: _AnyT = MISSING, spec: Spec | None = None, *, doc: str = ""
     No ``default`` (and no ``default_factory``) makes the setting required (use ``kw_only=True`` on
     the dataclass). Other keyword arguments go to :func:`dataclasses.field`.
     """
-    metadata = {**kwargs.pop("metadata", {}), _SPEC_KEY: spec or Any(), _DOC_KEY: doc}
+    metadata = {**kwargs.pop("metadata", {}), _SPEC_KEY: spec or AnyValue(), _DOC_KEY: doc}
     if default_factory is not None:
         return dataclasses.field(default_factory=default_factory, metadata=metadata, **kwargs)
     return dataclasses.field(default=default, metadata=metadata, **kwargs)
@@ -673,7 +679,7 @@ def read_yaml(path: str | os.PathLike[str], *, what: str, error: type[Exception]
 def load_yaml(text: str | bytes) -> _AnyT:
     """Parse one YAML document safely; a key given twice in one mapping is an error.
 
-    Uses PyYAML's C parser when available (about ten times faster on long files).
+    Uses PyYAML's C parser when available (faster on long files).
 
     Raises:
         yaml.YAMLError: a syntax error or a duplicate key; :func:`yaml_problem` words it on one line.

@@ -7,7 +7,6 @@ are then shared through the cache by every test here. The long horizons run in t
 from __future__ import annotations
 
 import importlib.util
-from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 
@@ -177,7 +176,7 @@ def test_parametric_closed_loop_equals_constants_folded(params: Params) -> None:
     margin while any real difference of the model would be far above it.
     """
     sc = load_scenario("scenario3")
-    sc = replace(sc, duration=4.0)
+    sc = sc.replace(duration=4.0)
     a = sim.run(sc, "nmpc", preset=FAST)
     b = sim.run(sc, "nmpc", preset=FAST, overrides={"parametric": False, "compile": False})
     assert np.max(np.abs(a.u_cmd - b.u_cmd)) <= 1e-6
@@ -532,9 +531,9 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
     """The first reset's throw-away steps change nothing the run sees: the same commands and
     estimates as a controller that skipped them (tolerance 0: it is the same computation). A huge
     budget takes the wall clock out of it (a late solve would fall back)."""
-    from uavrig.rig import Rig
+    from uavrig.rig import Rig, make_plant
 
-    sc = replace(load_scenario("scenario3"), duration=2.0)
+    sc = load_scenario("scenario3").replace(duration=2.0)
     runs = []
     for warm in (True, False):
         ctrl = _controller(design, budget_fraction=1e6)
@@ -552,7 +551,7 @@ def test_warm_up_leaves_the_run_unchanged_bit_for_bit(design: DesignModel) -> No
         assert ctrl.warm_up_error == ""
         if ctrl._direct is not None:  # the warm-up's second step went through the direct path
             assert entered["n"] == (1 if warm else 0)
-        rig = Rig(sc, sim.make_plant(sc))
+        rig = Rig(sc, make_plant(sc))
         sim.drive(rig, ctrl, {}, name="nmpc")
         runs.append(rig.result({}))
         ctrl.close()

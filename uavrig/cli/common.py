@@ -1,5 +1,6 @@
-"""What the ``uavrig`` command modules share: the error type and exit codes, argparse types, the one
-``KEY=VALUE`` parser, the rig-parameter options, the video options and the early output checks.
+"""What the ``uavrig`` command modules share: the error type, argparse types, the one ``KEY=VALUE``
+parser, the rig-parameter options, the video options and the early output checks (the exit codes
+are :mod:`uavrig.errors`'s).
 
 This module imports nothing heavy at import time (no NumPy, MuJoCo, python-control), so every
 command can check its arguments before it loads what its work needs. It imports no command module
@@ -16,20 +17,15 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-# --- exit codes and errors -------------------------------------------------------------------------------
-EXIT_OK = 0
-EXIT_DIVERGED = 1  # a run diverged (its partial run is saved and marked); `check`: a row failed
-EXIT_USAGE = 2  # bad input: one line "uavrig: error: ..." on stderr
-EXIT_CONTROLLER_ERROR = 3  # the controller's own code raised (its traceback is printed below one line)
-EXIT_INTERRUPTED = 130  # Ctrl-C
-EXIT_BROKEN_PIPE = 141  # the reader of stdout went away
+from uavrig.errors import EXIT_USAGE, ControllerError, InputError
 
 
-class CLIError(Exception):
+# --- errors (the exit codes: uavrig.errors) ---------------------------------------------------------------
+class CLIError(InputError):
     """A user-facing error: printed as 'uavrig: error: ...' with exit code 2."""
 
 
-class ControllerRaised(Exception):  # noqa: N818 - it names what happened, as the message does
+class ControllerRaised(ControllerError):  # noqa: N818 - it names what happened, as the message does
     """The controller's own code raised; printed as one line, the plugin's traceback below it, exit code 3.
 
     Attributes:
@@ -57,7 +53,7 @@ class OneLineParser(argparse.ArgumentParser):
         command = self.prog.removeprefix("uavrig").strip()
         where = f"{command}: " if command else ""
         sys.stderr.write(f"uavrig: error: {where}{message} (see {self.prog} --help)\n")
-        sys.exit(2)
+        sys.exit(EXIT_USAGE)
 
     def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201, D102 - argparse's hook
         # A subcommand's parser gets every word after the subcommand: what it does not know is the
@@ -76,12 +72,14 @@ def hold_folder_lock(held: contextlib.ExitStack, folder: str | Path) -> None:
         CLIError: another uavrig process holds it (naming its pid), or the folder cannot be made.
 
     """
-    from uavrig.files import OutputPathError, folder_lock
+    from uavrig.files import OutputLockError, OutputPathError, folder_lock
 
     try:
         held.enter_context(folder_lock(folder))
+    except OutputLockError as exc:  # its message names the folder and the process that holds it
+        raise CLIError(str(exc)) from exc
     except OutputPathError as exc:
-        raise CLIError(f"--out {folder}: {exc}" if "in use" not in str(exc) else str(exc)) from exc
+        raise CLIError(f"--out {folder}: {exc}") from exc
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -286,14 +284,11 @@ def check_controller(spec: str, preset: str | None = None) -> Any:
         CLIError: an unknown controller or preset (the message lists the known ones).
 
     """
-    from uavrig.registry import RegistryError, load_controller_class, resolve_settings
+    from uavrig.registry import load_controller_class, resolve_settings
 
-    try:
-        cls = load_controller_class(spec)
-        if preset is not None:
-            resolve_settings(cls, preset)
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from None
+    cls = load_controller_class(spec)  # a RegistryError (an input error) names what is available
+    if preset is not None:
+        resolve_settings(cls, preset)
     return cls
 
 
@@ -395,21 +390,15 @@ def scenario_with_rig(sc: Any, args: argparse.Namespace) -> Any:
     scenario loader (so the same rules hold as for a file: the rig must be able to hover, the start and
     the reference must lie within the travel).
     """
-    import copy
-    import dataclasses
-
-    from uavrig.scenario.schema import Scenario, ScenarioError
+    from uavrig.scenario.schema import ScenarioError
 
     merged, where = rig_overrides(args)
     if not merged:
         return sc
-    data = copy.deepcopy(dict(sc.raw))
-    data["params"] = {**dict(data.get("params") or {}), **merged}
     try:
-        new = Scenario.from_dict(data, source=f"{sc.source or sc.name} with {where}", name=sc.name)
+        return sc.replace(params={**dict(sc.raw.get("params") or {}), **merged})
     except ScenarioError as exc:
-        raise CLIError(str(exc)) from None
-    return dataclasses.replace(new, source=sc.source)
+        raise CLIError(f"{exc} (rig parameters from {where})") from None
 
 
 def rig_parameter_hint(settings: Mapping[str, Any]) -> str:
@@ -462,6 +451,8 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
     import hashlib
     import json
 
+    from uavrig.files import slug
+
     def pairs(prefix: str, d: Mapping[str, Any]) -> list[str]:
         out = []
         for k, v in d.items():
@@ -475,7 +466,7 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
     if not given:
         return ""
     readable = "_".join(p for d in given.values() for p in pairs("", d))
-    readable = re.sub(r"[^A-Za-z0-9_.=+-]+", "-", readable).strip("-")[:40].rstrip("-_")
+    readable = slug(readable, empty="")[:40].rstrip("-_")
     digest = hashlib.sha256(json.dumps(given, sort_keys=True, default=str).encode()).hexdigest()[:6]
     return f"{readable}-{digest}" if readable else digest
 
@@ -483,11 +474,11 @@ def override_tag(overrides: Mapping[str, Mapping[str, Any]]) -> str:
 # --- scenarios and outputs ------------------------------------------------------------------------------
 def load_scenario_arg(spec: Any) -> Any:
     """The scenario named or given by ``spec`` (a CLIError with the loader's message otherwise)."""
-    from uavrig.scenario.schema import ScenarioError, load_scenario
+    from uavrig.scenario.schema import load_scenario
 
     try:
         return load_scenario(spec)
-    except (ScenarioError, FileNotFoundError) as exc:
+    except FileNotFoundError as exc:  # (a ScenarioError is an input error: main prints it)
         raise CLIError(str(exc)) from None
 
 
@@ -499,20 +490,21 @@ def check_output(path: str | Path, kinds: str | Sequence[str] = "file", what: st
         CLIError: one line naming the path and what is wrong.
 
     """
-    from uavrig.files import OutputPathError, check_writable
+    from uavrig.files import check_writable
 
-    try:
-        return check_writable(path, kinds=kinds, what=what)
-    except OutputPathError as exc:
-        raise CLIError(str(exc)) from None
+    return check_writable(path, kinds=kinds, what=what)
 
 
-def check_output_dir(path: str | Path, flag: str = "--out") -> Path:
-    """Fail at once when ``path`` cannot be used as an output folder (made when missing)."""
+def check_output_dir(path: str | Path, flag: str = "--out", *, what: str = "output folder", make: bool = True) -> Path:
+    """Fail at once, before any work, when ``path`` cannot be used as an output folder: it exists and is
+    not a folder, or it cannot be made and written; with ``make=False`` (a folder that appears, complete,
+    when the work is done) its parent is checked instead and the folder is not made.
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise CLIError(f"{flag} {path}: exists and is not a folder")
-    return check_output(path, "folder")
+    check_output(path if make else path.parent, "folder", what if make else f"folder of the {what}")
+    return path
 
 
 def render_error(exc: Exception) -> CLIError:
@@ -525,8 +517,7 @@ def render_error(exc: Exception) -> CLIError:
 
 
 __all__ = [
-    "CLIError", "ControllerRaised", "EXIT_OK", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_CONTROLLER_ERROR",
-    "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
+    "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",
     "LINEAR_CTRL_HELP",

@@ -27,6 +27,7 @@ from uavrig.cli.common import (
     video_settings,
     warn,
 )
+from uavrig.errors import EXIT_OK, InputError, OutputError
 
 DEMO_SCENARIO = "scenario3"
 DEMO_CONTROLLER = "nmpc"
@@ -85,8 +86,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     if args.video:
         check_output(args.video, "video", what="video")
 
-    from uavrig.files import OutputPathError
-    from uavrig.render.frames import RenderError, render_run_frame
+    from uavrig.render.frames import render_run_frame
     from uavrig.render.video import render_run_video
     from uavrig.results.run import RunResult
 
@@ -106,9 +106,9 @@ def cmd_render(args: argparse.Namespace) -> int:
             path = render_run_video(result, args.video, fps=args.fps, size=args.size,
                                     progress=not args.no_progress, settings=args.render_settings)
             print(f"video: {path}")
-    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
+    except OutputError as exc:  # no GL backend (what to install), a failed render, an unwritable file
         raise render_error(exc) from exc
-    return 0
+    return EXIT_OK
 
 
 def _load_run(run_cls: Any, run_dir: str) -> Any:
@@ -142,27 +142,18 @@ def _controllers(text: str) -> list[str]:
     return names
 
 
-def _out_dir(path: Path) -> Path:
-    """The output folder ``path``, checked (and made) before any work (CLIError naming it when it cannot be)."""
-    return check_output_dir(path, "--out")
-
-
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
                  runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
-    from uavrig.files import OutputPathError
-    from uavrig.registry import RegistryError
-    from uavrig.render.frames import RenderError
     from uavrig.results.compare import compare
-    from uavrig.sim import ControllerSetupError
 
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
                        fresh=args.fresh, progress=not args.no_progress and sys.stderr.isatty(), log=print,
                        render_settings=args.render_settings, settings=settings)
-    except (RegistryError, ControllerSetupError) as exc:
+    except InputError as exc:  # a bad controller name, preset or setting
         hint = rig_parameter_hint({k: v for s in (settings or {}).values() for k, v in s.items()})
         raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
-    except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
+    except OutputError as exc:  # no GL backend (what to install), a failed render, an unwritable file
         raise render_error(exc) from exc
 
 
@@ -171,11 +162,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     ctrls = _controllers(args.ctrl)
     given = parse_assignments(args.settings, "--set")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
-    from uavrig.results.compare import slug
+    from uavrig.files import DEFAULT_OUT, slug
 
     classes = {name: check_controller(name) for name in ctrls}
     settings = settings_per_controller(given, classes)
-    out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
+    out = check_output_dir(Path(args.out) if args.out else DEFAULT_OUT / f"compare_{slug(sc.name)}")
     video_settings(args)
     res = _run_compare(sc, ctrls, out, args, video=args.video, settings=settings)
     for r in res.results:
@@ -185,16 +176,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print("wrote:")
     for f in res.files():
         print(f"  {f}")
-    return 0
+    return EXIT_OK
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """``uavrig demo [--out DIR] [--no-video]``: scenario 3 with NMPC, then the comparison."""
-    out = _out_dir(Path(args.out))
+    out = check_output_dir(Path(args.out))
     sc = scenario_with_rig(load_scenario_arg(DEMO_SCENARIO), args)
 
-    from uavrig.files import OutputPathError, folder_lock
-    from uavrig.results.compare import slug
+    from uavrig.files import folder_lock, slug
 
     video_settings(args)
     runs_dir = out / "runs"
@@ -202,16 +192,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
 
     print(f"[1/2] {sc.name} with {DEMO_CONTROLLER}")
-    try:
-        with folder_lock(out):
-            return _demo(sc, out, runs_dir, stem, args, progress)
-    except OutputPathError as exc:  # e.g. another run writes into this folder (the message names its pid)
-        raise CLIError(str(exc)) from exc
+    with folder_lock(out):  # an OutputLockError when another run writes into this folder (naming its pid)
+        return _demo(sc, out, runs_dir, stem, args, progress)
 
 
 def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespace, progress: bool) -> int:
-    from uavrig.files import OutputPathError, atomic_write_text
-    from uavrig.render.frames import RenderError, run_label
+    from uavrig.files import atomic_write_text
+    from uavrig.render.frames import run_label
     from uavrig.results import plots
     from uavrig.results.compare import run_or_reuse
     from uavrig.results.run import to_jsonable
@@ -238,7 +225,7 @@ def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespac
             try:
                 video.render_run_video(result, path, fps=args.fps, size=args.size, progress=progress,
                                        settings=args.render_settings)
-            except (RenderError, OutputPathError) as exc:
+            except OutputError as exc:
                 raise render_error(exc) from exc
         written.append(path)
 
@@ -250,4 +237,4 @@ def _demo(sc: Any, out: Path, runs_dir: Path, stem: str, args: argparse.Namespac
     for f in written + res.files():
         print(f"  {f}")
     print(f"  saved runs: {runs_dir}/ (render one again with: uavrig render {runs_dir / stem} --video FILE.mp4)")
-    return 0
+    return EXIT_OK

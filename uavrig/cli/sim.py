@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -39,9 +38,9 @@ from uavrig.cli.common import (
     video_settings,
     warn,
 )
+from uavrig.errors import EXIT_DIVERGED, EXIT_OK, InputError
+from uavrig.files import DEFAULT_OUT, slug
 from uavrig.results.tables import metrics_table
-
-DEFAULT_OUT = Path("out")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -83,10 +82,6 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
     return parse_assignments(items, "--set")
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+-]+", "-", text).strip("-") or "run"
-
-
 def default_out(result: Any, overrides: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
     """out/<scenario>-<controller>-<preset>[-<overrides tag>] (the preset part left out for a controller
     without presets; the tag, see :func:`uavrig.cli.common.override_tag`, only when ``--set`` or rig
@@ -97,7 +92,7 @@ def default_out(result: Any, overrides: Mapping[str, Mapping[str, Any]] | None =
     if meta.get("preset"):
         parts.append(meta["preset"])
     tag = override_tag(overrides or {})
-    return DEFAULT_OUT / (_slug("-".join(str(p) for p in parts)) + (f"-{tag}" if tag else ""))
+    return DEFAULT_OUT / (slug("-".join(str(p) for p in parts)) + (f"-{tag}" if tag else ""))
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -111,11 +106,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     check_controller(args.ctrl, args.preset)  # before the loop's modules (MuJoCo) are imported
 
-    from uavrig.params import ParamsError
-    from uavrig.registry import RegistryError
     from uavrig.results.run import META_FILE, METRICS_FILE, SERIES_FILE, to_jsonable
-    from uavrig.scenario.schema import ScenarioError
-    from uavrig.sim import ControllerContractError, ControllerSetupError, run
+    from uavrig.sim import run
 
     if args.video:
         video_settings(args)
@@ -130,7 +122,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 sc = with_shaping(sc, args.shaping)
             result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
                          progress=tty and not args.quiet and not args.json)
-        except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
+        except InputError as exc:  # a bad scenario, controller name, parameter or setting
             hint = rig_parameter_hint(overrides)
             raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
 
@@ -168,8 +160,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if result.diverged:
         print(f"uavrig: the run diverged: {result.meta.get('message', '')} (saved the partial run in {out})",
               file=sys.stderr)
-        return 1
-    return 0
+        return EXIT_DIVERGED
+    return EXIT_OK
 
 
 def _video_module() -> Any:
@@ -201,13 +193,10 @@ def _check_video_path(path: Path) -> None:
 
 def cmd_list(args: argparse.Namespace) -> int:
     """Run ``uavrig list``."""
-    from uavrig.registry import RegistryError, load_controller_class, registered
+    from uavrig.registry import load_controller_class, registered
     from uavrig.scenario.schema import list_scenarios
 
-    try:
-        entries = registered()
-    except RegistryError as exc:
-        raise CLIError(str(exc)) from exc
+    entries = registered()
     controllers = []
     for name, entry in entries.items():
         row: dict[str, Any] = {"name": name, "target": entry.target}
@@ -220,7 +209,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     scenarios = [{"name": n, "description": d} for n, d in list_scenarios()]
     if args.json:
         print(json.dumps({"controllers": controllers, "scenarios": scenarios}))
-        return 0
+        return EXIT_OK
     print("controllers (uavrig sim SCENARIO --ctrl NAME [--preset P]):")
     width = max((len(c["name"]) for c in controllers), default=4)
     for c in controllers:
@@ -232,4 +221,4 @@ def cmd_list(args: argparse.Namespace) -> int:
     width = max((len(s["name"]) for s in scenarios), default=4)
     for s in scenarios:
         print(f"  {s['name']:<{width}}  {s['description']}")
-    return 0
+    return EXIT_OK

@@ -33,9 +33,10 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.hil import protocol as wire
-from uavrig.realism.rig import RealRig, realism_of
+from uavrig.realism.rig import make_rig
 from uavrig.rig import Rig
 from uavrig.scenario.schema import Scenario, load_scenario
+from uavrig.validate import Boolean, Choice, Integer, Number, String, check_fields, setting
 
 FAILSAFES: tuple[str, ...] = ("cut", "hover")
 PRINTED_BAD = 20  # bad datagrams said on the log before it goes quiet (all are counted and logged)
@@ -63,17 +64,20 @@ class ServeOptions:
 
     """
 
-    host: str = "127.0.0.1"
-    port: int = 9000
-    realtime: bool = False
-    watchdog: float = 0.1
-    failsafe: str = "cut"
-    command_timeout: float = 0.25
-    resends: int = 2
-    give_up: float = 2.0
-    wait: float = 60.0
-    drop: float = 0.0
-    drop_seed: int = 0
+    host: str = setting("127.0.0.1", String(nonempty=True))
+    port: int = setting(9000, Integer(lo=0, hi=65535))
+    realtime: bool = setting(False, Boolean())
+    watchdog: float = setting(0.1, Number(lo=0.0, lo_open=True, what="plant time, s"))
+    failsafe: str = setting("cut", Choice(FAILSAFES))
+    command_timeout: float = setting(0.25, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    resends: int = setting(2, Integer(lo=0, hi=100))
+    give_up: float = setting(2.0, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    wait: float = setting(60.0, Number(lo=0.0, lo_open=True, what="wall time, s"))
+    drop: float = setting(0.0, Number(lo=0.0, hi=1.0, hi_open=True, what="fraction of the commands"))
+    drop_seed: int = setting(0, Integer(lo=0))
+
+    def __post_init__(self) -> None:
+        check_fields(self, owner="hil serve")
 
 
 @dataclass
@@ -134,27 +138,18 @@ class _Arrival:
     """A rig whose command takes effect part-way through the sample (realtime arrivals)."""
 
     arrival_steps = 0  # physics steps into the sample at which this sample's command arrived
-    _held: np.ndarray | None = None  # what the plant had before it
+    held_input: np.ndarray | None = None  # the input the plant had before this sample's command arrived
 
     def input_plan(self, u_cmd: np.ndarray) -> list[tuple[int, np.ndarray]]:
         plan = list(super().input_plan(u_cmd))  # type: ignore[misc]
-        if self.arrival_steps <= 0 or self._held is None:
+        if self.arrival_steps <= 0 or self.held_input is None:
             return plan
-        return [(0, self._held)] + [(off + self.arrival_steps, u) for off, u in plan]
-
-
-class _LinkRig(_Arrival, Rig):
-    """The plain rig (every realism key at its default) on the link."""
-
-
-class _RealLinkRig(_Arrival, RealRig):
-    """The rig with the scenario's actuator, sensor, timing and safety models on the link."""
+        return [(0, self.held_input)] + [(off + self.arrival_steps, u) for off, u in plan]
 
 
 def _link_rig(sc: Scenario) -> Rig:
-    """The rig :func:`uavrig.realism.rig.make_rig` would build for ``sc``, with realtime arrivals."""
-    rz = realism_of(sc)
-    return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
+    """The rig :func:`uavrig.realism.rig.make_rig` builds for ``sc``, with realtime arrivals."""
+    return make_rig(sc, mixin=_Arrival)
 
 
 class ServeInterrupted(KeyboardInterrupt):
@@ -196,10 +191,6 @@ def serve(
 
     """
     sc = load_scenario(scenario)
-    if options.failsafe not in FAILSAFES:
-        raise ValueError(f"failsafe: expected one of {list(FAILSAFES)}, got {options.failsafe!r}")
-    if options.resends < 0:
-        raise ValueError(f"resends: expected 0 or more, got {options.resends}")
     say = log or (lambda text: None)
     stats = LinkStats()
     rng = np.random.default_rng(options.drop_seed)
@@ -354,7 +345,7 @@ def serve(
                             say(f"watchdog at t = {t:.2f} s: failsafe '{options.failsafe}'")
                             in_failsafe = True
                         u = failsafe_u
-                rig._held = held
+                rig.held_input = held
                 # the round trip as the step's compute time (not the first: it holds the client's start-up)
                 rig.advance(u, compute_time=(arrived - sent_at[k]) if cmd is not None and not first else math.nan)
                 held = rig.last_command

@@ -33,8 +33,8 @@ Q_THESIS: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.
 R_THESIS: tuple[float, float] = (0.001, 0.001)
 
 
-def _weights(n: int) -> validate.Sequence:
-    return validate.Sequence(validate.Number(lo=0), length=n, what="finite numbers >= 0")
+def _weights(n: int) -> validate.ListOf:
+    return validate.ListOf(validate.Number(lo=0), length=n, what="finite numbers >= 0")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,8 +83,8 @@ class QPResult:
         lam_bounds: The solver's multipliers of the variable bounds (casadi DM); see :attr:`lam_x`.
         qp_time_s: Wall time of the QP solver call alone [s].
 
-    The vectors stay casadi matrices until asked for: converting one of this size to numpy costs
-    10-20 us here, and the real-time iteration passes them on to the next compiled function instead.
+    The vectors stay casadi matrices until asked for: converting one to numpy costs time, and the
+    real-time iteration passes them on to the next compiled function instead.
     """
 
     ok: bool
