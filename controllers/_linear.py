@@ -28,6 +28,7 @@ from uavrig.controllers._linear_design import (  # noqa: F401 - re-exported
     place_poles,
     split_repeated,
 )
+from uavrig.controllers._linear_latency import LatencyDesign, LatencyLaw, LatencySpec
 from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
     ANTI_WINDUP_MODES,
     EXPORTED_LAW,
@@ -44,6 +45,8 @@ from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
 
 from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo, reference_derivatives
+from uavrig.margins.loop import FeedbackLaw
+from uavrig.model.latency import LATENCY_KEYS, Latency, latency_model
 
 
 class Poles(validate.Spec):
@@ -177,6 +180,9 @@ class LinearSettings:
     feedforward: bool = validate.setting(False, validate.Boolean())
     observer_init: str = validate.setting("measurement", validate.Choice(OBSERVER_INITS))
     observer_form: str = validate.setting("current", validate.Choice(OBSERVER_FORMS))
+    #: The latency the design is made for (:mod:`uavrig.controllers._linear_latency`): None (off, the
+    #: thesis's designs), "scenario" (the scenario's nominal values) or a :class:`Latency`.
+    latency: Latency | str | None = validate.setting(None, LatencySpec())
 
     def __post_init__(self) -> None:
         validate.check_fields(self)
@@ -196,11 +202,34 @@ class LinearController(Controller):
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)  # checks the settings into self.config (a settings_class)
         observer_form = self.config.observer_form
-        self.linear_design = self._design(design, self.config)
-        self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
-                             observer_init=self.config.observer_init, observer_form=observer_form)
+        #: The latency the design is made for, or None (the thesis's 8-state design).
+        self.latency: Latency | None = self._resolve_latency(design, self.config.latency)
+        self.linear_design: LinearDesign | LatencyDesign
+        self.law: LinearLaw | LatencyLaw
+        if self.latency is None:
+            self.linear_design = self._design(design, self.config)
+            self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
+                                 observer_init=self.config.observer_init, observer_form=observer_form)
+        else:
+            if self.config.feedforward:
+                raise ValueError(f"{self.name}: settings 'feedforward' and 'latency' cannot be combined "
+                                 "(the reference feed-forward is made for the model without latency)")
+            lin = design.linear
+            model = latency_model(lin.A_c, lin.B_c, lin.C_d, design.Ts, self.latency)
+            K, L = self._design_latency(design, self.config, model)
+            self.linear_design = LatencyDesign(
+                model=model, K=np.asarray(K, float), L=np.asarray(L, float), u_e=np.asarray(lin.u_e, float),
+                x_e=np.asarray(lin.x_e, float), a1=float(design.params.a1),
+                thrust_max=float(design.params.thrust_max))
+            self.law = LatencyLaw(self.linear_design, anti_windup=self.config.anti_windup,
+                                  observer_init=self.config.observer_init, observer_form=observer_form)
         self._reference: Reference | None = None
         self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
+        if self.latency is not None:
+            lat = self.latency
+            self.estimator_label += (f" delayed by {1e3 * lat.measurement_delay:g} ms, through the commands in "
+                                     f"flight (command delay {1e3 * lat.command_delay:g} ms, motor lag "
+                                     f"{1e3 * lat.motor_tau:g} ms)")
         #: (F_x (8, 4), F_u (2, 4)) of the reference feed-forward, or None when it is off.
         self.feedforward_maps: tuple[np.ndarray, np.ndarray] | None = None
         if self.config.feedforward:
@@ -209,19 +238,47 @@ class LinearController(Controller):
     def _design(self, design: DesignModel, config: Any) -> LinearDesign:
         raise NotImplementedError
 
+    def _design_latency(self, design: DesignModel, config: Any, model: Any) -> tuple[np.ndarray, np.ndarray]:
+        """K (2, n_z + 2) and L (n_xi, 4) on the latency model (:class:`~controllers._linear_latency.LatencyModel`)."""
+        raise NotImplementedError(f"{self.name}: no design with latency")
+
+    def _resolve_latency(self, design: DesignModel, setting: Latency | str | None) -> Latency | None:
+        """The ``latency`` setting as a Latency (None when off); "scenario" takes the design model's."""
+        if setting is None:
+            return None
+        if setting == "scenario":
+            declared = design.latency
+            if declared is None:
+                raise ValueError(f"{self.name}: setting 'latency': 'scenario' needs a scenario's latency, and this "
+                                 "design has none (give the values: motor_tau, command_delay, measurement_delay)")
+            return Latency(**{k: float(declared.get(k, 0.0)) for k in LATENCY_KEYS})
+        return setting
+
     @property
     def K(self) -> np.ndarray:
-        """State-feedback gain (2, 10) on [x_hat; x_I]."""
+        """State-feedback gain (2, 10) on [x_hat; x_I]; with latency (2, n_z + 2) on [xi_hat; in flight; x_I]."""
         return self.linear_design.K
 
     @property
     def L(self) -> np.ndarray:
-        """Predictor-form observer gain (8, 4)."""
+        """Predictor-form observer gain (8, 4); (n_xi, 4) with latency."""
         return self.linear_design.L
 
     def poles(self) -> dict[str, np.ndarray]:
         """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
         return self.linear_design.poles()
+
+    def feedback_law(self) -> FeedbackLaw:
+        """The design's loop law about hover (no saturation) for the margins (:mod:`uavrig.margins`)."""
+        d, law = self.linear_design, self.law
+        current = law.observer_form == "current"
+        if isinstance(d, LatencyDesign):
+            mdl = d.model
+            Phi, G, C = mdl.Phi, mdl.G, mdl.C
+        else:
+            Phi, G, C = d.A_d, d.B_d, d.C_d
+        M = law.current_gain if current else np.zeros_like(d.L)
+        return FeedbackLaw(Phi=Phi, G=G, C=C, K=d.K, L=d.L, M=M, n_int=N_INT, Ts=float(self.design.Ts))
 
     def export(self) -> dict[str, Any]:
         """Everything a real-time loop needs to run this design without uavrig, as JSON-friendly data.
@@ -229,6 +286,9 @@ class LinearController(Controller):
         The law is :data:`EXPORTED_LAW` (the same as :class:`LinearLaw`), listed in the export's
         ``law`` entry with the matrices, operating point, motor data and options it uses.
         """
+        if self.latency is not None:
+            raise ValueError(f"{self.name}: the exported law has no latency model; "
+                             "export the design with latency off")
         if self.feedforward_maps is not None:
             raise ValueError(f"{self.name}: the exported law has no reference feed-forward; "
                              "export the design with feedforward off")

@@ -39,6 +39,9 @@ R2 = [0.001, 0.001]  # eq. 56
 Q3 = [50, 50, 20, 20, 10, 10, 10, 10, 100, 100]  # eq. 58
 R3 = [0.005, 0.005]  # eq. 59
 Q_E = 10.0  # eq. 50, times I (8 x 8)
+#: The lab rig's nominal latency (scenarios/lab.yaml: actuators.motor_tau, timing.*), which the
+#: ``robust`` presets are designed for (docs/robust.md).
+LAB_LATENCY = {"motor_tau": 0.04, "command_delay": 0.01, "measurement_delay": 0.01}
 R_E = 0.001  # eq. 50, times I (4 x 4)
 NOISE_INPUTS: tuple[str, ...] = ("all", "velocities")
 
@@ -83,6 +86,36 @@ def design_gains(
     return K, P, L, P_e
 
 
+def latency_weights(model: Any, Q: np.ndarray) -> np.ndarray:
+    """The (n_z + 2)-square weight on [z; x_I] that puts Q (10, 10) on [x (8); x_I (2)] and nothing on
+    the motor and delay states of the latency model ``model``.
+    """
+    n_z = model.n_z
+    idx = np.r_[0:coords.NX, n_z:n_z + 2]
+    Q_z = np.zeros((n_z + 2, n_z + 2))
+    Q_z[np.ix_(idx, idx)] = Q
+    return Q_z
+
+
+def latency_gains(model: Any, Q: np.ndarray, R: np.ndarray, Q_e: np.ndarray, R_e: np.ndarray,
+                  G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """LQR and Kalman design on a latency model (:func:`controllers._linear_latency.latency_model`).
+
+    Returns K (2, n_z + 2), P (LQR Riccati solution), L (n_xi, 4) (predictor Kalman gain on xi, the
+    noise G entering the plant's states), P_e (n_xi, n_xi).
+    """
+    A_aug, B_aug, _ = augment(model.A_z, model.B_z, model.C_z)
+    try:
+        K, P = lqr_gain(A_aug, B_aug, latency_weights(model, Q), R)
+        G_xi = np.vstack([G, np.zeros((model.n_motor, G.shape[1]))])
+        L, P_e = kalman_gain(model.Phi, model.C, Q_e, R_e, G_xi)
+    except (ValueError, ArithmeticError) as exc:
+        problem = " ".join(str(exc).split())
+        raise ValueError(f"lqr: Riccati equation has no stabilising solution for these settings with latency "
+                         f"({problem})") from exc
+    return K, P, L, P_e
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class LQRSettings(LinearSettings):
     """Settings of :class:`LQRController` (see its docstring). ``Q_e`` is checked in the design: its
@@ -118,6 +151,8 @@ class LQRController(LinearController):
         "design1": {"Q": Q1, "R": R1, "Q_e": Q_E, "R_e": R_E},
         "design2": {"Q": Q2, "R": R2, "Q_e": Q_E, "R_e": R_E},
         "design3": {"Q": Q3, "R": R3, "Q_e": Q_E, "R_e": R_E},
+        # design1's weights on the model with the lab rig's latency (docs/robust.md: why these weights)
+        "robust": {"Q": Q1, "R": R1, "Q_e": Q_E, "R_e": R_E, "latency": LAB_LATENCY},
     }
     default_preset: ClassVar[str] = "design2"
     _estimator = "steady-state Kalman filter"
@@ -139,3 +174,15 @@ class LQRController(LinearController):
         self.P = P
         self.P_e = P_e
         return linear_design(design, K, L)
+
+    def _design_latency(self, design: DesignModel, config: LQRSettings, model: Any) -> tuple[np.ndarray, np.ndarray]:
+        """LQR on [z; x_I] with Q on the plant's states and the integrators (none on the motor and delay
+        states); the Kalman filter on xi with the process noise on the plant's states.
+        """
+        self.Q, self.R = config.Q, config.R
+        self.G = noise_input_matrix(config.noise_input)
+        self.Q_e = parse_weight(config.Q_e, "Q_e", self.G.shape[1], definite=False)
+        self.R_e = config.R_e
+        K, P, L, P_e = latency_gains(model, self.Q, self.R, self.Q_e, self.R_e, self.G)
+        self.P, self.P_e = P, P_e
+        return K, L

@@ -9,6 +9,7 @@ how well the presets are placed is described in ``docs/controllers.md``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -16,6 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 from uavrig.controllers._linear import (
     N_AUG,
+    N_INT,
     LinearController,
     LinearDesign,
     LinearSettings,
@@ -35,6 +37,13 @@ from uavrig.timegrid import TS_DEFAULT
 P_CL1 = [0.6, 0.61, "0.9+0.15j", "0.9-0.15j", 0.9, 0.91, "0.7+0.2j", "0.7-0.2j", 0.0, 0.0]
 P_CL2 = [0.9, 0.91, "0.95+0.25j", "0.95-0.25j", 0.9, 0.91, "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
 P_CL3 = ["0.7+0.3j", "0.7-0.3j", "0.9+0.25j", "0.9-0.25j", "0.9+0.1j", "0.9-0.1j", "0.8+0.2j", "0.8-0.2j", 0.0, 0.0]
+#: The ``robust`` preset's poles (docs/robust.md): the eight slowest closed-loop poles of LQR ``robust``
+#: on the lab rig (rounded to 4 digits), its two next; the four fastest (-0.33, -0.08, 0, 0) moved to
+#: 0, 0.05, 0.1, 0.2 (``latency_poles``: real and >= 0, so they map to another Ts).
+P_ROBUST = ["0.9637+0.1379j", "0.9637-0.1379j", "0.8995+0.1653j", "0.8995-0.1653j", "0.8721+0.1432j",
+            "0.8721-0.1432j", "0.8484+0.069j", "0.8484-0.069j", 0.76, 0.29]
+P_ROBUST_LATENCY = [0.0, 0.05, 0.1, 0.2]
+LAB_LATENCY = {"motor_tau": 0.04, "command_delay": 0.01, "measurement_delay": 0.01}  # as lqr.LAB_LATENCY
 OBSERVER_FACTOR = 0.2  # eq. 39, 41, 43: observer five times faster
 POLES_TS = TS_DEFAULT  # [s] the sample period the thesis chose its poles for (0.05 s)
 
@@ -81,6 +90,15 @@ def observer_poles_from(poles: np.ndarray, factor: float) -> np.ndarray:
     return factor * np.asarray(poles, dtype=complex)[: coords.NX]
 
 
+def latency_extra_poles(model: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The open-loop poles of a latency model's added states: the motor lag's e^(-Ts/tau) (one per
+    motor state) and 0 for each stored command (2 per sample in flight).
+    """
+    tau = model.latency.motor_tau
+    motor = np.full(model.n_motor, math.exp(-model.Ts / tau) if tau > 0 else 0.0, dtype=complex)
+    return motor, np.zeros(2 * model.n_past, dtype=complex)
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class PolePlacementSettings(LinearSettings):
     """Settings of :class:`PolePlacementController` (see its docstring)."""
@@ -91,6 +109,9 @@ class PolePlacementSettings(LinearSettings):
     observer_poles: np.ndarray | None = validate.setting(None, validate.Optional(Poles(coords.NX)))
     poles_Ts: float = validate.setting(
         POLES_TS, validate.Number(0.0, lo_open=True, expect="a positive number of seconds"))
+    #: With ``latency``: the closed-loop poles of the motor and delay states (null: where they are in
+    #: open loop, see :func:`latency_extra_poles`).
+    latency_poles: np.ndarray | None = validate.setting(None, validate.Optional(Poles()))
 
 
 class PolePlacementController(LinearController):
@@ -116,6 +137,8 @@ class PolePlacementController(LinearController):
         "poles1": {"poles": P_CL1, "observer_factor": OBSERVER_FACTOR},
         "poles2": {"poles": P_CL2, "observer_factor": OBSERVER_FACTOR},
         "poles3": {"poles": P_CL3, "observer_factor": OBSERVER_FACTOR},
+        "robust": {"poles": P_ROBUST, "observer_factor": OBSERVER_FACTOR, "latency": LAB_LATENCY,
+                   "latency_poles": P_ROBUST_LATENCY},
     }
     default_preset: ClassVar[str] = "poles1"
     _estimator = "Luenberger observer"
@@ -135,3 +158,31 @@ class PolePlacementController(LinearController):
         K, L = design_gains(lin.A_d, lin.B_d, lin.C_d, poles, p_obs)
         self.requested_poles = {"closed loop": poles, "observer": p_obs}
         return linear_design(design, K, L)
+
+    def _design_latency(self, design: DesignModel, config: PolePlacementSettings, model: Any
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """K places the ten ``poles`` (or all n_z + 2 when that many are given) on [z; x_I]; L the observer
+        poles on xi. Unnamed poles stay where the lag and delay put them: e^(-Ts/tau) for the motor states,
+        0 for the commands in flight (``latency_extra_poles``).
+        """
+        ratio = design.Ts / config.poles_Ts
+        poles = map_poles(config.poles, ratio, "poles")
+        obs = config.observer_poles
+        p_obs = observer_poles_from(config.poles, config.observer_factor) if obs is None else obs
+        p_obs = map_poles(p_obs, ratio, "observer_poles" if obs is not None else "poles")
+        motor, past = latency_extra_poles(model)
+        n_aug = model.n_z + N_INT
+        if config.latency_poles is not None:
+            extra = map_poles(config.latency_poles, ratio, "latency_poles")
+            if extra.size != n_aug - N_AUG:
+                raise ValueError(f"setting 'latency_poles': this latency model has {n_aug - N_AUG} more states "
+                                 f"than the thesis's, got {extra.size} poles")
+        else:
+            extra = np.concatenate([motor, past])
+        full = np.concatenate([poles, extra])
+        p_obs = np.concatenate([p_obs, motor])
+        A_aug, B_aug, _ = augment(model.A_z, model.B_z, model.C_z)
+        K = place_poles(A_aug, B_aug, full, what="closed-loop poles")
+        L = observer_gain_place(model.Phi, model.C, p_obs)
+        self.requested_poles = {"closed loop": full, "observer": p_obs}
+        return K, L

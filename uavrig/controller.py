@@ -74,12 +74,16 @@ class DesignModel:
         linear: Linearization about hover and its ZOH discretization at ``Ts``
             (from the MuJoCo model unless the user asked otherwise).
         Ts: Sample period [s].
+        latency: The latency the scenario declares for its rig (keys ``motor_tau``, ``command_delay``,
+            ``measurement_delay``, seconds), or None when no scenario said (a design asked for
+            ``latency: scenario`` then refuses).
 
     """
 
     params: Params
     linear: LinearModel
     Ts: float
+    latency: Mapping[str, float] | None = None
 
     @property
     def u_e(self) -> np.ndarray:
@@ -119,7 +123,7 @@ class StepInfo:
 DEFAULT_ESTIMATOR_LABEL = "controller's own, from the measured outputs"
 
 #: The optional methods a controller may override (see :meth:`Controller.implements`).
-OPTIONAL_HOOKS: tuple[str, ...] = ("poles", "export", "observe_true_state")
+OPTIONAL_HOOKS: tuple[str, ...] = ("poles", "export", "observe_true_state", "feedback_law")
 
 
 class Controller(ABC):
@@ -220,6 +224,14 @@ class Controller(ABC):
         Optional: a linear controller overrides it; the default raises ``NotImplementedError``.
         """
         raise NotImplementedError(f"{self.name or type(self).__name__} has no poles()")
+
+    def feedback_law(self) -> Any:
+        """The design's linear loop law about hover (a :class:`uavrig.margins.loop.FeedbackLaw`), for
+        ``uavrig analyze --margins``.
+
+        Optional: a linear controller overrides it; the default raises ``NotImplementedError``.
+        """
+        raise NotImplementedError(f"{self.name or type(self).__name__} has no feedback_law()")
 
     def export(self) -> dict[str, Any]:
         """The design as JSON-friendly data, with at least ``controller``, ``preset`` and ``Ts``.

@@ -77,8 +77,13 @@ def make_design(scenario: Scenario) -> DesignModel:
     by both.
     """
     from uavrig.model.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
+    from uavrig.realism.rig import realism_of
 
-    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts)
+    rz = realism_of(scenario)
+    latency = {"motor_tau": rz.motor_tau, "command_delay": rz.command_delay,
+               "measurement_delay": rz.measurement_delay}
+    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts,
+                       latency=latency)
 
 
 def _controller_name(spec: str | type[Controller], cls: type[Controller]) -> str:

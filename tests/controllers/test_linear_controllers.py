@@ -19,8 +19,9 @@ from uavrig.controller import DesignModel, StepInfo
 from uavrig.model.linearize import linearize
 from uavrig.params import Params
 
-PP_PRESETS = sorted(PolePlacementController.presets)
-LQR_PRESETS = sorted(LQRController.presets)
+# The thesis's presets (the latency-aware ``robust`` ones are tested in test_latency.py)
+PP_PRESETS = sorted(p for p in PolePlacementController.presets if p != "robust")
+LQR_PRESETS = sorted(p for p in LQRController.presets if p != "robust")
 
 # Achieved vs requested poles. The thesis presets land within ~1e-9 (a double pole placed with two
 # independent eigenvectors is well-conditioned); 1e-7 leaves room for eig() round-off on matrices

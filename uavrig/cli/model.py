@@ -61,16 +61,25 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("analyze", help="linearize about hover and analyse the model (or a controller's closed loop)",
                        description="Print A_c, B_c, C_c, A_d, B_d, eigenvalues, Schur test, reachability and "
-                                   "observability ranks; with --ctrl, the designed closed-loop and observer poles.")
+                                   "observability ranks; with --ctrl, the designed closed-loop and observer poles; "
+                                   "with --margins, the design's stability margins at the plant input "
+                                   "(docs/robust.md).")
     add_params_args(p)
     p.add_argument("--source", choices=["mujoco", "analytic"], default="mujoco",
                    help="linearize the MuJoCo model (default) or the analytic model")
-    p.add_argument("--Ts", type=float, default=TS_DEFAULT,
-                   help="sample period [s] of the discrete model (default %(default)s)")
+    p.add_argument("--Ts", type=float, default=None,
+                   help=f"sample period [s] of the discrete model (default: the scenario's, else {TS_DEFAULT})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the pole map (PNG/SVG/PDF)")
     add_controller_options(p, required=False, settings=False,
                            ctrl_help="also show the closed-loop poles of a linear controller design")
+    p.add_argument("--margins", action="store_true",
+                   help="with --ctrl: gain, phase, disk and delay margins of the loop broken at the plant input, "
+                        "each motor and both at once (pole-placement, lqr, and nmpc linearized at hover)")
+    p.add_argument("--scenario", metavar="SCENARIO",
+                   help="the rig to analyse: a scenario's parameters (--param applies over them) and its nominal "
+                        "latency (motor lag, delays), which the margins' plant has and a design with "
+                        "'latency: scenario' is made for (default: the --params rig, no latency)")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("sim-free", help="simulate and plot the free response (thesis Fig. 10)",
@@ -140,47 +149,135 @@ def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
     return cls
 
 
-def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> Any:
-    """The controller class ``cls`` (see :func:`_linear_class`) with ``--preset`` designed on ``lm``."""
+def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any, latency: Any = None) -> Any:
+    """The controller class ``cls`` (see :func:`_linear_class`) with ``--preset`` designed on ``lm`` (and the
+    scenario's ``latency``, for a design with ``latency: scenario``).
+    """
     from uavrig.controller import DesignModel
     from uavrig.registry import RegistryError, build_controller
 
     try:
-        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
+        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts, latency=latency), preset=args.preset)
     except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
 
 
-def _controller_poles(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> tuple[str, dict[str, np.ndarray]]:
+def _controller_poles(args: argparse.Namespace, cls: Any, p: Params, lm: Any,
+                      latency: Any = None) -> tuple[str, dict[str, np.ndarray]]:
     import numpy as np
 
-    ctrl = _linear_design(args, cls, p, lm)
+    ctrl = _linear_design(args, cls, p, lm, latency)
     label = f"{args.ctrl} / {ctrl.preset or '-'}"
     return label, {k: np.asarray(v) for k, v in ctrl.poles().items()}
+
+
+def _margins_class(args: argparse.Namespace) -> Any:
+    """The class of ``--ctrl`` for ``--margins`` (a linear law or the NMPC), checked before any work."""
+    cls = check_controller(args.ctrl, args.preset)
+    if not (cls.implements("feedback_law") or cls.name == "nmpc"):
+        raise CLIError(f"controller '{args.ctrl}' has no linear loop to analyse for --margins "
+                       "(no feedback_law() method, and it is not the NMPC)")
+    return cls
+
+
+def _analyze_rig(args: argparse.Namespace) -> tuple[Any, Any, float]:
+    """(params, scenario or None, Ts) of ``uavrig analyze``: ``--scenario`` with ``--param`` over it, else
+    the ``--params`` rig; Ts from ``--Ts``, else the scenario's, else the default.
+    """
+    from uavrig.cli.common import load_scenario_arg, scenario_with_rig
+
+    if args.scenario:
+        sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
+        Ts = sc.Ts if args.Ts is None else args.Ts
+        return sc.params, sc, Ts
+    return params_from_args(args), None, TS_DEFAULT if args.Ts is None else args.Ts
+
+
+def _margins_latency(sc: Any) -> dict[str, float]:
+    """The nominal latency a scenario declares (motor lag, command and measurement delay) [s]."""
+    from uavrig.realism.rig import realism_of
+
+    rz = realism_of(sc)
+    return {"motor_tau": rz.motor_tau, "command_delay": rz.command_delay, "measurement_delay": rz.measurement_delay}
+
+
+def _margins_report(args: argparse.Namespace, cls: Any, p: Params, sc: Any, lm: Any) -> dict[str, Any]:
+    """The ``margins`` object of ``uavrig analyze --margins`` (see docs/robust.md)."""
+    from uavrig.controller import DesignModel
+    from uavrig.margins.analysis import LOOPS, margins
+    from uavrig.margins.designs import feedback_law
+    from uavrig.progress import Progress
+    from uavrig.registry import RegistryError
+
+    latency = None if sc is None else _margins_latency(sc)
+    design = DesignModel(params=p, linear=lm, Ts=lm.Ts, latency=latency)
+    try:
+        preset, law, how = feedback_law(cls, design, args.preset)
+    except (RegistryError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    with Progress(total=len(LOOPS), label=f"margins {args.ctrl} / {preset or '-'}", unit="loop",
+                  enabled=not args.json) as bar:
+        loops = margins(law, lm.A_c, lm.B_c, lm.C_d, a1=p.a1, latency=latency,
+                        on_loop=lambda i: bar.update(i + 1))
+    return {
+        "controller": args.ctrl, "preset": preset, "law": how,
+        "plant": {"scenario": None if sc is None else sc.name, "source": lm.source, "Ts": lm.Ts,
+                  "latency": latency or {"motor_tau": 0.0, "command_delay": 0.0, "measurement_delay": 0.0}},
+        "loops": loops,
+    }
+
+
+def _margins_text(report: dict[str, Any]) -> str:
+    """The margins as a table (one row per loop)."""
+    lat = report["plant"]["latency"]
+    head = (f"Margins at the plant input: {report['controller']} / {report['preset'] or '-'} ({report['law']}); "
+            f"rig: {report['plant']['scenario'] or 'the --params rig'}, motor lag {1e3 * lat['motor_tau']:g} ms, "
+            f"command delay {1e3 * lat['command_delay']:g} ms, measurement delay "
+            f"{1e3 * lat['measurement_delay']:g} ms")
+    rows = [head, "", f"{'loop':<12} {'gain [dB]':>10} {'phase [deg]':>12} {'disk':>7} {'delay [ms]':>11}"]
+
+    def cell(v: Any, fmt: str) -> str:
+        return "inf" if v is None else format(v, fmt)
+
+    for name, m in report["loops"].items():
+        if not m.get("stable", True):
+            rows.append(f"{name:<12} unstable nominal loop (spectral radius {m['spectral_radius']:.4f})")
+            continue
+        rows.append(f"{name:<12} {cell(m['gain_margin_db'], '10.2f')} {cell(m['phase_margin_deg'], '12.1f')} "
+                    f"{cell(m['disk_margin'], '7.3f')} {cell(m['delay_margin_ms'], '11.1f')}")
+    return "\n".join(rows)
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``uavrig analyze``."""
     import numpy as np
 
-    p = params_from_args(args)
-    if not args.Ts > 0:
+    if args.Ts is not None and not args.Ts > 0:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
     if args.preset and not args.ctrl:
         raise CLIError("--preset needs --ctrl")
+    if args.margins and not args.ctrl:
+        raise CLIError("--margins needs --ctrl")
+    p, sc, Ts = _analyze_rig(args)
     if args.plot:
         check_output(args.plot, "figure", what="pole map")
-    cls = _linear_class(args, "poles", "linear closed loop to analyse") if args.ctrl else None
+    if args.margins:
+        mcls = _margins_class(args)
+        cls = mcls if mcls.implements("poles") else None
+    else:
+        cls = _linear_class(args, "poles", "linear closed loop to analyse") if args.ctrl else None
 
     from uavrig.model.analysis import analyze, complex_pairs, plot_pole_map
     from uavrig.model.linearize import linearize
 
-    lm = linearize(p, Ts=args.Ts, source=args.source)
+    lm = linearize(p, Ts=Ts, source=args.source)
     an = analyze(lm)
     groups: dict[str, np.ndarray] = {}
     label = ""
+    latency = None if sc is None else _margins_latency(sc)
     if cls is not None:
-        label, groups = _controller_poles(args, cls, p, lm)
+        label, groups = _controller_poles(args, cls, p, lm, latency)
+    report = _margins_report(args, mcls, p, sc, lm) if args.margins else None
     if args.json:
         out: dict[str, Any] = {
             "source": lm.source,
@@ -195,6 +292,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if groups:
             out["controller"] = label
             out["poles"] = {k: complex_pairs(v) for k, v in groups.items()}
+        if report is not None:
+            out["margins"] = report
     else:
         with np.printoptions(precision=4, suppress=True):
             print(f"Linearization about hover ({lm.source} model), u_e = [{lm.u_e[0]:.4f} N, 0], Ts = {lm.Ts} s")
@@ -211,6 +310,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             print(f"reachability rank {an.reachability_rank}/{an.n}, observability rank {an.observability_rank}/{an.n}")
             for k, v in groups.items():
                 print(f"{label} {k} poles: " + ", ".join(f"{z:.4g}" for z in v))
+            if report is not None:
+                print("\n" + _margins_text(report))
     if args.plot:
         title = f"Pole map: {label}" if label else f"Open-loop poles ({lm.source} model, Ts = {lm.Ts} s)"
         path = plot_pole_map(args.plot, an.eig_d, groups, title=title)

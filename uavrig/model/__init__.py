@@ -1,5 +1,5 @@
-"""The rig's physics: the Lagrangian equations, the MuJoCo plant, linearization, analysis and the model cross-
-check (docs/model.md).
+"""The rig's physics: the Lagrangian equations, the MuJoCo plant, linearization, the hover model with
+latency, analysis and the model cross-check (docs/model.md).
 """
 
 from uavrig import lazy_exports
@@ -15,6 +15,7 @@ EXPORTS: dict[str, tuple[str, ...]] = {
         "PlantEvents", "Plant"
     ),
     ".linearize": ("SOURCES", "mujoco_jacobians", "analytic_jacobians", "LinearModel", "output_matrices", "discretize"),
+    ".latency": ("LATENCY_KEYS", "LATENCY_MAX", "Latency", "LatencyModel", "latency_model"),
     ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map"),
     ".crosscheck": (
         "JACOBIAN_TOL", "FREE_RESPONSE_TOL", "LINEAR_REL_TOL", "FREE_X0", "FREE_DURATION", "LINEAR_PHI0",

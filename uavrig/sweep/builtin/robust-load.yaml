@@ -10,6 +10,9 @@ controllers:
   - {controller: lqr, preset: design2}
   # compiled once for every sample: the NMPC's compiled functions take the rig parameters as an input
   - {controller: nmpc, preset: n30}
+  # designed for the lab rig's latency (docs/robust.md)
+  - {controller: pole-placement, preset: robust}
+  - {controller: lqr, preset: robust}
 uncertain:
   params.m1: {dist: uniform, low: 0.1, high: 0.8}
   params.c_y: {dist: lognormal, median: 0.3, sigma: 0.5, clip: [0.05, 2.0]}

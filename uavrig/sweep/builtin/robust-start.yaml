@@ -10,6 +10,9 @@ controllers:
   - {controller: pole-placement, preset: poles1}
   - {controller: lqr, preset: design2}
   - {controller: nmpc, preset: n30}
+  # designed for the lab rig's latency (docs/robust.md)
+  - {controller: pole-placement, preset: robust}
+  - {controller: lqr, preset: robust}
 uncertain:
   initial_state[2]: {dist: uniform, low: -0.2, high: 0.2}     # theta0 [rad]
   initial_state[3]: {dist: uniform, low: -0.4, high: 0.4}     # phi0 [rad]

@@ -8,6 +8,9 @@ controllers:
   - {controller: pole-placement, preset: poles1}
   - {controller: lqr, preset: design2}
   - {controller: nmpc, preset: n30}
+  # designed for the lab rig's latency (docs/robust.md)
+  - {controller: pole-placement, preset: robust}
+  - {controller: lqr, preset: robust}
 uncertain:
   timing.command_delay: {dist: uniform, low: 0.0, high: 0.02}       # [s]
   timing.measurement_delay: {dist: uniform, low: 0.0, high: 0.02}   # [s]

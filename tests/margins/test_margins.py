@@ -1,0 +1,124 @@
+"""Stability margins (uavrig.margins): a loop whose margins have a closed form, and a design's margins
+checked by the closed loop's eigenvalues."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uavrig.margins.analysis import LOOPS, MARGIN_KEYS, margins
+from uavrig.margins.loop import closed_loop_radius, loop_margins, loop_system, plant_model
+
+
+@pytest.mark.parametrize("k", [0.2, 0.5, 1.0, 1.5])
+def test_first_order_loop_margins_equal_their_closed_form(k: float) -> None:
+    """L(z) = k / (z - 1) (a discrete integrator, Ts = 0.05 s): gain margin 2 / k (the closed-loop pole
+    1 - g k reaches -1), crossover w_c Ts = 2 asin(k / 2), phase margin acos(k / 2), delay margin
+    PM / w_c, balanced disk margin 2 (2 - k) / (2 + k) (1 / max |S - 1/2|, at z = -1).
+
+    Tolerances: the gain and disk margins are read where the closed form puts them (the Nyquist
+    frequency, on the grid): 1e-9; the phase and delay margins are interpolated between grid points
+    (4000 log-spaced): 1e-4 relative.
+    """
+    Ts = 0.05
+    m = loop_margins(np.array([[1.0]]), np.array([[1.0]]), np.array([[k]]), Ts)
+    w_c = 2 * math.asin(k / 2) / Ts
+    pm = math.acos(k / 2)
+    assert m["gain_margin_db"] == pytest.approx(20 * math.log10(2 / k), abs=1e-9)
+    assert m["disk_margin"] == pytest.approx(2 * (2 - k) / (2 + k), abs=1e-9)
+    assert m["phase_margin_deg"] == pytest.approx(math.degrees(pm), rel=1e-4)
+    assert m["delay_margin_ms"] == pytest.approx(1e3 * pm / w_c, rel=1e-4)
+    # python-control's own gain margin on the FRD agrees
+    assert m["gain_margin_control"] == pytest.approx(2 / k, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def lab_design():
+    from uavrig import sim
+    from uavrig.scenario.schema import load_scenario
+
+    return sim.make_design(load_scenario("lab"))
+
+
+@pytest.fixture(scope="module")
+def robust_lqr_margins(lab_design):
+    from uavrig.registry import build_controller
+
+    ctrl = build_controller("lqr", lab_design, preset="robust")
+    lin = lab_design.linear
+    law = ctrl.feedback_law()
+    return law, margins(law, lin.A_c, lin.B_c, lin.C_d, a1=lab_design.params.a1, latency=lab_design.latency)
+
+
+def test_margins_have_every_key_per_loop(robust_lqr_margins) -> None:
+    _, m = robust_lqr_margins
+    assert tuple(m) == LOOPS
+    for loop in LOOPS:
+        assert m[loop]["stable"] is True
+        for key in MARGIN_KEYS:
+            assert isinstance(m[loop][key], float) and m[loop][key] > 0, (loop, key, m[loop][key])
+
+
+def test_margins_agree_with_the_closed_loop_eigenvalues(robust_lqr_margins, lab_design) -> None:
+    """Each motor's gain and phase margin (from the frequency response) is where the closed loop, with
+    that motor's command scaled or rotated, reaches the unit circle; the simultaneous ones likewise.
+
+    Tolerance: 1 % on either side of the margin (the frequency grid's interpolation is far finer).
+    """
+    law, m = robust_lqr_margins
+    lin, p = lab_design.linear, lab_design.params
+    lat = lab_design.latency
+    mix = np.array([[1.0, 1.0], [-p.a1, p.a1]])
+    plant = plant_model(lin.A_c, lin.B_c @ mix, lin.C_d, law.Ts, lat["motor_tau"], lat["command_delay"],
+                        lat["measurement_delay"])
+    A, B, C = loop_system(law, plant, mix=mix)
+    for i, loop in enumerate(LOOPS[:2]):
+        def radius(d: complex, i: int = i) -> float:
+            delta = np.eye(2, dtype=complex)
+            delta[i, i] = d
+            return closed_loop_radius(A, B, C, delta)
+        g = 10 ** (m[loop]["gain_margin_db"] / 20)
+        up = radius(g * 0.99) < 1 < radius(g * 1.01)
+        down = radius(1 / g * 1.01) < 1 < radius(1 / g * 0.99)
+        assert up or down, loop
+        th = math.radians(m[loop]["phase_margin_deg"])
+        assert radius(np.exp(1j * th * 0.99)) < 1 < radius(np.exp(1j * th * 1.01)), loop
+    both = m["both_motors"]
+    th = math.radians(both["phase_margin_deg"])
+    assert closed_loop_radius(A, B, C, np.exp(1j * th * 0.99) * np.eye(2)) < 1
+    assert closed_loop_radius(A, B, C, np.exp(1j * th * 1.01) * np.eye(2)) > 1
+
+
+def test_delay_margin_from_the_phase_agrees_with_the_exact_delayed_loop(robust_lqr_margins) -> None:
+    """Per motor: the classical PM / w_c and the smallest extra delay that destabilizes the exact sampled
+    model (eigenvalues) are two independent computations; here they agree to 2 % (they differ in
+    general: a fractional sample delay in a sampled loop also changes its gain near Nyquist)."""
+    _, m = robust_lqr_margins
+    for loop in LOOPS[:2]:
+        assert m[loop]["delay_margin_ms"] == pytest.approx(m[loop]["delay_margin_pm_ms"], rel=0.02)
+
+
+def test_analyze_margins_json(capsys) -> None:
+    """``uavrig analyze --margins --json``: per loop the four margins; the NMPC's from its hover gain."""
+    import json
+
+    from uavrig.cli.app import main
+
+    assert main(["analyze", "--ctrl", "nmpc", "--preset", "n30", "--margins", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["margins"]
+    assert out["controller"] == "nmpc" and out["preset"] == "n30" and out["plant"]["scenario"] is None
+    assert tuple(out["loops"]) == LOOPS
+    for loop in LOOPS:
+        for key in MARGIN_KEYS:
+            assert out["loops"][loop][key] > 0, (loop, key)
+
+
+def test_analyze_margins_refuses_bad_input(capsys) -> None:
+    from uavrig.cli.app import main
+
+    assert main(["analyze", "--margins"]) == 2
+    assert "--margins needs --ctrl" in capsys.readouterr().err
+    assert main(["analyze", "--ctrl", "lqr", "--preset", "design9", "--margins"]) == 2
+    assert "design9" in capsys.readouterr().err
