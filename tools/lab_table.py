@@ -38,6 +38,8 @@ CONFIGS: list[tuple[str, str, str, dict[str, Any]]] = [
     ("pole placement poles2", "pole-placement", "poles2", {}),
     ("NMPC n30 (the thesis's box, T up to 35 N)", "nmpc", "n30", {}),
     ("NMPC n30, motor polytope", "nmpc", "n30", {"input_set": "motors"}),
+    ("pole placement robust (designed for the lab's latency, docs/robust.md)", "pole-placement", "robust", {}),
+    ("LQR robust (designed for the lab's latency, docs/robust.md)", "lqr", "robust", {}),
 ]
 
 

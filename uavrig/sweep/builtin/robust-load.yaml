@@ -1,7 +1,8 @@
-# How the three default designs of scenario 3 (thesis Table 1) stand a different load, a stiffer
-# vertical guide and weaker motors. Each sample is scenario 3 with these parameters; the controllers
-# are designed on each sample's m1 and c_y (a scenario's params build the plant and the design), while
-# the weaker motors (actuators.thrust_scale, the plant's thrust over the map's) are the plant's alone.
+# How the three default designs of scenario 3 (thesis Table 1), and the robust presets, stand a
+# different load, a stiffer vertical guide and weaker motors. Each sample is scenario 3 with these
+# parameters; the controllers are designed on each sample's m1 and c_y (a scenario's params build the
+# plant and the design), while the weaker motors (actuators.thrust_scale, the plant's thrust over the
+# map's) are the plant's alone.
 name: robust-load
 description: "scenario 3 with load mass m1 0.1-0.8 kg, guide damping c_y around 0.3 N s/m, motors up to 10 % weaker"
 scenario: scenario3

@@ -1,7 +1,7 @@
-# How the three default designs of scenario 3 stand a different start and target: the quadrotor and
-# the load swinging at the start, another target position, noisy position encoders. The rig's
-# parameters are those of Table 1 in every sample, so each controller's design is the same in all of
-# them (and the NMPC's compiled functions are built once).
+# How the three default designs of scenario 3 (and the robust presets) stand a different start and
+# target: the quadrotor and the load swinging at the start, another target position, noisy position
+# encoders. The rig's parameters are those of Table 1 in every sample, so each controller's design is
+# the same in all of them (and the NMPC's compiled functions are built once).
 name: robust-start
 description: "scenario 3 (12 s) from a swinging start to a target around [0.5, 0.5] m, with encoder noise"
 scenario: scenario3

@@ -1,6 +1,8 @@
-# How the three default designs of scenario 3 stand the timing of a real rig: a transport delay of the
-# command, a late measurement, lost readings, a motor lag, noisy position encoders. The designs know
-# none of it (they are made on the ideal model); the rig's parameters are Table 1 in every sample.
+# How the three default designs of scenario 3 (and the robust presets) stand the timing of a real rig:
+# a transport delay of the command, a late measurement, lost readings, a motor lag, noisy position
+# encoders. The designs know none of it (they are made on the ideal model); the robust presets know
+# the lab rig's nominal latency, not each sample's (docs/robust.md); the rig's parameters are Table 1
+# in every sample.
 name: robust-timing
 description: "scenario 3 with command and measurement delays up to 20 ms, dropout up to 5 %, motor lag up to 30 ms, encoder noise"
 scenario: scenario3
