@@ -19,7 +19,7 @@ from uavrig.controller import DesignModel, StepInfo
 from uavrig.model.linearize import linearize
 from uavrig.params import Params
 
-# The thesis's presets (the latency-aware ``robust`` ones are tested in test_latency.py)
+# The thesis's presets (the latency-aware ``robust`` ones are tested in test_latency_designs.py)
 PP_PRESETS = sorted(p for p in PolePlacementController.presets if p != "robust")
 LQR_PRESETS = sorted(p for p in LQRController.presets if p != "robust")
 
