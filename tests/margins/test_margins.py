@@ -122,3 +122,21 @@ def test_analyze_margins_refuses_bad_input(capsys) -> None:
     assert "--margins needs --ctrl" in capsys.readouterr().err
     assert main(["analyze", "--ctrl", "lqr", "--preset", "design9", "--margins"]) == 2
     assert "design9" in capsys.readouterr().err
+
+
+def test_analyze_margins_says_when_the_nominal_loop_is_unstable(capsys) -> None:
+    """NMPC n30's hover law on the lab rig with its latency: the linear loop itself is unstable, which
+    the command says instead of margins (and the JSON has stable: false and no margins)."""
+    import json
+
+    from uavrig.cli.app import main
+
+    assert main(["analyze", "--ctrl", "nmpc", "--preset", "n30", "--margins", "--scenario", "lab"]) == 0
+    text = capsys.readouterr().out
+    assert "rig: lab, motor lag 40 ms, command delay 10 ms, measurement delay 10 ms" in text
+    assert "unstable nominal loop" in text
+    assert main(["analyze", "--ctrl", "nmpc", "--preset", "n30", "--margins", "--scenario", "lab", "--json"]) == 0
+    loops = json.loads(capsys.readouterr().out)["margins"]["loops"]
+    for loop in LOOPS:
+        assert loops[loop]["stable"] is False and loops[loop]["spectral_radius"] > 1
+        assert all(loops[loop][k] is None for k in MARGIN_KEYS)
