@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from uavrig.params import Params, ParamsError, limits, param_names
+from uavrig.params import MODEL_ERRATA, Params, ParamsError, limits, param_names
 
 
 def test_defaults_are_table_1(params):
@@ -114,6 +114,10 @@ def test_the_docs_table_states_table_1_and_the_limits():
         default, accepted = rows[name]
         if name == "phi_damping":
             assert default.strip() == p.phi_damping
+            continue
+        if name == "errata":
+            assert default.strip() == "none" and p.errata == ()
+            assert all(f"`{e}`" in accepted for e in MODEL_ERRATA)
             continue
         assert float(default) == pytest.approx(getattr(p, name), abs=5e-4), name  # printed to 3 decimals
         lo, hi = limits(name)

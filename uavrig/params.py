@@ -20,6 +20,22 @@ from uavrig.validate import yaml_problem  # noqa: F401 - re-exported for older i
 DampingConvention = Literal["relative", "absolute"]
 DAMPING_CONVENTIONS: tuple[str, ...] = ("relative", "absolute")
 
+#: The thesis's printed model errors, each a named term the analytic model can switch on
+#: (``Params.errata``; :mod:`uavrig.model.equations`): name -> where it is printed and what it changes.
+#: None of them is on by default; docs/model.md lists the correct forms, docs/thesis.md their effects.
+MODEL_ERRATA: dict[str, str] = {
+    "appA-G14": "Appendix A, G[1,4] = + l m1 phid sin(phi): the load's centrifugal term in the x equation with "
+                "the wrong sign",
+    "appA-Q3": "Appendix A, Q[3] = g sin(theta) (a2 m1 + a3 m2): the masses of the quadrotor's gravity moment swapped",
+    "appA-Q4": "Appendix A, Q[4] = g l m2 sin(phi): the pendulum's gravity moment with the quadrotor's mass",
+    "eq8-x": "eq. 8, x equation, -(a2 m2 - a3 m1) thetad^2 sin(theta): a minus inside the centrifugal coefficient",
+    "eq8-y": "eq. 8, y equation, (a2 m2 a3 m1) thetad^2 cos(theta): a product for the sum a2 m2 + a3 m1",
+    "eq7-kinetic": "eq. 7, kinetic energy without its 1/2 factors: mass matrix and centrifugal terms doubled",
+    "sec2.3-forces": "sec. 2.3, generalized forces Q_nc = [0, T, M, 0]: the thrust always vertical, never tilted",
+}
+#: The model the thesis printed in Appendix A (and designed on): its three wrong terms.
+APPENDIX_A_ERRATA: tuple[str, ...] = ("appA-G14", "appA-Q3", "appA-Q4")
+
 
 class ParamsError(validate.ValidationError):
     """A parameter file or override is malformed; the message names the source, key and expectation.
@@ -77,6 +93,9 @@ class Params:
         travel: Half-range of the x and y travel from the start position [m].
         phi_damping: Which rate ``c_phi`` acts on: ``"relative"`` (phid - thetad, a bearing on the
             quadrotor, the default) or ``"absolute"`` (phid, the thesis's Rayleigh function eq. 5).
+        errata: Printed model errors of the thesis switched on in the analytic model (names of
+            :data:`MODEL_ERRATA`; empty, the correct model, by default). The MuJoCo plant cannot
+            represent them: a run with errata needs the analytic plant (scenario key ``plant``).
 
     """
 
@@ -98,11 +117,15 @@ class Params:
     thrust_max: float = validate.setting(1.8 * 9.80665, _positive(MAX_THRUST, "N"))
     travel: float = validate.setting(1.0, _positive(MAX_TRAVEL, "m"))
     phi_damping: DampingConvention = validate.setting("relative", validate.Choice(DAMPING_CONVENTIONS))
+    errata: tuple[str, ...] = validate.setting((), validate.Sequence(validate.Choice(MODEL_ERRATA),
+                                                                     what="names of thesis errata"))
 
     def __post_init__(self) -> None:
         errors = validate_values({f.name: getattr(self, f.name) for f in fields(self)})
         if errors:
             raise ParamsError([f"invalid parameters: {errors[0]}", *errors[1:]])
+        # One canonical form (a tuple in MODEL_ERRATA's order, each name once): equal sets compare and hash equal.
+        object.__setattr__(self, "errata", tuple(n for n in MODEL_ERRATA if n in self.errata))
 
     # Derived quantities used by both models (kept as properties so they are never stored twice).
     @property
@@ -164,11 +187,37 @@ class Params:
                 errors.append(f"{source}: unknown key '{key}' (known: {', '.join(known)})")
                 continue
             number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            values[key] = float(value) if number and key != "phi_damping" else value  # the rest: checked below
+            values[key] = float(value) if number and key not in ("phi_damping", "errata") else value  # checked below
         errors += [f"{source}: {e}" for e in validate_values({**self.to_dict(), **values}, only=values)]
         if errors:
             raise ParamsError(errors)
         return dataclasses.replace(self, **values)
+
+
+#: The parameter set the thesis designed its controllers on, identified from its Appendix B (docs/thesis.md):
+#: Table 1 with m1 = 0.2 kg and I_S1 = m1 l^2 = 0.098 kg m^2 (the thesis's own rule for I_S1, added to the
+#: m1 l^2 of the mass matrix: the load's inertia counted twice), the damping on the absolute pendulum rate.
+#: The model errors of Appendix A are not part of it: ``thesis_params`` adds them.
+PARAMETER_SETS: dict[str, dict[str, Any]] = {
+    "thesis-design": {"m1": 0.2, "I_S1": 0.098, "phi_damping": "absolute"},
+}
+
+
+def parameter_set(name: str, *, errata: tuple[str, ...] = ()) -> Params:
+    """The named parameter set (:data:`PARAMETER_SETS`) as Params, with ``errata`` switched on.
+
+    Raises:
+        ParamsError: for an unknown name.
+
+    """
+    if name not in PARAMETER_SETS:
+        raise ParamsError(f"unknown parameter set '{name}' (known: {', '.join(PARAMETER_SETS)})")
+    return Params().replace(**PARAMETER_SETS[name], errata=tuple(errata))
+
+
+def thesis_params() -> Params:
+    """The thesis's design model: the ``thesis-design`` set with the Appendix A errata (its Appendix B, exactly)."""
+    return parameter_set("thesis-design", errata=APPENDIX_A_ERRATA)
 
 
 def hover_problem(p: Params) -> str:

@@ -9,6 +9,12 @@ gyroscopic matrix G(q, qd) times qd), ``Q`` gravity and ``L`` the input matrix. 
 
 The same code runs on numpy arrays (:func:`f`, :func:`terms`) and on CasADi symbols
 (:func:`casadi_f`): the expressions are written once against a tiny backend namespace.
+
+The thesis's printed model is a variant of the same expressions, not a copy: each printed error is a
+named term (``Params.errata``, :data:`uavrig.params.MODEL_ERRATA`) that replaces the correct one where
+it occurs. With no errata (the default) the expressions are the correct ones, operation for operation.
+The Appendix A model (``uavrig.params.APPENDIX_A_ERRATA``) with the ``thesis-design`` parameters gives
+the thesis's Appendix B to every printed digit (docs/thesis.md).
 """
 
 from __future__ import annotations
@@ -69,9 +75,10 @@ def damping_matrix(p: Params) -> np.ndarray:
 
 
 def _terms(q: Any, qd: Any, p: Params, b: _Backend) -> tuple[Any, Any, Any, Any]:
-    """M (4, 4), h (4,), Q (4,), L (4, 2) at q, qd on backend b."""
+    """M (4, 4), h (4,), Q (4,), L (4, 2) at q, qd on backend b (with the errata ``p.errata`` switched on)."""
     _, _, th, ph = q[0], q[1], q[2], q[3]
     thd, phd = qd[2], qd[3]
+    errata = p.errata
     k = p.a2 * p.m2 + p.a3 * p.m1
     m123 = p.m123
     J2 = p.I_S2 + p.a2**2 * p.m2 + p.a3**2 * p.m1
@@ -89,16 +96,24 @@ def _terms(q: Any, qd: Any, p: Params, b: _Backend) -> tuple[Any, Any, Any, Any]
             [lm * cp, lm * sp, alm * cd, J1],
         ]
     )
-    h = b.vector(
-        [
-            -k * thd**2 * s - lm * phd**2 * sp,
-            k * thd**2 * c + lm * phd**2 * cp,
-            alm * phd**2 * sd,
-            -alm * thd**2 * sd,
-        ]
-    )
-    Q = b.vector([0.0, m123 * p.g, k * p.g * s, p.g * lm * sp])
-    L = b.matrix([[-s, 0.0], [c, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    # The centrifugal terms row by row; each printed error replaces its correct term.
+    h_x = -k * thd**2 * s - lm * phd**2 * sp
+    h_y = k * thd**2 * c + lm * phd**2 * cp
+    if "eq8-x" in errata or "appA-G14" in errata:
+        k_x = p.a2 * p.m2 - p.a3 * p.m1 if "eq8-x" in errata else k
+        h_x = -k_x * thd**2 * s + (1.0 if "appA-G14" in errata else -1.0) * lm * phd**2 * sp
+    if "eq8-y" in errata:
+        h_y = p.a2 * p.m2 * p.a3 * p.m1 * thd**2 * c + lm * phd**2 * cp
+    h = b.vector([h_x, h_y, alm * phd**2 * sd, -alm * thd**2 * sd])
+    if "eq7-kinetic" in errata:  # kinetic energy twice as large: so are M and the centrifugal terms from it
+        M, h = 2.0 * M, 2.0 * h
+    Q_th = k * p.g * s if "appA-Q3" not in errata else p.g * s * (p.a2 * p.m1 + p.a3 * p.m2)
+    Q_ph = p.g * lm * sp if "appA-Q4" not in errata else p.g * p.l * p.m2 * sp
+    Q = b.vector([0.0, m123 * p.g, Q_th, Q_ph])
+    if "sec2.3-forces" in errata:
+        L = b.matrix([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    else:
+        L = b.matrix([[-s, 0.0], [c, 0.0], [0.0, 1.0], [0.0, 0.0]])
     return M, h, Q, L
 
 
@@ -128,11 +143,23 @@ def gyroscopic_matrix(q: np.ndarray, qd: np.ndarray, p: Params) -> np.ndarray:
     )
 
 
-def _f(x: Any, u: Any, p: Params, b: _Backend, D: Any) -> Any:
+def _f(x: Any, u: Any, p: Params, b: _Backend, D: Any, load_force: Any = None) -> Any:
     q, qd = x[0:4], x[4:8]
     M, h, Q, L = _terms(q, qd, p, b)
-    qdd = b.solve(M, b.mv(L, u) - b.mv(D, qd) - h - Q)
+    rhs = b.mv(L, u) - b.mv(D, qd) - h - Q
+    if load_force is not None:
+        rhs = rhs + b.mv(load_force_matrix(q, p, b), load_force)
+    qdd = b.solve(M, rhs)
     return b.concat(qd, qdd)
+
+
+def load_force_matrix(q: Any, p: Params, b: _Backend = _NUMPY) -> Any:
+    """J' (4, 2): the generalized forces of a force [F_x, F_z] (up) on the load's centre of mass.
+
+    The transpose of the load position's Jacobian d(x + a3 sin th + l sin phi, y - a3 cos th - l cos phi) / dq.
+    """
+    th, ph = q[2], q[3]
+    return b.matrix([[1.0, 0.0], [0.0, 1.0], [p.a3 * b.cos(th), p.a3 * b.sin(th)], [p.l * b.cos(ph), p.l * b.sin(ph)]])
 
 
 def f(x: np.ndarray, u: np.ndarray, p: Params) -> np.ndarray:
@@ -146,6 +173,15 @@ def casadi_f(p: Params, *, name: str = "f") -> ca.Function:
     u = ca.SX.sym("u", 2)
     xdot = _f(x, u, p, _CASADI, ca.DM(damping_matrix(p)))
     return ca.Function(name, [x, u], [xdot], ["x", "u"], ["xdot"])
+
+
+def casadi_f_loaded(p: Params, *, name: str = "f_loaded") -> ca.Function:
+    """CasADi Function ``f(x[8], u[2], f_load[2]) -> xdot[8]``: :func:`casadi_f` with a force on the load."""
+    x = ca.SX.sym("x", 8)
+    u = ca.SX.sym("u", 2)
+    fl = ca.SX.sym("f_load", 2)
+    xdot = _f(x, u, p, _CASADI, ca.DM(damping_matrix(p)), fl)
+    return ca.Function(name, [x, u, fl], [xdot], ["x", "u", "f_load"], ["xdot"])
 
 
 def jacobians(p: Params, x: np.ndarray | None = None, u: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
