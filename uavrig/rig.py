@@ -103,6 +103,16 @@ class Outcome:
 _RUNNING = Outcome(False)
 
 
+def scenario_plant(sc: Scenario) -> Plant:
+    """The plant a scenario asks for (``plant:``): MuJoCo, or the analytic model (rig only, no scene)."""
+    if sc.plant == "mujoco":
+        return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False)
+    from uavrig.model.analytic_plant import make_plant  # here: CasADi is imported only for an analytic run
+
+    return make_plant(sc.params, plant=sc.plant, timestep=sc.physics_timestep, integrator=sc.integrator,
+                      motor_limit=sc.motor_limit)
+
+
 class Rig:
     """The plant side of the closed loop for one scenario (see the module docstring).
 
@@ -117,8 +127,7 @@ class Rig:
 
     def __init__(self, scenario: Scenario | str, plant: Plant | None = None) -> None:
         self.scenario = sc = load_scenario(scenario)
-        self.plant = plant if plant is not None else Plant(
-            sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False)
+        self.plant = plant if plant is not None else scenario_plant(sc)
         self.Ts = sc.Ts
         self.dt = self.plant.timestep
         self.substeps = sc.substeps

@@ -51,7 +51,7 @@ from uavrig.registry import (
     resolve_settings,
 )
 from uavrig.results.run import RunResult, to_jsonable
-from uavrig.rig import Rig
+from uavrig.rig import Rig, scenario_plant
 from uavrig.scenario.schema import Scenario, load_scenario
 
 TRUTH_LABEL = "truth (study only)"
@@ -66,8 +66,10 @@ class ControllerContractError(TypeError):
 
 
 def make_plant(scenario: Scenario) -> Plant:
-    """The MuJoCo plant for the scenario's parameters, physics step and integrator (rig only, no scene)."""
-    return Plant(scenario.params, timestep=scenario.physics_timestep, integrator=scenario.integrator, scene=False)
+    """The scenario's plant (MuJoCo, or the analytic model with ``plant: analytic``) for its parameters,
+    physics step and integrator (rig only, no scene).
+    """
+    return scenario_plant(scenario)
 
 
 def make_design(scenario: Scenario) -> DesignModel:
@@ -78,7 +80,10 @@ def make_design(scenario: Scenario) -> DesignModel:
     """
     from uavrig.model.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
 
-    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts)
+    # the analytic plant's scenarios are designed on the analytic model (MuJoCo cannot hold its errata)
+    source = "analytic" if scenario.plant == "analytic" else "mujoco"
+    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts, source=source),
+                       Ts=scenario.Ts)
 
 
 def _controller_name(spec: str | type[Controller], cls: type[Controller]) -> str:

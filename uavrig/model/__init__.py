@@ -8,12 +8,13 @@ from uavrig import lazy_exports
 EXPORTS: dict[str, tuple[str, ...]] = {
     ".equations": (
         "damping_matrix", "casadi_terms", "terms", "gyroscopic_matrix", "f", "casadi_f", "jacobians", "energy",
-        "discrete_model"
+        "discrete_model", "casadi_f_loaded", "load_force_matrix"
     ),
     ".plant": (
         "INTEGRATORS", "DEFAULT_TIMESTEP", "DEFAULT_INTEGRATOR", "DivergenceError", "build_spec", "build_model",
         "PlantEvents", "Plant"
     ),
+    ".analytic_plant": ("ANALYTIC_INTEGRATORS", "PLANTS", "AnalyticPlant", "make_plant"),
     ".linearize": ("SOURCES", "mujoco_jacobians", "analytic_jacobians", "LinearModel", "output_matrices", "discretize"),
     ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map"),
     ".crosscheck": (

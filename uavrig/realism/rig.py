@@ -34,7 +34,7 @@ from uavrig.realism.measurement import DelayLine, Dropout, Encoders
 from uavrig.realism.settings import DEFAULT_REALISM, Realism
 from uavrig.realism.supervisor import Supervisor
 from uavrig.results.run import RunResult
-from uavrig.rig import Rig
+from uavrig.rig import Rig, scenario_plant
 from uavrig.scenario.schema import Scenario, load_scenario
 
 
@@ -87,8 +87,8 @@ class RealRig(Rig):
         self.realism = rz = realism if realism is not None else realism_of(sc)
         p = sc.params
         if plant is None:
-            plant = Plant(p, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False,
-                          motor_tau=rz.motor_tau)
+            plant = make_plant(sc) if sc.plant != "mujoco" else Plant(
+                p, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False, motor_tau=rz.motor_tau)
         dt = plant.timestep
         self._cmd_steps = int(round(rz.command_delay / dt))
         self.chain: EscChain | None = None
@@ -170,8 +170,10 @@ class RealRig(Rig):
 
 
 def make_plant(scenario: Scenario | str) -> Plant:
-    """The MuJoCo plant for a scenario, with its motor lag (rig only, no scene)."""
+    """The scenario's plant, the MuJoCo one with its motor lag (rig only, no scene), or the analytic one."""
     sc = load_scenario(scenario)
+    if sc.plant != "mujoco":
+        return scenario_plant(sc)
     return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False,
                  motor_tau=realism_of(sc).motor_tau)
 

@@ -28,6 +28,7 @@ from uavrig.scenario.references import ScenarioReference, StepReference, Waypoin
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.validate import MISSING as _MISSING
 from uavrig.validate import (
+    Boolean,
     Checker,
     Choice,
     Integer,
@@ -106,8 +107,12 @@ class Scenario:
         seed: Seed of the run's random generator (sensor noise).
         controllers: Preset choice and settings per controller name.
         Ts: Controller sample period [s].
-        physics_timestep: MuJoCo step [s] (Ts must be a whole multiple of it).
-        integrator: MuJoCo integrator.
+        physics_timestep: MuJoCo step [s] (Ts must be a whole multiple of it); the analytic plant's step.
+        integrator: MuJoCo integrator; the analytic plant's (``RK4`` or ``Euler``).
+        plant: ``"mujoco"`` (the MJCF, default) or ``"analytic"`` (the Lagrangian model integrated
+            directly, :mod:`uavrig.model.analytic_plant`; needed for ``params.errata``).
+        motor_limit: Clip each motor to 0..thrust_max (default) or not (``physics.motor_limit: false``,
+            an unlimited actuator; analytic plant only).
         source: File the scenario came from ("" if built in code).
         realism: Motors, timing, sensor faults and travel safety of the real rig (:mod:`uavrig.realism.settings`;
             all default: the ideal rig).
@@ -129,6 +134,8 @@ class Scenario:
     physics_timestep: float = PHYSICS_TIMESTEP_DEFAULT
     integrator: str = INTEGRATOR_DEFAULT
     source: str = ""
+    plant: str = "mujoco"
+    motor_limit: bool = True
     realism: _realism.Realism = field(default_factory=_realism.Realism)
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -218,8 +225,11 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "duration", "initial_state", "reference", "sensors", "disturbances",
-    "params", "seed", "controllers", "Ts", "physics", *_realism.TOP_KEYS,
+    "params", "seed", "controllers", "Ts", "physics", "plant", *_realism.TOP_KEYS,
 )
+#: The plants a scenario may run on (``plant:``) and the analytic plant's integrators.
+PLANTS: tuple[str, ...] = ("mujoco", "analytic")
+ANALYTIC_INTEGRATORS: tuple[str, ...] = ("RK4", "Euler")
 
 
 def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
@@ -251,12 +261,21 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
 
     Ts = c.get(top, "Ts", "", Number(lo=0.0, lo_open=True, hi=1.0, what="controller sample period, s"),
                default=TS_DEFAULT)
-    timestep, integrator = PHYSICS_TIMESTEP_DEFAULT, INTEGRATOR_DEFAULT
+    timestep, integrator, motor_limit = PHYSICS_TIMESTEP_DEFAULT, INTEGRATOR_DEFAULT, True
+    plant = c.get(top, "plant", "", Choice(PLANTS), default="mujoco")
     if "physics" in top:
-        ph = c.mapping(top["physics"], "physics", optional=("timestep", "integrator"))
+        ph = c.mapping(top["physics"], "physics", optional=("timestep", "integrator", "motor_limit"))
         timestep = c.get(ph, "timestep", "physics", Number(lo=0.0, lo_open=True, hi=0.01, what="MuJoCo step, s"),
                          default=PHYSICS_TIMESTEP_DEFAULT)
-        integrator = c.get(ph, "integrator", "physics", Choice(INTEGRATORS), default=INTEGRATOR_DEFAULT)
+        integrator = c.get(ph, "integrator", "physics",
+                           Choice(ANALYTIC_INTEGRATORS if plant == "analytic" else INTEGRATORS),
+                           default=INTEGRATOR_DEFAULT)
+        motor_limit = c.get(ph, "motor_limit", "physics", Boolean(), default=True)
+    if plant == "mujoco" and params.errata:
+        c.fail("params.errata", f"the MuJoCo plant cannot represent the thesis's errata {list(params.errata)}; "
+               "set plant: analytic")
+    if plant == "mujoco" and motor_limit is False:
+        c.fail("physics.motor_limit", "an unlimited actuator (false) needs plant: analytic")
     if Ts is not None and timestep is not None:
         ratio = Ts / timestep
         if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
@@ -274,6 +293,8 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
     controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else {}
     realism = _realism.parse(c, top, Ts=Ts, travel=travel, hover_per_motor=0.5 * params.hover_thrust, source=source)
 
+    if plant == "analytic" and realism is not None and realism.motor_tau > 0:
+        c.fail("actuators.motor_tau", "a motor lag needs plant: mujoco (the analytic plant has none)")
     c.raise_if_any(ScenarioError)
     assert seed is not None and duration is not None and reference is not None and x0 is not None
     assert Ts is not None and timestep is not None and integrator is not None
@@ -281,7 +302,7 @@ def _parse(data: Any, source: str, *, default_name: str) -> Scenario:
         name=name, description=description, duration=duration, x0=tuple(x0), reference=reference,
         sensors=sensors, disturbances=disturbances, params=params, param_overrides=overrides, seed=seed,
         controllers=controllers, Ts=Ts, physics_timestep=timestep, integrator=integrator, source=source,
-        realism=realism, raw=dict(data),
+        plant=plant, motor_limit=bool(motor_limit), realism=realism, raw=dict(data),
     )
 
 
