@@ -177,6 +177,11 @@ class LinearSettings:
     feedforward: bool = validate.setting(False, validate.Boolean())
     observer_init: str = validate.setting("measurement", validate.Choice(OBSERVER_INITS))
     observer_form: str = validate.setting("current", validate.Choice(OBSERVER_FORMS))
+    #: Add the hover input u_e to every command (default); false is the thesis's loop u = -K [x_hat; x_I].
+    hover_feedforward: bool = validate.setting(True, validate.Boolean())
+    #: Clip the command through the motors before the observer and the anti-windup see it (default); false
+    #: for an unlimited actuator, whose applied input is the command (the thesis's simulations).
+    motor_limit: bool = validate.setting(True, validate.Boolean())
 
     def __post_init__(self) -> None:
         validate.check_fields(self)
@@ -198,7 +203,8 @@ class LinearController(Controller):
         observer_form = self.config.observer_form
         self.linear_design = self._design(design, self.config)
         self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
-                             observer_init=self.config.observer_init, observer_form=observer_form)
+                             observer_init=self.config.observer_init, observer_form=observer_form,
+                             hover_feedforward=self.config.hover_feedforward, motor_limit=self.config.motor_limit)
         self._reference: Reference | None = None
         self.estimator_label = f"{self._estimator}, {observer_form} form, from the measured outputs"
         #: (F_x (8, 4), F_u (2, 4)) of the reference feed-forward, or None when it is off.
@@ -232,6 +238,9 @@ class LinearController(Controller):
         if self.feedforward_maps is not None:
             raise ValueError(f"{self.name}: the exported law has no reference feed-forward; "
                              "export the design with feedforward off")
+        if not (self.config.hover_feedforward and self.config.motor_limit):
+            raise ValueError(f"{self.name}: the exported law adds the hover input and clips through the motors; "
+                             "export the design with hover_feedforward and motor_limit on")
         d = self.linear_design
         law = self.law
         return {

@@ -137,6 +137,11 @@ class LinearLaw:
         observer_init: "measurement" (x_pred[0] positions from y[0]) or "zero".
         observer_form: "current" (feedback on the current estimate, uses y[k]) or "predictor"
             (feedback on the one-step prediction, thesis eq. 34).
+        hover_feedforward: Add the hover input u_e to every command (True) or not (False: the
+            thesis's loop u = -K [x_hat; x_I], whose integrator has to build up the hover thrust; the
+            observer then takes the command itself as its input, as eq. 34 is written).
+        motor_limit: Judge the applied input through the motors' clip (True) or take it to be the
+            command (False: an unlimited actuator; nothing saturates).
 
     """
 
@@ -147,11 +152,17 @@ class LinearLaw:
         anti_windup: str = "conditional",
         observer_init: str = "measurement",
         observer_form: str = "current",
+        hover_feedforward: bool = True,
+        motor_limit: bool = True,
     ) -> None:
         self.d = design
         self.anti_windup = anti_windup
         self.observer_init = observer_init
         self.observer_form = observer_form
+        self.hover_feedforward = hover_feedforward
+        self.motor_limit = motor_limit
+        # the input the law adds to its feedback (and takes off the applied input for the observer)
+        self._u_e = design.u_e if hover_feedforward else np.zeros_like(design.u_e)
         self._y_e = design.C_d @ design.x_e
         # Current-estimate gain M = A_d^-1 L (A_d = expm(A_c Ts) is always invertible).
         self.current_gain = np.linalg.solve(design.A_d, design.L)
@@ -196,12 +207,15 @@ class LinearLaw:
             du = -d.K @ np.concatenate([x_hat, x_int])
         else:
             du = -d.K @ np.concatenate([x_hat - x_ref, x_int]) + (0.0 if u_ff is None else u_ff)
-        u = d.u_e + du
-        u_app, saturated = applied_input(u, d.a1, d.thrust_max)
+        u = self._u_e + du
+        if self.motor_limit:
+            u_app, saturated = applied_input(u, d.a1, d.thrust_max)
+        else:
+            u_app, saturated = u, False
         dr = np.asarray(r, dtype=float) - d.x_e[:N_INT]
         integrate = not (saturated and self.anti_windup == "conditional")
         # Next prediction and integrator state (eq. 33 and 35).
-        self.x_pred = d.A_d @ x_pred + d.B_d @ (u_app - d.u_e) + d.L @ innovation
+        self.x_pred = d.A_d @ x_pred + d.B_d @ (u_app - self._u_e) + d.L @ innovation
         if integrate:
             self.x_int = x_int + dr - dy[:N_INT]
         log = {
