@@ -38,6 +38,9 @@ Q2 = [20, 20, 10, 10, 1, 1, 1, 1, 50, 50]  # eq. 55
 R2 = [0.001, 0.001]  # eq. 56
 Q3 = [50, 50, 20, 20, 10, 10, 10, 10, 100, 100]  # eq. 58
 R3 = [0.005, 0.005]  # eq. 59
+# Design 3 as the thesis ran it: these weights give its eq. 60 poles (Q3, R3 as printed do not; docs/thesis.md).
+Q3_AS_RUN = [50, 50, 20, 20, 1, 1, 1, 1, 100, 100]
+R3_AS_RUN = [0.0005, 0.0005]
 Q_E = 10.0  # eq. 50, times I (8 x 8)
 R_E = 0.001  # eq. 50, times I (4 x 4)
 NOISE_INPUTS: tuple[str, ...] = ("all", "velocities")
@@ -118,6 +121,7 @@ class LQRController(LinearController):
         "design1": {"Q": Q1, "R": R1, "Q_e": Q_E, "R_e": R_E},
         "design2": {"Q": Q2, "R": R2, "Q_e": Q_E, "R_e": R_E},
         "design3": {"Q": Q3, "R": R3, "Q_e": Q_E, "R_e": R_E},
+        "design3-as-run": {"Q": Q3_AS_RUN, "R": R3_AS_RUN, "Q_e": Q_E, "R_e": R_E},
     }
     default_preset: ClassVar[str] = "design2"
     _estimator = "steady-state Kalman filter"

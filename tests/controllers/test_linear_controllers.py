@@ -292,7 +292,8 @@ def test_settings_accept_matrices_and_pairs(design: DesignModel) -> None:
 def test_presets_and_defaults() -> None:
     assert PolePlacementController.name == "pole-placement" and PolePlacementController.default_preset == "poles1"
     assert LQRController.name == "lqr" and LQRController.default_preset == "design2"
-    assert PP_PRESETS == ["poles1", "poles2", "poles3"] and LQR_PRESETS == ["design1", "design2", "design3"]
+    assert PP_PRESETS == ["poles1", "poles2", "poles3"]
+    assert LQR_PRESETS == ["design1", "design2", "design3", "design3-as-run"]
     assert LQRController.presets["design2"]["Q"] == [20, 20, 10, 10, 1, 1, 1, 1, 50, 50]  # eq. 55
 
 
@@ -311,7 +312,9 @@ def test_heavier_load_changes_the_design(params: Params, design: DesignModel, cl
 
 # --- closed loop on the MuJoCo plant -------------------------------------------------------------
 
-CASES = [("pole-placement", p) for p in PP_PRESETS] + [("lqr", p) for p in LQR_PRESETS]
+# design3-as-run is the thesis's own design 3 (docs/thesis.md): on the rig with real motors it flips the
+# quadrotor on scenario 3 (tested below), so it is not one of the presets that settle everywhere.
+CASES = [("pole-placement", p) for p in PP_PRESETS] + [("lqr", p) for p in LQR_PRESETS if p != "design3-as-run"]
 SETTLE_TOL = 0.005  # [m] the issue's criterion: within 5 mm of the reference
 SETTLED_WINDOW = 2.0  # [s] the error must stay within SETTLE_TOL over the last 2 s of the 20 s run
 
@@ -335,6 +338,13 @@ def test_every_preset_settles_on_the_mujoco_plant(sim, controller: str, preset: 
     assert err < SETTLE_TOL, f"{controller}/{preset} on {scenario}: {err * 1e3:.2f} mm off in the last 2 s"
     assert np.all(np.isfinite(res.x_hat)) and np.all(np.isfinite(res.x_int))  # estimate and integrator logged
     assert res.meta["preset"] == preset and "form" in res.meta["estimator"]
+
+
+def test_design3_as_run_flips_the_rig_with_real_motors(sim) -> None:
+    """The weights the thesis ran (R = 0.0005 I) ask for up to 224 N on scenario 3; clipped to the motors, the
+    quadrotor turns over (theta beyond half a turn) about 2 s in. On scenarios 1 and 2 it settles."""
+    res = sim.run("scenario3", "lqr", preset="design3-as-run")
+    assert res.metrics["diverged"] and "beyond half a turn" in res.meta["message"]
 
 
 @pytest.mark.parametrize("controller", ["pole-placement", "lqr"])
