@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from uavrig.controllers._linear import LinearSettings
+from uavrig.controllers._linear_law import LinearDesign, LinearLaw
 
-from controllers._linear import LinearSettings
-from controllers._linear_law import LinearDesign, LinearLaw
 from uavrig.model.linearize import linearize
 from uavrig.params import thesis_params
 from uavrig.thesis.config import THESIS_LOOP

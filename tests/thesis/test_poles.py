@@ -4,8 +4,8 @@
 from __future__ import annotations
 
 import pytest
+from uavrig.controllers._linear_design import match_poles
 
-from controllers._linear_design import match_poles
 from uavrig.thesis import designs, printed
 
 #: The printed LQR poles our design does not round to exactly: each is one unit of the last printed digit
