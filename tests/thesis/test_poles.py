@@ -47,3 +47,18 @@ def test_pole_sets_are_placed(preset: str) -> None:
         assert designs.format_pole(z, text) == text
     requested = ctrl.requested_poles["observer"]
     assert match_poles(poles["observer"], requested) < 1e-6  # placed: within 1e-6 (POLE_TOL is 1e-5)
+
+
+def test_parametric_placement_places_the_poles() -> None:
+    """The free-eigenvector gains of the place-freedom study place the same poles as place() (to 1e-5)."""
+    import numpy as np
+    from uavrig.controllers._linear import augment
+
+    from uavrig.thesis.place_freedom import parametric_gain
+
+    lin = designs.design_model().linear
+    A, B, _ = augment(lin.A_d, lin.B_d, lin.C_d)
+    p = designs.build("pole-placement", "poles1").requested_poles["closed loop"]
+    K1, K2 = (parametric_gain(A, B, p, np.random.default_rng(s)) for s in (0, 1))
+    assert match_poles(np.linalg.eigvals(A - B @ K1), p) < 1e-5 and match_poles(np.linalg.eigvals(A - B @ K2), p) < 1e-5
+    assert np.abs(K1 - K2).max() > 1.0  # the same poles, another gain
