@@ -40,15 +40,16 @@ def sorted_poles(poles: np.ndarray) -> list[complex]:
 
 
 def match_printed(achieved: np.ndarray, texts: tuple[str, ...]) -> list[tuple[str, complex]]:
-    """Each printed pole with the achieved pole nearest to it (one to one; conjugates folded to imag >= 0)."""
+    """Each printed pole with an achieved pole (conjugates folded to imag >= 0), one to one, the assignment
+    of least total distance (SciPy's ``linear_sum_assignment``).
+    """
+    from scipy.optimize import linear_sum_assignment
+
     left = sorted_poles(achieved)
-    out = []
-    for text in texts:
-        re, im, _, _ = printed.parse_pole(text)
-        z = complex(re, im)
-        i = int(np.argmin([abs(z - w) for w in left]))
-        out.append((text, left.pop(i)))
-    return out
+    wanted = [complex(*printed.parse_pole(t)[:2]) for t in texts]
+    cost = np.array([[abs(z - w) for w in left] for z in wanted])
+    rows, cols = linear_sum_assignment(cost)
+    return [(texts[i], left[j]) for i, j in zip(rows, cols, strict=True)]
 
 
 def format_pole(z: complex, like: str) -> str:
