@@ -442,6 +442,8 @@ class Rig:
             "Ts": self.Ts,
             "physics_timestep": self.dt,
             "integrator": sc.integrator,
+            "plant": sc.plant,
+            "motor_limit": sc.motor_limit,
             "seed": sc.seed,
             "complete": end_reason == "completed",
             "end_reason": end_reason,
