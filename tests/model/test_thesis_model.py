@@ -87,3 +87,25 @@ def test_each_erratum_changes_the_model(name: str) -> None:
     assert not np.allclose(equations.f(x, u, p0), equations.f(x, u, p1))
     assert np.array_equal(equations.casadi_f(p1)(x, u).full().ravel().round(9),
                           equations.f(x, u, p1).round(9))  # numpy and CasADi: the same expressions
+
+
+def test_the_nmpc_and_the_identification_build_on_the_same_terms() -> None:
+    """The NMPC's parametric dynamics and the identification's locked model read the errata through the
+    model's own terms (casadi_terms): on the thesis's model they step as the model does (to 1e-12)."""
+    from uavrig.identify.simulate import simulate
+    from uavrig.nmpc.ocp import SymbolicParams, discrete_dynamics, param_vector
+
+    p = thesis_params()
+    x = np.array([0.05, 0.02, 0.1, -0.2, 0.1, 0.0, 0.3, -0.4])
+    v = np.array([19.0, 0.1])
+    ref = np.array(equations.discrete_model(p, 0.05, 5)(x, v)).ravel()
+    nmpc = np.array(discrete_dynamics(SymbolicParams(p), 0.05, 5)(x, v, param_vector(p))).ravel()
+    assert np.max(np.abs(nmpc - ref)) < 1e-12
+    # the pendulum alone (x, y, theta locked): the identification's model swings at the printed model's rate
+    t = np.linspace(0.0, 2.0, 201)
+    phi = simulate(p, {"x": 0.0, "y": 0.0, "theta": 0.0}, np.array([0.1, 0.0]), t, np.zeros((201, 2)))[:, 0]
+    phi_correct = simulate(p.replace(errata=()), {"x": 0.0, "y": 0.0, "theta": 0.0}, np.array([0.1, 0.0]), t,
+                           np.zeros((201, 2)))[:, 0]
+    # locked hinge: omega^2 = g l m2 / (2 m1 l^2) printed (5.0 rad/s) against g l m1 / (2 m1 l^2) (2.6 rad/s)
+    first_zero = [t[np.argmax(np.sign(s) != np.sign(s[0]))] for s in (phi, phi_correct)]
+    assert first_zero[0] < 0.7 * first_zero[1]
