@@ -31,7 +31,10 @@ RUNS: tuple[tuple[str, str, str], ...] = (
     ("pole-placement", "poles1", "scenario2"), ("pole-placement", "poles2", "scenario2"),
     ("lqr", "design1", "scenario1"), ("lqr", "design1", "scenario2"), ("lqr", "design1", "scenario3"),
     ("lqr", "design3-as-run", "scenario3"), ("lqr", "design3", "scenario3"),
+    ("nmpc", "n4", "scenario3"), ("nmpc", "n8", "scenario3"), ("nmpc", "n30", "scenario3"),
 )
+#: The NMPC's horizons compared in sec. 2.10.1 (eq. 66).
+HORIZONS: tuple[str, ...] = ("n4", "n8", "n30")
 
 #: Reported peaks and where (sec. 2.9.3, 2.10, 2.11): (quantity, controller, preset, scenario, value, tolerance
 #: as a fraction, what the thesis says).
@@ -44,6 +47,8 @@ PEAKS: tuple[tuple[str, str, str, str, float, float, str], ...] = (
      "sec. 2.9.3: vertical take-off, torque peak M = 0.18 N m"),
     ("peak_T", "lqr", "design3-as-run", "scenario3", 70.0, 0.15, "sec. 2.10: design 3 'a peak around 70 N'"),
     ("peak_T", "lqr", "design3", "scenario3", 70.0, 0.15, "sec. 2.10: design 3 'a peak around 70 N'"),
+    ("peak_T", "nmpc", "n30", "scenario3", 35.0, 0.05, "sec. 2.11: NMPC T = 35 N, its constraint (eq. 64)"),
+    ("peak_abs_M", "nmpc", "n30", "scenario3", 0.4, 0.10, "sec. 2.11: NMPC M = 0.4 N m"),
 )
 #: Reported times of the y drop's lowest point [s] (read as "after approx."): (controller, preset, scenario,
 #: value, tolerance [s], what the thesis says).
@@ -147,6 +152,9 @@ def run_rows(model: str, runs: dict[tuple[str, str, str], Any]) -> list[dict[str
             detail += f"; {PLACE_REASON}"
         if preset == "design3":
             detail += "; Q3, R3 as printed give a milder design than the one the thesis ran"
+        if ctrl == "nmpc" and quantity == "peak_abs_M":
+            detail += ("; the same with the true state (estimator: truth); the thesis does not say how its OCP "
+                       "discretized the model (here RK4, two steps per sample) or which solver settings it used")
         if r.meta["end_reason"] != "completed":
             status, detail = "differs", f"{detail}; the run {r.meta['end_reason']}: {r.meta['message']}"
         rows.append(_row(quantity, sc, ctrl, preset, value, ours, status, detail))
@@ -161,10 +169,32 @@ def run_rows(model: str, runs: dict[tuple[str, str, str], Any]) -> list[dict[str
         rows.append(_row("min_y", sc, ctrl, preset, None, round(y_min, 4), "no value" if y_min < 0 else "differs",
                          "the thesis gives no depth ('significantly'); ours is the lowest y of the run"
                          if y_min < 0 else "y never drops below 0"))
-    nmpc = ("the NMPC (eq. 66, N = 30) is not run on the thesis's model here (it compiles a new OCP per model); "
-            "`uavrig sim scenario3 --ctrl nmpc` runs it on the rig")
-    rows.append(_row("peak_T", "scenario3", "nmpc", "n30", 35.0, None, "not run", nmpc))
-    rows.append(_row("peak_abs_M", "scenario3", "nmpc", "n30", 0.4, None, "not run", nmpc))
+    rows += horizon_rows(runs)
+    return rows
+
+
+def horizon_rows(runs: dict[tuple[str, str, str], Any]) -> list[dict[str, Any]]:
+    """Sec. 2.10.1's horizon observations (no numbers): rise times and the swing of N = 4, 8, 30 on scenario 3."""
+    said = {
+        "rise_time_x": "the shortest horizon gives the slowest x ('a slow response in the horizontal position')",
+        "rise_time_y": "the shortest horizon gives the fastest y ('the fastest response in the vertical position')",
+        "max_abs_phi": "the shortest horizon swings the load least ('small pendulum oscillations')",
+    }
+    values: dict[str, dict[str, float]] = {q: {} for q in said}
+    for preset in HORIZONS:
+        m = runs[("nmpc", preset, "scenario3")].metrics
+        values["rise_time_x"][preset] = m["rise_time"]["x"]
+        values["rise_time_y"][preset] = m["rise_time"]["y"]
+        values["max_abs_phi"][preset] = m["max_abs_phi"]
+    rows = []
+    for q, text in said.items():
+        v = values[q]
+        shortest_extreme = (v["n4"] == max(v.values())) if q == "rise_time_x" else (v["n4"] == min(v.values()))
+        verdict = "ours agrees" if shortest_extreme else "ours disagrees"
+        for preset in HORIZONS:
+            rows.append(_row(q, "scenario3", "nmpc", preset, None, None if v[preset] is None else round(v[preset], 4),
+                             "no value", f"sec. 2.10.1 gives no number: {text}; {verdict} "
+                             f"(N = 4, 8, 30: {', '.join(f'{v[k]:.3g}' for k in HORIZONS)})"))
     return rows
 
 
@@ -185,7 +215,8 @@ def run_all(model: str, *, on_run: Callable[[int, int], None] | None = None) -> 
 
     out = {}
     for n, (ctrl, preset, sc) in enumerate(RUNS):
-        out[(ctrl, preset, sc)] = sim.run(config.scenario(sc, model), ctrl, preset=preset, overrides=config.THESIS_LOOP)
+        loop = {} if ctrl == "nmpc" else config.THESIS_LOOP  # the NMPC's loop is the thesis's as it is (eq. 65)
+        out[(ctrl, preset, sc)] = sim.run(config.scenario(sc, model), ctrl, preset=preset, overrides=loop)
         if on_run is not None:
             on_run(n + 1, len(RUNS))
     return out
