@@ -175,6 +175,11 @@ class LinearSettings:
     #: The latency the design is made for (:mod:`uavrig.controllers._linear_latency`): None (off, the
     #: thesis's designs), "scenario" (the scenario's nominal values) or a :class:`Latency`.
     latency: Latency | str | None = validate.setting(None, LatencySpec())
+    #: Add the hover input u_e to every command (default); false is the thesis's loop u = -K [x_hat; x_I].
+    hover_feedforward: bool = validate.setting(True, validate.Boolean())
+    #: Clip the command through the motors before the observer and the anti-windup see it (default); false
+    #: for an unlimited actuator, whose applied input is the command (the thesis's simulations).
+    motor_limit: bool = validate.setting(True, validate.Boolean())
 
     def __post_init__(self) -> None:
         validate.check_fields(self)
@@ -201,8 +206,13 @@ class LinearController(Controller):
         if self.latency is None:
             self.linear_design = self._design(design, self.config)
             self.law = LinearLaw(self.linear_design, anti_windup=self.config.anti_windup,
-                                 observer_init=self.config.observer_init, observer_form=observer_form)
+                                 observer_init=self.config.observer_init, observer_form=observer_form,
+                                 hover_feedforward=self.config.hover_feedforward,
+                                 motor_limit=self.config.motor_limit)
         else:
+            if not (self.config.hover_feedforward and self.config.motor_limit):
+                raise ValueError(f"{self.name}: the thesis loop's settings (hover_feedforward: false, motor_limit: "
+                                 "false) and 'latency' cannot be combined (the latency design keeps both)")
             if self.config.feedforward:
                 raise ValueError(f"{self.name}: settings 'feedforward' and 'latency' cannot be combined "
                                  "(the reference feed-forward is made for the model without latency)")
@@ -284,6 +294,9 @@ class LinearController(Controller):
         if self.feedforward_maps is not None:
             raise ValueError(f"{self.name}: the exported law has no reference feed-forward; "
                              "export the design with feedforward off")
+        if not (self.config.hover_feedforward and self.config.motor_limit):
+            raise ValueError(f"{self.name}: the exported law adds the hover input and clips through the motors; "
+                             "export the design with hover_feedforward and motor_limit on")
         d = self.linear_design
         law = self.law
         return {

@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from uavrig.params import Params, ParamsError, limits, param_names
+from uavrig.params import MODEL_ERRATA, Params, ParamsError, limits, param_names
 
 
 def test_the_derived_values_of_table_1(params):
@@ -111,6 +111,10 @@ def test_the_docs_table_states_table_1_and_the_limits():
         default, accepted = rows[name]
         if name == "phi_damping":
             assert default.strip() == p.phi_damping
+            continue
+        if name == "errata":
+            assert default.strip() == "none" and p.errata == ()
+            assert all(f"`{e}`" in accepted for e in MODEL_ERRATA)
             continue
         if name == "thrust_max":  # 1.8 kgf in N, printed to 3 decimals
             assert float(default) == pytest.approx(p.thrust_max, abs=5e-4)

@@ -432,6 +432,8 @@ class Rig:
             "Ts": self.Ts,
             "physics_timestep": self.dt,
             "integrator": sc.integrator,
+            "plant": sc.plant,
+            "motor_limit": sc.motor_limit,
             "seed": sc.seed,
             "complete": end_reason == "completed",
             "end_reason": end_reason,
@@ -465,10 +467,15 @@ class Rig:
 def make_plant(scenario: Scenario | str, *, motor_tau: float | None = None) -> Plant:
     """The plant a scenario runs on: its parameters, physics step, integrator and motor lag (rig only, no scene).
 
-    The one place where a run's plant is built (a choice of plant model for a scenario belongs here).
+    The one place where a run's plant is built: MuJoCo's, or the analytic model's with ``plant: analytic``.
     ``motor_tau`` [s] replaces the scenario's motor lag, for a rig given other realism settings.
     """
     sc = load_scenario(scenario)
+    if sc.plant != "mujoco":  # ``plant: analytic``: the Lagrangian model integrated directly (no motor lag)
+        from uavrig.model.analytic_plant import make_plant as analytic_plant  # CasADi only for such a run
+
+        return analytic_plant(sc.params, plant=sc.plant, timestep=sc.physics_timestep, integrator=sc.integrator,
+                              motor_limit=sc.motor_limit)
     tau = sc.realism.motor_tau if motor_tau is None else motor_tau
     return Plant(sc.params, timestep=sc.physics_timestep, integrator=sc.integrator, scene=False, motor_tau=tau)
 

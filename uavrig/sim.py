@@ -72,11 +72,13 @@ def make_design(scenario: Scenario) -> DesignModel:
     from uavrig.model.linearize import linearize  # here: python-control takes seconds to import, a bad input needs none
     from uavrig.realism.rig import realism_of
 
+    # the analytic plant's scenarios are designed on the analytic model (MuJoCo cannot hold its errata)
+    source = "analytic" if scenario.plant == "analytic" else "mujoco"
     rz = realism_of(scenario)
     latency = {"motor_tau": rz.motor_tau, "command_delay": rz.command_delay,
                "measurement_delay": rz.measurement_delay}
-    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts), Ts=scenario.Ts,
-                       latency=latency)
+    return DesignModel(params=scenario.params, linear=linearize(scenario.params, Ts=scenario.Ts, source=source),
+                       Ts=scenario.Ts, latency=latency)
 
 
 def _controller_name(spec: str | type[Controller], cls: type[Controller]) -> str:
