@@ -118,8 +118,8 @@ class Params:
     thrust_max: float = validate.setting(1.8 * 9.80665, _positive(MAX_THRUST, "N"))
     travel: float = validate.setting(1.0, _positive(MAX_TRAVEL, "m"))
     phi_damping: DampingConvention = validate.setting("relative", validate.Choice(DAMPING_CONVENTIONS))
-    errata: tuple[str, ...] = validate.setting((), validate.Sequence(validate.Choice(MODEL_ERRATA),
-                                                                     what="names of thesis errata"))
+    errata: tuple[str, ...] = validate.setting((), validate.ListOf(validate.Choice(MODEL_ERRATA),
+                                                                   what="names of thesis errata"))
 
     def __post_init__(self) -> None:
         errors = validate_values({f.name: getattr(self, f.name) for f in fields(self)})
