@@ -80,7 +80,7 @@ def test_latency_design_has_no_export(design) -> None:
 
 def test_thesis_presets_are_unchanged() -> None:
     """The robust presets are added; the thesis's keep their settings (no latency)."""
-    assert set(LQRController.presets) == {"design1", "design2", "design3", "robust"}
+    assert set(LQRController.presets) == {"design1", "design2", "design3", "design3-as-run", "robust"}
     assert set(PolePlacementController.presets) == {"poles1", "poles2", "poles3", "robust"}
     for cls in (LQRController, PolePlacementController):
         for name, preset in cls.presets.items():

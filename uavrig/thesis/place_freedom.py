@@ -21,8 +21,7 @@ import numpy as np
 
 from uavrig import validate
 from uavrig.controller import DesignModel
-from uavrig.controllers._linear import LinearDesign, augment, linear_design
-from uavrig.controllers._linear_design import POLE_TOL, match_poles
+from uavrig.controllers import POLE_TOL, LinearDesign, augment, linear_design, match_poles
 from uavrig.controllers.pole_placement import PolePlacementController, PolePlacementSettings, observer_poles_from
 
 
