@@ -132,7 +132,10 @@ def _place(A: np.ndarray, B: np.ndarray, p: np.ndarray, what: str) -> np.ndarray
     of them; but it is a pure function of the arrays, so a placement asked for again (every sample of a
     sweep whose parameters are those of the one before, every run of ``uavrig sim`` in one process) is
     the gain computed the first time. The key holds every bit, the shape, dtype and memory order of A, B
-    and the poles; python-control and scipy cannot change inside a process. A copy is returned.
+    and the poles; python-control and scipy cannot change inside a process. A copy is returned, always
+    C-contiguous: scipy hands out a strided view (the real part of a complex array), and a matrix
+    product with a strided gain rounds differently from one with a contiguous gain, so a miss and a hit
+    must give the same memory layout, not only the same values.
     """
     key = (_array_key(A), _array_key(B), _array_key(p))
     hit = _place_cache.get(key)
@@ -145,7 +148,7 @@ def _place(A: np.ndarray, B: np.ndarray, p: np.ndarray, what: str) -> np.ndarray
         try:
             import control  # here, not at the top: importing python-control takes seconds
 
-            K = np.asarray(control.place(A, B, p), dtype=float)
+            K = np.ascontiguousarray(control.place(A, B, p), dtype=float)
         except ValueError as exc:
             raise ValueError(f"{what}: pole placement failed ({exc})") from exc
     _place_stats["misses"] += 1

@@ -168,8 +168,8 @@ class RunResult:
     def equals(self, other: RunResult, *, timing: bool = True) -> bool:
         """True when every array is identical (NaN equal to NaN), and metrics and meta are equal.
 
-        ``timing=False`` leaves out what depends on the clocks (``compute_time``, the values
-        ``solve_time_ms``, ``solve_cpu_ms`` and ``budget_overrun``, and the metrics made from them), so
+        ``timing=False`` leaves out what depends on the clocks (``compute_time``, the values of
+        :data:`WALL_CLOCK_VALUES`, and the metrics made from them), so
         that two runs of the same scenario and seed compare equal.
         """
         wall_values = () if timing else WALL_CLOCK_VALUES
@@ -223,7 +223,8 @@ def params_from_meta(values: Mapping[str, Any] | None, *, source: str = "meta.js
 
 
 #: Per-step values and metrics that depend on the wall or CPU clock (left out by ``equals(timing=False)``).
-WALL_CLOCK_VALUES: tuple[str, ...] = ("solve_time_ms", "solve_cpu_ms", "budget_overrun")
+WALL_CLOCK_VALUES: tuple[str, ...] = ("solve_time_ms", "solve_cpu_ms", "step_time_ms", "feedback_time_ms",
+                                      "qp_time_ms", "budget_overrun")
 WALL_CLOCK_METRICS: tuple[str, ...] = ("compute_time_ms", "solve_time_ms", "budget_overruns")
 
 

@@ -1,0 +1,94 @@
+"""A run depends on nothing that ran before it: the same scenario gives the same bits first, second and
+in a fresh process, for every built-in controller.
+
+Per-process state that could break it: the pole-placement cache (a hit must hand out the very array
+a miss does, memory layout included: a strided and a contiguous gain round differently in a matrix
+product), the compiled NMPC libraries (built in this process or loaded from the cache), the NMPC's
+warm-up, the thrust maps kept per process (``lab``), the linearization and every design.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uavrig import sim
+from uavrig.results.run import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, RunResult, to_jsonable
+from uavrig.scenario import Scenario, load_scenario
+
+CONTROLLERS = ("pole-placement", "lqr", "nmpc")
+DURATION = 3.0  # [s] of each scenario: the pole-placement cache's layout showed from the first samples
+
+
+def short(name: str) -> Scenario:
+    """The built-in scenario ``name``, cut to DURATION seconds."""
+    raw = {**load_scenario(name).raw, "duration": DURATION}
+    return Scenario.from_dict(raw, source=f"{name} (short)", name=f"{name}-short")
+
+
+def run_digest(r: RunResult) -> str:
+    """SHA-256 of every array, per-step value and metric of a run, except what the wall clock decides."""
+    h = hashlib.sha256()
+    for name in ARRAY_FIELDS:
+        if name == "compute_time":
+            continue
+        a = np.ascontiguousarray(getattr(r, name))
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    for key in sorted(set(r.values) - set(WALL_CLOCK_VALUES)):
+        h.update(f"values/{key}|".encode())
+        h.update(np.ascontiguousarray(r.values[key], dtype=float).tobytes())
+    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS}
+    h.update(json.dumps(m, sort_keys=True).encode())
+    h.update(json.dumps(to_jsonable(r.meta["events"]), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def digests(scenarios: tuple[str, ...], times: int = 1) -> dict[str, list[str]]:
+    """``{"scenario/controller": [digest of run 1, run 2, ...]}`` in this process."""
+    return {f"{s}/{c}": [run_digest(sim.run(short(s), c)) for _ in range(times)]
+            for s in scenarios for c in CONTROLLERS}
+
+
+def test_wall_clock_values_name_every_timing_the_nmpc_logs() -> None:
+    # the NMPC logs its step, feedback and QP times per sample: wall clock, never part of "the same run"
+    r = sim.run(short("scenario3"), "nmpc")
+    timed = {k for k in r.values if k.endswith("_ms") or k == "budget_overrun"}
+    assert timed and timed <= set(WALL_CLOCK_VALUES), timed - set(WALL_CLOCK_VALUES)
+
+
+def check_fresh_first_second(scenarios: tuple[str, ...]) -> None:
+    """A fresh process runs each (scenario, controller) twice (its first runs meet every cache empty);
+    both equal each other and a run in this process, whose caches other tests have filled."""
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import test_determinism as t; "
+            f"print(json.dumps(t.digests({scenarios!r}, times=2)))")
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True,
+                         env=env, timeout=300, check=True)
+    fresh = json.loads(out.stdout.strip().splitlines()[-1])
+    here = digests(scenarios, times=1)
+    for key, (first, second) in fresh.items():
+        assert first == second, f"{key}: the second run in a process differs from the first"
+        assert here[key] == [first], f"{key}: a run after other work differs from a fresh process's first run"
+
+
+def test_first_second_and_fresh_process_runs_are_bit_identical() -> None:
+    check_fresh_first_second(("scenario3",))
+
+
+@pytest.mark.slow
+def test_first_second_and_fresh_process_runs_are_bit_identical_on_the_lab_rig() -> None:
+    check_fresh_first_second(("scenario3", "lab"))
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_same_run_twice_in_one_process(controller: str) -> None:
+    first, second = (run_digest(sim.run(short("scenario3"), controller)) for _ in range(2))
+    assert first == second
