@@ -168,3 +168,33 @@ def test_list(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["list"]) == 0
     text = capsys.readouterr().out
     assert "scenario3" in text and "presets:" in text
+
+
+def test_a_safety_trip_is_exit_code_5_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the lab rig's supervisor takes over once when the LQR has no anti-windup (docs/lab.md): the run
+    # completes (every sample ran), but a script must not read it as a success
+    code = main(["sim", "lab", "--ctrl", "lqr", "--preset", "design2", "--set", "anti_windup=none", "--json",
+                 "--out", str(tmp_path / "run")])
+    cap = capsys.readouterr()
+    m = json.loads(cap.out)
+    assert m["safety_trips"] == 1 and m["end_reason"] == "completed"
+    assert code == 5
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uavrig: the travel-safety supervisor took over 1 time(s), first at t = ")
+    assert str(tmp_path / "run") in lines[0]
+
+
+@pytest.mark.parametrize("command", [["sim", "scenario1", "--ctrl", "lqr"], ["compare", "scenario1", "--ctrl", "lqr"],
+                                     ["sweep", "robust-load", "--samples", "1"], ["demo"],
+                                     ["hil", "serve", "scenario1"], ["export-c", "--ctrl", "lqr"],
+                                     ["experiment", "pendulum-decay"]])
+def test_an_empty_out_is_refused_before_any_work(command: list[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    # `--out ""` would write into the current folder (or the default one) without a word
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--out", ""])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--out" in err and "empty" in err, err
+    assert list(tmp_path.iterdir()) == []

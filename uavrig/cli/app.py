@@ -45,8 +45,8 @@ COMMAND_MODULES: tuple[str, ...] = (
 __all__ = ["CLIError", "build_parser", "main"]
 
 EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad input, 3 the controller raised, "
-          "4 hil serve: the link was lost or the client said BYE, 130 interrupted (hil serve: the partial run "
-          "saved). 'uavrig COMMAND --help' describes a command; "
+          "4 hil serve: the link was lost or the client said BYE, 5 sim: the travel-safety supervisor took over, "
+          "130 interrupted (hil serve: the partial run saved). 'uavrig COMMAND --help' describes a command; "
           "docs/cli.md all of them.")
 
 

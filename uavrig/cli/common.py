@@ -21,6 +21,7 @@ EXIT_OK = 0
 EXIT_DIVERGED = 1  # a run diverged (its partial run is saved and marked); `check`: a row failed
 EXIT_USAGE = 2  # bad input: one line "uavrig: error: ..." on stderr
 EXIT_CONTROLLER_ERROR = 3  # the controller's own code raised (its traceback is printed below one line)
+EXIT_SAFETY_TRIP = 5  # `sim`: the run completed, but the travel-safety supervisor took over (safety_trips > 0)
 EXIT_INTERRUPTED = 130  # Ctrl-C
 EXIT_BROKEN_PIPE = 141  # the reader of stdout went away
 
@@ -106,6 +107,20 @@ def fps_arg(text: str) -> float:
         return parse_fps(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def out_arg(text: str) -> str:
+    """An output path for argparse, refused when empty (``--out ""`` would silently mean the current
+    folder, or the default one); ``.`` names the current folder.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty one (use . for the current folder)")
+    return text
+
+
+def out_path_arg(text: str) -> Path:
+    """:func:`out_arg` as a Path."""
+    return Path(out_arg(text))
 
 
 def positive_float(text: str) -> float:
@@ -527,6 +542,7 @@ def render_error(exc: Exception) -> CLIError:
 __all__ = [
     "CLIError", "ControllerRaised", "EXIT_OK", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_CONTROLLER_ERROR",
     "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
+    "out_arg", "out_path_arg", "EXIT_SAFETY_TRIP",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",
     "LINEAR_CTRL_HELP",

@@ -17,6 +17,7 @@ from uavrig.cli.common import (
     add_settings_option,
     check_controller,
     hold_folder_lock,
+    out_arg,
     parse_assignments,
     rig_parameter_hint,
     rig_params,
@@ -35,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_controller_options(p, ctrl_help=LINEAR_CTRL_HELP)
     add_rig_options(p)
     p.add_argument("--Ts", type=float, default=TS_DEFAULT, help="sample period [s] (default %(default)s)")
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
+    p.add_argument("--out", type=out_arg, metavar="DIR", required=True,
+                   help="output folder (created; its library files replaced)")
     p.set_defaults(func=cmd_export_c)
 
     hil = sub.add_parser("hil", help="hardware in the loop: the plant and a controller on two ends of a UDP link",
@@ -55,7 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="UDP port (default %(default)s; 0: any free port)")
     p.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
-    p.add_argument("--out", metavar="DIR", help="run folder (default out/hil-SCENARIO)")
+    p.add_argument("--out", type=out_arg, metavar="DIR",
+                   help="run folder (default out/hil-SCENARIO)")
     p.add_argument("--json", action="store_true", help="print the run's metrics (with the link's) as one JSON object")
     p.add_argument("--watchdog", type=float, default=0.1, metavar="S",
                    help="plant time without a fresh command before the failsafe [s] (default %(default)s)")

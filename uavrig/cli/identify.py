@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli.common import CLIError, add_rig_options, check_output, parse_assignments, rig_params
+from uavrig.cli.common import CLIError, add_rig_options, check_output, out_path_arg, parse_assignments, rig_params
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "parameter (c_phi=0.03, l=0.735, ...); repeatable")
     add_rig_options(e)
     e.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
-    e.add_argument("--out", type=Path, metavar="DATA.csv", help="the data file to write (its YAML goes beside it)")
+    e.add_argument("--out", type=out_path_arg, metavar="DATA.csv",
+                   help="the data file to write (its YAML goes beside it)")
     e.add_argument("--list", action="store_true", help="list the experiments and their settings")
     e.add_argument("--json", action="store_true", help="with --list: as JSON")
     e.set_defaults(func=cmd_experiment)
@@ -51,7 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="map for ESC command columns cmd_l/cmd_r: the thesis's eq. 18 (default) or a thrust-stand "
                         "table (columns command, thrust_N/thrust_kgf/thrust_g)")
     add_rig_options(i)  # --params base.yaml (starting values and the fixed parameters), --param K=V
-    i.add_argument("--out", type=Path, metavar="fitted.yaml", help="write the fitted parameters (a --params file)")
+    i.add_argument("--out", type=out_path_arg, metavar="fitted.yaml",
+                   help="write the fitted parameters (a --params file)")
     i.add_argument("--plot", type=Path, metavar="fig.png", help="figure of measured vs simulated outputs")
     i.add_argument("--json", action="store_true", help="print the result as one JSON object")
     i.add_argument("--max-step", type=float, default=0.005, metavar="S",

@@ -18,6 +18,7 @@ from uavrig.cli.common import (
     check_output_dir,
     deadline_warning,
     load_scenario_arg,
+    out_arg,
     parse_assignments,
     render_error,
     render_settings_from,
@@ -53,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "side-by-side video.")
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or YAML file")
     add_controller_options(p, several=True)
-    p.add_argument("--out", metavar="DIR", help="output folder (default out/compare_<scenario>)")
+    p.add_argument("--out", type=out_arg, metavar="DIR", help="output folder (default out/compare_<scenario>)")
     p.add_argument("--video", action="store_true", help="also render a side-by-side video")
     p.add_argument("--fresh", "--rerun", dest="fresh", action="store_true",
                    help="run every controller again (and render the video again), even if saved ones match")
@@ -65,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=f"Run {DEMO_SCENARIO} with {DEMO_CONTROLLER} (metrics printed and saved, "
                                    f"states and inputs figures, video), then compare {', '.join(DEMO_COMPARE)} "
                                    f"on {DEMO_SCENARIO} (figures and metrics table), all in one folder.")
-    p.add_argument("--out", metavar="DIR", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--out", type=out_arg, metavar="DIR", default="out/demo", help="output folder (default out/demo)")
     p.add_argument("--no-video", action="store_true", help="skip the video")
     p.add_argument("--fresh", "--rerun", dest="fresh", action="store_true",
                    help="run again (and render the video again), even if saved ones match")

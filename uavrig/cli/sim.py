@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from uavrig.cli.common import (
+    EXIT_SAFETY_TRIP,
     CLIError,
     ControllerRaised,
     add_controller_options,
@@ -30,6 +31,7 @@ from uavrig.cli.common import (
     deadline_warning,
     hold_folder_lock,
     load_scenario_arg,
+    out_path_arg,
     override_tag,
     parse_assignments,
     render_error,
@@ -53,7 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name (see `uavrig list`) or a YAML file")
     add_controller_options(p, preset_default="the scenario's choice, else the controller's default")
-    p.add_argument("--out", type=Path, metavar="DIR",
+    p.add_argument("--out", type=out_path_arg, metavar="DIR",
                    help="folder for the saved run and figures (default out/<scenario>-<controller>-<preset>)")
     p.add_argument("--plot", action="store_true", help="write states.png and inputs.png into the output folder")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
@@ -169,7 +171,20 @@ def cmd_sim(args: argparse.Namespace) -> int:
         print(f"uavrig: the run diverged: {result.meta.get('message', '')} (saved the partial run in {out})",
               file=sys.stderr)
         return 1
+    trips = int(result.metrics.get("safety_trips") or 0)
+    if trips:  # completed, but only because the supervisor took over: a script sees it in the exit code
+        print(f"uavrig: the travel-safety supervisor took over {trips} time(s){_first_trip(result)} "
+              f"(saved the run in {out})", file=sys.stderr)
+        return EXIT_SAFETY_TRIP
     return 0
+
+
+def _first_trip(result: Any) -> str:
+    """", first at t = T s (reason)" of a run's first supervisor trip ("" when its meta has none)."""
+    trips = (result.meta.get("realism") or {}).get("trips") or []
+    if not trips or not isinstance(trips[0], dict) or not isinstance(trips[0].get("t"), (int, float)):
+        return ""
+    return f", first at t = {trips[0]['t']:.2f} s ({trips[0].get('reason', '')})"
 
 
 def _video_module() -> Any:

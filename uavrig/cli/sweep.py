@@ -23,6 +23,7 @@ from uavrig.cli.common import (
     OneLineParser,
     add_rig_options,
     check_output_dir,
+    out_path_arg,
     rig_overrides,
 )
 
@@ -55,8 +56,10 @@ def _run_parser() -> argparse.ArgumentParser:
                     "cores or a Ray cluster; rows are written to DIR as they arrive, then the report. "
                     "Also: `uavrig sweep report DIR`, `uavrig sweep show RESULTS --sample K`.",
     )
-    p.add_argument("sweep", metavar="SWEEP.yaml", help="a sweep file, or a built-in sweep (robust-load, robust-timing)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the rows, table and report")
+    p.add_argument("sweep", metavar="SWEEP.yaml",
+                   help=f"a sweep file, or a built-in sweep ({', '.join(builtin_names())})")
+    p.add_argument("--out", type=out_path_arg, required=True, metavar="DIR",
+                   help="folder for the rows, table and report")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="local: a process pool over the cores (default); ray: a Ray cluster (pip install "
                         "'uavrig[cluster]')")
@@ -97,6 +100,13 @@ def _show_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", metavar="LABEL",
                    help="whose preset and settings the scenario carries (default: the first controller)")
     return p
+
+
+def builtin_names() -> list[str]:
+    """The built-in sweeps' names, from their folder (no import of the sweep package: help stays quick)."""
+    import uavrig
+
+    return sorted(p.stem for p in (Path(uavrig.__file__).resolve().parent / "sweep" / "builtin").glob("*.yaml"))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
