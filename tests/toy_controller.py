@@ -98,3 +98,18 @@ def plugin_example(folder: Path) -> Path:
     path = folder / "my_controller.py"
     path.write_text(examples[0])
     return path
+
+
+class RaisesMidRun(Controller):
+    """Holds hover thrust, then raises in its fifth step (a plugin bug in the middle of a run)."""
+
+    name = "raises-mid-run"
+
+    def reset(self, reference: Reference) -> None:
+        self.k = 0
+
+    def step(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.k += 1
+        if self.k == 5:
+            raise ZeroDivisionError("a plugin bug")
+        return self.design.u_e

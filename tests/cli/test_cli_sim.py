@@ -180,7 +180,8 @@ def test_a_safety_trip_is_exit_code_5_with_one_line(tmp_path: Path, capsys: pyte
     assert m["safety_trips"] == 1 and m["end_reason"] == "completed"
     assert code == 5
     lines = cap.err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("uavrig: the travel-safety supervisor took over 1 time(s), first at t = ")
+    assert len(lines) == 1
+    assert lines[0].startswith("uavrig: the travel-safety supervisor took over 1 time(s), first at t = ")
     assert str(tmp_path / "run") in lines[0]
 
 

@@ -245,3 +245,34 @@ def test_settings_per_controller_splits_by_prefix_and_by_known_key():
     split = settings_per_controller({"anti_windup": "none", "lqr": {"Q": [1] * 10}, "poles": [0.5] * 10}, classes)
     assert split == {"lqr": {"anti_windup": "none", "Q": [1] * 10},
                      "pole-placement": {"anti_windup": "none", "poles": [0.5] * 10}}
+
+
+def test_a_damaged_saved_run_is_run_again_saying_so(tmp_path):
+    from uavrig.results.compare import run_or_reuse
+
+    scenario = tmp_path / "short3.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
+    folder = tmp_path / "runs" / "lqr"
+    first, _ = run_or_reuse(str(scenario), "lqr", folder)
+    series = folder / "series.npz"
+    series.write_bytes(series.read_bytes()[: series.stat().st_size // 2])  # a truncated file (disk full, a crash)
+    said: list[str] = []
+    again, reused = run_or_reuse(str(scenario), "lqr", folder, log=said.append)
+    assert not reused and any("damaged" in s and "running" in s for s in said), said
+    assert not any("reused" in s for s in said), said
+    assert again.equals(first, timing=False)
+    assert run_or_reuse(str(scenario), "lqr", folder)[1]  # saved again whole: reused next time
+
+
+def test_a_full_disk_in_compare_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    scenario = tmp_path / "short3.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
+    assert main(["compare", str(scenario), "--ctrl", "lqr", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err

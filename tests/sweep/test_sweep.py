@@ -475,3 +475,30 @@ def test_the_local_pool_stops_its_runs_in_flight_when_the_sweep_stops():
     assert next(results) == 0.0
     results.close()  # the runs of 60 s in flight are terminated, the last one never starts
     assert not any(p.is_alive() for p in workers)
+
+
+def test_a_controller_that_raises_mid_run_is_an_error_row_not_a_divergence(tmp_path):
+    toy = Path(__file__).parents[1] / "toy_controller.py"
+    data = {**SMALL, "controllers": [{"controller": f"{toy}:RaisesMidRun"}], "sampling": {"samples": 1}}
+    p = plan(Sweep.from_dict(data))
+    run_sweep(p, tmp_path / "o", workers=1, progress=False)
+    (row,) = store.read_rows(tmp_path / "o")
+    assert row["status"] == "error", row["status"]
+    assert "ZeroDivisionError" in row["reason"] and "a plugin bug" in row["reason"]
+    entry = next(iter(make_report(tmp_path / "o", with_figures=False)["controllers"].values()))
+    assert entry["errors"] == 1 and entry["diverged"] == 0
+
+
+def test_a_full_disk_in_a_sweep_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from uavrig.sweep import store as store_module
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(store_module, "write_table", full)  # the table, written after the rows
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}], "sampling": {"samples": 1}})
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err

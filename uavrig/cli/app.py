@@ -14,6 +14,7 @@ code raised, 130 interrupted (Ctrl-C), 141 stdout closed by its reader.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -105,6 +106,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        # a full disk (or quota, or a read-only file system) is one line, as any output that cannot be
+        # written; the atomic writers have already removed their temporary files
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"uavrig: error: cannot write the output{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+#: The errors of a file system that cannot take what is written: no space, quota, read-only, too large.
+DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import re
+import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -113,11 +114,19 @@ def run_or_reuse(
     label = str(controller)
     expected = expected_meta(scenario, controller, preset, overrides)
     saved = _saved_meta(folder)
+    damaged = ""
     if not (fresh or rerun) and saved is not None and all(saved.get(k) == v for k, v in expected.items()):
-        say(f"{label}: reused saved run {folder} ({REUSED_NOTE})")
-        return RunResult.load(folder), True
+        try:
+            loaded = RunResult.load(folder)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:  # a truncated or edited file
+            damaged = f"the saved run there is damaged ({type(exc).__name__}: {exc})"
+        else:
+            say(f"{label}: reused saved run {folder} ({REUSED_NOTE})")
+            return loaded, True
     if fresh or rerun:
         why = "--fresh"
+    elif damaged:
+        why = damaged
     elif saved is None:
         why = "no saved run"
     else:

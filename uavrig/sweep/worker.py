@@ -3,7 +3,8 @@
 The same function runs in the local process pool, in a Ray task and in a plain loop: a row depends
 only on the task (a fully resolved scenario and a controller), never on where it ran. A run that
 diverges is a row with ``status = "diverged"`` and its reason; one that raises (a design that fails
-for these parameters, a controller error) is a row with ``status = "error"`` and the exception's text.
+for these parameters, a controller whose ``reset`` or ``step`` raised) is a row with ``status = "error"``
+and the exception's text (a controller that raised mid-run keeps the metrics of its partial run).
 """
 
 from __future__ import annotations
@@ -74,7 +75,12 @@ def run_task(task: Task) -> dict[str, Any]:
     m = result.metrics
     row["preset"] = result.meta.get("preset", "")
     row["settings"] = json.dumps(result.meta.get("settings", {}), sort_keys=True)
-    row["status"] = "completed" if m.get("complete", True) and not m.get("diverged") else "diverged"
+    if result.meta.get("end_reason") == "controller_error":  # the controller raised: an error, not a divergence
+        row["status"] = "error"
+        if os.environ.get("UAVRIG_SWEEP_TRACEBACK"):
+            row["traceback"] = (result.meta.get("exception") or {}).get("traceback", "")
+    else:
+        row["status"] = "completed" if m.get("complete", True) and not m.get("diverged") else "diverged"
     row["reason"] = m.get("message", "") or ""
     row.update(flatten({k: val for k, val in m.items() if k not in _SKIP}))
     row["run_s"] = time.perf_counter() - t0
