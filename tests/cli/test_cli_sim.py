@@ -199,3 +199,10 @@ def test_an_empty_out_is_refused_before_any_work(command: list[str], tmp_path: P
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--out" in err and "empty" in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("setting", ["N=100000", "substeps=100000"])
+def test_an_nmpc_size_that_would_build_for_minutes_is_refused(setting: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "scenario3", "--ctrl", "nmpc", "--set", setting]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and setting.split("=")[0] in err and "<=" in err, err

@@ -258,3 +258,39 @@ def test_a_parameter_set_to_zero_starts_the_fit_from_table_1():
     from_zero = fit([ds], ["c_phi"], Params().replace(c_phi=0.0))
     from_table = fit([ds], ["c_phi"])
     assert from_zero.estimates["c_phi"] == pytest.approx(from_table.estimates["c_phi"], rel=1e-6)
+
+
+def test_a_locked_joint_csv_without_locked_uses_what_the_csv_says_or_says_what_is_missing(tmp_path, capsys):
+    d = tmp_path / "d.csv"
+    assert main(["experiment", "pendulum-decay", "--set", "duration=4", "--out", str(d)]) == 0
+    text = d.read_text()
+    assert "# locked: x=0, y=0, theta=0\n" in text  # the CSV says which joints were locked
+    capsys.readouterr()
+    assert main(["identify", str(d), "--fit", "c_phi", "--json"]) == 0  # no --locked: the CSV's own line
+    with_csv = json.loads(capsys.readouterr().out)
+    assert main(["identify", str(d), "--locked", "x,y,theta", "--fit", "c_phi", "--json"]) == 0
+    assert with_csv["estimates"] == json.loads(capsys.readouterr().out)["estimates"]
+    # a CSV that names its experiment but not the locked joints is refused at once (it would run for
+    # minutes with every joint free, to a fit that misses the truth)
+    old = tmp_path / "old.csv"
+    old.write_text("".join(line + "\n" for line in text.splitlines() if not line.startswith("# locked")))
+    assert main(["identify", str(old), "--fit", "c_phi"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "pendulum-decay" in err and "--locked" in err, err
+
+
+def test_the_text_report_prints_no_cost_that_every_fit_shares(tmp_path, capsys):
+    # the residuals are weighted by their own fitted noise: the cost is N/2 for a good fit and a bad one
+    d = tmp_path / "d.csv"
+    assert main(["experiment", "pendulum-decay", "--set", "duration=4", "--out", str(d)]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(d), "--locked", "x,y,theta", "--fit", "c_phi"]) == 0
+    out = capsys.readouterr().out
+    assert "converged: yes" in out and "cost" not in out, out
+
+
+def test_identify_help_prints_percent_signs_once(capsys):
+    with pytest.raises(SystemExit):
+        main(["identify", "--help"])
+    out = capsys.readouterr().out
+    assert "95 % intervals" in " ".join(out.split()) and "%%" not in out

@@ -502,3 +502,14 @@ def test_a_full_disk_in_a_sweep_is_one_line(tmp_path, capsys, monkeypatch):
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err
+
+
+def test_samples_flag_is_bounded_as_the_file_is(tmp_path, capsys):
+    # 1e9 draws: the file's sampling.samples is refused beyond MAX_TASKS runs; --samples must be too,
+    # at once and before the --out folder is made
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}]})
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--samples", "1000000000", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--samples" in err and "1000000" in err, err
+    assert not out.exists()  # a refused sweep leaves no empty folder

@@ -40,13 +40,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "identify", help="fit rig parameters to measured data (output error, with intervals)",
         description="Fit physical parameters of the rig to one or several experiments by simulation error "
                     "through the analytic model with the experiments' joints locked; report estimates, "
-                    "standard errors, 95 %% intervals, correlations, fit %% per output.",
+                    "standard errors, 95 % intervals, correlations, fit % per output.",
     )
     i.add_argument("files", nargs="+", metavar="EXP.yaml|DATA.csv",
                    help="experiment files (YAML) or data files (CSV; --locked says which joints were fixed)")
     i.add_argument("--fit", required=True, metavar="P1,P2,...", help="parameters to fit (names as in params)")
     i.add_argument("--locked", metavar="J1,J2|J=V,...",
-                   help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given")
+                   help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given "
+                        "(default: what the CSV's '# locked:' line says, as `uavrig experiment` writes it)")
     i.add_argument("--offsets", metavar="O1,O2", help="outputs with an unknown constant offset to fit as well")
     i.add_argument("--thrust-map", metavar="eq18|TABLE.csv", default="eq18",
                    help="map for ESC command columns cmd_l/cmd_r: the thesis's eq. 18 (default) or a thrust-stand "
@@ -132,7 +133,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
                     raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
                 loaded += [(d, None) for d in load_experiment(path)]
             elif path.suffix.lower() == ".csv":
-                loaded.append((read_csv(path), locked or {}))
+                ds = read_csv(path)
+                loaded.append((ds, locked if locked is not None else _csv_locked(ds, path)))
             else:
                 raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
         if not 0 < args.max_step <= 0.1:
@@ -198,6 +200,22 @@ def _thrust_map(spec: str) -> Any:
         raise CLIError(f"--thrust-map: {exc}") from exc
 
 
+def _csv_locked(ds: Any, path: Path) -> dict[str, float]:
+    """The locked joints of a CSV given without ``--locked``: those its ``# locked:`` line states. A CSV
+    that names a ``uavrig experiment`` but not its locked joints is refused at once (fitted with every
+    joint free it runs for minutes, to a fit that misses the truth).
+    """
+    if "locked" in ds.meta:
+        return dict(ds.meta["locked"])
+    name = ds.meta.get("experiment")
+    if name:
+        yml = path.with_suffix(".yaml")
+        alt = f", or fit its experiment file {yml}, which says them" if yml.is_file() else ""
+        raise CLIError(f"{path}: recorded by `uavrig experiment {name}`, but the file does not say which joints "
+                       f"were locked: give --locked (e.g. --locked x,y,theta){alt}")
+    return {}
+
+
 def report_text(result: Any) -> str:
     """A short table of the estimates and the fit per output."""
     lines = [f"{'parameter':10s} {'estimate':>12s} {'std':>10s}  95 % interval"]
@@ -206,5 +224,6 @@ def report_text(result: Any) -> str:
         lines.append(f"{n:10s} {v:12.6g} {s:10.3g}  [{ci[0]:.6g}, {ci[1]:.6g}]" if s is not None and ci
                      else f"{n:10s} {v:12.6g} {'-':>10s}  not determined by the data")
     lines.append("fit (NRMSE): " + ", ".join(f"{k} {v:.1f} %" for k, v in result.fit_percent.items()))
-    lines.append(f"converged: {'yes' if result.converged else 'no'}, cost {result.cost:.6g}")
+    # no cost: the residuals are weighted by their own fitted noise, so it is N/2 for a good fit and a bad one
+    lines.append(f"converged: {'yes' if result.converged else 'no'}")
     return "\n".join(lines)

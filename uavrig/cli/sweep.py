@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -145,6 +146,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             import ray  # noqa: F401
         except ImportError:
             raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    made = not Path(args.out).exists()  # the check below makes the folder: a refused sweep removes it again
     check_output_dir(args.out)
     rig, _where = rig_overrides(args)
     try:
@@ -160,6 +162,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"uavrig: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (SweepError, OutputPathError) as exc:
+        if made:
+            with contextlib.suppress(OSError):
+                Path(args.out).rmdir()  # only when still empty
         raise _error(exc) from exc
     summary = make_report(args.out, with_figures=not args.no_figures)
     summary["run"] = {"backend": outcome.backend, "workers": outcome.workers, "ran": outcome.ran,

@@ -160,7 +160,37 @@ def read_csv(path: str | Path) -> Dataset:
         raise DataError(f"{_where(src, line, 't')}: t = {t[k]:g} s {what} t = {t[k - 1]:g} s of line {prev} "
                         "(t must be strictly increasing)")
     cols = {n: data[:, j].copy() for j, n in enumerate(names) if n != "t"}
-    return Dataset(t=t.copy(), columns=cols, source=src, name=path.stem)
+    return Dataset(t=t.copy(), columns=cols, source=src, name=path.stem, meta=header_notes(text, src))
+
+
+#: The comment lines ``uavrig experiment`` writes at the top of its CSV (read back by :func:`header_notes`).
+EXPERIMENT_NOTE = "uavrig experiment "
+LOCKED_NOTE = "locked:"
+
+
+def header_notes(text: str, source: str) -> dict[str, Any]:
+    """What a CSV's comment lines say about its experiment: ``experiment`` (the name after
+    ``# uavrig experiment``) and ``locked`` ({joint: value}, from ``# locked: x=0, theta=0.32`` or
+    ``# locked: none``), each only when the file says it.
+    """
+    out: dict[str, Any] = {}
+    for line in text.splitlines():
+        s = line.strip()
+        if not s.startswith("#"):
+            continue
+        note = s[1:].strip()
+        if note.startswith(EXPERIMENT_NOTE):
+            words = note[len(EXPERIMENT_NOTE):].split()
+            out["experiment"] = words[0] if words else ""
+        elif note.startswith(LOCKED_NOTE):
+            value = note[len(LOCKED_NOTE):].strip()
+            out["locked"] = {} if value in ("", "none") else parse_locked(value, f"{source}: '# {LOCKED_NOTE}' line")
+    return out
+
+
+def locked_note(locked: Mapping[str, float]) -> str:
+    """The ``locked: ...`` comment (without ``# ``) for these locked joints."""
+    return LOCKED_NOTE + " " + (", ".join(f"{k}={float(v):.10g}" for k, v in locked.items()) or "none")
 
 
 def write_csv(path: str | Path, t: np.ndarray, columns: Mapping[str, np.ndarray], *,

@@ -19,7 +19,7 @@ import numpy as np
 
 from uavrig import coords
 from uavrig.coords import OUTPUT_NAMES
-from uavrig.identify.data import Dataset, write_csv, write_experiment
+from uavrig.identify.data import Dataset, locked_note, write_csv, write_experiment
 from uavrig.model.plant import DEFAULT_TIMESTEP, INTEGRATORS, build_spec
 from uavrig.params import Params, param_names
 from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
@@ -469,7 +469,8 @@ def write_run(out_csv: str | Path, run: LabRun | Dataset, doc: Mapping[str, Any]
     """Write the CSV and, beside it with the same stem, the experiment YAML; returns both paths."""
     out_csv = Path(out_csv)
     ds = run if isinstance(run, Dataset) else to_dataset(run, doc)
-    write_csv(out_csv, ds.t, ds.columns, comments=[f"uavrig experiment {doc['name']} (seed {doc['seed']})"])
+    write_csv(out_csv, ds.t, ds.columns, comments=[f"uavrig experiment {doc['name']} (seed {doc['seed']})",
+                                                   locked_note(ds.locked or doc.get("locked") or {})])
     yml = out_csv.with_suffix(".yaml")
     write_experiment(yml, {**doc, "data": [out_csv.name]})
     return out_csv, yml

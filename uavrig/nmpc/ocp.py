@@ -29,6 +29,10 @@ NV = coords.NU  # decision inputs per stage: u = [T, M] (box) or the motor thrus
 INPUT_SETS: tuple[str, ...] = ("box", "motors")
 #: Eq. 64 state bounds, x_max = -x_min.
 X_MAX: tuple[float, ...] = coords.STATE_BOUNDS
+#: Largest horizon and RK4 substeps accepted: the build and every step grow with N x substeps (docs/nmpc.md:
+#: N = 100 builds in tens of seconds); the thesis uses N = 4-30 and this OCP 2 substeps.
+MAX_HORIZON = 200
+MAX_SUBSTEPS = 20
 Q_THESIS: tuple[float, ...] = (100.0, 100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0)
 R_THESIS: tuple[float, float] = (0.001, 0.001)
 
@@ -55,13 +59,13 @@ class OCPSettings:
 
     """
 
-    N: int = validate.setting(30, validate.Integer(lo=1), doc="horizon")
+    N: int = validate.setting(30, validate.Integer(lo=1, hi=MAX_HORIZON), doc="horizon")
     Ts: float = validate.setting(TS_DEFAULT, validate.Number(lo=0, lo_open=True, what="s"))
     Q: tuple[float, ...] = validate.setting(Q_THESIS, _weights(NX))
     R: tuple[float, ...] = validate.setting(R_THESIS, _weights(2))
     gamma: float = validate.setting(20.0, validate.Number(lo=0, lo_open=True))
     input_set: str = validate.setting("box", validate.Choice(INPUT_SETS))
-    substeps: int = validate.setting(2, validate.Integer(lo=1))
+    substeps: int = validate.setting(2, validate.Integer(lo=1, hi=MAX_SUBSTEPS))
     x_max: tuple[float, ...] = validate.setting(X_MAX, _weights(NX))
     T_max: float = validate.setting(35.0, validate.Number(lo=0, lo_open=True, what="N"))
     M_max: float = validate.setting(1.0, validate.Number(lo=0, lo_open=True, what="N m"))

@@ -182,10 +182,14 @@ class Sweep:
         return self.samples * len(self.grid)
 
     def with_samples(self, n: int) -> Sweep:
-        """The same sweep with ``n`` draws (``--samples``)."""
+        """The same sweep with ``n`` draws (``--samples``); refused (SweepError) beyond :data:`MAX_TASKS`
+        runs, as the file's ``sampling.samples`` is.
+        """
         import dataclasses
 
-        return dataclasses.replace(self, samples=int(n))
+        out = dataclasses.replace(self, samples=int(n))
+        _check_size(out, f"--samples {int(n)}")
+        return out
 
     def with_params(self, params: Mapping[str, Any]) -> Sweep:
         """The same sweep on a base scenario whose ``params`` have these values (``--params``/``--param``);
@@ -301,11 +305,16 @@ def _parse(data: Any, source: str, *, default_name: str, folder: Path) -> Sweep:
     sweep = Sweep(name=name, description=description, base=base, base_name=base_name, controllers=controllers,
                   quantities=quantities, method=method, samples=int(samples or 1), seed=seed, seeds=seeds,
                   report=report, source=source, raw=dict(data))
-    if sweep.n_samples * max(len(controllers), 1) > MAX_TASKS:
-        raise SweepError(f"{source}: sampling.samples: {sweep.n_samples} samples x {len(controllers)} controllers "
-                         f"is more than {MAX_TASKS} runs")
+    _check_size(sweep, f"{source}: sampling.samples")
     _check_against_scenario(sweep)
     return sweep
+
+
+def _check_size(sweep: Sweep, where: str) -> None:
+    """Refuse a sweep of more than :data:`MAX_TASKS` runs (samples x controllers) before any is planned."""
+    if sweep.n_samples * max(len(sweep.controllers), 1) > MAX_TASKS:
+        raise SweepError(f"{where}: {sweep.n_samples} samples x {len(sweep.controllers)} controllers "
+                         f"is more than {MAX_TASKS} runs")
 
 
 def _parse_base(c: v.Checker, value: Any, folder: Path) -> tuple[dict[str, Any], str]:
