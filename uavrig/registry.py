@@ -13,12 +13,13 @@ Two different entry points with the same name are refused: the name would be amb
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import inspect
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
@@ -112,7 +113,8 @@ def _load_file(path_text: str, class_name: str) -> type[Controller]:
         module = importlib.util.module_from_spec(spec)
         sys.modules[mod_name] = module  # dataclasses and pickling look the module up here
         try:
-            spec.loader.exec_module(module)
+            with _folder_on_path(path.parent):  # `from my_gains import Q` finds my_gains.py beside the file
+                spec.loader.exec_module(module)
         except SyntaxError as exc:
             del sys.modules[mod_name]
             raise RegistryError(f"controller file '{path_text}', line {exc.lineno}: syntax error ({exc.msg})") from exc
@@ -121,6 +123,23 @@ def _load_file(path_text: str, class_name: str) -> type[Controller]:
             raise RegistryError(f"controller file '{path_text}' failed to import, {_where_in(exc, path)}: "
                                 f"{type(exc).__name__}: {exc}") from exc
     return _get_class(module, class_name, f"'{path_text}'")
+
+
+@contextlib.contextmanager
+def _folder_on_path(folder: Path) -> Iterator[None]:
+    """``folder`` first on ``sys.path`` while a plugin file runs, as Python puts a script's folder there:
+    the file imports the modules beside it by name. ``sys.path`` is as it was afterwards.
+    """
+    entry = str(folder)
+    if entry in sys.path:
+        yield
+        return
+    sys.path.insert(0, entry)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError):
+            sys.path.remove(entry)
 
 
 def _where_in(exc: BaseException, path: Path) -> str:

@@ -276,3 +276,32 @@ def test_a_full_disk_in_compare_is_one_line(tmp_path, capsys, monkeypatch):
     assert main(["compare", str(scenario), "--ctrl", "lqr", "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err
+
+
+def test_a_plugin_sibling_module_decides_reuse_by_its_code_not_its_comments(tmp_path, capsys):
+    # docs/plugins.md: a plugin file imports a module beside it by name, with no PYTHONPATH
+    (tmp_path / "my_gains.py").write_text("MOMENT_SCALE = 1.0\n")
+    plugin = tmp_path / "my_plugin.py"
+    plugin.write_text('"""LQR with a scaled moment."""\nfrom my_gains import MOMENT_SCALE\n\n'
+                      "from uavrig.controllers.lqr import LQRController\n\n\n"
+                      "class Scaled(LQRController):\n    def step(self, t, y):\n"
+                      "        return super().step(t, y) * [1.0, MOMENT_SCALE]\n")
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "name": "tiny", "duration": 0.5}))
+    argv = ["compare", str(scenario), "--ctrl", f"{plugin}:Scaled", "--out", str(tmp_path / "out"), "--no-progress"]
+    assert main(argv) == 0
+    first = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    (tmp_path / "my_gains.py").write_text("# the gains of the rig\nMOMENT_SCALE = 1.0  # unchanged\n")
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "reused saved run" in capsys.readouterr().out  # a comment decides nothing
+    (tmp_path / "my_gains.py").write_text("MOMENT_SCALE = 0.5\n")
+    import sys
+
+    for name in [n for n in sys.modules if n == "my_gains" or n.startswith("uavrig_user_my_plugin_")]:
+        del sys.modules[name]  # this process imported the old module (a new `uavrig compare` would not)
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "reused" not in printed and f"controller's code ({tmp_path / 'my_gains.py'})" in printed, printed
+    second = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    assert second["peak_abs_M"] != first["peak_abs_M"]

@@ -63,3 +63,31 @@ def test_an_object_of_no_known_kind_matches_nothing():
 
 def test_source_digest_is_computed_once():
     assert provenance.source_digest() is provenance.source_digest()
+
+
+def test_code_digest_ignores_comments_docstrings_and_layout_but_not_code(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text('"""A module."""\n\nX = 1\n\n\ndef g(a):\n    """Twice."""\n    return 2 * a\n')
+    before = provenance.code_digest(f)
+    f.write_text('"""A module, said otherwise."""\n# a comment\nX = 1  # one\n\ndef g(a):\n    return 2 * a\n')
+    assert provenance.code_digest(f) == before
+    f.write_text('"""A module."""\n\nX = 1\n\n\ndef g(a):\n    """Twice."""\n    return 3 * a\n')
+    assert provenance.code_digest(f) != before
+
+
+def test_a_run_is_fingerprinted_by_the_code_it_imports():
+    files = provenance.source_files(provenance.RUN_MODULES + ("uavrig.controllers.lqr",))
+    for needed in ("uavrig/sim.py", "uavrig/rig.py", "uavrig/model/plant.py", "controllers/lqr.py",
+                   "controllers/_linear_law.py"):
+        assert needed in files, needed
+    for other in ("uavrig/sweep/report.py", "uavrig/cli/app.py", "controllers/nmpc.py", "uavrig/render/video.py"):
+        assert other not in files, other  # a run imports none of these: a change there reruns nothing
+
+
+def test_a_changed_file_is_named():
+    old = {"uavrig/rig.py": "a" * 16, "uavrig/sim.py": "b" * 16, "/home/me/my_gains.py": "c" * 16}
+    new = {**old, "uavrig/rig.py": "d" * 16, "/home/me/my_gains.py": "e" * 16}
+    parts_old = {"uavrig_source": "1", "controller_code": "2", "scenario": "3"}
+    parts_new = {"uavrig_source": "4", "controller_code": "5", "scenario": "3"}
+    said = provenance.changed_parts(parts_old, parts_new, old_files=old, new_files=new)
+    assert said == ["uavrig's code (uavrig/rig.py)", "controller's code (/home/me/my_gains.py)"]

@@ -117,6 +117,10 @@ def render_tracks_video(
 
 
 # -- reuse of a rendered video -----------------------------------------------------------------------
+#: What renders a video: the parent's side and the worker process's (a change elsewhere re-renders nothing).
+VIDEO_MODULES: tuple[str, ...] = ("uavrig.render.video", "uavrig.render.worker.main")
+
+
 def video_fingerprint(
     results: Sequence[Any], *, fps: float, size: tuple[int, int], settings: RenderSettings | None = None,
     labels: Sequence[str] | None = None,
@@ -133,7 +137,7 @@ def video_fingerprint(
     return provenance.digest({
         "runs": fps_list, "labels": list(labels) if labels is not None else None, "fps": float(fps),
         "size": [int(v) for v in size], "settings": asdict(settings or RenderSettings()),
-        "uavrig_source": provenance.source_digest(), "libraries": provenance.library_versions(),
+        "uavrig_source": provenance.source_digest(VIDEO_MODULES), "libraries": provenance.library_versions(),
     })
 
 

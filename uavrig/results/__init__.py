@@ -22,7 +22,8 @@ EXPORTS: dict[str, tuple[str, ...]] = {
     ".provenance": (
         "canonical", "changed_parts", "fingerprint_of_parts", "fingerprint_parts", "controller_code",
         "describe_resolved", "digest", "fingerprint_resolved", "library_versions", "stamp_resolved",
-        "scenario_description", "source_digest"
+        "scenario_description", "source_digest", "source_files", "code_digest", "code_files", "changed_files",
+        "controller_modules", "import_closure", "RUN_MODULES"
     ),
     ".compare": (
         "CompareOutputs", "slug", "expected_meta", "saved_run_matches", "REUSED_NOTE", "run_or_reuse",

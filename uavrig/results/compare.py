@@ -131,7 +131,9 @@ def run_or_reuse(
         why = "no saved run"
     else:
         why = "saved run there differs in: " + ", ".join(
-            changed_parts(saved.get("fingerprint_parts"), expected["fingerprint_parts"]) or ["scenario name"])
+            changed_parts(saved.get("fingerprint_parts"), expected["fingerprint_parts"],
+                          old_files=saved.get("fingerprint_files"), new_files=expected.get("fingerprint_files"))
+            or ["scenario name"])
     say(f"{label}: running ({why})")
     result = run(scenario, controller, preset=preset, overrides=overrides, progress=progress)
     result.save(folder)

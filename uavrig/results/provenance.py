@@ -9,24 +9,29 @@ A run is decided by
   with ``dataclasses.replace``, is fingerprinted by what it holds;
 * the **controller**: its name, its class, the preset and the resolved settings;
 * the **rig parameters** (also inside the scenario; listed on their own for readers);
-* the **code**: a hash of uavrig's own source files (``uavrig/`` and ``controllers/``) and of the
-  MuJoCo model files, computed once per process; the versions of the libraries that compute
-  (Python, NumPy, SciPy, MuJoCo, CasADi, python-control);
-* a **plugin's code**: for ``path/to/file.py:Class`` the file's contents, and for a class defined in
-  another module (re-exported by that file, or a ``module:Class`` or an installed plugin outside
-  uavrig) that module's file too. A class that has no source file (typed into a notebook) gets a
-  fingerprint of its own that matches nothing, so its runs are never reused.
+* the **code**: uavrig's own modules that the run imports (:func:`import_closure` follows every
+  import statement of ``uavrig.sim`` and of the controller's module, from their source, without
+  importing anything) and the MuJoCo model files, each by :func:`code_digest`: its syntax tree
+  without docstrings, so a comment, a docstring or a module the run does not import (the sweep's
+  report, the command line) changes nothing; the versions of the libraries that compute (Python,
+  NumPy, SciPy, MuJoCo, CasADi, python-control);
+* a **plugin's code**: for ``path/to/file.py:Class`` the file, for a class defined in another module
+  (re-exported by that file, or a ``module:Class`` or an installed plugin outside uavrig) that
+  module's file too, and every module of the plugin's own they import (found beside the plugin file
+  or in a folder of ``PYTHONPATH``), each by its code. A class that has no source file (typed into a
+  notebook) gets a fingerprint of its own that matches nothing, so its runs are never reused.
 
 :func:`stamp_resolved` gives the hex digest (stored as ``meta["fingerprint"]`` of every run, with a
 digest per part in ``meta["fingerprint_parts"]``, so that a message can say what changed) from
 what :func:`uavrig.sim.resolve` returns; :func:`uavrig.sim.run_fingerprint` from a scenario and a
-controller name (this module does not import the closed loop: the loop imports it). Helper
-modules that a plugin file imports from beside it are not followed: a change there is seen only when
-the run is made with ``--fresh``.
+controller name (this module does not import the closed loop: the loop imports it).
+``meta["fingerprint_files"]`` holds a short digest of each of those files, so that a refused reuse
+names the file that changed (:func:`changed_parts`).
 """
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import enum
 import functools
@@ -35,12 +40,12 @@ import inspect
 import json
 import sys
 import uuid
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 #: Version of the fingerprint's recipe: a change of what is hashed changes every fingerprint.
-RECIPE = 1
+RECIPE = 2
 
 #: Libraries whose versions decide numbers.
 LIBRARIES: tuple[str, ...] = ("numpy", "scipy", "mujoco", "casadi", "control")
@@ -104,39 +109,213 @@ def _file_digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _tree_digest(roots: list[tuple[str, Path, tuple[str, ...]]]) -> str:
-    h = hashlib.sha256()
-    for label, root, patterns in roots:
-        if not root.is_dir():
-            continue
-        files = sorted({p for pat in patterns for p in root.rglob(pat) if p.is_file() and "__pycache__" not in p.parts})
-        for p in files:
-            h.update(f"{label}/{p.relative_to(root).as_posix()}\0".encode())
-            h.update(p.read_bytes())
-            h.update(b"\0")
-    return h.hexdigest()
+#: What :func:`_parsed` found per (path, modification time, size): each file is parsed once a process.
+_PARSED: dict[tuple[str, int, int], tuple[str, tuple[tuple[int, str, tuple[str, ...]], ...]]] = {}
 
 
-@functools.cache
-def source_digest() -> str:
-    """Hash of uavrig's own code: the ``.py`` files of ``uavrig/`` and ``controllers/`` and the MuJoCo
-    model files (computed once per process: a few milliseconds).
+def _strip_docstrings(tree: ast.AST) -> None:
+    """Remove the docstring of the module and of every class and function (they decide no number)."""
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if (body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)):
+                node.body = body[1:] or [ast.Pass()]
+
+
+def _parsed(path: Path) -> tuple[str, tuple[tuple[int, str, tuple[str, ...]], ...]]:
+    """(code digest, the import statements as (level, module, names)) of a file, parsed once per version."""
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    hit = _PARSED.get(key)
+    if hit is not None:
+        return hit
+    data = path.read_bytes()
+    try:
+        tree = ast.parse(data, filename=str(path)) if path.suffix == ".py" else None
+    except (SyntaxError, ValueError):
+        tree = None
+    if tree is None:
+        out: tuple[str, tuple[tuple[int, str, tuple[str, ...]], ...]] = (hashlib.sha256(data).hexdigest(), ())
+    else:
+        imports: list[tuple[int, str, tuple[str, ...]]] = []
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                imports += [(0, a.name, ()) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                imports.append((node.level, node.module or "", tuple(a.name for a in node.names if a.name != "*")))
+        _strip_docstrings(tree)
+        out = (hashlib.sha256(ast.dump(tree, annotate_fields=False).encode()).hexdigest(), tuple(imports))
+    _PARSED[key] = out
+    return out
+
+
+def code_digest(path: str | Path) -> str:
+    """SHA-256 of what a file does: for Python source its syntax tree without docstrings (comments,
+    docstrings, blank lines and layout change nothing), for any other file (or source that does not
+    parse) its bytes.
     """
-    from uavrig.resources import models_dir
+    return _parsed(Path(path))[0]
 
-    roots: list[tuple[str, Path, tuple[str, ...]]] = [("uavrig", _PKG, ("*.py",))]
-    # the plugins are uavrig.controllers; in a checkout they live in controllers/, outside uavrig/
+
+def _imported_names(path: Path, module: str, is_package: bool) -> list[str]:
+    """Every module name the file imports anywhere (at the top or inside a function), absolute;
+    ``from a import b`` gives ``a`` and ``a.b`` (b may be a submodule).
+    """
+    package = module if is_package else module.rpartition(".")[0]
+    names: list[str] = []
+    for level, mod, froms in _parsed(path)[1]:
+        if level:
+            parts = package.split(".") if package else []
+            if not parts or level - 1 >= len(parts):
+                continue  # a relative import outside any package (a file plugin's): nothing to follow
+            base = ".".join(parts[:len(parts) - (level - 1)] + ([mod] if mod else []))
+        else:
+            base = mod
+        if base:
+            names.append(base)
+            names += [f"{base}.{n}" for n in froms]
+    return names
+
+
+def _controllers_dir() -> Path | None:
+    """The folder of the built-in plugins (``uavrig.controllers``: ``controllers/`` in a checkout)."""
+    mod = sys.modules.get("uavrig.controllers")
+    if mod is not None and getattr(mod, "__file__", None):
+        return Path(mod.__file__).resolve().parent
     import importlib.util
 
     found = importlib.util.find_spec("uavrig.controllers")
-    ctrl_dir = Path(found.origin).resolve().parent if found is not None and found.origin else None
-    if ctrl_dir is not None and _PKG not in ctrl_dir.parents:
-        roots.append(("controllers", ctrl_dir, ("*.py",)))
+    return Path(found.origin).resolve().parent if found is not None and found.origin else None
+
+
+def _package_roots() -> list[tuple[str, Path, str]]:
+    """(module prefix, its folder, its label in messages) of uavrig's own code, longest prefix first."""
+    out = []
+    ctrl = _controllers_dir()
+    if ctrl is not None:
+        out.append(("uavrig.controllers", ctrl, "controllers"))
+    out.append(("uavrig", _PKG, "uavrig"))
+    return out
+
+
+def _module_file(name: str, user_dirs: Sequence[Path]) -> tuple[Path, bool] | None:
+    """The source file of module ``name`` (``a/b.py`` or ``a/b/__init__.py``) and whether it is a package:
+    uavrig's own modules in their folders, any other in the first of ``user_dirs`` that has it.
+    """
+    for prefix, folder, _ in _package_roots():
+        if name == prefix or name.startswith(prefix + "."):
+            rest = name[len(prefix):].lstrip(".")
+            candidates = [(folder, rest)]
+            break
+    else:
+        if name.partition(".")[0] == "uavrig":
+            return None
+        candidates = [(d, name) for d in user_dirs]
+    for folder, rest in candidates:
+        rel = Path(*rest.split(".")) if rest else Path()
+        if rest:
+            f = folder / rel.parent / f"{rel.name}.py"
+            if f.is_file():
+                return f.resolve(), False
+        init = folder / rel / "__init__.py"
+        if init.is_file():
+            return init.resolve(), True
+    return None
+
+
+def _user_dirs(extra: Sequence[Path] = ()) -> list[Path]:
+    """Where a plugin's own modules are found: ``extra`` (the plugin file's folder), then the entries of
+    ``sys.path`` that hold neither the standard library nor installed packages (``PYTHONPATH=.``).
+    """
+    import sysconfig
+
+    installed = {Path(p).resolve() for p in {sysconfig.get_path(k) for k in ("stdlib", "platstdlib", "purelib",
+                                                                             "platlib")} if p}
+    out: list[Path] = [Path(p).resolve() for p in extra]
+    for entry in sys.path:
+        p = Path(entry or ".").resolve()
+        if (p.is_dir() and p not in out and "site-packages" not in p.parts
+                and not any(p == q or q in p.parents for q in installed)):
+            out.append(p)
+    return out
+
+
+def import_closure(modules: Sequence[str] = (), files: Sequence[Path] = (), *,
+                   user_dirs: Sequence[Path] = ()) -> dict[Path, str]:
+    """The source files that importing ``modules`` and running ``files`` can import, found from the
+    source (every import statement counts, those inside functions too; nothing is imported): uavrig's
+    own modules, and other modules found in ``user_dirs`` (a plugin's folder, the path's own folders).
+
+    Returns:
+        {file: module name} (a file of ``files`` under its stem).
+
+    """
+    found: dict[Path, str] = {}
+    seen: set[str] = set()
+    todo = list(modules)
+    for f in files:
+        p = Path(f).resolve()
+        found[p] = p.stem
+        todo += _imported_names(p, "", False)
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        where = _module_file(name, user_dirs)
+        if where is None:
+            continue
+        path, is_pkg = where
+        found[path] = name
+        parts = name.split(".")
+        todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # its packages run first
+        todo += [n for n in _imported_names(path, name, is_pkg) if n not in seen]
+    return found
+
+
+#: What a closed-loop run imports to compute, beside its controller's module: the loop and all it reaches.
+RUN_MODULES: tuple[str, ...] = ("uavrig.sim",)
+
+
+def _own_label(path: Path) -> str | None:
+    """A file of uavrig's own code as messages name it (``uavrig/rig.py``, ``controllers/lqr.py``), else None."""
+    for _, folder, label in _package_roots():
+        if path == folder or folder in path.parents:
+            return f"{label}/{path.relative_to(folder).as_posix()}"
+    return None
+
+
+def _inside_package(path: Path) -> bool:
+    return _own_label(path) is not None
+
+
+@functools.cache
+def source_files(modules: tuple[str, ...] = RUN_MODULES) -> dict[str, str]:
+    """``{file: code digest}`` of uavrig's own code that importing ``modules`` reaches (see
+    :func:`import_closure`) and of the MuJoCo model files (their bytes); computed once per process.
+    """
+    from uavrig.resources import models_dir
+
+    out: dict[str, str] = {}
+    for p in import_closure(modules):
+        label = _own_label(p)
+        if label is not None:
+            out[label] = code_digest(p)
     try:
-        roots.append(("models", models_dir(), ("*.xml",)))
+        for p in sorted(models_dir().glob("*.xml")):
+            out[f"models/{p.name}"] = code_digest(p)
     except FileNotFoundError:
         pass
-    return _tree_digest(roots)
+    return dict(sorted(out.items()))
+
+
+@functools.cache
+def source_digest(modules: tuple[str, ...] = RUN_MODULES) -> str:
+    """Hash of uavrig's own code that decides what ``modules`` compute (:func:`source_files`): a comment,
+    a docstring or a module they do not import changes nothing. Computed once per process.
+    """
+    return digest(source_files(tuple(modules)))
 
 
 @functools.cache
@@ -153,14 +332,6 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def _inside_package(path: Path) -> bool:
-    roots = [_PKG]
-    mod = sys.modules.get("uavrig.controllers")
-    if mod is not None and getattr(mod, "__file__", None):
-        roots.append(Path(mod.__file__).resolve().parent)
-    return any(path == r or r in path.parents for r in roots)
-
-
 def controller_code(spec: Any, cls: type | None = None) -> dict[str, Any]:
     """What identifies a controller's code outside uavrig's own sources (part of a run's fingerprint).
 
@@ -170,8 +341,10 @@ def controller_code(spec: Any, cls: type | None = None) -> dict[str, Any]:
         cls: The class (looked up from ``spec`` when None).
 
     Returns:
-        ``{"class": "module:Qualname", "files": {path: sha256, ...}}``; a class without a source file
-        gets a random ``"unhashable"`` token instead (its runs are never reused).
+        ``{"class": "module:Qualname", "files": {path: code digest, ...}}``: the plugin file, the
+        module that defines the class, and every module of the plugin's own that they import (found
+        beside the plugin file or in a folder of ``PYTHONPATH``, see :func:`import_closure`); a class
+        without a source file gets a random ``"unhashable"`` token instead (its runs are never reused).
 
     """
     if cls is None:
@@ -181,27 +354,35 @@ def controller_code(spec: Any, cls: type | None = None) -> dict[str, Any]:
             from uavrig.registry import load_controller_class
 
             cls = load_controller_class(spec)
-    files: dict[str, str] = {}
+    roots: list[Path] = []
     if isinstance(spec, str) and ":" in spec:
         where = spec.rpartition(":")[0]
         if where.endswith(".py") or "/" in where or "\\" in where:
             p = Path(where).expanduser().resolve()
             if p.is_file():
-                files[str(p)] = _file_digest(p)
+                roots.append(p)
     out: dict[str, Any] = {"class": f"{cls.__module__}:{cls.__qualname__}"}
     module = sys.modules.get(cls.__module__)
     mod_file = getattr(module, "__file__", None)
     if mod_file:
         p = Path(mod_file).resolve()
-        if p.is_file() and not _inside_package(p):
-            files[str(p)] = _file_digest(p)
-    elif not files:
+        if p.is_file() and not _inside_package(p) and p not in roots:
+            roots.append(p)
+    elif not roots:
         try:
             out["source"] = hashlib.sha256(inspect.getsource(cls).encode()).hexdigest()
         except (OSError, TypeError):
             out["unhashable"] = uuid.uuid4().hex
-    out["files"] = files
+    found = import_closure(files=roots, user_dirs=_user_dirs([p.parent for p in roots])) if roots else {}
+    out["files"] = {str(p): code_digest(p) for p in sorted(found) if not _inside_package(p)}
     return out
+
+
+def controller_modules(cls: type) -> tuple[str, ...]:
+    """The module of a controller class when it is one of uavrig's own (for :func:`source_files`), else ()."""
+    module = sys.modules.get(cls.__module__)
+    mod_file = getattr(module, "__file__", None)
+    return (cls.__module__,) if mod_file and _inside_package(Path(mod_file).resolve()) else ()
 
 
 def scenario_description(scenario: Any) -> dict[str, Any]:
@@ -223,7 +404,7 @@ def describe_resolved(
         "params": params.to_dict() if hasattr(params, "to_dict") else params,
         "controller": {"name": name, "preset": preset or "", "settings": dict(settings),
                        "code": controller_code(spec, cls)},
-        "uavrig_source": source_digest(),
+        "uavrig_source": source_files(RUN_MODULES + controller_modules(cls)),
         "libraries": library_versions(),
     }
 
@@ -247,12 +428,42 @@ def fingerprint_parts(description: Mapping[str, Any]) -> dict[str, str]:
     return dict(sorted(parts.items()))
 
 
-def changed_parts(old: Mapping[str, str] | None, new: Mapping[str, str]) -> list[str]:
-    """Which parts differ between two :func:`fingerprint_parts` (in words; all when ``old`` is missing)."""
+def code_files(description: Mapping[str, Any]) -> dict[str, str]:
+    """Each file of a run's code (uavrig's and the controller's) with a short digest of its content:
+    what a message names when a code part of the fingerprint changed (``meta["fingerprint_files"]``).
+    """
+    files = dict(description.get("uavrig_source") or {})
+    files.update(((description.get("controller") or {}).get("code") or {}).get("files") or {})
+    return {k: v[:16] for k, v in sorted(files.items())}
+
+
+def changed_files(old: Mapping[str, str] | None, new: Mapping[str, str] | None) -> list[str]:
+    """The files that differ between two :func:`code_files` (changed, added or gone), by name."""
+    old, new = dict(old or {}), dict(new or {})
+    return [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)]
+
+
+def changed_parts(old: Mapping[str, str] | None, new: Mapping[str, str], *,
+                  old_files: Mapping[str, str] | None = None, new_files: Mapping[str, str] | None = None,
+                  ) -> list[str]:
+    """Which parts differ between two :func:`fingerprint_parts` (in words; all when ``old`` is missing);
+    a code part names its changed files when both :func:`code_files` are given.
+    """
     words = {**PART_WORDS, "controller_code": "controller's code"}
     if not old:
         return ["unknown (the saved run has no fingerprint)"]
-    return [words.get(k, k) for k in new if old.get(k) != new[k]]
+    files = changed_files(old_files, new_files) if old_files is not None and new_files is not None else []
+    out = []
+    for k in new:
+        if old.get(k) == new[k]:
+            continue
+        text = words.get(k, k)
+        own = [f for f in files if (k == "uavrig_source") == (not Path(f).is_absolute())]
+        if k in ("uavrig_source", "controller_code") and own:
+            more = f" and {len(own) - 5} more" if len(own) > 5 else ""
+            text += f" ({', '.join(own[:5])}{more})"
+        out.append(text)
+    return out
 
 
 def fingerprint_of_parts(parts: Mapping[str, str]) -> str:
@@ -271,13 +482,14 @@ def fingerprint_resolved(
 def stamp_resolved(
     scenario: Any, cls: type, *, name: str, spec: Any, preset: str | None, settings: Mapping[str, Any],
 ) -> dict[str, Any]:
-    """``{"fingerprint": ..., "fingerprint_parts": {...}}`` of a resolved run: what
+    """``{"fingerprint": ..., "fingerprint_parts": {...}, "fingerprint_files": {...}}`` of a resolved run: what
     :func:`uavrig.sim.run` stores in every run's meta (and :func:`uavrig.sim.run_fingerprint` gives
     from a scenario and a controller name).
     """
-    parts = fingerprint_parts(describe_resolved(scenario, cls, name=name, spec=spec, preset=preset,
-                                                settings=settings))
-    return {"fingerprint": fingerprint_of_parts(parts), "fingerprint_parts": parts}
+    desc = describe_resolved(scenario, cls, name=name, spec=spec, preset=preset, settings=settings)
+    parts = fingerprint_parts(desc)
+    return {"fingerprint": fingerprint_of_parts(parts), "fingerprint_parts": parts,
+            "fingerprint_files": code_files(desc)}
 
 
 __all__ = [
@@ -293,4 +505,11 @@ __all__ = [
     "stamp_resolved",
     "scenario_description",
     "source_digest",
+    "source_files",
+    "code_digest",
+    "code_files",
+    "changed_files",
+    "controller_modules",
+    "import_closure",
+    "RUN_MODULES",
 ]

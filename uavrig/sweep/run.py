@@ -154,9 +154,14 @@ def _fmt(x: Any) -> str:
     return f"{x:.6g}" if isinstance(x, float) else repr(x)
 
 
-def fingerprint(sweep: Sweep) -> dict[str, str]:
+#: What makes a sweep's rows, beside its controllers' modules: the plan, the workers and the runs they make.
+SWEEP_MODULES: tuple[str, ...] = ("uavrig.sweep.run",)
+
+
+def fingerprint(sweep: Sweep) -> dict[str, Any]:
     """What decides the sweep's rows: ``sweep`` (the resolved base scenario, controllers, quantities,
-    sampling and sample count) and ``code`` (uavrig's sources and any controller plugin file).
+    sampling and sample count) and ``code`` (the code the sweep and its runs import, and any controller
+    plugin's files; :mod:`uavrig.results.provenance`), with ``code_files`` naming each file by a digest.
     """
     spec = {
         "base": sweep.base,
@@ -165,12 +170,17 @@ def fingerprint(sweep: Sweep) -> dict[str, str]:
         "quantities": [{"path": q.path, "dist": q.dist, "args": dict(q.args)} for q in sweep.quantities],
         "method": sweep.method, "draws": sweep.samples, "seed": sweep.seed, "seeds": sweep.seeds,
     }
+    from uavrig.registry import load_controller_class
     from uavrig.results import provenance
 
-    code = {"source": provenance.source_digest(), "libraries": provenance.library_versions(),
-            "controllers": {spec: provenance.controller_code(spec) for spec in sorted({c.controller
-                                                                                       for c in sweep.controllers})}}
-    return {"sweep": provenance.digest(spec)[:16], "code": provenance.digest(code)[:16]}
+    classes = {name: load_controller_class(name) for name in sorted({c.controller for c in sweep.controllers})}
+    modules = SWEEP_MODULES + tuple(sorted({m for cls in classes.values() for m in provenance.controller_modules(cls)}))
+    files = provenance.source_files(modules)
+    plugins = {name: provenance.controller_code(name, cls) for name, cls in classes.items()}
+    code = {"source": provenance.digest(files), "libraries": provenance.library_versions(), "controllers": plugins}
+    named = {**files, **{f: d for c in plugins.values() for f, d in c["files"].items()}}
+    return {"sweep": provenance.digest(spec)[:16], "code": provenance.digest(code)[:16],
+            "code_files": {k: v[:16] for k, v in sorted(named.items())}}
 
 
 # --- execution ----------------------------------------------------------------------------------------------
@@ -396,7 +406,11 @@ def prepare_folder(p: Plan, folder: Path, *, resume: bool) -> set[tuple[int, str
                          f"--samples: fingerprint {was.get('sweep')} then, {now['sweep']} now); its rows would "
                          "not be comparable: start it in another folder")
     if was.get("code") != now["code"]:
-        raise SweepError(f"--resume: uavrig's code changed since {folder} was started (code fingerprint "
+        from uavrig.results.provenance import changed_files
+
+        files = changed_files(was.get("code_files"), now["code_files"]) if "code_files" in was else []
+        named = f": {', '.join(files[:5])}{f' and {len(files) - 5} more' if len(files) > 5 else ''}" if files else ""
+        raise SweepError(f"--resume: the code changed since {folder} was started{named} (code fingerprint "
                          f"{was.get('code')} then, {now['code']} now): the rows there would not be those of this "
                          "code; start the sweep in another folder")
     store.repair(folder)
