@@ -452,3 +452,54 @@ def test_client_warns_when_it_designs_for_another_rig_than_the_served_one():
     srv = Server(sc)
     assert run_client("lqr", port=srv.port, scenario=sc).warnings == []
     srv.join()
+
+
+def test_a_client_that_says_bye_before_its_first_command_leaves_no_run(tmp_path, capsys):
+    # docs/hil.md: no run is saved when the run never started; the client quit: exit 4
+    def quit_at_once(k, msg, sock, hover):
+        sock.send(wire.bye(wire.BYE_CLIENT_QUIT))
+
+    code, byes = _serve_cli(tmp_path, quit_at_once)
+    err = capsys.readouterr().err
+    assert code == 4 and byes == [wire.BYE_CLIENT_QUIT]
+    assert not (tmp_path / "run" / "meta.json").exists(), "a 0-sample run was saved"
+    assert "said BYE before its first COMMAND" in err and "no run" in err
+
+
+def test_the_ready_line_names_the_bound_port_of_port_0(tmp_path):
+    # docs/hil.md: with --port 0 a client reads the port from the one line the server prints when it listens
+    import re
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "uavrig.cli", "hil", "serve", "scenario1", "--port", "0",
+                             "--wait", "0.5", "--out", str(tmp_path / "run")], stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stderr.readline()
+    finally:
+        proc.wait(60)
+    m = re.fullmatch(r"uavrig hil: serving (\S+) \((lockstep|realtime), Ts = (\S+) s\) on udp://([\d.]+):(\d+); "
+                     r"waiting for a client\n", line)
+    assert m is not None, line
+    assert m.group(1) == "scenario1" and int(m.group(5)) > 0
+
+
+def test_c_hil_client_refuses_a_bad_port_and_says_at_once_that_it_waits(tmp_path):
+    from uavrig.cli import main
+
+    lib = tmp_path / "c"
+    assert main(["export-c", "--ctrl", "lqr", "--out", str(lib)]) == 0
+    subprocess.run(["make", "-s", "-C", str(lib), f"CC={CC}", "hil_client"], check=True, capture_output=True)
+    for port in ("99999", "0", "90x"):
+        bad = subprocess.run([str(lib / "hil_client"), "127.0.0.1", port], capture_output=True, text=True, timeout=10,
+                             check=False)
+        assert bad.returncode == 2 and "port" in bad.stderr and bad.stderr.count("\n") == 1, (port, bad.stderr)
+    # nobody listens: the first line says what it does, before any wait (not 30 s of silence)
+    proc = subprocess.Popen([str(lib / "hil_client"), "127.0.0.1", str(_free_port())], stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        line = proc.stderr.readline()
+    finally:
+        proc.kill()
+        proc.wait(10)
+    assert line.startswith("hil_client: waiting for SETUP from 127.0.0.1:") and "30 s" in line, line

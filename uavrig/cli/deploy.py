@@ -168,7 +168,7 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
     import math
     import sys
 
-    from uavrig.hil.server import ServeInterrupted, serve
+    from uavrig.hil.server import ClientQuitError, ServeInterrupted, serve
     from uavrig.results.run import to_jsonable
     from uavrig.results.tables import metrics_table
 
@@ -177,6 +177,9 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
         result, _ = serve(sc, opts, on_listening=listening, log=log)
     except ServeInterrupted as exc:  # the partial run is saved below, then exit 130
         result, interrupted = exc.result, True
+    except ClientQuitError as exc:  # BYE before the first COMMAND: no run took place, none is saved
+        print(f"uavrig: {exc}", file=sys.stderr)
+        return 4
     except TimeoutError as exc:  # (an OSError too: first) no client came, or it never answered
         raise CLIError(str(exc)) from None
     except OSError as exc:

@@ -157,6 +157,10 @@ def _link_rig(sc: Scenario) -> Rig:
     return _LinkRig(sc) if rz.is_default else _RealLinkRig(sc, rz)
 
 
+class ClientQuitError(RuntimeError):
+    """The client said BYE after SETUP and before its first COMMAND: no run took place (none is saved)."""
+
+
 class ServeInterrupted(KeyboardInterrupt):
     """Ctrl-C during the run: the partial run (``end_reason`` ``"interrupted"``) travels with it.
 
@@ -192,6 +196,7 @@ def serve(
     Raises:
         TimeoutError: no client said HELLO within ``options.wait`` seconds, or the client that did
             answered no MEASUREMENT within ``options.wait`` seconds after it (no run took place).
+        ClientQuitError: the client said BYE before its first COMMAND (no run took place).
         ServeInterrupted: Ctrl-C during the run (a KeyboardInterrupt carrying the partial run).
 
     """
@@ -200,193 +205,275 @@ def serve(
         raise ValueError(f"failsafe: expected one of {list(FAILSAFES)}, got {options.failsafe!r}")
     if options.resends < 0:
         raise ValueError(f"resends: expected 0 or more, got {options.resends}")
-    say = log or (lambda text: None)
-    stats = LinkStats()
-    rng = np.random.default_rng(options.drop_seed)
-    rig = _link_rig(sc)
-    a1, Ts, dt = sc.params.a1, sc.Ts, rig.dt
-    failsafe_u = np.zeros(2) if options.failsafe == "cut" else rig.hover_input
-    never_started = interrupted = False
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind((options.host, options.port))
         if on_listening is not None:
             on_listening(sock.getsockname()[1])
-        setup = wire.setup(wire.Setup(Ts=Ts, n_samples=sc.n_steps, thrust_max=sc.params.thrust_max, a1=a1,
-                                      watchdog_s=options.watchdog,
-                                      mode=wire.MODE_REALTIME if options.realtime else wire.MODE_LOCKSTEP,
-                                      scenario=sc.name))
-        client = _await_hello(sock, options.wait, stats, say)
-        sock.sendto(setup, client)
-        answered: set[int] = set()  # samples whose command was applied or came late
-        sends: list[int] = []  # MEASUREMENTs sent, per sample
-        answers: dict[int, int] = {}  # COMMANDs received (after the drop hook), per sample
-        sent_at: list[float] = []  # wall time of each sample's latest MEASUREMENT
-        last_fresh_k: int | None = None  # the sample whose command was the last fresh one; None: none yet
-        last_heard = time.monotonic()
-        in_failsafe = False
-        held = rig.last_command
-        t0 = time.monotonic()
+        link = Link(sock, _link_rig(sc), sc, options, log=log)
+        link.handshake()
+        link.run()
+    return link.finish()
+
+
+class Link:
+    """One run of the server's side of the link, in named steps (docs/hil.md).
+
+    :meth:`handshake` (HELLO -> SETUP), then per sample :meth:`send` the MEASUREMENT and
+    :meth:`await_command` (re-sends, and each datagram through :meth:`classify`), :meth:`apply` a
+    command that came or :meth:`watchdog` when none did, and :meth:`advance` the rig; :meth:`finish`
+    says BYE's reason and gives the run.
+    """
+
+    def __init__(self, sock: socket.socket, rig: Rig, sc: Scenario, options: ServeOptions, *,
+                 log: Any = None) -> None:
+        self.sock, self.rig, self.options = sock, rig, options
+        self.say = log or (lambda text: None)
+        self.stats = LinkStats()
+        self.rng = np.random.default_rng(options.drop_seed)
+        self.a1, self.Ts, self.dt = sc.params.a1, sc.Ts, rig.dt
+        self.failsafe_u = np.zeros(2) if options.failsafe == "cut" else rig.hover_input
+        self.setup = wire.setup(wire.Setup(Ts=sc.Ts, n_samples=sc.n_steps, thrust_max=sc.params.thrust_max,
+                                           a1=sc.params.a1, watchdog_s=options.watchdog,
+                                           mode=wire.MODE_REALTIME if options.realtime else wire.MODE_LOCKSTEP,
+                                           scenario=sc.name))
+        self.client: tuple[str, int] = ("", 0)
+        self.answered: set[int] = set()  # samples whose command was applied or came late
+        self.sends: list[int] = []  # MEASUREMENTs sent, per sample
+        self.answers: dict[int, int] = {}  # COMMANDs received (after the drop hook), per sample
+        self.sent_at: list[float] = []  # wall time of each sample's latest MEASUREMENT
+        self.last_fresh_k: int | None = None  # the sample whose command was the last fresh one; None: none yet
+        self.in_failsafe = False
+        self.never_started = self.quit_before_start = self.interrupted = False
+        self.held = rig.last_command
+        self.last_heard = self.t0 = time.monotonic()
+
+    # ------------------------------------------------------------------ handshake
+    def handshake(self) -> None:
+        """Wait for the client's HELLO (``options.wait``) and answer it with SETUP."""
+        self.client = _await_hello(self.sock, self.options.wait, self.stats, self.say)
+        self.sock.sendto(self.setup, self.client)
+        self.last_heard = self.t0 = time.monotonic()
+
+    # ------------------------------------------------------------------ the samples
+    def run(self) -> None:
+        """Every sample until the rig is done (or the client quits, the link is lost, Ctrl-C); then BYE."""
+        rig = self.rig
         try:
-            while not rig.done:
-                k, t = rig.k, rig.t
-                y, r = rig.measurement, rig.reference
-                packet = wire.measurement(k, t, tuple(map(float, y)), tuple(map(float, r)))
-                if options.realtime:
-                    _sleep_until(t0 + k * Ts)
-                sent = time.monotonic()
-                sock.sendto(packet, client)
-                sends.append(1)
-                sent_at.append(sent)
-                stats.measurements_sent += 1
-                # The first sample waits up to `wait` for the client to be ready (it designs its
-                # controller after SETUP), re-sent every 0.5 s in case it was lost; the run's clock
-                # starts at its answer. Lockstep re-sends sample k `resends` times, evenly through
-                # the command timeout, so that a lost MEASUREMENT or COMMAND is recovered; realtime
-                # does not (the next sample is due within Ts).
-                first = k == 0
-                if first:
-                    deadline, every, resends_left = sent + options.wait, 0.5, math.inf
-                elif options.realtime:
-                    deadline, every, resends_left = sent + 0.8 * Ts, math.inf, 0
-                else:
-                    every = options.command_timeout / (options.resends + 1)
-                    deadline, resends_left = sent + options.command_timeout, options.resends
-                next_send = sent + every
-                cmd, arrived, quit_ = None, 0.0, False
-                while cmd is None and not quit_:
-                    now = time.monotonic()
-                    if now >= deadline:
-                        break
-                    if resends_left > 0 and now >= next_send:
-                        sock.sendto(packet, client)
-                        sends[k] += 1
-                        sent_at[k] = now
-                        stats.measurements_sent += 1
-                        stats.resent += 0 if first else 1
-                        resends_left -= 1
-                        next_send += every
-                        continue
-                    wake = min(deadline, next_send) if resends_left > 0 else deadline
-                    sock.settimeout(max(wake - now, 1e-4))
-                    try:
-                        data, addr = sock.recvfrom(wire.MAX_DATAGRAM + 64)
-                    except TimeoutError:
-                        continue
-                    except ConnectionResetError:  # an ICMP error from a client that went away
-                        continue
-                    now = time.monotonic()
-                    if addr != client:
-                        stats.bad_datagram(t, f"datagram from {addr[0]}:{addr[1]}, serving {client[0]}:{client[1]}",
-                                           say, kind="foreign")
-                        _refuse(sock, data, addr)
-                        continue
-                    try:
-                        msg = wire.decode(data)
-                    except wire.ProtocolError as exc:
-                        stats.bad_datagram(t, str(exc), say)
-                        continue
-                    last_heard = now
-                    if msg.type == wire.HELLO:
-                        sock.sendto(setup, client)  # the client missed SETUP
-                    elif msg.type == wire.BYE:
-                        quit_ = True
-                    elif msg.type != wire.COMMAND:
-                        stats.bad_datagram(t, f"{wire.NAMES[msg.type]} from the client", say)
-                    elif options.drop > 0 and not first and rng.random() < options.drop:
-                        stats.dropped += 1
-                    elif not all(math.isfinite(v) for v in msg.fields[0]):
-                        stats.bad_datagram(t, f"COMMAND {msg.seq} with non-finite thrusts {msg.fields[0]}", say)
-                    elif msg.seq > k:  # never sent: not an answer to anything (dropped)
-                        stats.out_of_order += 1
-                        stats.event(t, "out_of_order", f"command for sample {msg.seq} during sample {k}")
-                    else:
-                        answers[msg.seq] = answers.get(msg.seq, 0) + 1
-                        if msg.seq == k:
-                            cmd, arrived = msg.fields[0], now
-                        elif msg.seq in answered:
-                            # one answer per MEASUREMENT sent is expected (re-sends are answered again)
-                            if answers[msg.seq] > sends[msg.seq]:
-                                stats.duplicate += 1
-                        else:
-                            stats.late += 1
-                            answered.add(msg.seq)
-                            if msg.seq > 0:
-                                stats.latencies.append(now - sent_at[msg.seq])
-                if quit_:
-                    rig.stop("client_quit", f"the client said BYE at t = {t:.3f} s")
-                    stats.event(t, "bye", "client quit")
-                    break
-                if cmd is None and first:  # the client said HELLO, then nothing: no run
-                    never_started = True
-                    rig.stop("link_lost", f"the client answered no MEASUREMENT within {options.wait:g} s")
-                    break
-                if cmd is not None:
-                    answered.add(k)
-                    if first:
-                        t0 = arrived  # realtime: sample 1 is due Ts after the client's first answer
-                        last_heard = arrived
-                    else:  # the first round trip holds the client's start-up: not a latency
-                        stats.latencies.append(arrived - sent_at[k])
-                    stats.commands_applied += 1
-                    last_fresh_k = k
-                    if in_failsafe:
-                        stats.event(t, "recovered", "fresh command after the failsafe")
-                        say(f"recovered at t = {t:.2f} s: a fresh command")
-                        in_failsafe = False
-                    u = coords.input_from_motors(np.array(cmd, dtype=float), a1)
-                    rig.arrival_steps = (int(math.ceil((arrived - sent) / dt - 1e-9))
-                                         if options.realtime and not first else 0)
-                    rig.arrival_steps = min(rig.arrival_steps, rig.substeps - 1)
-                else:
-                    stats.missed += 1
-                    rig.arrival_steps = 0
-                    u = None
-                    if time.monotonic() - last_heard > options.give_up:
-                        rig.stop("link_lost", f"no packet from the client for {options.give_up:g} s (t = {t:.3f} s)")
-                        stats.event(t, "link_lost", "client silent")
-                        break
-                    # armed by the first command (as an ESC arms): until then the plant holds hover thrust
-                    if last_fresh_k is not None and (k - last_fresh_k) * Ts >= options.watchdog - 1e-12:
-                        if not in_failsafe:
-                            stats.watchdog_trips += 1
-                            stats.event(t, "watchdog", f"no fresh command for {(k - last_fresh_k) * Ts:.3f} s: "
-                                                       f"failsafe '{options.failsafe}'")
-                            say(f"watchdog at t = {t:.2f} s: failsafe '{options.failsafe}'")
-                            in_failsafe = True
-                        u = failsafe_u
-                rig._held = held
-                # the round trip as the step's compute time (not the first: it holds the client's start-up)
-                rig.advance(u, compute_time=(arrived - sent_at[k]) if cmd is not None and not first else math.nan)
-                held = rig.last_command
+            while not rig.done and self.sample():
+                pass
         except KeyboardInterrupt:
             rig.stop("interrupted", f"the server was interrupted at t = {rig.t:.3f} s")
-            stats.event(rig.t, "interrupted", "Ctrl-C")
-            interrupted = True
+            self.stats.event(rig.t, "interrupted", "Ctrl-C")
+            self.interrupted = True
         finally:
             reason = wire.BYE_FOR_END_REASON.get(rig.end_reason, wire.BYE_SERVER_ERROR)
             for _ in range(3):  # UDP may lose one
-                sock.sendto(wire.bye(reason), client)
-    if never_started:
-        raise TimeoutError(f"the client '{stats.client}' at {client[0]}:{client[1]} said HELLO but answered no "
-                           f"MEASUREMENT within {options.wait:g} s")
-    meta = {
-        "controller": f"hil: {stats.client or 'client'}",
-        "controller_spec": f"hil client at {client[0]}:{client[1]}",
-        "controller_class": "",
-        "preset": "",
-        "settings": {},
-        "estimator": "the client's own, from the measured outputs",
-        "linearization": "",
-        "link": {"mode": "realtime" if options.realtime else "lockstep", "watchdog_s": options.watchdog,
-                 "failsafe": options.failsafe, "command_timeout_s": options.command_timeout,
-                 "resends": options.resends, "give_up_s": options.give_up, "drop": options.drop,
-                 "events": stats.events, **stats.metrics()},
-    }
-    result = rig.result(meta)
-    result.metrics.update(stats.metrics())
-    if interrupted:
-        raise ServeInterrupted(result, stats)
-    return result, stats
+                self.sock.sendto(wire.bye(reason), self.client)
+
+    def sample(self) -> bool:
+        """One sample: send, wait, apply or hold, step the plant. False when the run ends here."""
+        rig, stats = self.rig, self.stats
+        k, t = rig.k, rig.t
+        first = k == 0
+        packet = wire.measurement(k, t, tuple(map(float, rig.measurement)), tuple(map(float, rig.reference)))
+        sent = self.send(packet, k)
+        cmd, arrived, quit_ = self.await_command(packet, k, t, sent)
+        if quit_:
+            if first:  # before its first COMMAND: no run took place
+                self.quit_before_start = True
+            rig.stop("client_quit", f"the client said BYE at t = {t:.3f} s")
+            stats.event(t, "bye", "client quit")
+            return False
+        if cmd is None and first:  # the client said HELLO, then nothing: no run
+            self.never_started = True
+            rig.stop("link_lost", f"the client answered no MEASUREMENT within {self.options.wait:g} s")
+            return False
+        if cmd is not None:
+            u = self.apply(cmd, arrived, sent, k, t)
+        else:
+            stats.missed += 1
+            rig.arrival_steps = 0
+            if time.monotonic() - self.last_heard > self.options.give_up:
+                rig.stop("link_lost", f"no packet from the client for {self.options.give_up:g} s (t = {t:.3f} s)")
+                stats.event(t, "link_lost", "client silent")
+                return False
+            u = self.watchdog(k, t)
+        self.advance(u, compute_time=(arrived - self.sent_at[k]) if cmd is not None and not first else math.nan)
+        return True
+
+    def send(self, packet: bytes, k: int) -> float:
+        """Send sample k's first MEASUREMENT (realtime: at its wall time t0 + k Ts); the time it left."""
+        if self.options.realtime:
+            _sleep_until(self.t0 + k * self.Ts)
+        sent = time.monotonic()
+        self.sock.sendto(packet, self.client)
+        self.sends.append(1)
+        self.sent_at.append(sent)
+        self.stats.measurements_sent += 1
+        return sent
+
+    def await_command(self, packet: bytes, k: int, t: float, sent: float) -> tuple[Any, float, bool]:
+        """Wait for sample k's COMMAND: (its thrusts or None, when it arrived, whether the client said BYE).
+
+        The first sample waits up to ``wait`` for the client to be ready (it designs its controller
+        after SETUP), re-sent every 0.5 s in case it was lost; the run's clock starts at its answer.
+        Lockstep re-sends sample k ``resends`` times, evenly through the command timeout, so that a
+        lost MEASUREMENT or COMMAND is recovered; realtime does not (the next sample is due within Ts).
+        """
+        opts, stats = self.options, self.stats
+        first = k == 0
+        if first:
+            deadline, every, resends_left = sent + opts.wait, 0.5, math.inf
+        elif opts.realtime:
+            deadline, every, resends_left = sent + 0.8 * self.Ts, math.inf, 0
+        else:
+            every = opts.command_timeout / (opts.resends + 1)
+            deadline, resends_left = sent + opts.command_timeout, opts.resends
+        next_send = sent + every
+        while True:
+            now = time.monotonic()
+            if now >= deadline:
+                return None, 0.0, False
+            if resends_left > 0 and now >= next_send:
+                self.sock.sendto(packet, self.client)
+                self.sends[k] += 1
+                self.sent_at[k] = now
+                stats.measurements_sent += 1
+                stats.resent += 0 if first else 1
+                resends_left -= 1
+                next_send += every
+                continue
+            wake = min(deadline, next_send) if resends_left > 0 else deadline
+            self.sock.settimeout(max(wake - now, 1e-4))
+            try:
+                data, addr = self.sock.recvfrom(wire.MAX_DATAGRAM + 64)
+            except TimeoutError:
+                continue
+            except ConnectionResetError:  # an ICMP error from a client that went away
+                continue
+            now = time.monotonic()
+            verdict = self.classify(data, addr, k, t, now)
+            if verdict == "quit":
+                return None, 0.0, True
+            if verdict is not None:
+                return verdict, now, False
+
+    def classify(self, data: bytes, addr: tuple[str, int], k: int, t: float, now: float) -> Any:
+        """What one datagram received during sample k is: the sample's command (its thrusts), ``"quit"``
+        (the client's BYE), or None (anything else, each counted as docs/hil.md says).
+        """
+        stats, opts = self.stats, self.options
+        if addr != self.client:
+            stats.bad_datagram(t, f"datagram from {addr[0]}:{addr[1]}, serving {self.client[0]}:{self.client[1]}",
+                               self.say, kind="foreign")
+            _refuse(self.sock, data, addr)
+            return None
+        try:
+            msg = wire.decode(data)
+        except wire.ProtocolError as exc:
+            stats.bad_datagram(t, str(exc), self.say)
+            return None
+        self.last_heard = now
+        if msg.type == wire.HELLO:
+            self.sock.sendto(self.setup, self.client)  # the client missed SETUP
+        elif msg.type == wire.BYE:
+            return "quit"
+        elif msg.type != wire.COMMAND:
+            stats.bad_datagram(t, f"{wire.NAMES[msg.type]} from the client", self.say)
+        elif opts.drop > 0 and k != 0 and self.rng.random() < opts.drop:
+            stats.dropped += 1
+        elif not all(math.isfinite(v) for v in msg.fields[0]):
+            stats.bad_datagram(t, f"COMMAND {msg.seq} with non-finite thrusts {msg.fields[0]}", self.say)
+        elif msg.seq > k:  # never sent: not an answer to anything (dropped)
+            stats.out_of_order += 1
+            stats.event(t, "out_of_order", f"command for sample {msg.seq} during sample {k}")
+        else:
+            self.answers[msg.seq] = self.answers.get(msg.seq, 0) + 1
+            if msg.seq == k:
+                return msg.fields[0]
+            if msg.seq in self.answered:
+                # one answer per MEASUREMENT sent is expected (re-sends are answered again)
+                if self.answers[msg.seq] > self.sends[msg.seq]:
+                    stats.duplicate += 1
+            else:
+                stats.late += 1
+                self.answered.add(msg.seq)
+                if msg.seq > 0:
+                    stats.latencies.append(now - self.sent_at[msg.seq])
+        return None
+
+    def apply(self, cmd: Any, arrived: float, sent: float, k: int, t: float) -> np.ndarray:
+        """Sample k's command, as the input [T, M] the rig gets (realtime: from when it arrived)."""
+        stats, rig = self.stats, self.rig
+        first = k == 0
+        self.answered.add(k)
+        if first:
+            self.t0 = arrived  # realtime: sample 1 is due Ts after the client's first answer
+            self.last_heard = arrived
+        else:  # the first round trip holds the client's start-up: not a latency
+            stats.latencies.append(arrived - self.sent_at[k])
+        stats.commands_applied += 1
+        self.last_fresh_k = k
+        if self.in_failsafe:
+            stats.event(t, "recovered", "fresh command after the failsafe")
+            self.say(f"recovered at t = {t:.2f} s: a fresh command")
+            self.in_failsafe = False
+        steps = int(math.ceil((arrived - sent) / self.dt - 1e-9)) if self.options.realtime and not first else 0
+        rig.arrival_steps = min(steps, rig.substeps - 1)
+        return coords.input_from_motors(np.array(cmd, dtype=float), self.a1)
+
+    def watchdog(self, k: int, t: float) -> np.ndarray | None:
+        """Sample k went without command: the failsafe input once ``watchdog`` s of plant time have
+        passed since the last fresh command (armed by the first command, as an ESC arms: until then
+        the plant holds hover thrust), else None (the last command holds).
+        """
+        opts, stats = self.options, self.stats
+        if self.last_fresh_k is None or (k - self.last_fresh_k) * self.Ts < opts.watchdog - 1e-12:
+            return None
+        if not self.in_failsafe:
+            stats.watchdog_trips += 1
+            stats.event(t, "watchdog", f"no fresh command for {(k - self.last_fresh_k) * self.Ts:.3f} s: "
+                                       f"failsafe '{opts.failsafe}'")
+            self.say(f"watchdog at t = {t:.2f} s: failsafe '{opts.failsafe}'")
+            self.in_failsafe = True
+        return self.failsafe_u
+
+    def advance(self, u: np.ndarray | None, *, compute_time: float) -> None:
+        """Step the plant one sample with ``u`` (None: the last command holds); the round trip is the
+        step's compute time (NaN for the first sample: it holds the client's start-up).
+        """
+        self.rig._held = self.held  # this module's _Arrival: what the plant had before a realtime arrival
+        self.rig.advance(u, compute_time=compute_time)
+        self.held = self.rig.last_command
+
+    # ------------------------------------------------------------------ the end
+    def finish(self) -> tuple[Any, LinkStats]:
+        """The run with the link's metrics (see :func:`serve` for what it raises instead)."""
+        stats, options, client = self.stats, self.options, self.client
+        if self.never_started:
+            raise TimeoutError(f"the client '{stats.client}' at {client[0]}:{client[1]} said HELLO but answered "
+                               f"no MEASUREMENT within {options.wait:g} s")
+        if self.quit_before_start:
+            raise ClientQuitError(f"the client '{stats.client}' at {client[0]}:{client[1]} said BYE before "
+                                        "its first COMMAND: no run took place")
+        meta = {
+            "controller": f"hil: {stats.client or 'client'}",
+            "controller_spec": f"hil client at {client[0]}:{client[1]}",
+            "controller_class": "",
+            "preset": "",
+            "settings": {},
+            "estimator": "the client's own, from the measured outputs",
+            "linearization": "",
+            "link": {"mode": "realtime" if options.realtime else "lockstep", "watchdog_s": options.watchdog,
+                     "failsafe": options.failsafe, "command_timeout_s": options.command_timeout,
+                     "resends": options.resends, "give_up_s": options.give_up, "drop": options.drop,
+                     "events": stats.events, **stats.metrics()},
+        }
+        result = self.rig.result(meta)
+        result.metrics.update(stats.metrics())
+        if self.interrupted:
+            raise ServeInterrupted(result, stats)
+        return result, stats
 
 
 def _await_hello(sock: socket.socket, wait: float, stats: LinkStats, say: Any) -> tuple[str, int]:

@@ -75,7 +75,7 @@ static void header(unsigned char *p, int type, uint32_t seq)
 int main(int argc, char **argv)
 {
     const char *host = argc > 1 ? argv[1] : "127.0.0.1";
-    int port = argc > 2 ? atoi(argv[2]) : 9000;
+    long port = 9000;
     struct sockaddr_in server;
     struct timeval tv;
     unsigned char buf[512], out[64];
@@ -86,12 +86,20 @@ int main(int argc, char **argv)
     int s, i, tries, started = 0;
     ssize_t n;
 
+    if (argc > 2) {
+        char *end = NULL;
+        port = strtol(argv[2], &end, 10);
+        if (end == argv[2] || *end != '\0' || port < 1 || port > 65535) {
+            fprintf(stderr, "hil_client: bad port '%s' (expected 1..65535)\n", argv[2]);
+            return 2;
+        }
+    }
     s = socket(AF_INET, SOCK_DGRAM, 0);
     if (s < 0) { perror("socket"); return 1; }
     memset(&server, 0, sizeof server);
     server.sin_family = AF_INET;
     server.sin_port = htons((unsigned short)port);
-    if (inet_pton(AF_INET, host, &server.sin_addr) != 1) { fprintf(stderr, "bad address %s\n", host); return 2; }
+    if (inet_pton(AF_INET, host, &server.sin_addr) != 1) { fprintf(stderr, "hil_client: bad address %s\n", host); return 2; }
     if (connect(s, (struct sockaddr *)&server, sizeof server) < 0) { perror("connect"); return 1; }
 
     /* handshake: HELLO every 0.2 s until SETUP, for up to 30 s (the server may not be up yet: then
@@ -102,7 +110,10 @@ int main(int argc, char **argv)
     tv.tv_sec = 0;
     tv.tv_usec = 200000;
     setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    fprintf(stderr, "hil_client: waiting for SETUP from %s:%ld (HELLO every 0.2 s, for up to 30 s)\n", host, port);
     for (tries = 0; tries < 150; ++tries) {
+        if (tries > 0 && tries % 25 == 0)
+            fprintf(stderr, "hil_client: no SETUP yet after %d s\n", tries / 5);
         send(s, out, HELLO_SIZE, 0);
         n = recv(s, buf, sizeof buf, 0);
         if (n == SETUP_SIZE && memcmp(buf, "UVRG", 4) == 0 && buf[4] == VERSION && buf[5] == SETUP) break;
@@ -112,7 +123,7 @@ int main(int argc, char **argv)
             nanosleep(&pause, NULL);
         }
     }
-    if (tries == 150) { fprintf(stderr, "no SETUP from %s:%d within 30 s\n", host, port); return 1; }
+    if (tries == 150) { fprintf(stderr, "no SETUP from %s:%ld within 30 s\n", host, port); return 1; }
     {
         double Ts = get_f64(buf + HEADER_SIZE);
         if (Ts != uavrig_ctrl_Ts())
