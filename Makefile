@@ -8,10 +8,12 @@ export OPENBLAS_NUM_THREADS ?= 1
 .PHONY: demo test test-all lint venv clean controller-table
 
 $(BIN)/python:
+	@echo "make: creating $(VENV) and installing uavrig with its dependencies (about a minute, once; pip is quiet)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
+	@echo "make: installing uavrig and its dependencies into $(VENV) (pip install -e '.[dev,fast,envs]')"
 	$(BIN)/pip install --quiet -e '.[dev,fast,envs]'
 	touch $@
 

@@ -92,3 +92,16 @@ def test_the_editable_install_maps_the_plugins_to_the_checkout(tmp_path):
         pytest.skip(f"uavrig is not installed from this checkout in editable mode ({origin})")
     assert no_top == "True"
     assert Path(origin) == ROOT / "controllers" / "lqr.py"
+
+
+def test_make_demo_says_what_it_installs_before_the_quiet_install(tmp_path):
+    # `make demo` on a fresh clone spends about a minute in a quiet pip install: it says so first
+    import shutil
+
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    venv = tmp_path / "v"
+    out = subprocess.run(["make", "-n", "demo", f"VENV={venv}"], cwd=Path(__file__).parents[1], capture_output=True,
+                         text=True, check=True).stdout.splitlines()
+    pip = next(i for i, line in enumerate(out) if "pip install --quiet -e" in line)
+    assert any(line.startswith("echo ") and "installing uavrig" in line for line in out[:pip]), out

@@ -513,3 +513,22 @@ def test_samples_flag_is_bounded_as_the_file_is(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--samples" in err and "1000000" in err, err
     assert not out.exists()  # a refused sweep leaves no empty folder
+
+
+def test_each_part_rate_reads_alone():
+    import pandas as pd
+
+    from uavrig.sweep.report import summarize
+
+    rows = pd.DataFrame([
+        {"sample": 0, "controller": "c", "status": "completed", "settled.x": True, "settled.y": True,
+         "travel_limit_steps": 0},
+        {"sample": 1, "controller": "c", "status": "diverged", "settled.x": False, "settled.y": False,
+         "travel_limit_steps": 0},  # diverged (e.g. an angle), but never at a travel limit
+        {"sample": 2, "controller": "c", "status": "completed", "settled.x": True, "settled.y": True,
+         "travel_limit_steps": 3},
+    ])
+    e = summarize(rows)["controllers"]["c"]
+    assert e["completed_rate"] == pytest.approx(2 / 3) and e["settled_rate"] == pytest.approx(2 / 3)
+    assert e["no_travel_violation_rate"] == pytest.approx(2 / 3)  # samples 0 and 1
+    assert e["success_rate"] == pytest.approx(1 / 3)

@@ -4,8 +4,10 @@ Per controller:
 
 * ``runs``: rows present; ``success_rate``: the fraction of runs that completed (no divergence, no
   error), settled on both axes (2 % band, see :mod:`uavrig.results.metrics`) and never touched a travel limit
-  (``travel_limit_steps == 0``); the three parts are given too (``completed_rate``, ``settled_rate``,
-  ``no_travel_violation_rate``).
+  (``travel_limit_steps == 0``); the three parts are given too, each to be read alone:
+  ``completed_rate`` (runs that neither diverged nor raised), ``settled_rate`` (runs that completed
+  and settled) and ``no_travel_violation_rate`` (runs that never touched a travel limit, whether they
+  completed or not; a run that raised before its metrics counts as a violation).
 * for each summary metric (:data:`METRICS`): ``mean``, ``median``, ``p95`` and ``cvar90`` (the mean of
   the worst 10 % of the values: the largest ceil(n / 10), every metric here being better when lower),
   over the runs where it is defined (``n``): a run that never settled has no settling time, a run that
@@ -67,7 +69,7 @@ def derive(df: Any) -> Any:
     completed = np.asarray(status == "completed", dtype=bool)
     settled = _flag(df, "settled.x") & _flag(df, "settled.y")
     limit = _col(df, "travel_limit_steps")
-    no_violation = completed & (np.nan_to_num(limit, nan=1.0) == 0)
+    no_violation = np.nan_to_num(limit, nan=1.0) == 0  # read alone: a diverged run that never hit a limit did not
     out["completed"] = completed
     out["settled"] = completed & settled
     out["no_travel_violation"] = no_violation
