@@ -62,6 +62,11 @@ def test_episode_truncates_at_the_duration_with_metrics():
         done = term or trunc
     assert trunc and not term and steps == 10
     assert info["metrics"]["samples"] == 10 and info["end_reason"] == "completed"
+    # docs/envs.md: the keys of `uavrig sim --json` (but out, final_error_mm), labelled as said there
+    m = info["metrics"]
+    assert (m["controller"], m["preset"]) == ("gymnasium policy", "")
+    reference = sim.run(short(duration=0.5), "lqr").metrics
+    assert set(m) == set(reference), set(m) ^ set(reference)
 
 
 def test_seeds_reproduce_episodes():

@@ -134,3 +134,22 @@ def test_render_command_without_gl_says_what_to_install(tmp_path, capsys, monkey
     err = capsys.readouterr().err
     assert err.startswith("uavrig: error: no OpenGL backend could start") and "apt-get install libegl1" in err
     assert "Traceback" not in err and not (tmp_path / "v.mp4").exists()
+
+
+def test_the_progress_bar_names_the_final_file_not_the_temporary_one(tmp_path, monkeypatch):
+    from uavrig.render import video
+
+    jobs = []
+
+    def worker(job, tracks):
+        jobs.append(job)
+        import pathlib
+
+        pathlib.Path(job["out"]).write_bytes(b"")  # what the worker writes under the temporary name
+        return tmp_path / "work"
+
+    monkeypatch.setattr(video, "run_worker", worker)
+    render_tracks_video([_track(0.5)], tmp_path / "s3.mp4", fps=10, size=(64, 48), progress=True)
+    (job,) = jobs
+    assert job["label"] == "s3.mp4" and not job["out"].endswith("/s3.mp4")
+

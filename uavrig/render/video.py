@@ -108,6 +108,7 @@ def render_tracks_video(
             "fps": float(fps),
             "size": [width, height],
             "progress": bool(progress),
+            "label": path.name,  # the bar names the file the user asked for, not the temporary one
             "settings": asdict(settings or RenderSettings()),
         }
         workdir = run_worker(job, tracks)

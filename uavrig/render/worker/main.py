@@ -64,7 +64,7 @@ def _main(argv: list[str]) -> int:
 
             n = write_video(
                 tracks, job["out"], fps=job["fps"], size=tuple(job["size"]), progress=job.get("progress", False),
-                settings=settings,
+                settings=settings, label=job.get("label"),
             )
             status.write_text(json.dumps({"frames": n}))
         elif job["kind"] == "still":

@@ -142,7 +142,7 @@ class Compositor:
 
 def write_video(
     tracks: Sequence[Track], path: str | Path, *, fps: float, size: tuple[int, int], progress: bool,
-    settings: RenderSettings | None = None,
+    settings: RenderSettings | None = None, label: str | None = None,
 ) -> int:
     """Render and encode in this process (whose MuJoCo must have a headless GL backend: the render
     worker calls this). Returns the number of frames written. When interrupted or failing, the
@@ -156,7 +156,7 @@ def write_video(
     try:
         times = frame_times(comp.duration, fps)
         ensure_ffmpeg()
-        bar = Progress(len(times), f"rendering {Path(path).name}", unit="frame", enabled=progress)
+        bar = Progress(len(times), f"rendering {label or Path(path).name}", unit="frame", enabled=progress)
         with mediapy.VideoWriter(path, shape=(height, width), fps=fps, codec="h264", ffmpeg_args=X264_ARGS) as writer:
             for k, t in enumerate(times):
                 writer.add_image(comp.frame(float(t)))
