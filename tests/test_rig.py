@@ -211,6 +211,7 @@ def test_fine_states_are_converted_exactly_as_one_state_at_a_time() -> None:
     rng = np.random.default_rng(3)
     special = np.array([0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, -1e308, np.inf, -np.inf, np.nan, 0.1])
     z = np.vstack([rng.choice(special, (3000, 8)), rng.standard_normal((1000, 8))])
-    got = _states(z, 4)
-    want = np.array([coords.state_from_mujoco(r[:4], r[4:]) for r in z])
+    with np.errstate(over="ignore", invalid="ignore"):  # the overflowing and non-finite rows, on purpose
+        got = _states(z, 4)
+        want = np.array([coords.state_from_mujoco(r[:4], r[4:]) for r in z])
     assert got.tobytes() == want.tobytes()

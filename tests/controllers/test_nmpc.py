@@ -405,7 +405,7 @@ def test_settings_are_validated(design: DesignModel) -> None:
     with pytest.raises(ValueError, match="'sqp_iterations'"):
         _controller(design, sqp_iterations=True)
     # Booleans are not numbers (YAML's true is not 1), and the EKF's limits hold inside 'ekf'.
-    with pytest.raises(ValueError, match="setting 'N': expected an integer >= 1, got a boolean"):
+    with pytest.raises(ValueError, match="setting 'N': expected an integer >= 1 and <= 200, got a boolean"):
         _controller(design, N=True)
     with pytest.raises(ValueError, match="setting 'gamma': expected a finite number > 0, got a boolean"):
         _controller(design, gamma=True)

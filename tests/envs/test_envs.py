@@ -131,10 +131,12 @@ def test_bad_options_are_refused():
                           ({"randomize": {"m1": {"gamma": [1, 2]}}}, "unknown distribution"),
                           ({"randomize": {"m1": {"uniform": [2, 1]}}}, "low <= high"),
                           ({"randomize": {"m1": {"uniform": [-1, 0]}}}, "randomize.m1: -1"),
-                          ({"initial_phi": (0.5, 0.1)}, "initial_phi"),
-                          ({"render_mode": "ascii"}, "render_mode")):
+                          ({"initial_phi": (0.5, 0.1)}, "initial_phi")):
         with pytest.raises(ValueError, match=words):
             gym.make("uavrig/Rig-v0", scenario=short(), **kwargs)
+    # Gymnasium itself warns about an unknown render mode before the environment refuses it
+    with pytest.warns(UserWarning, match="render_mode='ascii'"), pytest.raises(ValueError, match="render_mode"):
+        gym.make("uavrig/Rig-v0", scenario=short(), render_mode="ascii")
 
 
 @pytest.mark.slow  # a fresh interpreter importing Gymnasium, MuJoCo and the rig: 3-20 s on a shared machine

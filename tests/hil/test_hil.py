@@ -477,7 +477,7 @@ def test_the_ready_line_names_the_bound_port_of_port_0(tmp_path):
     try:
         line = proc.stderr.readline()
     finally:
-        proc.wait(60)
+        proc.communicate(timeout=60)  # waits, reads the rest and closes the pipe
     m = re.fullmatch(r"uavrig hil: serving (\S+) \((lockstep|realtime), Ts = (\S+) s\) on udp://([\d.]+):(\d+); "
                      r"waiting for a client\n", line)
     assert m is not None, line
@@ -501,5 +501,5 @@ def test_c_hil_client_refuses_a_bad_port_and_says_at_once_that_it_waits(tmp_path
         line = proc.stderr.readline()
     finally:
         proc.kill()
-        proc.wait(10)
+        proc.communicate(timeout=10)
     assert line.startswith("hil_client: waiting for SETUP from 127.0.0.1:") and "30 s" in line, line

@@ -81,8 +81,20 @@ def _show_warning(message: Warning | str, category: type[Warning], *_: object, *
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``uavrig`` command; returns the exit code."""
-    warnings.showwarning = _show_warning
+    """Entry point of the ``uavrig`` command; returns the exit code.
+
+    A warning is one ``uavrig: warning:`` line on stderr, under Python's default filters (each shown
+    once where it arises), whatever filters the caller set (a test run turns unexpected warnings of the
+    library into errors; what a command says to its user is its output).
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.simplefilter("ignore", ResourceWarning)  # as Python's own defaults have it
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

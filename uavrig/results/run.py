@@ -151,7 +151,8 @@ class RunResult:
         for name in (SERIES_FILE, METRICS_FILE, META_FILE):
             if not (folder / name).is_file():
                 raise FileNotFoundError(f"{folder}: not a saved run ({name} is missing)")
-        with np.load(folder / SERIES_FILE, allow_pickle=False) as npz:
+        # the file opened here, so that a damaged one (np.load raising) is closed too
+        with open(folder / SERIES_FILE, "rb") as fh, np.load(fh, allow_pickle=False) as npz:
             data = {k: npz[k] for k in npz.files}
         missing = [n for n in ARRAY_FIELDS if n not in data]
         if missing:
