@@ -153,3 +153,18 @@ def test_the_progress_bar_names_the_final_file_not_the_temporary_one(tmp_path, m
     (job,) = jobs
     assert job["label"] == "s3.mp4" and not job["out"].endswith("/s3.mp4")
 
+
+
+def test_the_target_marker_leaves_the_rig_visible_once_it_is_reached(tmp_path):
+    # after the move of scenario 3 the quadrotor sits on the target: the 3-D marker is drawn behind the
+    # rig, so the quadrotor's blue body shows (the marker in front covered it with green)
+    from PIL import Image
+
+    from uavrig.cli import main
+
+    assert main(["sim", "scenario3", "--ctrl", "lqr", "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    png = tmp_path / "f.png"
+    assert main(["render", str(tmp_path / "run"), "--png", str(png), "--at", "10", "--size", "640x480"]) == 0
+    a = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    body = (a[..., 2] > 180) & (a[..., 0] < 110) & (a[..., 1] < 160)  # the quadrotor's blue
+    assert body.sum() > 200, body.sum()  # 672 px here; 0 with the marker in front

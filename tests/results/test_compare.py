@@ -305,3 +305,17 @@ def test_a_plugin_sibling_module_decides_reuse_by_its_code_not_its_comments(tmp_
     assert "reused" not in printed and f"controller's code ({tmp_path / 'my_gains.py'})" in printed, printed
     second = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
     assert second["peak_abs_M"] != first["peak_abs_M"]
+
+
+def test_hover_thrust_and_commanded_lines_differ_in_the_inputs_legend(tmp_path):
+    from uavrig import sim
+    from uavrig.results.plots import plot_inputs
+    from uavrig.scenario.schema import Scenario
+
+    r = sim.run(Scenario.from_dict({**SHORT, "duration": 0.5}), "lqr")
+    fig = plot_inputs(r)
+    handles = {t.get_text(): h for ax in fig.axes if ax.get_legend() for t, h in
+               zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles, strict=True)}
+    hover, cmd = handles["hover thrust"], handles["commanded (before clipping)"]
+    # both were thin dotted lines: now the command is dotted and the hover thrust dash-dotted
+    assert cmd.get_linestyle() == ":" and hover.get_linestyle() == "-."

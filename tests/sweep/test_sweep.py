@@ -532,3 +532,43 @@ def test_each_part_rate_reads_alone():
     assert e["completed_rate"] == pytest.approx(2 / 3) and e["settled_rate"] == pytest.approx(2 / 3)
     assert e["no_travel_violation_rate"] == pytest.approx(2 / 3)  # samples 0 and 1
     assert e["success_rate"] == pytest.approx(1 / 3)
+
+
+def test_the_legend_of_metrics_vs_values_covers_no_panel_and_no_title(tmp_path, monkeypatch):
+    import pandas as pd
+    from matplotlib.text import Text
+
+    from uavrig.sweep import report
+
+    figs = {}
+    real = report._save
+
+    def keep(fig, path):
+        figs[path.name] = fig
+        return real(fig, path)
+
+    monkeypatch.setattr(report, "_save", keep)
+    rng = np.random.default_rng(0)
+    labels = ["lqr/design2", "lqr/design1", "pole-placement/poles1"]
+    rows = pd.DataFrame([{"sample": k, "controller": lab, "status": "completed", "settled.x": True, "settled.y": True,
+                          "travel_limit_steps": 0, "value.params.m1": float(rng.uniform(0.1, 0.8)),
+                          "value.initial_state[3]": float(rng.normal(0, 0.05)), "settling_time.x": 2.0,
+                          "settling_time.y": 1.0, "final_error.x": 0.001, "final_error.y": 0.001, "max_abs_phi": 0.2,
+                          "peak_T": 30.0, "saturated_fraction": 0.1} for k in range(12) for lab in labels])
+    report.figures(rows, tmp_path, labels=labels)
+    fig = figs["metrics_vs_values.png"]
+    fig.canvas.draw()
+    box = fig.legends[0].get_window_extent()
+    assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    (title,) = [t for t in fig.findobj(Text) if t.get_text().startswith("metrics against the sampled values")]
+    assert not box.overlaps(title.get_window_extent())  # the legend hid the title and the top panel's points
+
+
+def test_the_pole_map_zoom_holds_every_pole_near_one():
+    from uavrig.model.analysis import zoom_window
+
+    poles = np.array([0.958 + 0.188j, 0.958 - 0.188j, 0.991 + 0.093j, 0.991 - 0.093j, 0.995, 1.0, 1.02, 0.2])
+    (x0, x1), (y0, y1) = zoom_window(poles)
+    near = poles[np.abs(poles - 1) < 0.35]
+    assert near.size == 7
+    assert np.all((x0 < near.real) & (near.real < x1) & (y0 < near.imag) & (near.imag < y1))

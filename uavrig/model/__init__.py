@@ -15,7 +15,7 @@ EXPORTS: dict[str, tuple[str, ...]] = {
         "PlantEvents", "Plant"
     ),
     ".linearize": ("SOURCES", "mujoco_jacobians", "analytic_jacobians", "LinearModel", "output_matrices", "discretize"),
-    ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map"),
+    ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map", "zoom_window", "ZOOM_RADIUS"),
     ".crosscheck": (
         "JACOBIAN_TOL", "FREE_RESPONSE_TOL", "LINEAR_REL_TOL", "FREE_X0", "FREE_DURATION", "LINEAR_PHI0",
         "LINEAR_DURATION", "CheckRow", "CheckReport", "rel_frobenius", "analytic_free_response",

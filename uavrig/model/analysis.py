@@ -60,6 +60,23 @@ def complex_pairs(values: np.ndarray) -> list[list[float]]:
     return [[float(np.real(v)), float(np.imag(v))] for v in np.asarray(values)]
 
 
+#: How far from z = 1 a pole is drawn in the pole map's zoom [unit of z].
+ZOOM_RADIUS = 0.35
+
+
+def zoom_window(poles: np.ndarray, radius: float = ZOOM_RADIUS) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The pole map's zoom: a square window (x and y limits) holding every pole within ``radius`` of
+    z = 1 (those outside the unit circle too) and z = 1 itself, with a 15 % margin.
+    """
+    pts = np.asarray(poles, dtype=complex).ravel()
+    near = pts[np.abs(pts - 1) < radius]
+    re = np.append(near.real, 1.0)
+    im = np.append(np.abs(near.imag), 0.0)
+    half = max(0.5 * float(re.max() - re.min()), float(im.max()), 0.025) * 1.15  # a square: the axes are equal
+    mid = 0.5 * float(re.max() + re.min())
+    return (mid - half, mid + half), (-half, half)
+
+
 def plot_pole_map(
     path: str | Path,
     open_loop: np.ndarray,
@@ -108,11 +125,9 @@ def plot_pole_map(
             ax.set_title(title)
             ax.legend(loc="lower left", fontsize=8)
         else:
-            pts = np.concatenate(all_poles)
-            near = pts[np.abs(pts - 1) < 0.35]
-            half = max(0.05, 1.15 * float(np.max(np.abs(near - 1)))) if near.size else 0.1
-            ax.set_xlim(1 - half, 1 + half * 0.4)
-            ax.set_ylim(-half * 0.7, half * 0.7)
+            (x0, x1), (y0, y1) = zoom_window(np.concatenate(all_poles))
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
             ax.set_title("zoom near z = 1")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

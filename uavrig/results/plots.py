@@ -140,6 +140,9 @@ def transient_window(runs: Sequence[Any], *, share: float = 0.9) -> float | None
     return end if end <= 0.5 * span else None
 
 
+#: The hover-thrust line's colour (dash-dotted; dotted lines are the commands before clipping).
+HOVER_COLOUR = "#8c564b"
+
 #: The motors' colours for a single run: those of the propellers in the rendered rig (left red, right green).
 MOTOR_COLOURS = ("#d62728", "#2ca02c")
 
@@ -209,7 +212,7 @@ def plot_inputs(results: Any, path: str | Path | None = None, *, title: str | No
             axes[2].axhline(lim, color="0.35", ls="--", lw=0.9, label="motor limits (0, thrust_max)" if lbl else None)
         axes[2].axhline(0.0, color="0.35", ls="--", lw=0.9)
         for k, h in enumerate(sorted(hovers)):
-            axes[0].axhline(h, color="0.5", ls=(0, (1, 2)), lw=1.0,
+            axes[0].axhline(h, color=HOVER_COLOUR, ls="-.", lw=1.2,  # not dotted: that is "commanded"
                             label="hover thrust" if col == 0 and k == 0 else None)
         if zoom and col == 1:
             axes[0].set_xlim(0.0, zoom)

@@ -263,9 +263,12 @@ def figures(df: Any, folder: str | Path, *, labels: Sequence[str], success_map: 
                     ax.set_ylabel(title, fontsize=8)
                 ax.tick_params(labelsize=7)
                 ax.grid(alpha=0.3)
-        fig.legend(loc="upper right", fontsize=8)
-        fig.suptitle("metrics against the sampled values (x: not a success)", fontsize=10)
-        fig.tight_layout()
+        # the legend in a band of its own above the panels (over them it hid points)
+        height = fig.get_figheight()
+        fig.suptitle("metrics against the sampled values (x: not a success)", fontsize=10, y=1 - 0.12 / height)
+        fig.legend(loc="upper center", bbox_to_anchor=(0.5, 1 - 0.4 / height), ncol=min(len(labels), 4), fontsize=8,
+                   frameon=False, markerscale=2)
+        fig.tight_layout(rect=(0, 0, 1, 1 - 0.75 / height))
         out.append(_save(fig, folder / "metrics_vs_values.png"))
 
     # 3. success map over two quantities

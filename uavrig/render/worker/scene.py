@@ -44,6 +44,11 @@ def _style(spec: Any) -> None:
             geom.size = size
 
 
+
+#: How far behind the rig's plane (along +y, away from the cameras) the 3-D target marker is drawn [m]:
+#: the trolley and the quadrotor, which sit on the target once it is reached, stay in front of it.
+MARKER_DEPTH = 0.12
+
 class RigRenderer:
     """Renders the rig at given states with ``mujoco.Renderer``.
 
@@ -184,7 +189,7 @@ class RigRenderer:
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
         if reference is not None:
-            self.data.mocap_pos[self._mocap] = [float(reference[0]), 0.0, float(reference[1])]
+            self.data.mocap_pos[self._mocap] = [float(reference[0]), MARKER_DEPTH, float(reference[1])]
         self._mj.mj_kinematics(self.model, self.data)
         self._mj.mj_camlight(self.model, self.data)
 
