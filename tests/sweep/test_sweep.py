@@ -572,3 +572,13 @@ def test_the_pole_map_zoom_holds_every_pole_near_one():
     near = poles[np.abs(poles - 1) < 0.35]
     assert near.size == 7
     assert np.all((x0 < near.real) & (near.real < x1) & (y0 < near.imag) & (near.imag < y1))
+
+
+def test_sweep_help_names_every_builtin_sweep(capsys):
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    from uavrig.sweep import builtin_sweeps
+
+    for name in builtin_sweeps():
+        assert name in out, name  # robust-start was missing
