@@ -64,12 +64,14 @@ def test_wall_clock_values_name_every_timing_the_nmpc_logs() -> None:
     assert timed and timed <= set(WALL_CLOCK_VALUES), timed - set(WALL_CLOCK_VALUES)
 
 
-def check_fresh_first_second(scenarios: tuple[str, ...]) -> None:
+def check_fresh_first_second(scenarios: tuple[str, ...], cache_dir: Path | None = None) -> None:
     """A fresh process runs each (scenario, controller) twice (its first runs meet every cache empty);
     both equal each other and a run in this process, whose caches other tests have filled."""
     code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import test_determinism as t; "
             f"print(json.dumps(t.digests({scenarios!r}, times=2)))")
     env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+    if cache_dir is not None:  # an empty cache: the fresh process compiles the NMPC's libraries itself
+        env["UAVRIG_CACHE_DIR"] = str(cache_dir)
     out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], capture_output=True, text=True,
                          env=env, timeout=300, check=True)
     fresh = json.loads(out.stdout.strip().splitlines()[-1])
@@ -86,6 +88,11 @@ def test_first_second_and_fresh_process_runs_are_bit_identical() -> None:
 @pytest.mark.slow
 def test_first_second_and_fresh_process_runs_are_bit_identical_on_the_lab_rig() -> None:
     check_fresh_first_second(("scenario3", "lab"))
+
+
+@pytest.mark.slow  # the NMPC's libraries are compiled in the fresh process (tens of seconds)
+def test_a_run_that_compiles_the_nmpc_equals_one_that_loads_it(tmp_path: Path) -> None:
+    check_fresh_first_second(("scenario3",), cache_dir=tmp_path / "cache")
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
