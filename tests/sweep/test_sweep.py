@@ -582,3 +582,11 @@ def test_sweep_help_names_every_builtin_sweep(capsys):
 
     for name in builtin_sweeps():
         assert name in out, name  # robust-start was missing
+
+
+def test_local_workers_are_bounded_before_any_is_started(tmp_path, capsys):
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}]})
+    assert main(["sweep", str(path), "--workers", "100000", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--workers 100000" in err, err
+    assert not (tmp_path / "o").exists()

@@ -103,6 +103,13 @@ def _show_parser() -> argparse.ArgumentParser:
     return p
 
 
+def max_local_workers() -> int:
+    """The most local worker processes ``--workers`` takes: 4 per core (at least 8)."""
+    import os
+
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
 def builtin_names() -> list[str]:
     """The built-in sweeps' names, from their folder (no import of the sweep package: help stays quick)."""
     import uavrig
@@ -141,6 +148,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.address and args.backend != "ray":
         raise CLIError("--address names a Ray cluster: add --backend ray")
+    most = max_local_workers()
+    if args.backend == "local" and args.workers is not None and args.workers > most:
+        raise CLIError(f"--workers {args.workers}: expected at most {most} local worker processes (4 per core: "
+                       "more only wait for the cores, and each holds MuJoCo and the controllers in memory)")
     if args.backend == "ray":
         try:
             import ray  # noqa: F401
