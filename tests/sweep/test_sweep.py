@@ -536,18 +536,19 @@ def test_each_part_rate_reads_alone():
 
 def test_the_legend_of_metrics_vs_values_covers_no_panel_and_no_title(tmp_path, monkeypatch):
     import pandas as pd
+    from matplotlib.figure import Figure
     from matplotlib.text import Text
 
     from uavrig.sweep import report
 
-    figs = {}
-    real = report._save
+    saved = []
+    real = Figure.savefig
 
-    def keep(fig, path):
-        figs[path.name] = fig
-        return real(fig, path)
+    def keep(fig, *args, **kwargs):
+        saved.append(fig)
+        return real(fig, *args, **kwargs)
 
-    monkeypatch.setattr(report, "_save", keep)
+    monkeypatch.setattr(Figure, "savefig", keep)
     rng = np.random.default_rng(0)
     labels = ["lqr/design2", "lqr/design1", "pole-placement/poles1"]
     rows = pd.DataFrame([{"sample": k, "controller": lab, "status": "completed", "settled.x": True, "settled.y": True,
@@ -555,8 +556,8 @@ def test_the_legend_of_metrics_vs_values_covers_no_panel_and_no_title(tmp_path, 
                           "value.initial_state[3]": float(rng.normal(0, 0.05)), "settling_time.x": 2.0,
                           "settling_time.y": 1.0, "final_error.x": 0.001, "final_error.y": 0.001, "max_abs_phi": 0.2,
                           "peak_T": 30.0, "saturated_fraction": 0.1} for k in range(12) for lab in labels])
-    report.figures(rows, tmp_path, labels=labels)
-    fig = figs["metrics_vs_values.png"]
+    written = report.figures(rows, tmp_path, labels=labels)
+    fig = saved[[p.name for p in written].index("metrics_vs_values.png")]
     fig.canvas.draw()
     box = fig.legends[0].get_window_extent()
     assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
