@@ -25,6 +25,8 @@ EXIT_USAGE = 2
 EXIT_CONTROLLER_ERROR = 3
 #: ``hil serve``: the link was lost or the client said BYE before the end.
 EXIT_LINK_LOST = 4
+#: ``sim``: the run completed, but the travel-safety supervisor took over (``safety_trips`` > 0).
+EXIT_SAFETY_TRIP = 5
 #: Ctrl-C (the conventional 128 + SIGINT).
 EXIT_INTERRUPTED = 130
 #: The reader of stdout went away (128 + SIGPIPE).
@@ -80,6 +82,6 @@ def exit_code(exc: BaseException) -> int:
 
 __all__ = [
     "EXIT_BROKEN_PIPE", "EXIT_CONTROLLER_ERROR", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "EXIT_LINK_LOST", "EXIT_OK",
-    "EXIT_USAGE", "ControllerError", "InputError", "InterruptError", "LinkError", "OutputError",
+    "EXIT_SAFETY_TRIP", "EXIT_USAGE", "ControllerError", "InputError", "InterruptError", "LinkError", "OutputError",
     "RunError", "UavrigError", "exit_code",
 ]

@@ -58,6 +58,11 @@ def test_episode_truncates_at_the_duration_with_metrics(short_scenario):
         done = term or trunc
     assert trunc and not term and steps == 10
     assert info["metrics"]["samples"] == 10 and info["end_reason"] == "completed"
+    # docs/envs.md: the keys of `uavrig sim --json` (but out, final_error_mm), labelled as said there
+    m = info["metrics"]
+    assert (m["controller"], m["preset"]) == ("gymnasium policy", "")
+    reference = sim.run(short_scenario(duration=0.5), "lqr").metrics
+    assert set(m) == set(reference), set(m) ^ set(reference)
 
 
 def test_seeds_reproduce_episodes(short_scenario):
@@ -137,10 +142,12 @@ def test_bad_options_are_refused(short_scenario):
                           ({"randomize": {"m1": {"gamma": [1, 2]}}}, "unknown distribution"),
                           ({"randomize": {"m1": {"uniform": [2, 1]}}}, "low <= high"),
                           ({"randomize": {"m1": {"uniform": [-1, 0]}}}, "randomize.m1: -1"),
-                          ({"initial_phi": (0.5, 0.1)}, "initial_phi"),
-                          ({"render_mode": "ascii"}, "render_mode")):
+                          ({"initial_phi": (0.5, 0.1)}, "initial_phi")):
         with pytest.raises(ValueError, match=words):
             gym.make("uavrig/Rig-v0", scenario=short_scenario(), **kwargs)
+    # Gymnasium itself warns about an unknown render mode before the environment refuses it
+    with pytest.warns(UserWarning, match="render_mode='ascii'"), pytest.raises(ValueError, match="render_mode"):
+        gym.make("uavrig/Rig-v0", scenario=short_scenario(), render_mode="ascii")
 
 
 @pytest.mark.slow  # a fresh interpreter importing Gymnasium, MuJoCo and the rig: 3-20 s on a shared machine

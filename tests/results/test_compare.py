@@ -244,3 +244,77 @@ def test_settings_per_controller_splits_by_prefix_and_by_known_key():
     split = settings_per_controller({"anti_windup": "none", "lqr": {"Q": [1] * 10}, "poles": [0.5] * 10}, classes)
     assert split == {"lqr": {"anti_windup": "none", "Q": [1] * 10},
                      "pole-placement": {"anti_windup": "none", "poles": [0.5] * 10}}
+
+
+def test_a_damaged_saved_run_is_run_again_saying_so(tmp_path):
+    from uavrig.results.compare import run_or_reuse
+
+    scenario = tmp_path / "short3.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
+    folder = tmp_path / "runs" / "lqr"
+    first, _ = run_or_reuse(str(scenario), "lqr", folder)
+    series = folder / "series.npz"
+    series.write_bytes(series.read_bytes()[: series.stat().st_size // 2])  # a truncated file (disk full, a crash)
+    said: list[str] = []
+    again, reused = run_or_reuse(str(scenario), "lqr", folder, log=said.append)
+    assert not reused and any("damaged" in s and "running" in s for s in said), said
+    assert not any("reused" in s for s in said), said
+    assert again.equals(first, timing=False)
+    assert run_or_reuse(str(scenario), "lqr", folder)[1]  # saved again whole: reused next time
+
+
+def test_a_full_disk_in_compare_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    scenario = tmp_path / "short3.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "duration": 0.3}))
+    assert main(["compare", str(scenario), "--ctrl", "lqr", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err
+
+
+def test_a_plugin_sibling_module_decides_reuse_by_its_code_not_its_comments(tmp_path, capsys):
+    # docs/plugins.md: a plugin file imports a module beside it by name, with no PYTHONPATH
+    (tmp_path / "my_gains.py").write_text("MOMENT_SCALE = 1.0\n")
+    plugin = tmp_path / "my_plugin.py"
+    plugin.write_text('"""LQR with a scaled moment."""\nfrom my_gains import MOMENT_SCALE\n\n'
+                      "from uavrig.controllers.lqr import LQRController\n\n\n"
+                      "class Scaled(LQRController):\n    def step(self, t, y):\n"
+                      "        return super().step(t, y) * [1.0, MOMENT_SCALE]\n")
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(yaml.safe_dump({**SHORT, "name": "tiny", "duration": 0.5}))
+    argv = ["compare", str(scenario), "--ctrl", f"{plugin}:Scaled", "--out", str(tmp_path / "out"), "--no-progress"]
+    assert main(argv) == 0
+    first = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    (tmp_path / "my_gains.py").write_text("# the gains of the rig\nMOMENT_SCALE = 1.0  # unchanged\n")
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "reused saved run" in capsys.readouterr().out  # a comment decides nothing
+    (tmp_path / "my_gains.py").write_text("MOMENT_SCALE = 0.5\n")
+    import sys
+
+    for name in [n for n in sys.modules if n == "my_gains" or n.startswith("uavrig_user_my_plugin_")]:
+        del sys.modules[name]  # this process imported the old module (a new `uavrig compare` would not)
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "reused" not in printed and f"controller's code ({tmp_path / 'my_gains.py'})" in printed, printed
+    second = json.loads(next((tmp_path / "out" / "runs").glob("tiny_*/metrics.json")).read_text())
+    assert second["peak_abs_M"] != first["peak_abs_M"]
+
+
+def test_hover_thrust_and_commanded_lines_differ_in_the_inputs_legend(tmp_path):
+    from uavrig import sim
+    from uavrig.results.plots import plot_inputs
+    from uavrig.scenario.schema import Scenario
+
+    r = sim.run(Scenario.from_dict({**SHORT, "duration": 0.5}), "lqr")
+    fig = plot_inputs(r)
+    handles = {t.get_text(): h for ax in fig.axes if ax.get_legend() for t, h in
+               zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles, strict=True)}
+    hover, cmd = handles["hover thrust"], handles["commanded (before clipping)"]
+    # both were thin dotted lines: now the command is dotted and the hover thrust dash-dotted
+    assert cmd.get_linestyle() == ":" and hover.get_linestyle() == "-."

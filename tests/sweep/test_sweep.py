@@ -475,3 +475,119 @@ def test_the_local_pool_stops_its_runs_in_flight_when_the_sweep_stops():
     assert next(results) == 0.0
     results.close()  # the runs of 60 s in flight are terminated, the last one never starts
     assert not any(p.is_alive() for p in workers)
+
+
+def test_a_controller_that_raises_mid_run_is_an_error_row_not_a_divergence(tmp_path):
+    toy = Path(__file__).parents[1] / "toy_controller.py"
+    data = {**SMALL, "controllers": [{"controller": f"{toy}:RaisesMidRun"}], "sampling": {"samples": 1}}
+    p = plan(Sweep.from_dict(data))
+    run_sweep(p, tmp_path / "o", workers=1, progress=False)
+    (row,) = store.read_rows(tmp_path / "o")
+    assert row["status"] == "error", row["status"]
+    assert "ZeroDivisionError" in row["reason"] and "a plugin bug" in row["reason"]
+    entry = next(iter(make_report(tmp_path / "o", with_figures=False)["controllers"].values()))
+    assert entry["errors"] == 1 and entry["diverged"] == 0
+
+
+def test_a_full_disk_in_a_sweep_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from uavrig.sweep import store as store_module
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(store_module, "write_table", full)  # the table, written after the rows
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}], "sampling": {"samples": 1}})
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--workers", "1", "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrig: error: ") and "No space left on device" in err[0], err
+
+
+def test_samples_flag_is_bounded_as_the_file_is(tmp_path, capsys):
+    # 1e9 draws: the file's sampling.samples is refused beyond MAX_TASKS runs; --samples must be too,
+    # at once and before the --out folder is made
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}]})
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--samples", "1000000000", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--samples" in err and "1000000" in err, err
+    assert not out.exists()  # a refused sweep leaves no empty folder
+
+
+def test_each_part_rate_reads_alone():
+    import pandas as pd
+
+    from uavrig.sweep.report import summarize
+
+    rows = pd.DataFrame([
+        {"sample": 0, "controller": "c", "status": "completed", "settled.x": True, "settled.y": True,
+         "travel_limit_steps": 0},
+        {"sample": 1, "controller": "c", "status": "diverged", "settled.x": False, "settled.y": False,
+         "travel_limit_steps": 0},  # diverged (e.g. an angle), but never at a travel limit
+        {"sample": 2, "controller": "c", "status": "completed", "settled.x": True, "settled.y": True,
+         "travel_limit_steps": 3},
+    ])
+    e = summarize(rows)["controllers"]["c"]
+    assert e["completed_rate"] == pytest.approx(2 / 3) and e["settled_rate"] == pytest.approx(2 / 3)
+    assert e["no_travel_violation_rate"] == pytest.approx(2 / 3)  # samples 0 and 1
+    assert e["success_rate"] == pytest.approx(1 / 3)
+
+
+def test_the_legend_of_metrics_vs_values_covers_no_panel_and_no_title(tmp_path, monkeypatch):
+    import pandas as pd
+    from matplotlib.figure import Figure
+    from matplotlib.text import Text
+
+    from uavrig.sweep import report
+
+    saved = []
+    real = Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        saved.append(fig)
+        return real(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    rng = np.random.default_rng(0)
+    labels = ["lqr/design2", "lqr/design1", "pole-placement/poles1"]
+    rows = pd.DataFrame([{"sample": k, "controller": lab, "status": "completed", "settled.x": True, "settled.y": True,
+                          "travel_limit_steps": 0, "value.params.m1": float(rng.uniform(0.1, 0.8)),
+                          "value.initial_state[3]": float(rng.normal(0, 0.05)), "settling_time.x": 2.0,
+                          "settling_time.y": 1.0, "final_error.x": 0.001, "final_error.y": 0.001, "max_abs_phi": 0.2,
+                          "peak_T": 30.0, "saturated_fraction": 0.1} for k in range(12) for lab in labels])
+    written = report.figures(rows, tmp_path, labels=labels)
+    fig = saved[[p.name for p in written].index("metrics_vs_values.png")]
+    fig.canvas.draw()
+    box = fig.legends[0].get_window_extent()
+    assert not any(box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    (title,) = [t for t in fig.findobj(Text) if t.get_text().startswith("metrics against the sampled values")]
+    assert not box.overlaps(title.get_window_extent())  # the legend hid the title and the top panel's points
+
+
+def test_the_pole_map_zoom_holds_every_pole_near_one():
+    from uavrig.model.analysis import zoom_window
+
+    poles = np.array([0.958 + 0.188j, 0.958 - 0.188j, 0.991 + 0.093j, 0.991 - 0.093j, 0.995, 1.0, 1.02, 0.2])
+    (x0, x1), (y0, y1) = zoom_window(poles)
+    near = poles[np.abs(poles - 1) < 0.35]
+    assert near.size == 7
+    assert np.all((x0 < near.real) & (near.real < x1) & (y0 < near.imag) & (near.imag < y1))
+
+
+def test_sweep_help_names_every_builtin_sweep(capsys):
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    from uavrig.sweep import builtin_sweeps
+
+    for name in builtin_sweeps():
+        assert name in out, name  # robust-start was missing
+
+
+def test_local_workers_are_bounded_before_any_is_started(tmp_path, capsys):
+    path = write_sweep(tmp_path, {**SMALL, "controllers": [{"controller": "lqr"}]})
+    assert main(["sweep", str(path), "--workers", "100000", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--workers 100000" in err, err
+    assert not (tmp_path / "o").exists()

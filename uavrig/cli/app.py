@@ -14,6 +14,7 @@ code raised, 130 interrupted (Ctrl-C), 141 stdout closed by its reader.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -39,8 +40,8 @@ COMMAND_MODULES: tuple[str, ...] = (
 __all__ = ["build_parser", "main"]
 
 EPILOG = ("exit codes: 0 done, 1 a run diverged (check: a row failed), 2 bad input, 3 the controller raised, "
-          "4 hil serve: the link was lost or the client said BYE, 130 interrupted (hil serve: the partial run "
-          "saved). 'uavrig COMMAND --help' describes a command; "
+          "4 hil serve: the link was lost or the client said BYE, 5 sim: the travel-safety supervisor took over, "
+          "130 interrupted (hil serve: the partial run saved). 'uavrig COMMAND --help' describes a command; "
           "docs/cli.md all of them.")
 
 
@@ -68,8 +69,20 @@ def _show_warning(message: Warning | str, category: type[Warning], *_: object, *
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``uavrig`` command; returns the exit code."""
-    warnings.showwarning = _show_warning
+    """Entry point of the ``uavrig`` command; returns the exit code.
+
+    A warning is one ``uavrig: warning:`` line on stderr, under Python's default filters (each shown
+    once where it arises), whatever filters the caller set (a test run turns unexpected warnings of the
+    library into errors; what a command says to its user is its output).
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.simplefilter("ignore", ResourceWarning)  # as Python's own defaults have it
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -94,6 +107,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        # a full disk (or quota, or a read-only file system) is one line, as any output that cannot be
+        # written; the atomic writers have already removed their temporary files
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"uavrig: error: cannot write the output{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+#: The errors of a file system that cannot take what is written: no space, quota, read-only, too large.
+DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
 
 
 if __name__ == "__main__":

@@ -106,6 +106,20 @@ def fps_arg(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
+def out_arg(text: str) -> str:
+    """An output path for argparse, refused when empty (``--out ""`` would silently mean the current
+    folder, or the default one); ``.`` names the current folder.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty one (use . for the current folder)")
+    return text
+
+
+def out_path_arg(text: str) -> Path:
+    """:func:`out_arg` as a Path."""
+    return Path(out_arg(text))
+
+
 def positive_float(text: str) -> float:
     """Parse a finite number > 0 for argparse."""
     try:
@@ -517,7 +531,7 @@ def render_error(exc: Exception) -> CLIError:
 
 
 __all__ = [
-    "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float",
+    "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float", "out_arg", "out_path_arg",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",
     "LINEAR_CTRL_HELP",

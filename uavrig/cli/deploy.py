@@ -16,6 +16,7 @@ from uavrig.cli.common import (
     check_controller,
     check_output_dir,
     hold_folder_lock,
+    out_arg,
     parse_assignments,
     rig_parameter_hint,
     rig_params,
@@ -43,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="design for this scenario (built-in name or YAML): its rig parameters, sample period and "
                         "controller choices, as `uavrig sim` and `uavrig hil client` do (instead of --params/--param "
                         "and --Ts)")
-    p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; its library files replaced)")
+    p.add_argument("--out", type=out_arg, metavar="DIR", required=True,
+                   help="output folder (created; its library files replaced)")
     p.set_defaults(func=cmd_export_c)
 
     hil = sub.add_parser("hil", help="hardware in the loop: the plant and a controller on two ends of a UDP link",
@@ -63,7 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="UDP port (default %(default)s; 0: any free port)")
     p.add_argument("--realtime", action="store_true", help="pace the plant to the wall clock")
-    p.add_argument("--out", metavar="DIR", help="run folder (default out/hil-SCENARIO)")
+    p.add_argument("--out", type=out_arg, metavar="DIR",
+                   help="run folder (default out/hil-SCENARIO)")
     p.add_argument("--json", action="store_true", help="print the run's metrics (with the link's) as one JSON object")
     p.add_argument("--watchdog", type=float, default=0.1, metavar="S",
                    help="plant time without a fresh command before the failsafe [s] (default %(default)s)")
@@ -195,7 +198,7 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
     import math
     import sys
 
-    from uavrig.hil.server import ServeInterrupted, serve
+    from uavrig.hil.server import ClientQuitError, ServeInterrupted, serve
     from uavrig.results.run import to_jsonable
     from uavrig.results.tables import metrics_table
 
@@ -204,6 +207,9 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
         result, _ = serve(sc, opts, on_listening=listening, log=log)
     except ServeInterrupted as exc:  # the partial run is saved below, then exit 130
         result, interrupted = exc.result, True
+    except ClientQuitError as exc:  # BYE before the first COMMAND: no run took place, none is saved
+        print(f"uavrig: {exc}", file=sys.stderr)
+        return 4
     except TimeoutError as exc:  # (an OSError too: first) no client came, or it never answered
         raise CLIError(str(exc)) from None
     except OSError as exc:

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli.common import CLIError, add_rig_options, check_output, parse_assignments, rig_params
+from uavrig.cli.common import CLIError, add_rig_options, check_output, out_path_arg, parse_assignments, rig_params
 from uavrig.errors import EXIT_OK
 
 
@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "parameter (c_phi=0.03, l=0.735, ...); repeatable")
     add_rig_options(e)
     e.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
-    e.add_argument("--out", type=Path, metavar="DATA.csv", help="the data file to write (its YAML goes beside it)")
+    e.add_argument("--out", type=out_path_arg, metavar="DATA.csv",
+                   help="the data file to write (its YAML goes beside it)")
     e.add_argument("--list", action="store_true", help="list the experiments and their settings")
     e.add_argument("--json", action="store_true", help="with --list: as JSON")
     e.set_defaults(func=cmd_experiment)
@@ -40,19 +41,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         "identify", help="fit rig parameters to measured data (output error, with intervals)",
         description="Fit physical parameters of the rig to one or several experiments by simulation error "
                     "through the analytic model with the experiments' joints locked; report estimates, "
-                    "standard errors, 95 %% intervals, correlations, fit %% per output.",
+                    "standard errors, 95 % intervals, correlations, fit % per output.",
     )
     i.add_argument("files", nargs="+", metavar="EXP.yaml|DATA.csv",
                    help="experiment files (YAML) or data files (CSV; --locked says which joints were fixed)")
     i.add_argument("--fit", required=True, metavar="P1,P2,...", help="parameters to fit (names as in params)")
     i.add_argument("--locked", metavar="J1,J2|J=V,...",
-                   help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given")
+                   help="joints fixed in the CSV experiments (x, y, theta, phi), at 0 or at the value given "
+                        "(default: what the CSV's '# locked:' line says, as `uavrig experiment` writes it)")
     i.add_argument("--offsets", metavar="O1,O2", help="outputs with an unknown constant offset to fit as well")
     i.add_argument("--thrust-map", metavar="eq18|TABLE.csv", default="eq18",
                    help="map for ESC command columns cmd_l/cmd_r: the thesis's eq. 18 (default) or a thrust-stand "
                         "table (columns command, thrust_N/thrust_kgf/thrust_g)")
     add_rig_options(i)  # --params base.yaml (starting values and the fixed parameters), --param K=V
-    i.add_argument("--out", type=Path, metavar="fitted.yaml", help="write the fitted parameters (a --params file)")
+    i.add_argument("--out", type=out_path_arg, metavar="fitted.yaml",
+                   help="write the fitted parameters (a --params file)")
     i.add_argument("--plot", type=Path, metavar="fig.png", help="figure of measured vs simulated outputs")
     i.add_argument("--json", action="store_true", help="print the result as one JSON object")
     i.add_argument("--max-step", type=float, default=0.005, metavar="S",
@@ -127,7 +130,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
                 raise CLIError(f"--locked applies to CSV files; {f} says its own locked joints")
             loaded += [(d, None) for d in load_experiment(path)]
         elif path.suffix.lower() == ".csv":
-            loaded.append((read_csv(path), locked or {}))
+            ds = read_csv(path)
+            loaded.append((ds, locked if locked is not None else _csv_locked(ds, path)))
         else:
             raise CLIError(f"{f}: expected an experiment file (.yaml) or a data file (.csv)")
     if not 0 < args.max_step <= 0.1:
@@ -188,6 +192,22 @@ def _thrust_map(spec: str) -> Any:
         raise CLIError(f"--thrust-map: {exc}") from exc
 
 
+def _csv_locked(ds: Any, path: Path) -> dict[str, float]:
+    """The locked joints of a CSV given without ``--locked``: those its ``# locked:`` line states. A CSV
+    that names a ``uavrig experiment`` but not its locked joints is refused at once (fitted with every
+    joint free it runs for minutes, to a fit that misses the truth).
+    """
+    if "locked" in ds.meta:
+        return dict(ds.meta["locked"])
+    name = ds.meta.get("experiment")
+    if name:
+        yml = path.with_suffix(".yaml")
+        alt = f", or fit its experiment file {yml}, which says them" if yml.is_file() else ""
+        raise CLIError(f"{path}: recorded by `uavrig experiment {name}`, but the file does not say which joints "
+                       f"were locked: give --locked (e.g. --locked x,y,theta){alt}")
+    return {}
+
+
 def report_text(result: Any) -> str:
     """A short table of the estimates and the fit per output."""
     lines = [f"{'parameter':10s} {'estimate':>12s} {'std':>10s}  95 % interval"]
@@ -196,5 +216,6 @@ def report_text(result: Any) -> str:
         lines.append(f"{n:10s} {v:12.6g} {s:10.3g}  [{ci[0]:.6g}, {ci[1]:.6g}]" if s is not None and ci
                      else f"{n:10s} {v:12.6g} {'-':>10s}  not determined by the data")
     lines.append("fit (NRMSE): " + ", ".join(f"{k} {v:.1f} %" for k, v in result.fit_percent.items()))
-    lines.append(f"converged: {'yes' if result.converged else 'no'}, cost {result.cost:.6g}")
+    # no cost: the residuals are weighted by their own fitted noise, so it is N/2 for a good fit and a bad one
+    lines.append(f"converged: {'yes' if result.converged else 'no'}")
     return "\n".join(lines)

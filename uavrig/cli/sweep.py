@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -22,6 +23,7 @@ from uavrig.cli.common import (
     OneLineParser,
     add_rig_options,
     check_output_dir,
+    out_path_arg,
     rig_overrides,
 )
 from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
@@ -55,8 +57,10 @@ def _run_parser() -> argparse.ArgumentParser:
                     "cores or a Ray cluster; rows are written to DIR as they arrive, then the report. "
                     "Also: `uavrig sweep report DIR`, `uavrig sweep show RESULTS --sample K`.",
     )
-    p.add_argument("sweep", metavar="SWEEP.yaml", help="a sweep file, or a built-in sweep (robust-load, robust-timing)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the rows, table and report")
+    p.add_argument("sweep", metavar="SWEEP.yaml",
+                   help=f"a sweep file, or a built-in sweep ({', '.join(builtin_names())})")
+    p.add_argument("--out", type=out_path_arg, required=True, metavar="DIR",
+                   help="folder for the rows, table and report")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
                    help="local: a process pool over the cores (default); ray: a Ray cluster (pip install "
                         "'uavrig[cluster]')")
@@ -99,6 +103,20 @@ def _show_parser() -> argparse.ArgumentParser:
     return p
 
 
+def max_local_workers() -> int:
+    """The most local worker processes ``--workers`` takes: 4 per core (at least 8)."""
+    import os
+
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
+def builtin_names() -> list[str]:
+    """The built-in sweeps' names, from their folder (no import of the sweep package: help stays quick)."""
+    import uavrig
+
+    return sorted(p.stem for p in (Path(uavrig.__file__).resolve().parent / "sweep" / "builtin").glob("*.yaml"))
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` subcommand (its own parsers read the arguments after the word ``sweep``)."""
     p = sub.add_parser("sweep", help="Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
@@ -129,11 +147,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.address and args.backend != "ray":
         raise CLIError("--address names a Ray cluster: add --backend ray")
+    most = max_local_workers()
+    if args.backend == "local" and args.workers is not None and args.workers > most:
+        raise CLIError(f"--workers {args.workers}: expected at most {most} local worker processes (4 per core: "
+                       "more only wait for the cores, and each holds MuJoCo and the controllers in memory)")
     if args.backend == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
             raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    made = not Path(args.out).exists()  # the check below makes the folder: a refused sweep removes it again
     check_output_dir(args.out)
     rig, _where = rig_overrides(args)
     try:
@@ -148,6 +171,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     except SweepInterruptedError as exc:
         print(f"uavrig: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception:
+        if made:  # a refused or failed sweep leaves no empty folder behind
+            with contextlib.suppress(OSError):
+                Path(args.out).rmdir()  # only when still empty
+        raise
     summary = make_report(args.out, with_figures=not args.no_figures)
     summary["run"] = {"backend": outcome.backend, "workers": outcome.workers, "ran": outcome.ran,
                       "reused": outcome.reused, "elapsed_s": round(outcome.elapsed_s, 3)}

@@ -17,7 +17,8 @@ EXPORTS: dict[str, tuple[str, ...]] = {
     ".analytic_plant": ("ANALYTIC_INTEGRATORS", "PLANTS", "AnalyticPlant", "make_plant"),
     ".linearize": ("SOURCES", "mujoco_jacobians", "analytic_jacobians", "LinearModel", "output_matrices", "discretize"),
     ".latency": ("LATENCY_KEYS", "LATENCY_MAX", "Latency", "LatencyModel", "latency_model"),
-    ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map"),
+    ".analysis": ("SCHUR_TOL", "Analysis", "analyze", "complex_pairs", "plot_pole_map", "zoom_window",
+                  "ZOOM_RADIUS"),
     ".crosscheck": (
         "JACOBIAN_TOL", "FREE_RESPONSE_TOL", "LINEAR_REL_TOL", "FREE_X0", "FREE_DURATION", "LINEAR_PHI0",
         "LINEAR_DURATION", "CheckRow", "CheckReport", "rel_frobenius", "analytic_free_response",
