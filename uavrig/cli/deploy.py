@@ -209,7 +209,7 @@ def _serve_and_save(sc: Any, opts: Any, out: Path, args: argparse.Namespace, lis
         result, interrupted = exc.result, True
     except ClientQuitError as exc:  # BYE before the first COMMAND: no run took place, none is saved
         print(f"uavrig: {exc}", file=sys.stderr)
-        return 4
+        return EXIT_LINK_LOST
     except TimeoutError as exc:  # (an OSError too: first) no client came, or it never answered
         raise CLIError(str(exc)) from None
     except OSError as exc:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from uavrig import coords
+from uavrig.errors import LinkError
 from uavrig.hil import protocol as wire
 from uavrig.realism.rig import make_rig
 from uavrig.rig import Rig
@@ -152,7 +153,7 @@ def _link_rig(sc: Scenario) -> Rig:
     return make_rig(sc, mixin=_Arrival)
 
 
-class ClientQuitError(RuntimeError):
+class ClientQuitError(LinkError, RuntimeError):
     """The client said BYE after SETUP and before its first COMMAND: no run took place (none is saved)."""
 
 
