@@ -4,12 +4,13 @@ Runs the closed loop of a scenario (default scenario 3, the thesis's comparison 
 presets and with the baseline (the same OCP solved by IPOPT, cold start each step, the thesis's
 way), all in this one process, and prints a table: solve time median / p95 / max, iterations,
 failures and overruns, closed-loop final error, peak commanded thrust, and the speed ratio
-(baseline median / ours median, both n30).
+(baseline median / ours median, both on the first preset given: n30 by default).
 
     python benchmarks/nmpc.py                  # the table
     python benchmarks/nmpc.py --json           # one JSON object (speedup_vs_ipopt_cold, step_ms, qp_ms, overhead_ratio)
     python benchmarks/nmpc.py --repeat 3 --baseline-steps 100
     python benchmarks/nmpc.py --compare        # NMPC / LQR / pole placement and the NMPC presets (no timing)
+    python benchmarks/nmpc.py --presets robust --json   # the robust preset against IPOPT on its own problem
 
 Compiled artifacts come from the cache (see uavrig/nmpc/cache.py); a preset whose artifact is not
 there yet is built first (the build time is reported, not counted in the solve times).
@@ -206,11 +207,13 @@ def qp_med(row: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="scenario3")
-    ap.add_argument("--presets", default=",".join(PRESETS), help="comma-separated NMPC presets (n30 first)")
-    ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs of ours for n30 (pooled)")
+    ap.add_argument("--presets", default=",".join(PRESETS),
+                    help="comma-separated NMPC presets; the first is timed against the baseline (default n30)")
+    ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs of ours for the first preset (pooled)")
     ap.add_argument("--baseline-steps", type=int, default=None, help="run the baseline for this many samples only")
     ap.add_argument("--no-baseline", action="store_true", help="skip the IPOPT baseline")
-    ap.add_argument("--input-set", default="box", choices=("box", "motors"))
+    ap.add_argument("--input-set", default=None, choices=("box", "motors"),
+                    help="override the presets' input set (default: each preset's own)")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ap.add_argument("--json-out", metavar="FILE", help="also write the JSON object to FILE")
     ap.add_argument("--compare", action="store_true", help="only compare NMPC, LQR and pole placement (no timing)")
@@ -227,7 +230,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     presets = [p.strip() for p in args.presets.split(",") if p.strip()]
-    overrides: dict[str, Any] = {"input_set": args.input_set}
+    overrides: dict[str, Any] = {} if args.input_set is None else {"input_set": args.input_set}
+    main_preset = presets[0]
+    ours_key, base_key = f"ours {main_preset}", f"IPOPT cold {main_preset}"
     log = sys.stderr
     load_start = os.getloadavg()
     steal_start = steal_seconds()
@@ -236,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
         builds[p] = prebuild(args.scenario, p, overrides)
     rows: dict[str, dict[str, Any]] = {}
     for p in presets:
-        reps = args.repeat if p == "n30" else 1
+        reps = args.repeat if p == main_preset else 1
         runs = []
         for i in range(reps):
             print(f"[nmpc] ours {p} run {i + 1}/{reps} ...", file=log, flush=True)
@@ -244,11 +249,10 @@ def main(argv: list[str] | None = None) -> int:
         rows[f"ours {p}"] = stats(runs)
     note = ""
     if not args.no_baseline:
-        print("[nmpc] baseline IPOPT cold n30 ...", file=log, flush=True)
-        b = summarize(
-            "IPOPT cold n30", closed_loop(args.scenario, BASELINE, "n30", overrides, args.baseline_steps)
-        )
-        rows["IPOPT cold n30"] = stats([b])
+        # the same problem as the first preset's (its model, additions, weights, bounds), solved by IPOPT
+        print(f"[nmpc] baseline {base_key} ...", file=log, flush=True)
+        b = summarize(base_key, closed_loop(args.scenario, BASELINE, main_preset, overrides, args.baseline_steps))
+        rows[base_key] = stats([b])
         if args.baseline_steps is not None:
             note = f"baseline ran the first {b.steps} samples only (its final error is not comparable)"
     out: dict[str, Any] = {
@@ -256,20 +260,21 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_1min": {"start": load_start[0], "end": os.getloadavg()[0]},
         "load_average_1_5_15min": {"start": list(load_start), "end": list(os.getloadavg())},
         "steal_s": None if steal_start is None else (steal_seconds() or 0.0) - steal_start,
-        "input_set": args.input_set,
+        "input_set": args.input_set or "preset",
+        "timed_preset": main_preset,
         "machine": machine(),
         "build_or_load_s": builds,
         "rows": rows,
         "note": note,
     }
-    if "ours n30" in rows and "IPOPT cold n30" in rows:
-        out["speedup_vs_ipopt_cold"] = rows["IPOPT cold n30"]["median_ms"] / rows["ours n30"]["median_ms"]
+    if ours_key in rows and base_key in rows:
+        out["speedup_vs_ipopt_cold"] = rows[base_key]["median_ms"] / rows[ours_key]["median_ms"]
         # the same on the thread's CPU clock, whole step against whole step: on a loaded machine a long
         # IPOPT solve is preempted many times while a sub-millisecond step mostly is not, so the
         # wall-clock ratio then flatters ours; this one does not
-        out["speedup_vs_ipopt_cold_cpu"] = rows["IPOPT cold n30"]["cpu_median_ms"] / rows["ours n30"]["cpu_median_ms"]
-    if "ours n30" in rows:
-        ours = rows["ours n30"]
+        out["speedup_vs_ipopt_cold_cpu"] = rows[base_key]["cpu_median_ms"] / rows[ours_key]["cpu_median_ms"]
+    if ours_key in rows:
+        ours = rows[ours_key]
         out["step_ms"] = ours["step_ms"]
         out["qp_ms"] = ours["qp_ms"]
         out["overhead_ratio"] = ours["step_ms"]["median"] / ours["qp_ms"]["median"]
@@ -287,7 +292,8 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out, indent=2))
         return 0
     m = out["machine"]
-    print(f"NMPC benchmark, {args.scenario}, input set {args.input_set}; {m.get('cpu', '?')}, nproc {m['nproc']}")
+    iset = args.input_set or "of each preset"
+    print(f"NMPC benchmark, {args.scenario}, input set {iset}; {m.get('cpu', '?')}, nproc {m['nproc']}")
     la = out["load_average_1_5_15min"]
     print(
         "load average (1, 5, 15 min) at start " + ", ".join(f"{v:.2f}" for v in la["start"])
@@ -313,14 +319,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['cpu_max_ms']:>7.3f} {r['waits']:>5}"
         )
     if "speedup_vs_ipopt_cold" in out:
-        print(f"speed ratio (IPOPT cold median / ours median, n30): {out['speedup_vs_ipopt_cold']:.1f}x")
+        print(f"speed ratio (IPOPT cold median / ours median, {main_preset}): {out['speedup_vs_ipopt_cold']:.1f}x")
         print(f"the same on the CPU clock (whole steps): {out['speedup_vs_ipopt_cold_cpu']:.1f}x")
     if "overhead_ratio" in out:
-        print(f"overhead ratio (whole step median / QP call median, n30): {out['overhead_ratio']:.2f}")
+        print(f"overhead ratio (whole step median / QP call median, {main_preset}): {out['overhead_ratio']:.2f}")
         print("targets: " + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in out["targets"].items()))
     print("build or load of the compiled functions [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in builds.items()))
-    if "ours n30" in rows:
-        print("ours n30 per-run medians [ms]: " + ", ".join(f"{v:.3f}" for v in rows["ours n30"]["run_medians_ms"]))
+    if ours_key in rows:
+        print(f"{ours_key} per-run medians [ms]: " + ", ".join(f"{v:.3f}" for v in rows[ours_key]["run_medians_ms"]))
     if note:
         print("note: " + note)
     print("median/p95/max: preparation + QP (the solve); 'step': the whole controller step (estimator, QP,")

@@ -31,23 +31,33 @@ class IpoptOCP:
     def __init__(self, ocp: OCP, *, ipopt_options: dict[str, Any] | None = None) -> None:
         self.ocp = ocp
         N, s = ocp.N, ocp.s
+        nx = ocp.nx
         opti = ca.Opti()
-        X = opti.variable(NX, N + 1)
+        X = opti.variable(nx, N + 1)
         V = opti.variable(NV, N)
-        x0 = opti.parameter(NX)
+        x0 = opti.parameter(nx)
         r = opti.parameter(2, N + 1)
-        Qm = ca.diag(ca.DM(s.Q))
-        Rv = ca.DM(ocp.G.T @ np.diag(s.R) @ ocp.G)
+        self.d = opti.parameter(2) if ocp.aug is not None else None
+        self.w_ref = opti.parameter(ocp.nw) if ocp.aug is not None else None
         J = 0
-        for k in range(N + 1):
-            e = X[:, k] - ca.vertcat(r[:, k], ca.DM.zeros(NX - 2))
-            J += (s.gamma if k == N else 1.0) * ca.bilin(Qm, e, e)
-            if k < N:
-                J += ca.bilin(Rv, V[:, k], V[:, k])
-                opti.subject_to(X[:, k + 1] == ocp.F(X[:, k], V[:, k]))
+        if ocp.aug is None:  # eq. 65 as printed
+            Qm = ca.diag(ca.DM(s.Q))
+            Rv = ca.DM(ocp.G.T @ np.diag(s.R) @ ocp.G)
+            for k in range(N + 1):
+                e = X[:, k] - ca.vertcat(r[:, k], ca.DM.zeros(NX - 2))
+                J += (s.gamma if k == N else 1.0) * ca.bilin(Qm, e, e)
+                if k < N:
+                    J += ca.bilin(Rv, V[:, k], V[:, k])
+                    opti.subject_to(X[:, k + 1] == ocp.F(X[:, k], V[:, k]))
+        else:  # the model's additions: the OCP's own stage and its cost 0.5 (w - w_ref)' H (w - w_ref)
+            w = ca.vertcat(*[ca.vertcat(X[:, k], V[:, k]) for k in range(N)], X[:, N])
+            e = w - self.w_ref
+            J = 0.5 * ca.bilin(ca.DM(ocp.H), e, e)
+            for k in range(N):
+                opti.subject_to(X[:, k + 1] == ocp.F_d(X[:, k], V[:, k], self.d))
         opti.minimize(J)
         opti.subject_to(X[:, 0] == x0)
-        xm = np.array(s.x_max)
+        xm = np.asarray(ocp.ubw)[: nx]  # the state bounds (eq. 64; the additions' loose ones)
         opti.subject_to(opti.bounded(-xm, X[:, 1:], xm))
         opti.subject_to(opti.bounded(ocp.v_lo, V, ocp.v_hi))
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
@@ -61,6 +71,9 @@ class IpoptOCP:
         opti = self.opti
         opti.set_value(self.x0, x0)
         opti.set_value(self.r, np.asarray(r, float).reshape(ocp.N + 1, 2).T)
+        if self.d is not None:  # the disturbance estimate and the reference of w this step's OCP has
+            opti.set_value(self.d, np.asarray(ocp.disturbance, float))
+            opti.set_value(self.w_ref, ocp.w_reference(r))
         w0 = ocp.initial_guess(x0)  # x0 held over the horizon with the hover input
         opti.set_initial(self.X, ocp.states(w0).T)
         opti.set_initial(self.V, ocp.decision_inputs(w0).T)
@@ -74,7 +87,7 @@ class IpoptOCP:
             X, V = opti.debug.value(self.X), opti.debug.value(self.V)
         dt = time.perf_counter() - t0
         iters = int(opti.stats().get("iter_count", 0))
-        return ok, ocp.pack(np.array(X).reshape(NX, ocp.N + 1).T, np.array(V).reshape(NV, ocp.N).T), iters, dt
+        return ok, ocp.pack(np.array(X).reshape(ocp.nx, ocp.N + 1).T, np.array(V).reshape(NV, ocp.N).T), iters, dt
 
 
 class IpoptBaselineController(NMPCController):

@@ -21,6 +21,7 @@ from uavrig.controllers._linear import check_keys
 
 from uavrig import coords, validate
 from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.nmpc.augment import Augmentation, Latency
 from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
@@ -41,9 +42,15 @@ PRESETS: dict[str, dict[str, Any]] = {
     "q1": {"N": 12, "Q": [15, 15, 10, 10, 10, 10, 10, 10], **_COMMON},
     "q2": {"N": 12, "Q": [40, 40, 40, 40, 10, 10, 10, 10], **_COMMON},
     "q3": {"N": 12, "Q": [80, 80, 200, 200, 20, 20, 20, 20], **_COMMON},
+    # for the real rig (docs/nmpc.md, "Offset-free NMPC on a late rig"): n30's weights in the motor
+    # polytope, the lab's delays, a 30 ms motor lag, input disturbances and a motor-rate penalty
+    "robust": {"N": 30, "Q": list(Q_THESIS), "R": list(R_THESIS), "gamma": 20.0, "input_set": "motors",
+               "latency": {"motor_tau": 0.03, "command_delay": 0.01, "measurement_delay": 0.01},
+               "offset_free": True, "rate_weight": [0.1, 5.0]},
 }
 
 _EKF_OWNER = "nmpc: ekf"
+_LATENCY_OWNER = "nmpc: latency"
 
 
 class _AnyMapping(validate.Spec):
@@ -71,6 +78,11 @@ class ControllerSettings:
     qp_interface: str = validate.setting("direct", validate.Choice(QP_INTERFACES))
     qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
     ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    latency: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    offset_free: bool = validate.setting(False, validate.Boolean())
+    rate_weight: tuple[float, ...] = validate.setting(
+        (0.0, 0.0), validate.Sequence(validate.Number(lo=0), length=2, what="finite numbers >= 0")
+    )
 
     def __post_init__(self) -> None:
         validate.check_fields(self, owner="nmpc")
@@ -111,8 +123,10 @@ class NMPCController(Controller):
                                   "RTI + HPIPM, EKF estimator")
 
     @classmethod
-    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings]:
-        """(own settings, OCPSettings, EKFSettings) from the merged settings; ValueError naming a bad key."""
+    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings, Augmentation]:
+        """(own settings, OCPSettings, EKFSettings, the model's additions) from the merged settings;
+        ValueError naming a bad key.
+        """
         check_keys(settings, (*_OCP_KEYS, *_OWN_KEYS), cls.name)
         own = validate.settings_from(
             ControllerSettings, {k: v for k, v in settings.items() if k in _OWN_KEYS}, owner=cls.name
@@ -123,7 +137,12 @@ class NMPCController(Controller):
         ekf_settings = validate.settings_from(
             EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=Ts, substeps=ocp_settings.substeps
         )
-        return own, ocp_settings, ekf_settings
+        latency = validate.settings_from(Latency, own.latency, owner=_LATENCY_OWNER)
+        aug = Augmentation(latency, own.offset_free, (float(own.rate_weight[0]), float(own.rate_weight[1])), Ts)
+        if aug.active and own.estimator == "truth":
+            raise ValueError("nmpc: estimator 'truth' takes none of latency, offset_free, rate_weight "
+                             "(they live in the EKF's model)")
+        return own, ocp_settings, ekf_settings, aug
 
     @classmethod
     def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
@@ -132,7 +151,11 @@ class NMPCController(Controller):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        own, self.ocp_settings, ekf_settings = self._checked(self.settings, design.Ts)
+        own, self.ocp_settings, ekf_settings, aug = self._checked(self.settings, design.Ts)
+        #: The model's additions (:mod:`uavrig.nmpc.augment`), None when all are off (eq. 65 as printed).
+        self.aug: Augmentation | None = aug if aug.active else None
+        #: The OCP's stage k is the plant's state at t + command delay + k Ts (with the delays modelled).
+        self.reference_shift = aug.latency.command_delay if self.aug is not None else 0.0
         self.config = own
         self.estimator: str = own.estimator
         self.budget_s = own.budget_fraction * design.Ts
@@ -140,8 +163,9 @@ class NMPCController(Controller):
         self.sqp_tol = own.sqp_tol
         p = design.params
         self.ocp = OCP(p, self.ocp_settings, compile=own.compile, parametric=own.parametric,
-                       qp_options=own.qp_options)
-        self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric)
+                       qp_options=own.qp_options, aug=self.aug)
+        self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric, aug=self.aug)
+
         # the real-time iteration with the EKF: the work around the QP in two compiled calls
         fuse = self.estimator == "ekf" and self.sqp_iterations == 1 and self._prepares
         self._fused = FusedRTI(self.ocp, self.ekf, compile=own.compile) if fuse else None
@@ -263,11 +287,15 @@ class NMPCController(Controller):
         else:
             x0 = self.ekf.update_dm(y)
             x_hat = np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
+            if self.aug is not None:  # the OCP starts from the state predicted through the commands in flight
+                x0 = self.ekf.ocp_state_dm()
+                x_hat = x_hat[: coords.NX]
         if prepared is not None and abs(prepared[0] - t) <= 1e-9 * max(1.0, abs(t)):
             _, r, guess, data = prepared
         else:  # first sample, or not at the time the preparation was made for: prepare now
-            r = ocp.reference_vector(self._reference, t)
-            guess = ca.DM(ocp.initial_guess(x_hat)) if self._guess is None else self._guess
+            r = ocp.reference_vector(self._reference, t + self.reference_shift)
+            guess = ca.DM(ocp.initial_guess(np.array(ca.DM(x0).nonzeros()))) if self._guess is None else self._guess
+            ocp.set_disturbance(self.ekf.disturbance())
             data = ocp.prepare(guess, r)
         self._prepared = None
         t0 = time.perf_counter()
@@ -282,7 +310,7 @@ class NMPCController(Controller):
         # on a fallback, the next input of the previous plan: the first input of the shifted plan
         # (with no plan yet, the initial guess's hover input)
         plan = guess if status is Status.FALLBACK else w
-        v = np.clip(np.array(plan[coords.NX : coords.NX + 2].nonzeros()), ocp.v_lo, ocp.v_hi)  # QP round-off only
+        v = np.clip(np.array(plan[ocp.nx : ocp.nx + 2].nonzeros()), ocp.v_lo, ocp.v_hi)  # QP round-off only
         u = ocp.G @ v
         t1 = time.perf_counter()
         if self.estimator == "ekf":
@@ -292,7 +320,8 @@ class NMPCController(Controller):
             t_next = t + self.design.Ts
             # as a CasADi matrix once: it is passed twice (here and as the next sample's r), and each
             # numpy argument of a CasADi function is converted on every call (10-40 us for this size)
-            r_next = ca.DM(ocp.reference_vector(self._reference, t_next))
+            r_next = ca.DM(ocp.reference_vector(self._reference, t_next + self.reference_shift))
+            ocp.set_disturbance(self.ekf.disturbance())
             cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
             self._prepared = (t_next, r_next, self._guess, data_next)
         else:
@@ -315,7 +344,7 @@ class NMPCController(Controller):
         _, r, guess, data = prepared
         self._prepared = None
         x0, qdata = fused.feedback_in(y, data, guess)
-        x_hat = np.array(x0.nonzeros())
+        x_hat = np.array(x0.nonzeros())[: coords.NX]
         t0 = time.perf_counter()
         try:
             res = self._qp(qdata, guess, x0)
@@ -326,7 +355,7 @@ class NMPCController(Controller):
             message = f"solver raised {type(exc).__name__}: {exc}"
         feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
-        r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next))  # converted once (see step)
+        r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next + self.reference_shift))  # converted once
         u_dm, cost, self._guess, data_next = fused.advance(guess, dx, status is Status.OK, r, r_next)
         self._prepared = (t_next, r_next, self._guess, data_next)
         u = np.array(u_dm.nonzeros())
@@ -352,7 +381,8 @@ class NMPCController(Controller):
             message = f"solver raised {type(exc).__name__}: {exc}"
         feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
-        u, cost = d.advance(status is Status.OK, self.ocp.reference_vector(self._reference, t_next))
+        r_next = self.ocp.reference_vector(self._reference, t_next + self.reference_shift)
+        u, cost = d.advance(status is Status.OK, r_next)
         self._direct_next = t_next
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
@@ -407,9 +437,22 @@ class NMPCController(Controller):
                 "budget_overrun": float(overrun),
                 "cost": cost if not failed else float("nan"),
                 "state_bound_excess": max(excess, 0.0),
+                **self._disturbance_values(),
             },
             message=message,
         )
+
+    def _disturbance_values(self) -> dict[str, float]:
+        """Offset-free: the EKF's input disturbance estimate after this sample's update (d_T_hat, d_M_hat)."""
+        aug = self.aug
+        if aug is None or not aug.nd:
+            return {}
+        if self._direct_live and self._direct is not None:
+            i0 = coords.NX + aug.na
+            d = self._direct.x_upd[i0 : i0 + 2]
+        else:
+            d = self.ekf.disturbance()
+        return {"d_T_hat": float(d[0]), "d_M_hat": float(d[1])}
 
     # ----- internals -----
     def _solve(
@@ -447,7 +490,7 @@ class NMPCController(Controller):
         if self._direct_live:
             assert self._direct is not None
             w = self._direct.plan
-            return self.ocp.states(w), self.ocp.inputs(w)
+            return self.ocp.states(w)[:, : coords.NX], self.ocp.inputs(w)
         if self._guess is None:
             return None
-        return self.ocp.states(self._guess), self.ocp.inputs(self._guess)
+        return self.ocp.states(self._guess)[:, : coords.NX], self.ocp.inputs(self._guess)

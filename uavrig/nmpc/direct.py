@@ -143,11 +143,13 @@ class DirectRTI:
         N, nw, nr = ocp.N, ocp.nw, 2 * (ocp.N + 1)
         nnz = ocp.a_sparsity.nnz()
         z = np.zeros
-        self.x_pred, self.P_pred = z(NX), z(NX * NX)  # the EKF's state between samples
-        self.x_upd, self.P_upd = z(NX), z(NX * NX)
+        nxe = fused.ekf.nx  # 8, or the augmented filter's state (uavrig.nmpc.augment)
+        self.nxe = nxe
+        self.x_pred, self.P_pred = z(nxe), z(nxe * nxe)  # the EKF's state between samples
+        self.x_upd, self.P_upd = z(nxe), z(nxe * nxe)
         self.y = z(4)
         self.lbx, self.ubx, self.lb0, self.ub0 = z(nw), z(nw), z(nw), z(nw)
-        self.A, self.g, self.b = z(nnz), z(nw), z(N * NX)
+        self.A, self.g, self.b = z(nnz), z(nw), z(N * ocp.nx)
         self.W = [z(nw), z(nw)]  # the plan, double-buffered (rti_out reads one, writes the other)
         self.R = [z(nr), z(nr)]  # this sample's and the next sample's reference vectors
         self.dw = z(nw)
@@ -157,9 +159,10 @@ class DirectRTI:
         self.cur = 0
         dll = ctypes.CDLL(str(fused.library))
         gin, gout = fused.rti_in, fused.rti_out
-        in_sets = [([self.x_pred, self.P_pred, self.y, self.lbx, self.ubx, self.W[c]],
-                    [self.x_upd, self.P_upd, self.lb0, self.ub0]) for c in (0, 1)]
         pin = [] if self.p is None else [self.p]
+        pin_in = pin if fused.in_args else []  # rti_in takes p with the model's additions (parametric)
+        in_sets = [([self.x_pred, self.P_pred, self.y, self.lbx, self.ubx, self.W[c], *pin_in],
+                    [self.x_upd, self.P_upd, self.lb0, self.ub0]) for c in (0, 1)]
         out_sets = []
         for c in (0, 1):
             for ok in (0, 1):
@@ -178,10 +181,16 @@ class DirectRTI:
         self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
         self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
         opts = {**HPIPM_DEFAULTS, **hpipm_options}
-        self._handle = sdll.uavrig_hpipm_create(N, NX, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
+        self._handle = sdll.uavrig_hpipm_create(N, ocp.nx, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
                                                 _ptr(self._rm), HPIPM_MODES[str(opts["mode"])], float(opts["mu0"]))
         if not self._handle:
             raise MemoryError("HPIPM's workspace could not be allocated")
+        S = getattr(ocp, "cross_weight", None)  # the motor-rate penalty's cross block (uavrig.nmpc.augment)
+        if S is not None and np.any(S):
+            self._s_blk = np.ascontiguousarray(np.asarray(S, float).T.ravel())  # column-major nu x nx
+            sdll.uavrig_hpipm_set_S.restype = None
+            sdll.uavrig_hpipm_set_S.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            sdll.uavrig_hpipm_set_S(self._handle, _ptr(self._s_blk))
         sdll.uavrig_hpipm_free.restype = None
         sdll.uavrig_hpipm_free.argtypes = [ctypes.c_void_p]
         self._free = sdll.uavrig_hpipm_free
@@ -217,7 +226,8 @@ class DirectRTI:
         c = self.cur
         A = ca.DM(self.ocp.a_sparsity, self.A.tolist())
         data = (A, ca.DM(self.g), ca.DM(self.b), ca.DM(self.lbx), ca.DM(self.ubx))
-        return (ca.DM(self.x_pred), ca.DM(self.P_pred.reshape(NX, NX, order="F")), ca.DM(self.W[c]), ca.DM(self.R[c]),
+        nxe = self.nxe
+        return (ca.DM(self.x_pred), ca.DM(self.P_pred.reshape(nxe, nxe, order="F")), ca.DM(self.W[c]), ca.DM(self.R[c]),
                 data)
 
     @property
@@ -230,7 +240,7 @@ class DirectRTI:
         """EKF update with y (4,) and x_0 into the step bounds; returns the estimate x_k|k (8,) (a copy)."""
         self.y[:] = y
         self._in(self.cur)
-        return self.x_upd.copy()
+        return self.x_upd[:NX].copy()
 
     def solve_qp(self) -> tuple[int, int]:
         """The QP (HPIPM, C API): (HPIPM's status, its iterations); the step is in :attr:`dw`."""
@@ -255,15 +265,16 @@ class DirectRTI:
 
 def a_map(ocp: OCP) -> np.ndarray:
     """For each nonzero of the gap Jacobian (CCS order), its place in the stage blocks A_k, B_k; -1 for -I."""
-    n = NX + NV
+    nx = ocp.nx
+    n = nx + NV
     sp = ocp.a_sparsity
     colind, row = sp.colind(), sp.row()
     out = np.full(sp.nnz(), -1, dtype=np.int32)
     for j in range(sp.size2()):
         kc, within = divmod(j, n)
         for e in range(colind[j], colind[j + 1]):
-            k, ii = divmod(row[e], NX)
+            k, ii = divmod(row[e], nx)
             if kc == k:
-                base = k * NX * n
-                out[e] = base + ii + within * NX if within < NX else base + NX * NX + ii + (within - NX) * NX
+                base = k * nx * n
+                out[e] = base + ii + within * nx if within < nx else base + nx * nx + ii + (within - nx) * nx
     return out

@@ -98,3 +98,11 @@ int uavrig_hpipm_solve(void *p, const double *Anz, const double *g, const double
   }
   return status;
 }
+
+/* The stage cross blocks S (nu x nx, column-major; HPIPM's S of the cost's v' S x term) of stages 0..N-1,
+   for a cost that couples the state and the input (the NMPC's motor-rate penalty); zero unless set. */
+void uavrig_hpipm_set_S(void *p, const double *S) {
+  shim_t *s = p;
+  int k;
+  for (k = 0; k < s->N; k++) d_ocp_qp_set_S(k, (double *) S, &s->qp);
+}

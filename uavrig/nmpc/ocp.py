@@ -21,6 +21,7 @@ from uavrig import coords, validate
 from uavrig.model.equations import casadi_terms as model_terms
 from uavrig.model.equations import damping_matrix, discrete_model
 from uavrig.nmpc import cache
+from uavrig.nmpc.augment import AUX_BOUND, Augmentation
 from uavrig.params import Params
 from uavrig.timegrid import TS_DEFAULT
 
@@ -358,8 +359,15 @@ class OCP:
         compile: bool = True,
         parametric: bool = False,
         qp_options: dict[str, Any] | None = None,
+        aug: Augmentation | None = None,
     ) -> None:
         self.params = params
+        #: The model's additions (:mod:`uavrig.nmpc.augment`), or None: eq. 65's OCP as printed.
+        self.aug = aug if aug is not None and aug.active else None
+        #: The OCP's state dimension (8, or more with the additions).
+        self.nx = NX if self.aug is None else self.aug.nx_ocp
+        #: The disturbance estimate the functions take (offset-free; the controller sets it), or ().
+        self._dargs: tuple[ca.DM, ...] = (ca.DM.zeros(2),) if self.aug is not None else ()
         self.parametric = parametric
         #: The parameters the functions are built on: numbers (folded in) or symbols (an input).
         self._sym = SymbolicParams(params) if parametric else None
@@ -368,14 +376,24 @@ class OCP:
         self.s = settings
         N = settings.N
         self.N = N
-        self.nw = N * (NX + NV) + NX
+        nx = self.nx
+        self.nw = N * (nx + NV) + nx
         self.G = coords.mixer_matrix(params.a1) if settings.input_set == "motors" else np.eye(2)
-        self.F = discrete_model(params, settings.Ts, settings.substeps, self.G)
-        self._x_idx = np.array([k * (NX + NV) + i for k in range(N + 1) for i in range(NX)])
-        self._v_idx = np.array([k * (NX + NV) + NX + i for k in range(N) for i in range(NV)])
+        if self.aug is None:
+            self.F = discrete_model(params, settings.Ts, settings.substeps, self.G)
+        else:
+            #: ``F_d(x_o, v, d) -> x_o'``: the augmented stage on this OCP's parameters.
+            self.F_d = self.aug.ocp_stage(model_jacobian(params), [], settings.substeps, self.G).slice(
+                "F_d", [0, 1, 2], [0])
+            self.F = lambda x, v: self.F_d(x, v, self._dargs[0])
+        self._x_idx = np.array([k * (nx + NV) + i for k in range(N + 1) for i in range(nx)])
+        self._v_idx = np.array([k * (nx + NV) + nx + i for k in range(N) for i in range(NV)])
         self._build_bounds()
-        self._build_cost()
-        fns = self._functions()
+        if self.aug is None:
+            self._build_cost()
+        else:
+            self._build_cost_aug()
+        fns = self._functions() if self.aug is None else self._functions_aug()
         #: The four functions as CasADi graphs (uncompiled), for composing them with others.
         self.graphs: list[ca.Function] = list(fns)
         self.compiled = False
@@ -392,7 +410,7 @@ class OCP:
         self._lin, self._prep, self.shift_prepare_fn, self.fix_x0_fn = fns
         self.a_sparsity = self._lin.sparsity_out(0)
         #: ``lin(w, r) -> (A, g, b)`` for this OCP's parameters (see :meth:`_functions`).
-        self.lin: ca.Function = self._lin if not parametric else self._bound(self._lin, 2)
+        self.lin: ca.Function = self._lin if not (parametric or self.aug) else self._bound(self._lin, 2)
         self._user_qp_options = dict(qp_options or {})
         self.qp_options: dict[str, Any] = {**HPIPM_DEFAULTS, **self._user_qp_options}
         self.qp = self._qp_solver(self.qp_options)
@@ -401,14 +419,15 @@ class OCP:
     def _bound(self, fn: ca.Function, n_in: int) -> ca.Function:
         """``fn`` with its last input (the parameter vector) fixed to this OCP's parameters."""
         args = [ca.MX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(n_in)]
-        return ca.Function(fn.name(), args, fn(*args, *self.param_args), fn.name_in()[:n_in], fn.name_out())
+        return ca.Function(fn.name(), args, fn(*args, *self.param_args, *self._dargs), fn.name_in()[:n_in],
+                           fn.name_out())
 
     def _qp_solver(self, hpipm_options: dict[str, Any]) -> ca.Function:
         """CasADi's HPIPM interface for this OCP's stage-wise QP, with the given HPIPM options."""
         N = self.N
         qp_opts: dict[str, Any] = {
             "N": N,
-            "nx": [NX] * (N + 1),
+            "nx": [self.nx] * (N + 1),
             "nu": [NV] * N + [0],
             "ng": [0] * (N + 1),
             "hpipm": hpipm_options,
@@ -433,6 +452,8 @@ class OCP:
             v_lo, v_hi = np.zeros(2), np.full(2, p.thrust_max)
         self.v_lo, self.v_hi = v_lo, v_hi
         xm = np.array(s.x_max)
+        if self.aug is not None:  # the auxiliary states (lagged input, previous command): loose bounds
+            xm = np.concatenate([xm, np.full(self.nx - NX, AUX_BOUND)])
         lbw = np.empty(self.nw)
         ubw = np.empty(self.nw)
         lbw[self._x_idx] = np.tile(-xm, self.N + 1)
@@ -469,6 +490,191 @@ class OCP:
             E[k * (NX + NV) + 1, 2 * k + 1] = 1.0
         self._E = E
         self._HE = ca.DM(ca.sparsify(ca.DM(self._H_np @ E)))
+
+    def _hessian_aug(self, G: Any) -> Any:
+        """H = 2 blockdiag(stage blocks) of the augmented OCP for the mixer G (DM, or SX on the symbols).
+
+        Stage k < N over [x_o, v]: Q on x, nothing on the lagged input m, and the rate penalty
+        (G v - c)' W (G v - c) on the previous command c and v, with R on G v; stage N: gamma Q on x.
+        """
+        s, N, nx, aug = self.s, self.N, self.nx, self.aug
+        assert aug is not None
+        n = nx + NV
+        Gm = G if isinstance(G, ca.SX) else ca.DM(G)
+        H = ca.SX(self.nw, self.nw) if isinstance(G, ca.SX) else ca.DM(self.nw, self.nw)
+        Rv = ca.mtimes([Gm.T, ca.diag(ca.DM(s.R)), Gm])
+        W = ca.diag(ca.DM(aug.rate_weight))
+        c0 = NX + aug.na  # the previous command's place in x_o
+        for k in range(N + 1):
+            i0 = k * n
+            for i in range(NX):
+                H[i0 + i, i0 + i] = 2 * s.Q[i] * (s.gamma if k == N else 1.0)
+            if k == N:
+                continue
+            Rk = Rv
+            if aug.nr:
+                Rk = Rv + ca.mtimes([Gm.T, W, Gm])
+                cross = -ca.mtimes(W, Gm)  # d^2 / dc dv
+                for i in range(NV):
+                    H[i0 + c0 + i, i0 + c0 + i] = 2 * aug.rate_weight[i]
+                    for j in range(NV):
+                        H[i0 + c0 + i, i0 + nx + j] = 2 * cross[i, j]
+                        H[i0 + nx + j, i0 + c0 + i] = 2 * cross[i, j]
+            for i in range(NV):
+                for j in range(NV):
+                    H[i0 + nx + i, i0 + nx + j] = 2 * Rk[i, j]
+        return H
+
+    def _build_cost_aug(self) -> None:
+        """The augmented OCP's Hessian and the blocks the direct path's HPIPM shim takes (Q diagonal, R, S)."""
+        N, nx = self.N, self.nx
+        n = nx + NV
+        H = self._hessian_aug(self.G)
+        self.H = ca.sparsify(H)
+        self._H_np = np.array(ca.densify(H))
+        blk = [self._H_np[k * n : k * n + n, k * n : k * n + n] / 2 for k in range(N)]
+        last = self._H_np[N * n :, N * n :] / 2
+        Qs = [b[:nx, :nx] for b in blk] + [last]
+        for Qk in Qs:  # the shim takes Q as a diagonal
+            assert np.count_nonzero(Qk - np.diag(np.diag(Qk))) == 0
+        self.stage_state_weights = np.array([np.diag(Qk) for Qk in Qs])
+        self.input_weight = blk[0][nx:, nx:]
+        #: The stage cross block S (2, nx_o) = d^2 cost / dv dx_o / 2 (HPIPM's S), the same at every stage.
+        self.cross_weight = blk[0][nx:, :nx]
+        E = np.zeros((self.nw, 2 * (N + 1)))
+        for k in range(N + 1):
+            E[k * n, 2 * k] = 1.0
+            E[k * n + 1, 2 * k + 1] = 1.0
+        self._E = E
+        self._HE = ca.DM(ca.sparsify(ca.DM(self._H_np @ E)))
+        # where the steady-state target goes in w: the inputs v (G^-1 u_s) and the previous commands (u_s)
+        Tv, Tc = np.zeros((self.nw, 2)), np.zeros((self.nw, 2))
+        c0 = NX + self.aug.na if self.aug is not None else NX
+        for k in range(N):
+            Tv[k * n + nx : k * n + nx + 2, :] = np.eye(2)
+            if self.aug is not None and self.aug.nr:
+                Tc[k * n + c0 : k * n + c0 + 2, :] = np.eye(2)
+        self._Tv, self._Tc = Tv, Tc
+
+    def _target(self, sym: Any, d: Any) -> tuple[Any, Any]:
+        """(v_s, u_s): the steady-state target in the decision inputs and in [T, M] (zeros unless offset-free)."""
+        aug = self.aug
+        assert aug is not None
+        if not aug.offset_free:
+            return ca.DM.zeros(2), ca.DM.zeros(2)
+        pp = self.params if sym is None else sym
+        u_s = aug.target(pp, d)
+        if self.s.input_set == "motors":
+            a1 = pp.a1
+            v_s = ca.vertcat(0.5 * (u_s[0] - u_s[1] / a1), 0.5 * (u_s[0] + u_s[1] / a1))
+        else:
+            v_s = u_s
+        return v_s, u_s
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """The disturbance estimate (2,) the functions are called with (zeros unless offset-free)."""
+        return np.array(self._dargs[0].nonzeros()) if self._dargs else np.zeros(2)
+
+    def w_reference(self, r: np.ndarray) -> np.ndarray:
+        """The reference of w (nw,) for r: positions from r, the target (offset-free) on the inputs."""
+        v_s, u_s = self._target(None, self._dargs[0])
+        return (self._E @ np.asarray(r, float).ravel() + self._Tv @ np.array(v_s).ravel()
+                + self._Tc @ np.array(u_s).ravel())
+
+    def set_disturbance(self, d: Any) -> None:
+        """The disturbance estimate (2,) the next preparation uses (offset-free); ignored otherwise."""
+        if self.aug is not None:
+            self._dargs = (ca.DM(d),)
+
+    def _functions_aug(self) -> list[ca.Function]:
+        """:meth:`_functions` for the augmented model (:mod:`uavrig.nmpc.augment`).
+
+        The same four functions, on the augmented stage (x_o, v); ``lin``, ``prep`` and ``shift_prep``
+        take the disturbance estimate d (2,) as a last input (after p when parametric): the stage's
+        prediction adds it to the input and, offset-free, the input cost is about the target
+        u_s(d) (:meth:`_target`).
+        """
+        aug = self.aug
+        assert aug is not None
+        N, nx = self.N, self.nx
+        n = nx + NV
+        w = ca.MX.sym("w", self.nw)
+        r = ca.MX.sym("r", 2 * (N + 1))
+        dm = ca.MX.sym("d", 2)
+        sym = self._sym
+        pm = [] if sym is None else [ca.MX.sym("p", NP)]
+        pnames = ["p"] * len(pm)
+        Z = ca.reshape(w[: N * n], n, N)
+        X, V = Z[:nx, :], Z[nx:, :]
+        X_next = ca.horzcat(X[:, 1:], w[N * n :])
+        if sym is None:
+            FJ = aug.ocp_stage(model_jacobian(self.params), [], self.s.substeps, self.G)
+            Xn, J = FJ.map("FJ_map", "serial", N, [2], [])(X, V, dm)
+            H = self.H
+            ds = ca.SX.sym("d", 2)
+            ts = ca.Function("uavrig_nmpc_target", [ds], list(self._target(None, ds)))
+            v_s, u_s = ts(dm)
+        else:
+            G = mixer(sym) if self.s.input_set == "motors" else ca.DM(self.G)
+            FJ = aug.ocp_stage(model_jacobian(sym), [sym.sym], self.s.substeps, G)
+            Xn, J = FJ.map("FJ_map", "serial", N, [2, 3], [])(X, V, dm, pm[0])
+            ds = ca.SX.sym("d", 2)
+            outs = list(self._target(sym, ds))
+            if self.s.input_set == "motors":
+                outs.append(self._hessian_aug(G))
+            ts = ca.Function("uavrig_nmpc_target", [sym.sym, ds], outs)
+            res = ts(pm[0], dm)
+            v_s, u_s = res[0], res[1]
+            H = res[2] if self.s.input_set == "motors" else self.H
+        lbw, ubw = ca.DM(self.lbw), ca.DM(self.ubw)
+        if sym is not None and self.s.input_set == "motors":
+            data = ca.Function("uavrig_nmpc_param_bounds", [sym.sym], list(self._parametric_data())[1:])
+            lbw, ubw = data(pm[0])
+        gaps = ca.vec(Xn - X_next)
+        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
+        minus_I = ca.DM(ca.Sparsity(N * nx, self.nw))
+        for k in range(N):
+            for i in range(nx):
+                minus_I[k * nx + i, (k + 1) * n + i] = -1.0
+        A = ca.horzcat(blocks, ca.MX(N * nx, nx)) + minus_I
+        Tv, Tc = ca.DM(ca.sparsify(ca.DM(self._Tv))), ca.DM(ca.sparsify(ca.DM(self._Tc)))
+        E = ca.DM(ca.sparsify(ca.DM(self._E)))
+
+        def w_ref(rr: Any) -> Any:
+            return ca.mtimes(E, rr) + ca.mtimes(Tv, v_s) + ca.mtimes(Tc, u_s)
+
+        g = ca.densify(ca.mtimes(H, w - w_ref(r)))  # dense: the lagged input has no weight
+        ins, names = [w, r, *pm, dm], ["w", "r", *pnames, "d"]
+        lin = ca.Function("uavrig_nmpc_lin", ins, [A, g, -gaps], names, ["A", "g", "b"])
+        A1, g1, b1 = lin(*ins)
+        prep = ca.Function("uavrig_nmpc_prep", ins, [A1, g1, b1, lbw - w, ubw - w], names,
+                           ["A", "g", "b", "lbx", "ubx"])
+        v_last = w[(N - 1) * n + nx : N * n]
+        x_last = w[N * n :]
+        F = FJ.slice("F", list(range(FJ.n_in())), [0])
+        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, dm, *pm))
+        r_now = ca.MX.sym("r_now", 2 * (N + 1))
+        e = w - w_ref(r_now)
+        cost = 0.5 * ca.bilin(H, e, e)
+        shift_prep = ca.Function(
+            "uavrig_nmpc_shift_prep",
+            [w, r_now, r, *pm, dm],
+            [cost, ws, *prep(ws, r, *pm, dm)],
+            ["w", "r_now", "r", *pnames, "d"],
+            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+        )
+        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
+        x0 = ca.MX.sym("x0", nx)
+        d0 = x0 - w[:nx]
+        fix_x0 = ca.Function(
+            "uavrig_nmpc_fix_x0",
+            [lbx, ubx, w, x0],
+            [ca.vertcat(d0, lbx[nx:]), ca.vertcat(d0, ubx[nx:])],
+            ["lbx", "ubx", "w", "x0"],
+            ["lbx_0", "ubx_0"],
+        )
+        return [lin, prep, shift_prep, fix_x0]
 
     def _parametric_data(self) -> tuple[Any, ...]:
         """The Hessian H and the bounds lbw, ubw on the symbolic parameters (what the motor set's depend on).
@@ -580,7 +786,7 @@ class OCP:
     # ----- helpers on w -----
     def states(self, w: np.ndarray) -> np.ndarray:
         """Predicted states (N + 1, 8) in w."""
-        return np.asarray(w).ravel()[self._x_idx].reshape(self.N + 1, NX)
+        return np.asarray(w).ravel()[self._x_idx].reshape(self.N + 1, self.nx)
 
     def decision_inputs(self, w: np.ndarray) -> np.ndarray:
         """Decision inputs v (N, 2) in w ([T, M] for box, [T_l, T_r] for motors)."""
@@ -613,12 +819,13 @@ class OCP:
         """Warm start: w (nw,) shifted one stage ahead; the last input is kept, x_N propagated by F."""
         w = np.asarray(w, float).ravel()
         out = np.empty_like(w)
-        n = NX + NV
+        nx = self.nx
+        n = nx + NV
         out[: (self.N - 1) * n] = w[n : self.N * n]
-        v_last = w[(self.N - 1) * n + NX : self.N * n]
+        v_last = w[(self.N - 1) * n + nx : self.N * n]
         x_last = w[self.N * n :]
-        out[(self.N - 1) * n : (self.N - 1) * n + NX] = x_last
-        out[(self.N - 1) * n + NX : self.N * n] = v_last
+        out[(self.N - 1) * n : (self.N - 1) * n + nx] = x_last
+        out[(self.N - 1) * n + nx : self.N * n] = v_last
         out[self.N * n :] = np.asarray(self.F(x_last, v_last)).ravel()
         return out
 
@@ -636,6 +843,9 @@ class OCP:
     def cost(self, w: np.ndarray, r: np.ndarray) -> float:
         """Objective of eq. 65 at w (nw,) for reference r (2 (N + 1),)."""
         w = np.asarray(w, float).ravel()
+        if self.aug is not None:
+            e = w - self.w_reference(r)
+            return float(0.5 * e @ self._H_np @ e)
         N, n = self.N, NX + NV
         X = np.empty((N + 1, NX))
         X[:N] = w[: N * n].reshape(N, n)[:, :NX]
@@ -647,7 +857,7 @@ class OCP:
     # ----- the QP and the SQP -----
     def prepare(self, w: np.ndarray | ca.DM, r: np.ndarray) -> tuple[ca.DM, ...]:
         """Preparation phase: the QP data (A, g, b, lbx, ubx) at the linearization point w (nw,)."""
-        return tuple(self._prep(w, r, *self.param_args))
+        return tuple(self._prep(w, r, *self.param_args, *self._dargs))
 
     def shift_prepare(
         self, w: np.ndarray | ca.DM, r_now: np.ndarray, r_next: np.ndarray
@@ -657,7 +867,7 @@ class OCP:
         Returns (the objective of the plan w for the reference r_now, the warm start = w shifted one
         stage as in :meth:`shift`, the QP data there for the next sample's reference r_next).
         """
-        cost, ws, *data = self.shift_prepare_fn(w, r_now, r_next, *self.param_args)
+        cost, ws, *data = self.shift_prepare_fn(w, r_now, r_next, *self.param_args, *self._dargs)
         return float(cost), ws, tuple(data)
 
     def feedback(

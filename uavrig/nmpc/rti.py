@@ -58,33 +58,41 @@ class FusedRTI:
             self.library = None
         self.rti_in, self.rti_out = fns
         self.param_args = ocp.param_args
+        #: rti_in's extra inputs: the parameter vector with the model's additions when parametric, else none.
+        self.in_args = ocp.param_args if ekf.aug is not None else ()
         self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
 
     def _functions(self) -> list[ca.Function]:
         ocp, ekf = self.ocp, self.ekf
         _lin, _prep, shift_prep, fix_x0 = ocp.graphs
-        update, predict = ekf.graphs
-        nw = ocp.nw
-        x, y = ca.MX.sym("x", NX), ca.MX.sym("y", NY)
-        P = ca.MX.sym("P", NX, NX)
+        update, predict = ekf.graphs[:2]
+        nw, nxe = ocp.nw, ekf.nx
+        x, y = ca.MX.sym("x", nxe), ca.MX.sym("y", NY)
+        P = ca.MX.sym("P", nxe, nxe)
         lbx, ubx, w = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw), ca.MX.sym("w", nw)
+        pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
         x_u, P_u = update(x, P, y)
-        lb0, ub0 = fix_x0(lbx, ubx, w, x_u)
+        # with the model's additions (uavrig.nmpc.augment) the OCP starts from the state predicted
+        # through the commands in flight, which takes the parameters when parametric: rti_in's input p
+        aug = ekf.aug is not None
+        pin_in = pm if aug else []
+        x0 = ekf.graphs[2](x_u, *pin_in) if aug else x_u
+        lb0, ub0 = fix_x0(lbx, ubx, w, x0)
         rti_in = ca.Function(
-            "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w], [x_u, P_u, lb0, ub0],
-            ["x", "P", "y", "lbx", "ubx", "w"], ["x_u", "P_u", "lbx_0", "ubx_0"],
+            "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w, *pin_in], [x_u, P_u, lb0, ub0],
+            ["x", "P", "y", "lbx", "ubx", "w", *["p"] * len(pin_in)], ["x_u", "P_u", "lbx_0", "ubx_0"],
         )
         dx, ok = ca.MX.sym("dx", nw), ca.MX.sym("ok")
         r, r_next = ca.MX.sym("r", 2 * (ocp.N + 1)), ca.MX.sym("r_next", 2 * (ocp.N + 1))
-        pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
         plan = ca.if_else(ok, w + dx, w)  # if_else: a NaN step does not leak into the fallback plan
-        v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.DM(ocp.v_hi))
+        nx = ocp.nx
+        v = ca.fmin(ca.fmax(plan[nx : nx + NV], ca.DM(ocp.v_lo)), ca.DM(ocp.v_hi))
         if ocp.parametric:  # the mixer, the arm and the motor limit from the parameter vector
             sym = SymbolicParams(ocp.params)
             consts = ca.Function("uavrig_nmpc_mixer", [sym.sym], [mixer(sym), sym.a1, sym.thrust_max])
             G_mix, a1, t_max = consts(pm[0])
             if ocp.s.input_set == "motors":  # the bounds on v are [0, thrust_max]
-                v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.vertcat(t_max, t_max))
+                v = ca.fmin(ca.fmax(plan[nx : nx + NV], ca.DM(ocp.v_lo)), ca.vertcat(t_max, t_max))
         else:
             G_mix, a1, t_max = ca.DM(mixer(ocp.params)), ocp.params.a1, ocp.params.thrust_max
         G = G_mix if ocp.s.input_set == "motors" else ca.DM(ocp.G)
@@ -94,7 +102,10 @@ class FusedRTI:
         clipped = ca.vertcat(ca.fmin(ca.fmax(left, 0.0), t_max), ca.fmin(ca.fmax(right, 0.0), t_max))
         u_motors = ca.mtimes(G_mix, clipped)
         x_p, P_p = predict(x, P, u_motors, *pm)
-        cost, w_s, *data = shift_prep(plan, r, r_next, *pm)
+        # with the additions the next preparation takes the disturbance estimate (zeros unless offset-free)
+        a = ekf.aug
+        d_args = [x_p[NX + a.na : NX + a.na + 2] if a.nd else ca.DM.zeros(2)] if a is not None else []
+        cost, w_s, *data = shift_prep(plan, r, r_next, *pm, *d_args)
         rti_out = ca.Function(
             "uavrig_nmpc_rti_out",
             [w, dx, ok, x, P, r, r_next, *pm],
@@ -108,7 +119,7 @@ class FusedRTI:
         """EKF update with y (4,) and the prepared ``data`` at w with x_0 fixed; returns (x_u, the QP data)."""
         ekf = self.ekf
         A, g, b, lbx, ubx = data
-        ekf.x_dm, ekf.P_dm, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w)
+        ekf.x_dm, ekf.P_dm, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w, *self.in_args)
         return ekf.x_dm, (A, g, b, lb0, ub0)
 
     def advance(self, w: Any, dx: Any, ok: bool, r: Any, r_next: Any) -> tuple[Any, float, Any, tuple[Any, ...]]:
