@@ -227,14 +227,16 @@ def test_augmented_ocp_converges_to_ipopts_solution_of_the_same_problem(params: 
     assert abs(ocp.cost(sol.w, r) - ocp.cost(w_ip, r)) <= 1e-6 * ocp.cost(w_ip, r)
 
 
-@pytest.mark.parametrize("name", ["robust-load-nmpc-robust", "robust-load-nmpc-offset-free", "robust-timing-nmpc-robust"])
+@pytest.mark.parametrize(
+    "name", ["robust-load-nmpc-robust", "robust-load-nmpc-offset-free", "robust-timing-nmpc-robust"]
+)
 def test_the_documented_nmpc_sweeps_are_the_builtin_samples(name: str) -> None:
     """tools/sweeps/*.yaml (docs/nmpc.md's sweep runs) plan at full count with their controllers checked,
     on the built-in sweep's samples (the same quantities, values and seeds)."""
     from pathlib import Path
 
-    from uavrig.sweep.spec import load_sweep
     from uavrig.sweep.run import plan
+    from uavrig.sweep.spec import load_sweep
 
     path = Path(__file__).resolve().parents[2] / "tools" / "sweeps" / f"{name}.yaml"
     sw = load_sweep(str(path))
