@@ -111,7 +111,13 @@ class NMPCController(Controller):
             one library serves every parameter set of the same structure, so a sweep over the
             parameters compiles once); False folds them into the code as constants.
         qp_options: HPIPM options (for example ``{"iter_max": 30}``).
-        ekf: EKF tuning, keys Q (8), R (4), p0_velocity (see :mod:`uavrig.nmpc.ekf`).
+        ekf: EKF tuning, keys Q (8), R (4), p0_velocity, Q_disturbance, p0_disturbance, Q_lag (see
+            :mod:`uavrig.nmpc.ekf`).
+        latency: The rig's latency the model includes: ``motor_tau``, ``command_delay``,
+            ``measurement_delay`` [s] (0 each: none); see :mod:`uavrig.nmpc.augment`.
+        offset_free: Input disturbances [d_T, d_M] in the EKF and the steady-state target that cancels
+            them (False).
+        rate_weight: The motor-rate penalty's diagonal on [T, M] per sample ([0, 0]: off).
     """
 
     name: ClassVar[str] = "nmpc"
