@@ -429,7 +429,8 @@ def test_presets_match_the_thesis() -> None:
     assert NMPCController.default_preset == "n30"
     assert [PRESETS[p]["N"] for p in ("n4", "n8", "n30", "q1", "q2", "q3")] == [4, 8, 30, 12, 12, 12]
     assert PRESETS["q3"]["Q"] == [80, 80, 200, 200, 20, 20, 20, 20]
-    assert all(PRESETS[p]["gamma"] == 20.0 and PRESETS[p]["input_set"] == "box" for p in PRESETS)
+    thesis = ("n4", "n8", "n30", "q1", "q2", "q3")  # the robust preset is not the thesis's (test_nmpc_robust.py)
+    assert all(PRESETS[p]["gamma"] == 20.0 and PRESETS[p]["input_set"] == "box" for p in thesis)
 
 
 def test_cache_builds_once_and_works_without_compiler(
