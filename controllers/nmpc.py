@@ -22,6 +22,7 @@ from uavrig.controllers._linear import check_keys
 
 from uavrig import coords, validate
 from uavrig.controller import STEP_PATHS, TRUTH_LABEL, Controller, DesignModel, Reference, Status, StepInfo
+from uavrig.nmpc.augment import Augmentation, Latency
 from uavrig.nmpc.direct import DirectRTI, shim_library
 from uavrig.nmpc.ekf import EKF, EKFSettings
 from uavrig.nmpc.ocp import OCP, Q_THESIS, R_THESIS, OCPSettings, QPResult, qp_status_text
@@ -45,9 +46,15 @@ PRESETS: dict[str, dict[str, Any]] = {
     "q1": {"N": 12, "Q": [15, 15, 10, 10, 10, 10, 10, 10], **_COMMON},
     "q2": {"N": 12, "Q": [40, 40, 40, 40, 10, 10, 10, 10], **_COMMON},
     "q3": {"N": 12, "Q": [80, 80, 200, 200, 20, 20, 20, 20], **_COMMON},
+    # for the real rig (docs/nmpc.md, "Offset-free NMPC on a late rig"): n30's weights in the motor
+    # polytope, the lab's delays, a 30 ms motor lag, input disturbances and a motor-rate penalty
+    "robust": {"N": 30, "Q": list(Q_THESIS), "R": list(R_THESIS), "gamma": 20.0, "input_set": "motors",
+               "latency": {"motor_tau": 0.03, "command_delay": 0.01, "measurement_delay": 0.01},
+               "offset_free": True, "rate_weight": [0.1, 5.0]},
 }
 
 _EKF_OWNER = "nmpc: ekf"
+_LATENCY_OWNER = "nmpc: latency"
 
 _warned: set[str] = set()
 
@@ -84,6 +91,11 @@ class ControllerSettings:
     qp_interface: str = validate.setting("direct", validate.Choice(QP_INTERFACES))
     qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
     ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    latency: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    offset_free: bool = validate.setting(False, validate.Boolean())
+    rate_weight: tuple[float, ...] = validate.setting(
+        (0.0, 0.0), validate.ListOf(validate.Number(lo=0), length=2, what="finite numbers >= 0")
+    )
 
     def __post_init__(self) -> None:
         validate.check_fields(self, owner="nmpc")
@@ -112,7 +124,13 @@ class NMPCController(Controller):
             one library serves every parameter set of the same structure, so a sweep over the
             parameters compiles once); False folds them into the code as constants.
         qp_options: HPIPM options (for example ``{"iter_max": 30}``).
-        ekf: EKF tuning, keys Q (8), R (4), p0_velocity (see :mod:`uavrig.nmpc.ekf`).
+        ekf: EKF tuning, keys Q (8), R (4), p0_velocity, Q_disturbance, p0_disturbance, Q_lag (see
+            :mod:`uavrig.nmpc.ekf`).
+        latency: The rig's latency the model includes: ``motor_tau``, ``command_delay``,
+            ``measurement_delay`` [s] (0 each: none); see :mod:`uavrig.nmpc.augment`.
+        offset_free: Input disturbances [d_T, d_M] in the EKF and the steady-state target that cancels
+            them (False).
+        rate_weight: The motor-rate penalty's diagonal on [T, M] per sample ([0, 0]: off).
     """
 
     name: ClassVar[str] = "nmpc"
@@ -124,8 +142,10 @@ class NMPCController(Controller):
                                   "RTI + HPIPM, EKF estimator")
 
     @classmethod
-    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings]:
-        """(own settings, OCPSettings, EKFSettings) from the merged settings; ValueError naming a bad key."""
+    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings, Augmentation]:
+        """(own settings, OCPSettings, EKFSettings, the model's additions) from the merged settings;
+        ValueError naming a bad key.
+        """
         check_keys(settings, (*_OCP_KEYS, *_OWN_KEYS), cls.name)
         own = validate.settings_from(
             ControllerSettings, {k: v for k, v in settings.items() if k in _OWN_KEYS}, owner=cls.name
@@ -136,7 +156,12 @@ class NMPCController(Controller):
         ekf_settings = validate.settings_from(
             EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=Ts, substeps=ocp_settings.substeps
         )
-        return own, ocp_settings, ekf_settings
+        latency = validate.settings_from(Latency, own.latency, owner=_LATENCY_OWNER)
+        aug = Augmentation(latency, own.offset_free, (float(own.rate_weight[0]), float(own.rate_weight[1])), Ts)
+        if aug.active and own.estimator == "truth":
+            raise ValueError("nmpc: estimator 'truth' takes none of latency, offset_free, rate_weight "
+                             "(they live in the EKF's model)")
+        return own, ocp_settings, ekf_settings, aug
 
     @classmethod
     def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
@@ -145,7 +170,11 @@ class NMPCController(Controller):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        own, self.ocp_settings, ekf_settings = self._checked(self.settings, design.Ts)
+        own, self.ocp_settings, ekf_settings, aug = self._checked(self.settings, design.Ts)
+        #: The model's additions (:mod:`uavrig.nmpc.augment`), None when all are off (eq. 65 as printed).
+        self.aug: Augmentation | None = aug if aug.active else None
+        #: The OCP's stage k is the plant's state at t + command delay + k Ts (with the delays modelled).
+        self.reference_shift = aug.latency.command_delay if self.aug is not None else 0.0
         self.config = own
         self.estimator: str = own.estimator
         self.budget_s = own.budget_fraction * design.Ts
@@ -153,8 +182,8 @@ class NMPCController(Controller):
         self.sqp_tol = own.sqp_tol
         p = design.params
         self.ocp = OCP(p, self.ocp_settings, compile=own.compile, parametric=own.parametric,
-                       qp_options=own.qp_options)
-        self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric)
+                       qp_options=own.qp_options, aug=self.aug)
+        self.ekf = EKF(p, ekf_settings, compile=own.compile, parametric=own.parametric, aug=self.aug)
         self._zero_step = ca.DM.zeros(self.ocp.nw)
         self._fused, self._direct, why = self._build_paths(own)
         #: The execution path of the steps after a run's first (``uavrig.controller.STEP_PATHS``):
@@ -303,24 +332,35 @@ class NMPCController(Controller):
         return x
 
     def _estimate(self, y: np.ndarray) -> tuple[Any, np.ndarray]:
-        """The state the QP starts from: (as passed to the OCP, as numpy (8,))."""
+        """The state the QP starts from (as passed to the OCP) and the plant's state estimate (numpy (8,)).
+
+        With the model's additions the OCP starts from the state predicted through the commands in
+        flight (:meth:`uavrig.nmpc.ekf.EKF.ocp_state_dm`); the estimate is the filter's first 8 entries.
+        """
         if self.estimator == "truth":
             x_hat = self._take_true_state()
             return x_hat, x_hat
         x0 = self.ekf.update_dm(y)
-        return x0, np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
+        x_hat = np.array(x0.nonzeros())  # nonzeros(): a tenth of full()'s time for a dense vector
+        if self.aug is not None:
+            return self.ekf.ocp_state_dm(), x_hat[: coords.NX]
+        return x0, x_hat
 
-    def _problem(self, t: float, x_hat: np.ndarray) -> tuple[Any, Any, tuple[Any, ...]]:
-        """(reference vector, warm start, QP data) for the sample at t: the prepared ones, or made now."""
+    def _problem(self, t: float, x0: Any) -> tuple[Any, Any, tuple[Any, ...]]:
+        """(reference vector, warm start, QP data) for the sample at t from the OCP's first state x0: the
+        prepared ones, or made now.
+        """
         prepared, self._prepared = self._prepared, None
         if prepared is not None and same_time(prepared[0], t):
             _, r, guess, data = prepared
             return r, guess, data
         # first sample, or not at the time the preparation was made for: prepare now
         assert self._reference is not None
-        r = self.ocp.reference_vector(self._reference, t)
-        guess = ca.DM(self.ocp.initial_guess(x_hat)) if self._guess is None else self._guess
-        return r, guess, self.ocp.prepare(guess, r)
+        ocp = self.ocp
+        r = ocp.reference_vector(self._reference, t + self.reference_shift)
+        guess = ca.DM(ocp.initial_guess(np.array(ca.DM(x0).nonzeros()))) if self._guess is None else self._guess
+        ocp.set_disturbance(self.ekf.disturbance())
+        return r, guess, ocp.prepare(guess, r)
 
     def _guarded_solve(
         self, x0: Any, r: Any, guess: Any, data: tuple[Any, ...]
@@ -334,7 +374,7 @@ class NMPCController(Controller):
     def _input_from(self, plan: Any) -> np.ndarray:
         """The plan's first input u = [T, M] (2,), its decision input clipped to the bounds (QP round-off only)."""
         ocp = self.ocp
-        v = np.clip(np.array(plan[coords.NX : coords.NX + 2].nonzeros()), ocp.v_lo, ocp.v_hi)
+        v = np.clip(np.array(plan[ocp.nx : ocp.nx + 2].nonzeros()), ocp.v_lo, ocp.v_hi)
         return ocp.G @ v
 
     def _prepare_next(self, t: float, plan: Any, r: Any) -> float:
@@ -347,7 +387,8 @@ class NMPCController(Controller):
         t_next = t + self.design.Ts
         # as a CasADi matrix once: it is passed twice (here and as the next sample's r), and each
         # numpy argument of a CasADi function is converted on every call (10-40 us for this size)
-        r_next = ca.DM(ocp.reference_vector(self._reference, t_next))
+        r_next = ca.DM(ocp.reference_vector(self._reference, t_next + self.reference_shift))
+        ocp.set_disturbance(self.ekf.disturbance())
         cost, self._guess, data_next = ocp.shift_prepare(plan, r, r_next)
         self._prepared = (t_next, r_next, self._guess, data_next)
         return cost
@@ -358,7 +399,7 @@ class NMPCController(Controller):
         The first sample of a run, and every sample of a set-up without the fused functions.
         """
         x0, x_hat = self._estimate(y)
-        r, guess, data = self._problem(t, x_hat)
+        r, guess, data = self._problem(t, x0)
         t0 = time.perf_counter()
         failed, w, iterations, qp_iters, message, qp_time = self._guarded_solve(x0, r, guess, data)
         feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
@@ -389,7 +430,7 @@ class NMPCController(Controller):
         _, r, guess, data = prepared
         self._prepared = None
         x0, qdata = fused.feedback_in(y, data, guess)
-        x_hat = np.array(x0.nonzeros())
+        x_hat = np.array(x0.nonzeros())[: coords.NX]
         t0 = time.perf_counter()
         try:
             res = self._qp(qdata, guess, x0)
@@ -400,7 +441,7 @@ class NMPCController(Controller):
             message = f"solver raised {type(exc).__name__}: {exc}"
         feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
-        r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next))  # converted once (see step)
+        r_next = ca.DM(self.ocp.reference_vector(self._reference, t_next + self.reference_shift))  # converted once
         u_dm, cost, self._guess, data_next = fused.advance(guess, dx, status is Status.OK, r, r_next)
         self._prepared = (t_next, r_next, self._guess, data_next)
         u = np.array(u_dm.nonzeros())
@@ -424,7 +465,8 @@ class NMPCController(Controller):
             message = f"solver raised {type(exc).__name__}: {exc}"
         feedback_time, overrun, status, message = self._feedback_done(t_start, failed, message)
         t_next = t + self.design.Ts
-        u, cost = d.advance(status is Status.OK, self.ocp.reference_vector(self._reference, t_next))
+        r_next = self.ocp.reference_vector(self._reference, t_next + self.reference_shift)
+        u, cost = d.advance(status is Status.OK, r_next)
         self._direct_next = t_next
         t_end = time.perf_counter()
         cpu = time.thread_time() - c_start
@@ -495,9 +537,22 @@ class NMPCController(Controller):
                 "cost": cost if not failed else float("nan"),
                 "state_bound_excess": max(excess, 0.0),
                 "step_path": float(STEP_PATHS.index(path)),
+                **self._disturbance_values(),
             },
             message=message,
         )
+
+    def _disturbance_values(self) -> dict[str, float]:
+        """Offset-free: the EKF's input disturbance estimate after this sample's update (d_T_hat, d_M_hat)."""
+        aug = self.aug
+        if aug is None or not aug.nd:
+            return {}
+        if self._direct_live and self._direct is not None:
+            i0 = coords.NX + aug.na
+            d = self._direct.x_upd[i0 : i0 + 2]
+        else:
+            d = self.ekf.disturbance()
+        return {"d_T_hat": float(d[0]), "d_M_hat": float(d[1])}
 
     # ----- internals -----
     def _solve(
@@ -535,7 +590,7 @@ class NMPCController(Controller):
         if self._direct_live:
             assert self._direct is not None
             w = self._direct.plan
-            return self.ocp.states(w), self.ocp.inputs(w)
+            return self.ocp.states(w)[:, : coords.NX], self.ocp.inputs(w)
         if self._guess is None:
             return None
-        return self.ocp.states(self._guess), self.ocp.inputs(self._guess)
+        return self.ocp.states(self._guess)[:, : coords.NX], self.ocp.inputs(self._guess)

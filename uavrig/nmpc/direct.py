@@ -167,11 +167,17 @@ class DirectRTI:
         N, nw, nr = ocp.N, ocp.nw, 2 * (ocp.N + 1)
         nnz = ocp.a_sparsity.nnz()
         z = np.zeros
-        self.x_pred, self.P_pred = z(NX), z(NX * NX)  # the EKF's state between samples
-        self.x_upd, self.P_upd = z(NX), z(NX * NX)  # the estimate (or the true state) of this sample
+        nxe = NX if fused.ekf is None else fused.ekf.nx  # 8, or the augmented filter's state (uavrig.nmpc.augment)
+        self.nxe = nxe
+        self.x_pred, self.P_pred = z(nxe), z(nxe * nxe)  # the EKF's state between samples
+        self.x_upd, self.P_upd = z(nxe), z(nxe * nxe)  # the estimate (or the true state) of this sample
+        #: With the model's additions: the OCP's first state (nx), predicted through the commands in flight.
+        self.x_0 = z(ocp.nx)
+        #: With the model's additions: the disturbance estimate (2,) ``rti_prep`` takes (zeros unless offset-free).
+        self.d = z(2)
         self.y = z(4)
         self.lbx, self.ubx, self.lb0, self.ub0 = z(nw), z(nw), z(nw), z(nw)
-        self.A, self.g, self.b = z(nnz), z(nw), z(N * NX)
+        self.A, self.g, self.b = z(nnz), z(nw), z(N * ocp.nx)
         self.W = [z(nw), z(nw)]  # the plan, double-buffered (rti_out reads one, writes the other)
         self.w_sqp = z(nw)  # SQP iterations: the plan after all steps but the last
         self.R = [z(nr), z(nr)]  # this sample's and the next sample's reference vectors
@@ -198,10 +204,16 @@ class DirectRTI:
         self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
         self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
         self._opt, self._opt_set = opt_values, opt_set
-        self._handle = sdll.uavrig_hpipm_create(N, NX, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
+        self._handle = sdll.uavrig_hpipm_create(N, ocp.nx, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
                                                 _ptr(self._rm), mode, _ptr(self._opt), _ptr(self._opt_set))
         if not self._handle:
             raise MemoryError("HPIPM's workspace could not be allocated")
+        S = getattr(ocp, "cross_weight", None)  # the motor-rate penalty's cross block (uavrig.nmpc.augment)
+        if S is not None and np.any(S):
+            self._s_blk = np.ascontiguousarray(np.asarray(S, float).T.ravel())  # column-major nu x nx
+            sdll.uavrig_hpipm_set_S.restype = None
+            sdll.uavrig_hpipm_set_S.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            sdll.uavrig_hpipm_set_S(self._handle, _ptr(self._s_blk))
         sdll.uavrig_hpipm_free.restype = None
         sdll.uavrig_hpipm_free.argtypes = [ctypes.c_void_p]
         self._free = sdll.uavrig_hpipm_free
@@ -220,16 +232,18 @@ class DirectRTI:
         named = {
             "in": {"x": self.x_upd if self.truth else self.x_pred, "P": self.P_pred, "y": self.y, "lbx": self.lbx,
                    "ubx": self.ubx, "w": self.W[c]},
-            "in_out": {"x_u": self.x_upd, "P_u": self.P_upd, "lbx_0": self.lb0, "ubx_0": self.ub0},
+            "in_out": {"x_u": self.x_upd, "P_u": self.P_upd, "x_0": self.x_0, "lbx_0": self.lb0, "ubx_0": self.ub0},
             "out": {"w": w, "dx": self.dw, "ok": self.ok[ok], "x": self.x_upd, "P": self.P_upd, "r": self.R[c],
                     "r_next": self.R[1 - c]},
             "out_out": {"u": self.u, "x_p": self.x_pred, "P_p": self.P_pred, "cost": self.cost, "w_s": self.W[1 - c],
                         "A": self.A, "g": self.g, "b": self.b, "lbx": self.lbx, "ubx": self.ubx},
-            "prep": {"w": self.w_sqp, "r": self.R[c]},
+            "prep": {"w": self.w_sqp, "r": self.R[c], "d": self.d},
             "prep_out": {"A": self.A, "g": self.g, "b": self.b, "lbx": self.lbx, "ubx": self.ubx},
         }
         if self.p is not None:
             named["out"]["p"] = named["prep"]["p"] = self.p
+            if self.fused.in_args:  # rti_in takes p with the model's additions
+                named["in"]["p"] = self.p
         return named
 
     def _bind(self, fn: ca.Function, c: int, base: int = 0, ok: int = 0) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -274,7 +288,8 @@ class DirectRTI:
         c = self.cur
         A = ca.DM(self.ocp.a_sparsity, self.A.tolist())
         data = (A, ca.DM(self.g), ca.DM(self.b), ca.DM(self.lbx), ca.DM(self.ubx))
-        return (ca.DM(self.x_pred), ca.DM(self.P_pred.reshape(NX, NX, order="F")), ca.DM(self.W[c]), ca.DM(self.R[c]),
+        nxe = self.nxe
+        return (ca.DM(self.x_pred), ca.DM(self.P_pred.reshape(nxe, nxe, order="F")), ca.DM(self.W[c]), ca.DM(self.R[c]),
                 data)
 
     @property
@@ -287,7 +302,7 @@ class DirectRTI:
         """EKF update with y (4,) and x_0 into the step bounds; returns the estimate x_k|k (8,) (a copy)."""
         self.y[:] = y
         self._in(self.cur)
-        return self.x_upd.copy()
+        return self.x_upd[:NX].copy()
 
     def set_state(self, x: np.ndarray) -> np.ndarray:
         """(The true state) x (8,) into the step bounds' x_0 block; returns it (a copy)."""
@@ -314,11 +329,17 @@ class DirectRTI:
         else:
             np.add(self.W[c], self.dw, out=self.w_sqp)
         self._base = 1
+        aug = self.ocp.aug
+        if aug is not None and aug.nd:  # the disturbance this sample's QP was prepared with: the prediction's
+            i0 = NX + aug.na
+            self.d[:] = self.x_pred[i0 : i0 + 2]
         self._prep(c)
         self.lb0[:] = self.lbx  # fix_x0: the x_0 block of the step bounds x_0 - w_0
         self.ub0[:] = self.ubx
-        np.subtract(self.x_upd, self.w_sqp[:NX], out=self.lb0[:NX])
-        self.ub0[:NX] = self.lb0[:NX]
+        nx = self.ocp.nx
+        x0 = self.x_0 if self.fused.augmented else self.x_upd  # the OCP's first state
+        np.subtract(x0, self.w_sqp[:nx], out=self.lb0[:nx])
+        self.ub0[:nx] = self.lb0[:nx]
 
     def advance(self, ok: bool, r_next: np.ndarray) -> tuple[np.ndarray, float]:
         """The input and the next preparation (the step applied when ``ok``, else the plan's next input).
@@ -335,15 +356,16 @@ class DirectRTI:
 
 def a_map(ocp: OCP) -> np.ndarray:
     """For each nonzero of the gap Jacobian (CCS order), its place in the stage blocks A_k, B_k; -1 for -I."""
-    n = NX + NV
+    nx = ocp.nx
+    n = nx + NV
     sp = ocp.a_sparsity
     colind, row = sp.colind(), sp.row()
     out = np.full(sp.nnz(), -1, dtype=np.int32)
     for j in range(sp.size2()):
         kc, within = divmod(j, n)
         for e in range(colind[j], colind[j + 1]):
-            k, ii = divmod(row[e], NX)
+            k, ii = divmod(row[e], nx)
             if kc == k:
-                base = k * NX * n
-                out[e] = base + ii + within * NX if within < NX else base + NX * NX + ii + (within - NX) * NX
+                base = k * nx * n
+                out[e] = base + ii + within * nx if within < nx else base + nx * nx + ii + (within - nx) * nx
     return out
