@@ -43,9 +43,10 @@ def build(out: Path, *args: str) -> Path:
     return out
 
 
-def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray, overrides: dict | None = None) -> np.ndarray:
+def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray, overrides: dict | None = None,
+                  preset: str | None = None) -> np.ndarray:
     """The Python NMPC's inputs on the measurements y with the reference held (as the HIL client does)."""
-    _, cls, _, preset, settings = sim.resolve(sc, "nmpc", overrides=overrides)
+    _, cls, _, preset, settings = sim.resolve(sc, "nmpc", preset=preset, overrides=overrides)
     ctrl = build_controller(cls, sim.make_design(sc), preset=preset, settings=settings)
     held = HeldReference()
     ctrl.reset(held)
@@ -57,12 +58,14 @@ def python_inputs(sc: Scenario, y: np.ndarray, ref: np.ndarray, overrides: dict 
     return np.array(out)
 
 
-def replay(lib: Path, sc: Scenario, overrides: dict | None = None) -> tuple[np.ndarray, np.ndarray, str]:
+def replay(lib: Path, sc: Scenario, overrides: dict | None = None,
+           preset: str | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """The example on a closed-loop run's samples: (its output (K, 5), the Python NMPC's inputs, its stderr)."""
-    run = sim.run(sc, "nmpc", overrides=overrides)
+    run = sim.run(sc, "nmpc", preset=preset, overrides=overrides)
     lines = "\n".join(" ".join(repr(float(v)) for v in (*r, *y)) for r, y in zip(run.reference, run.y, strict=True))
     r = subprocess.run([str(lib / "example")], input=lines + "\n", capture_output=True, text=True, check=True)
-    return np.loadtxt(r.stdout.splitlines(), ndmin=2), python_inputs(sc, run.y, run.reference, overrides), r.stderr
+    return (np.loadtxt(r.stdout.splitlines(), ndmin=2), python_inputs(sc, run.y, run.reference, overrides, preset),
+            r.stderr)
 
 
 @needs_cc
@@ -88,6 +91,26 @@ def test_exported_nmpc_set_ups_replay_the_python_nmpc(tmp_path, overrides):
     args = [a for k, v in overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
     lib = build(tmp_path / "nmpc", *args)
     c, py, _ = replay(lib, shortened("scenario3", 10.0), overrides)
+    np.testing.assert_allclose(c[:, :2], py, rtol=0, atol=TOL_N)
+
+
+@pytest.mark.slow  # a build per set-up: 10-20 s each
+@needs_cc
+@pytest.mark.parametrize(("name", "overrides"), [
+    ("lab", {}),  # the robust preset as it is: lag, delays, offset-free, the rate penalty (HPIPM's S)
+    ("scenario3", {"parametric": False, "sqp_iterations": 3}),  # rti_in without p, x_0 for the SQP iterations
+    ("lab", {"offset_free": False, "rate_weight": [0, 0]}),  # the latency alone: no d, no S
+], ids=["robust-lab", "robust-sqp-folded", "latency-only"])
+def test_exported_robust_nmpc_replays_the_python_nmpc(tmp_path, name, overrides):
+    import json
+
+    args = [a for k, v in overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
+    lib = build(tmp_path / "nmpc", "--preset", "robust", "--scenario", name, *args)
+    info = json.loads((lib / "nmpc.json").read_text())
+    assert info["additions"]["ocp_states"] > 8 and info["additions"]["ekf_states"] > 8
+    c, py, _ = replay(lib, shortened(name, 10.0), overrides or None, preset="robust")
+    assert c.shape == (200, 5) and np.all(c[:, 2] == 0)  # every step OK (no fallback)
+    # the same functions and QPs as the Python NMPC's direct path, the bound as above
     np.testing.assert_allclose(c[:, :2], py, rtol=0, atol=TOL_N)
 
 
@@ -130,11 +153,11 @@ def serve_against(sc: Scenario, client) -> tuple:
 
 @pytest.mark.slow  # two 400-sample lockstep runs and a build per scenario: 40-90 s
 @needs_cc
-@pytest.mark.parametrize("name", ["scenario3", "lab"])
-def test_c_nmpc_hil_client_equals_the_python_nmpc_lockstep(tmp_path, name):
+@pytest.mark.parametrize(("name", "preset"), [("scenario3", None), ("lab", None), ("lab", "robust")])
+def test_c_nmpc_hil_client_equals_the_python_nmpc_lockstep(tmp_path, name, preset):
     sc = shortened(name, 400 * load_scenario(name).Ts)  # 400 samples: the whole 20 s run
-    lib = build(tmp_path / name, "--scenario", name)
-    py, _ = serve_against(sc, lambda port: run_client("nmpc", port=port, scenario=sc))
+    lib = build(tmp_path / name, "--scenario", name, *(("--preset", preset) if preset else ()))
+    py, _ = serve_against(sc, lambda port: run_client("nmpc", port=port, scenario=sc, preset=preset))
     c, proc = serve_against(sc, lambda port: subprocess.run([str(lib / "hil_client"), "127.0.0.1", str(port)],
                                                             capture_output=True, text=True, timeout=300, check=False))
     assert proc.returncode == 0, proc.stderr

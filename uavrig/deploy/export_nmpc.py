@@ -2,7 +2,8 @@
 
 The library runs, per sample, what the Python NMPC's direct path runs (:mod:`uavrig.nmpc.direct`):
 the same CasADi functions (the fused ``rti_in`` / ``rti_out`` of :class:`uavrig.nmpc.rti.FusedRTI`,
-the OCP's ``prep`` and ``shift_prep`` and the EKF's ``predict`` for a run's first sample), generated
+the OCP's ``prep`` and ``shift_prep`` and the EKF's ``predict`` for a run's first sample, and with the
+model's additions of :mod:`uavrig.nmpc.augment` the EKF's ``x0``, the QP's first state), generated
 as C by CasADi here, and the same QP through HPIPM's C API. What is fixed C is
 ``c_nmpc/uavrig_nmpc.c`` (the sample's sequence, HPIPM's set-up); what changes from design to design
 is written here:
@@ -11,8 +12,9 @@ is written here:
     CasADi's generated code of the functions (their unused arguments marked so that the build is
     clean at ``-Wall -Wextra``);
 ``uavrig_nmpc_data.h``
-    the sizes, the constants (the weights HPIPM takes, the gap Jacobian's block map, the EKF's initial
-    covariance, the hover input, the rig parameter vector of a parametric build, the HPIPM options)
+    the sizes, the constants (the weights HPIPM takes, with the additions its cross block S, the gap
+    Jacobian's block map, the EKF's initial state and covariance, the hover input, the rig parameter
+    vector of a parametric build, the HPIPM options, which additions are in)
     and, for each generated function, the call that binds its arguments to the library's buffers by
     their names (an argument the exporter has no buffer for is an :class:`ExportError`, so a new
     input of the functions is seen here and not silently mis-bound);
@@ -51,22 +53,23 @@ _SIGNATURE = "(const casadi_real** arg, casadi_real** res, casadi_int* iw, casad
 #: sample's reference vector, the shifted plan's buffer, the flag).
 _BINDINGS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
     "rti_in": ({"x": "(c)->x_pred", "P": "(c)->P_pred", "y": "(c)->y", "lbx": "(c)->lbx", "ubx": "(c)->ubx",
-                "w": "(W_)"},
-               {"x_u": "(c)->x_upd", "P_u": "(c)->P_upd", "lbx_0": "(c)->lb0", "ubx_0": "(c)->ub0"}),
+                "w": "(W_)", "p": "UAVRIG_NMPC_PVEC"},
+               {"x_u": "(c)->x_upd", "P_u": "(c)->P_upd", "x_0": "(c)->x_0", "lbx_0": "(c)->lb0", "ubx_0": "(c)->ub0"}),
     "rti_out": ({"w": "(W_)", "dx": "(c)->dw", "ok": "&(c)->ok[(OK_)]", "x": "(c)->x_upd", "P": "(c)->P_upd",
                  "r": "(R_)", "r_next": "(RN_)", "p": "UAVRIG_NMPC_PVEC"},
                 {"u": "(c)->u_gen", "x_p": "(c)->x_pred", "P_p": "(c)->P_pred", "cost": "&(c)->cost_gen",
                  "w_s": "(WN_)", "A": "(c)->A", "g": "(c)->g", "b": "(c)->b", "lbx": "(c)->lbx", "ubx": "(c)->ubx"}),
-    "prep": ({"w": "(W_)", "r": "(R_)", "p": "UAVRIG_NMPC_PVEC"},
+    "prep": ({"w": "(W_)", "r": "(R_)", "p": "UAVRIG_NMPC_PVEC", "d": "(c)->d"},
              {"A": "(c)->A", "g": "(c)->g", "b": "(c)->b", "lbx": "(c)->lbx", "ubx": "(c)->ubx"}),
-    "shift_prep": ({"w": "(W_)", "r_now": "(R_)", "r": "(RN_)", "p": "UAVRIG_NMPC_PVEC"},
+    "shift_prep": ({"w": "(W_)", "r_now": "(R_)", "r": "(RN_)", "p": "UAVRIG_NMPC_PVEC", "d": "(c)->d"},
                    {"cost": "&(c)->cost_gen", "w_s": "(WN_)", "A": "(c)->A", "g": "(c)->g", "b": "(c)->b",
                     "lbx": "(c)->lbx", "ubx": "(c)->ubx"}),
     "predict": ({"x": "(c)->x_upd", "P": "(c)->P_upd", "u": "(c)->u_motors", "p": "UAVRIG_NMPC_PVEC"},
                 {"x_p": "(c)->x_pred", "P_p": "(c)->P_pred"}),
+    "x0": ({"x": "(c)->x_upd", "p": "UAVRIG_NMPC_PVEC"}, {"x_0": "(c)->x_0"}),
 }
 _MACRO_ARGS = {"rti_in": "c, W_", "rti_out": "c, W_, OK_, R_, RN_, WN_", "prep": "c, W_, R_",
-               "shift_prep": "c, W_, R_, RN_, WN_", "predict": "c"}
+               "shift_prep": "c, W_, R_, RN_, WN_", "predict": "c", "x0": "c"}
 
 
 def _lit(v: float) -> str:
@@ -91,9 +94,14 @@ def nmpc_functions(ctrl: Any) -> dict[str, ca.Function]:
                           "export with estimator=ekf")
     fused = FusedRTI(ctrl.ocp, ctrl.ekf, compile=False)
     _lin, prep, shift_prep, _fix = ctrl.ocp.graphs
-    _update, predict = ctrl.ekf.graphs
-    return {"rti_in": fused.rti_in, "rti_out": fused.rti_out, "prep": prep, "shift_prep": shift_prep,
-            "predict": predict}
+    _update, predict, *extra = ctrl.ekf.graphs
+    fns = {"rti_in": fused.rti_in, "rti_out": fused.rti_out, "prep": prep, "shift_prep": shift_prep,
+           "predict": predict}
+    if extra:  # the model's additions: the OCP's first state from the estimate, for a run's first sample
+        x0 = extra[0]
+        args = x0.mx_in()
+        fns["x0"] = ca.Function("uavrig_nmpc_x0", args, x0.call(args), ["x", *["p"] * (len(args) - 1)], ["x_0"])
+    return fns
 
 
 def _call(role: str, fn: ca.Function) -> str:
@@ -167,6 +175,7 @@ def write_nmpc_library(
     scenario or the parameters), for the header's comment and ``nmpc.json``. Written through
     :func:`uavrig.files.atomic_folder`: an interrupted export leaves no half-written library under ``out``.
     """
+    from uavrig.coords import NY
     from uavrig.files import atomic_folder
     from uavrig.nmpc.direct import HPIPM_MODES, a_map, option_arrays
     from uavrig.nmpc.ocp import NV, NX, param_vector
@@ -186,7 +195,10 @@ def write_nmpc_library(
     p = param_vector(ocp.params) if ocp.parametric else np.zeros(0)
     sizes = {a: max(1, max(int(getattr(f, f"sz_{a}")()) for f in fns.values())) for a in ("arg", "res", "iw", "w")}
     nx_e, ny = fns["rti_in"].nnz_in(0), fns["rti_in"].nnz_in(2)
-    N = ocp.N
+    N, nxq, aug = ocp.N, ocp.nx, ocp.aug
+    S = getattr(ocp, "cross_weight", None)  # the motor-rate penalty's cross block, with the additions
+    has_s = S is not None and bool(np.any(S))
+    d_index = NX + aug.na if aug is not None else 0
     s = ctrl.ocp_settings
     lines = [
         "/* Generated by `uavrig export-c --ctrl nmpc`: the sizes and numbers of one NMPC. Do not edit; export",
@@ -199,11 +211,16 @@ def write_nmpc_library(
         f"#define UAVRIG_NMPC_N {N}  /* horizon */",
         f"#define UAVRIG_NMPC_NX {nx_e}  /* the EKF's state */",
         f"#define UAVRIG_NMPC_NY {ny}  /* measured outputs */",
-        f"#define UAVRIG_NMPC_NXQ {NX}  /* the QP's state per stage */",
+        f"#define UAVRIG_NMPC_NXQ {nxq}  /* the QP's state per stage */",
         f"#define UAVRIG_NMPC_NV {NV}  /* the QP's input per stage */",
         f"#define UAVRIG_NMPC_NW {ocp.nw}  /* the QP's variables */",
         f"#define UAVRIG_NMPC_NR {2 * (N + 1)}  /* the reference vector */",
-        f"#define UAVRIG_NMPC_NB {N * NX}  /* the gap constraints */",
+        f"#define UAVRIG_NMPC_NB {N * nxq}  /* the gap constraints */",
+        f"#define UAVRIG_NMPC_AUGMENTED {int(aug is not None)}  /* the model's additions (latency, offset-free, "
+        "rate penalty) */",
+        f"#define UAVRIG_NMPC_HAS_D {int(aug is not None and aug.nd > 0)}  /* input disturbances in the EKF */",
+        f"#define UAVRIG_NMPC_D_INDEX {d_index}  /* where they are in the EKF's state */",
+        f"#define UAVRIG_NMPC_HAS_S {int(has_s)}  /* HPIPM's cross block S (the motor-rate penalty) */",
         f"#define UAVRIG_NMPC_NNZ_A {fns['rti_out'].nnz_out(fns['rti_out'].index_out('A'))}  /* the gap Jacobian's */",
         *(f"#define UAVRIG_NMPC_SZ_{a.upper()} {v}" for a, v in sizes.items()),
         f"#define UAVRIG_NMPC_TS {_lit(ctrl.design.Ts)}",
@@ -219,6 +236,8 @@ def write_nmpc_library(
         _array("double", "UAVRIG_NMPC_QDIAG", ocp.stage_state_weights),
         _array("double", "UAVRIG_NMPC_RMAT", np.asarray(ocp.input_weight).T),
         _array("double", "UAVRIG_NMPC_P0", np.diag(ekf.initial_covariance())),
+        _array("double", "UAVRIG_NMPC_X_INIT", ekf.initial_state(np.zeros(NY))),
+        _array("double", "UAVRIG_NMPC_SMAT", np.asarray(S, float).T if has_s else [0.0]),
         _array("double", "UAVRIG_NMPC_V_HOVER", ocp.v_from_u(np.array(ocp.params.u_hover))),
         _array("double", "UAVRIG_NMPC_G", ocp.G),
         _array("double", "UAVRIG_NMPC_V_LO", ocp.v_lo),
@@ -242,7 +261,10 @@ def write_nmpc_library(
         "hpipm": {"mode": mode, **{k: float(v) for k, v, g in zip((*HPIPM_REAL_OPTIONS, *HPIPM_INT_OPTIONS),
                                                                    opt_values, opt_set, strict=True) if g}},
         "operations": {role: {"total": sum(c.values()), **c} for role, c in flops.items()},
-        "hpipm_flops_per_iteration": hpipm_flops_per_iteration(N, NX, NV),
+        "hpipm_flops_per_iteration": hpipm_flops_per_iteration(N, nxq, NV),
+        "additions": None if aug is None else {
+            "latency": dict(ctrl.config.latency), "offset_free": bool(ctrl.config.offset_free),
+            "rate_weight": [float(v) for v in ctrl.config.rate_weight], "ocp_states": nxq, "ekf_states": nx_e},
     }
     out = Path(out)
     src_dir = resources.files("uavrig.deploy") / "c_nmpc"

@@ -2,8 +2,10 @@
  * uavrig_nmpc.c: the sample of the NMPC's real-time iteration (see uavrig_nmpc.h).
  *
  * The same sequence, on the same functions, as the Python NMPC's direct path (uavrig/nmpc/direct.py):
- *   first sample of a run: x = [y, 0] with the EKF's initial covariance, the plan held at x with the
- *     hover input, its QP data prepared now ("prep"), x_0 fixed;
+ *   first sample of a run: x = [y, 0] with the EKF's initial covariance (with the model's additions
+ *     the lagged input and the commands in flight at hover, no disturbance, and the QP's first state
+ *     predicted through those commands, "x0"), the plan held at x_0 with the hover input, its QP data
+ *     prepared now ("prep"), x_0 fixed;
  *   later samples: "rti_in" (the EKF update with y, x_0 fixed in the QP prepared last sample);
  *   then the QP (HPIPM, C API; more SQP iterations re-prepare at the new plan, "prep"), and "rti_out"
  *   (the input, the EKF prediction, the shifted plan and the next sample's QP data; the first sample
@@ -110,6 +112,9 @@ int uavrig_nmpc_init(uavrig_nmpc *c)
         d_ocp_qp_set_idxbx(k, idx, &h->qp);
         if (k < N_) {
             d_ocp_qp_set_R(k, (double *)UAVRIG_NMPC_RMAT, &h->qp);
+#if UAVRIG_NMPC_HAS_S
+            d_ocp_qp_set_S(k, (double *)UAVRIG_NMPC_SMAT, &h->qp); /* the motor-rate penalty's cross block */
+#endif
             d_ocp_qp_set_idxbu(k, idx, &h->qp);
         }
     }
@@ -192,17 +197,35 @@ static int step_is_finite(const uavrig_nmpc *c)
     return isfinite(s);
 }
 
+/* the disturbance estimate in x (the EKF's state) into c->d, the preparations' input (offset-free) */
+static void disturbance_from(uavrig_nmpc *c, const double *x)
+{
+#if UAVRIG_NMPC_HAS_D
+    c->d[0] = x[UAVRIG_NMPC_D_INDEX];
+    c->d[1] = x[UAVRIG_NMPC_D_INDEX + 1];
+#else
+    (void)x;
+    c->d[0] = c->d[1] = 0.0;
+#endif
+}
+
 /* the first sample of a run: the estimate from y at rest, the plan held there, its QP data now */
 static void first_sample(uavrig_nmpc *c, const double y[UAVRIG_NMPC_NY])
 {
     double *W = c->W[0];
     int i, k;
 
-    for (i = 0; i < UAVRIG_NMPC_NX; i++) c->x_upd[i] = i < UAVRIG_NMPC_NY ? y[i] : 0.0;
+    for (i = 0; i < UAVRIG_NMPC_NX; i++) c->x_upd[i] = i < UAVRIG_NMPC_NY ? y[i] : UAVRIG_NMPC_X_INIT[i];
     memset(c->P_upd, 0, sizeof c->P_upd);
     for (i = 0; i < UAVRIG_NMPC_NX; i++) c->P_upd[i * UAVRIG_NMPC_NX + i] = UAVRIG_NMPC_P0[i];
+#if UAVRIG_NMPC_AUGMENTED
+    UAVRIG_NMPC_CALL_X0(c);
+#else
+    for (i = 0; i < NXQ; i++) c->x_0[i] = c->x_upd[i];
+#endif
+    disturbance_from(c, c->x_upd); /* the update's estimate, as the general path's preparation takes it */
     for (k = 0; k <= N_; k++) {
-        for (i = 0; i < NXQ; i++) W[k * (NXQ + NV) + i] = c->x_upd[i];
+        for (i = 0; i < NXQ; i++) W[k * (NXQ + NV) + i] = c->x_0[i];
         if (k < N_)
             for (i = 0; i < NV; i++) W[k * (NXQ + NV) + NXQ + i] = UAVRIG_NMPC_V_HOVER[i];
     }
@@ -210,13 +233,18 @@ static void first_sample(uavrig_nmpc *c, const double y[UAVRIG_NMPC_NY])
     UAVRIG_NMPC_CALL_PREP(c, W, c->R[0]);
 }
 
-/* the step bounds of the prepared QP with x_0 fixed to the estimate (the general path's fix_x0) */
+/* the step bounds of the prepared QP with x_0 fixed to the QP's first state (the general path's fix_x0) */
 static void fix_x0(uavrig_nmpc *c, const double *w)
 {
+#if UAVRIG_NMPC_AUGMENTED
+    const double *x0 = c->x_0;
+#else
+    const double *x0 = c->x_upd; /* the estimate (x_0 is set on a run's first sample only) */
+#endif
     int i;
     for (i = 0; i < UAVRIG_NMPC_NW; i++) {
-        c->lb0[i] = i < NXQ ? c->x_upd[i] - w[i] : c->lbx[i];
-        c->ub0[i] = i < NXQ ? c->x_upd[i] - w[i] : c->ubx[i];
+        c->lb0[i] = i < NXQ ? x0[i] - w[i] : c->lbx[i];
+        c->ub0[i] = i < NXQ ? x0[i] - w[i] : c->ubx[i];
     }
 }
 
@@ -243,6 +271,7 @@ static void finish_general(uavrig_nmpc *c, const double *plan, int cur)
     c->u_motors[0] = lc + rc;
     c->u_motors[1] = fma(-a1, lc, a1 * rc);
     UAVRIG_NMPC_CALL_PREDICT(c);
+    disturbance_from(c, c->x_pred); /* the next preparation takes the prediction's */
     UAVRIG_NMPC_CALL_SHIFT_PREP(c, plan, c->R[cur], c->R[1 - cur], c->W[1 - cur]);
 }
 
@@ -271,6 +300,7 @@ int uavrig_nmpc_step(uavrig_nmpc *c, const double y[UAVRIG_NMPC_NY], const doubl
         if (it) { /* the plan after the previous step, the QP prepared there, x_0 fixed */
             if (it == 1) memcpy(c->w_sqp, c->W[cur], sizeof c->w_sqp);
             for (i = 0; i < UAVRIG_NMPC_NW; i++) c->w_sqp[i] += c->dw[i];
+            if (!general) disturbance_from(c, c->x_pred); /* the one this sample's QP was prepared with */
             UAVRIG_NMPC_CALL_PREP(c, c->w_sqp, c->R[cur]);
             fix_x0(c, c->w_sqp);
             w_base = c->w_sqp;

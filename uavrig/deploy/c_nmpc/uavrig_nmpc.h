@@ -18,6 +18,11 @@
  *     uavrig_nmpc_free(&c);
  *
  * The reference r is held over the horizon (the controller sees no preview), as the HIL link gives it.
+ *
+ * With the model's additions (the `robust` preset: motor lag, command and measurement delays, input
+ * disturbances, the motor-rate penalty; UAVRIG_NMPC_AUGMENTED 1) the EKF's state holds the lagged
+ * input, the disturbances and the commands in flight (UAVRIG_NMPC_NX of them), the QP starts from the
+ * state predicted through those commands (x_0), and HPIPM takes the rate penalty's cross block S.
  */
 #ifndef UAVRIG_NMPC_H
 #define UAVRIG_NMPC_H
@@ -38,7 +43,8 @@ typedef struct {
     int overrun;                        /* 1 when the feedback phase took longer than the budget */
     double cost;                        /* the applied plan's cost for this sample's reference */
     double step_s, feedback_s, qp_s;    /* wall time of the step, of its feedback phase, of the QPs [s] */
-    double x_hat[UAVRIG_NMPC_NX];       /* the estimate the QP started from */
+    double x_hat[UAVRIG_NMPC_NX];       /* the EKF's estimate after the update (the QP starts from its
+                                           first NXQ entries, or with the additions from x_0) */
     double u[2];                        /* the input returned [T, M] */
 } uavrig_nmpc_info;
 
@@ -47,6 +53,9 @@ typedef struct {
     double x_pred[UAVRIG_NMPC_NX], P_pred[UAVRIG_NMPC_NX * UAVRIG_NMPC_NX];
     double x_upd[UAVRIG_NMPC_NX], P_upd[UAVRIG_NMPC_NX * UAVRIG_NMPC_NX];
     double y[UAVRIG_NMPC_NY];
+    double x_0[UAVRIG_NMPC_NXQ];        /* the QP's first state (with the additions: predicted through the
+                                           commands in flight; else the estimate's first NXQ entries) */
+    double d[2];                        /* the disturbance estimate the preparations take (offset-free) */
     /* the QP data prepared for the next sample, and the step bounds with x_0 fixed */
     double A[UAVRIG_NMPC_NNZ_A], g[UAVRIG_NMPC_NW], b[UAVRIG_NMPC_NB];
     double lbx[UAVRIG_NMPC_NW], ubx[UAVRIG_NMPC_NW], lb0[UAVRIG_NMPC_NW], ub0[UAVRIG_NMPC_NW];
