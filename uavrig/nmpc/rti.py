@@ -7,8 +7,11 @@ CasADi/numpy operations in Python; :class:`FusedRTI` composes the OCP's and the 
 (:attr:`uavrig.nmpc.ocp.OCP.graphs`, :attr:`uavrig.nmpc.ekf.EKF.graphs`) into two, generated and
 compiled into one library (cached like the others):
 
-``rti_in(x, P, y, lbx, ubx, w) -> (x_u, P_u, lbx_0, ubx_0)``
-    the EKF update with y and the x_0 block of the prepared step bounds set to the new estimate;
+``rti_in(x, P, y, lbx, ubx, w[, p]) -> (x_u, P_u[, x_0], lbx_0, ubx_0)``
+    the EKF update with y and the x_0 block of the prepared step bounds set to the new estimate (with
+    the model's additions, :mod:`uavrig.nmpc.augment`, to the OCP's first state ``x_0`` predicted
+    through the commands in flight, which rti_in gives too; that prediction takes the parameter vector
+    ``p`` when parametric, else rti_in has no ``p``);
 
 ``rti_out(w, dx, ok, x, P, r, r_next[, p]) -> (u, x_p, P_p, cost, w_s, A, g, b, lbx, ubx)``
     the plan (w + dx when ``ok``, else w, the previous plan shifted: the fallback), its first input
@@ -51,6 +54,10 @@ class FusedRTI:
     def __init__(self, ocp: OCP, ekf: EKF | None, *, compile: bool = True, sqp: bool = False) -> None:
         if ekf is not None and ocp.parametric != ekf.parametric:
             raise ValueError("FusedRTI: the OCP and the EKF must both be parametric or both not")
+        if ekf is None and ocp.aug is not None:
+            raise ValueError("FusedRTI: the true state has no model additions (latency, offset_free, rate_weight)")
+        if ekf is not None and (ocp.aug is None) != (ekf.aug is None):
+            raise ValueError("FusedRTI: the OCP and the EKF must carry the same model additions")
         self.ocp, self.ekf = ocp, ekf
         fns = self._functions()
         if sqp:  # the preparation at a new plan, for the SQP iterations after the first
@@ -73,38 +80,51 @@ class FusedRTI:
         self.functions: dict[str, ca.Function] = dict(zip(roles, fns, strict=True))
         self.rti_in, self.rti_out = fns[:2]
         self.param_args = ocp.param_args
+        #: rti_in's extra inputs: the parameter vector with the model's additions when parametric, else none.
+        self.in_args = ocp.param_args if ekf is not None and ekf.aug is not None else ()
+        #: The model's additions are in (:mod:`uavrig.nmpc.augment`): rti_in gives the OCP's first state x_0 too.
+        self.augmented = ocp.aug is not None
         self._flag = (ca.DM(0.0), ca.DM(1.0))  # made once: a Python float is converted on every call
 
     def _functions(self) -> list[ca.Function]:
         ocp, ekf = self.ocp, self.ekf
         _lin, _prep, shift_prep, fix_x0 = ocp.graphs
         nw = ocp.nw
-        x, y = ca.MX.sym("x", NX), ca.MX.sym("y", NY)
-        P = ca.MX.sym("P", NX, NX)
         lbx, ubx, w = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw), ca.MX.sym("w", nw)
+        pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
         if ekf is None:  # the true state: x_0 fixed to it
+            x = ca.MX.sym("x", NX)
             lb0, ub0 = fix_x0(lbx, ubx, w, x)
             rti_in = ca.Function("uavrig_nmpc_rti_in_truth", [x, lbx, ubx, w], [lb0, ub0],
                                  ["x", "lbx", "ubx", "w"], ["lbx_0", "ubx_0"])
         else:
-            update, predict = ekf.graphs
+            update, predict = ekf.graphs[:2]
+            nxe = ekf.nx
+            x, y = ca.MX.sym("x", nxe), ca.MX.sym("y", NY)
+            P = ca.MX.sym("P", nxe, nxe)
             x_u, P_u = update(x, P, y)
-            lb0, ub0 = fix_x0(lbx, ubx, w, x_u)
+            # with the model's additions (uavrig.nmpc.augment) the OCP starts from the state predicted
+            # through the commands in flight, which takes the parameters when parametric: rti_in's input p
+            aug = ekf.aug is not None
+            pin_in = pm if aug else []
+            x0 = ekf.graphs[2](x_u, *pin_in) if aug else x_u
+            lb0, ub0 = fix_x0(lbx, ubx, w, x0)
+            x0_out, x0_name = ([x0], ["x_0"]) if aug else ([], [])
             rti_in = ca.Function(
-                "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w], [x_u, P_u, lb0, ub0],
-                ["x", "P", "y", "lbx", "ubx", "w"], ["x_u", "P_u", "lbx_0", "ubx_0"],
+                "uavrig_nmpc_rti_in", [x, P, y, lbx, ubx, w, *pin_in], [x_u, P_u, *x0_out, lb0, ub0],
+                ["x", "P", "y", "lbx", "ubx", "w", *["p"] * len(pin_in)], ["x_u", "P_u", *x0_name, "lbx_0", "ubx_0"],
             )
         dx, ok = ca.MX.sym("dx", nw), ca.MX.sym("ok")
         r, r_next = ca.MX.sym("r", 2 * (ocp.N + 1)), ca.MX.sym("r_next", 2 * (ocp.N + 1))
-        pm = [ca.MX.sym("p", NP)] if ocp.parametric else []
         plan = ca.if_else(ok, w + dx, w)  # if_else: a NaN step does not leak into the fallback plan
-        v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.DM(ocp.v_hi))
+        nx = ocp.nx
+        v = ca.fmin(ca.fmax(plan[nx : nx + NV], ca.DM(ocp.v_lo)), ca.DM(ocp.v_hi))
         if ocp.parametric:  # the mixer, the arm and the motor limit from the parameter vector
             sym = SymbolicParams(ocp.params)
             consts = ca.Function("uavrig_nmpc_mixer", [sym.sym], [mixer(sym), sym.a1, sym.thrust_max])
             G_mix, a1, t_max = consts(pm[0])
             if ocp.s.input_set == "motors":  # the bounds on v are [0, thrust_max]
-                v = ca.fmin(ca.fmax(plan[NX : NX + NV], ca.DM(ocp.v_lo)), ca.vertcat(t_max, t_max))
+                v = ca.fmin(ca.fmax(plan[nx : nx + NV], ca.DM(ocp.v_lo)), ca.vertcat(t_max, t_max))
         else:
             G_mix, a1, t_max = ca.DM(mixer(ocp.params)), ocp.params.a1, ocp.params.thrust_max
         G = G_mix if ocp.s.input_set == "motors" else ca.DM(ocp.G)
@@ -113,13 +133,17 @@ class FusedRTI:
         left, right = 0.5 * (u[0] - u[1] / a1), 0.5 * (u[0] + u[1] / a1)
         clipped = ca.vertcat(ca.fmin(ca.fmax(left, 0.0), t_max), ca.fmin(ca.fmax(right, 0.0), t_max))
         u_motors = ca.mtimes(G_mix, clipped)
-        cost, w_s, *data = shift_prep(plan, r, r_next, *pm)
         if ekf is None:
+            cost, w_s, *data = shift_prep(plan, r, r_next, *pm)
             return [rti_in, ca.Function(
                 "uavrig_nmpc_rti_out_truth", [w, dx, ok, r, r_next, *pm], [u, cost, w_s, *data],
                 ["w", "dx", "ok", "r", "r_next", *["p"] * len(pm)], ["u", "cost", "w_s", "A", "g", "b", "lbx", "ubx"],
             )]
         x_p, P_p = predict(x, P, u_motors, *pm)
+        # with the additions the next preparation takes the disturbance estimate (zeros unless offset-free)
+        a = ekf.aug
+        d_args = [x_p[NX + a.na : NX + a.na + 2] if a.nd else ca.DM.zeros(2)] if a is not None else []
+        cost, w_s, *data = shift_prep(plan, r, r_next, *pm, *d_args)
         rti_out = ca.Function(
             "uavrig_nmpc_rti_out",
             [w, dx, ok, x, P, r, r_next, *pm],
@@ -133,7 +157,7 @@ class FusedRTI:
         """(With the EKF) its update with y (4,) and the ``data`` prepared at w with x_0 fixed: (x_u, the QP data)."""
         ekf = self.ekf
         A, g, b, lbx, ubx = data
-        ekf.x_dm, ekf.P_dm, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w)
+        ekf.x_dm, ekf.P_dm, *_x0, lb0, ub0 = self.rti_in(ekf.x_dm, ekf.P_dm, y, lbx, ubx, w, *self.in_args)
         return ekf.x_dm, (A, g, b, lb0, ub0)
 
     def advance(self, w: Any, dx: Any, ok: bool, r: Any, r_next: Any) -> tuple[Any, float, Any, tuple[Any, ...]]:
