@@ -265,7 +265,8 @@ def add_controller_options(
     ctrl_help: str = CTRL_HELP, preset_default: str = "the controller's default",
 ) -> None:
     """The controller options: ``--ctrl NAME`` (``A,B,...`` with ``several``), ``--preset P`` (one
-    controller only) and, with ``settings``, ``--set KEY=VALUE`` (:func:`add_settings_option`).
+    controller only), ``--settings FILE`` (:func:`add_settings_file_option`) and, with ``settings``,
+    ``--set KEY=VALUE`` (:func:`add_settings_option`).
 
     ``preset_default`` words what ``--preset`` defaults to in the help.
     """
@@ -275,8 +276,55 @@ def add_controller_options(
     else:
         p.add_argument("--ctrl", required=required, metavar="NAME", help=ctrl_help)
         p.add_argument("--preset", metavar="P", help=f"controller preset (default: {preset_default})")
+    add_settings_file_option(p, several=several)
     if settings:
         add_settings_option(p, several=several)
+
+
+def add_settings_file_option(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """``--settings FILE``: a settings file (``uavrig tune``'s ``best.yaml``, docs/tune.md): its controller's
+    preset (unless ``--preset`` is given) and settings, under ``--set``.
+    """
+    which = "the controller of --ctrl it names" if several else "the --ctrl controller"
+    p.add_argument("--settings", type=Path, metavar="FILE", dest="settings_file",
+                   help=f"a settings file (e.g. uavrig tune's best.yaml): preset and settings for {which} "
+                        "(--preset and --set go over them)")
+
+
+def settings_file_arg(args: argparse.Namespace, ctrl: str) -> Any:
+    """The ``--settings FILE`` of ``args`` (a :class:`uavrig.settings_file.SettingsFile`) checked to be for
+    ``ctrl`` (a registered name or ``file.py:Class``), or None without the flag.
+
+    Raises:
+        CLIError: an unreadable or bad file, or a file for another controller.
+
+    """
+    path = getattr(args, "settings_file", None)
+    if path is None:
+        return None
+    from uavrig.settings_file import SettingsFileError, load_settings_file
+
+    cls = check_controller(ctrl)
+    try:
+        sf = load_settings_file(path)
+    except SettingsFileError as exc:
+        raise CLIError(f"--settings: {exc}") from None
+    if sf.controller not in (ctrl, cls.name):
+        raise CLIError(f"--settings {path}: the settings are for '{sf.controller}', not for '{ctrl}'")
+    return sf
+
+
+def with_settings_file(args: argparse.Namespace, ctrl: str, preset: str | None,
+                       overrides: Mapping[str, Any] | None) -> tuple[str | None, dict[str, Any]]:
+    """``(preset, overrides)`` with ``--settings FILE`` under them: the file's preset unless ``preset`` is given,
+    the file's settings with ``overrides`` (``--set``) merged over them.
+    """
+    from uavrig.registry import merge_settings
+
+    sf = settings_file_arg(args, ctrl)
+    if sf is None:
+        return preset, dict(overrides or {})
+    return (preset if preset is not None else sf.preset), merge_settings(sf.settings, overrides)
 
 
 def check_controller(spec: str, preset: str | None = None) -> Any:

@@ -20,6 +20,7 @@ from uavrig.cli.common import (
     parse_assignments,
     rig_parameter_hint,
     rig_params,
+    with_settings_file,
 )
 from uavrig.timegrid import TS_DEFAULT
 
@@ -216,12 +217,13 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
     _check_port(args.port, allow_zero=False)
     settings = parse_assignments(args.settings, "--set")
     check_controller(args.ctrl, args.preset)
+    preset, settings = with_settings_file(args, args.ctrl, args.preset, settings)  # --settings FILE
     from uavrig.hil.client import HILClientError, run_client
     from uavrig.registry import RegistryError
     from uavrig.scenario.schema import ScenarioError
 
     try:
-        report = run_client(args.ctrl, host=args.host, port=args.port, preset=args.preset, overrides=settings,
+        report = run_client(args.ctrl, host=args.host, port=args.port, preset=preset, overrides=settings,
                             scenario=args.scenario, timeout=args.timeout)
     except (HILClientError, RegistryError, ScenarioError, ValueError) as exc:
         raise CLIError(str(exc)) from None
@@ -242,6 +244,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     cls = check_controller(args.ctrl, args.preset)
     if not cls.implements("export"):
         raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
+    preset, settings = with_settings_file(args, args.ctrl, args.preset, settings)  # --settings FILE
     from uavrig.controller import DesignModel
     from uavrig.deploy.export_c import ExportError, write_library
     from uavrig.model.linearize import linearize
@@ -249,7 +252,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
 
     try:
         lm = linearize(p, Ts=args.Ts)
-        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset,
+        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=preset,
                                 overrides=settings)
         files = write_library({**ctrl.export(), "params": p.to_dict()}, out)
     except (RegistryError, ExportError, ValueError) as exc:

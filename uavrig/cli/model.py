@@ -16,6 +16,7 @@ from uavrig.cli.common import (
     check_controller,
     check_output,
     rig_params,
+    with_settings_file,
 )
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
 
@@ -137,6 +138,7 @@ def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
     cls = check_controller(args.ctrl, args.preset)
     if not cls.implements(method):
         raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
+    with_settings_file(args, args.ctrl, args.preset, None)  # a bad --settings FILE before any design work
     return cls
 
 
@@ -146,7 +148,9 @@ def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any) -> An
     from uavrig.registry import RegistryError, build_controller
 
     try:
-        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=args.preset)
+        preset, overrides = with_settings_file(args, args.ctrl, args.preset, None)  # --settings FILE
+        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts), preset=preset,
+                                overrides=overrides or None)
     except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
 
@@ -168,6 +172,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         raise CLIError(f"--Ts must be positive, got {args.Ts}")
     if args.preset and not args.ctrl:
         raise CLIError("--preset needs --ctrl")
+    if args.settings_file and not args.ctrl:
+        raise CLIError("--settings needs --ctrl")
     if args.plot:
         check_output(args.plot, "figure", what="pole map")
     cls = _linear_class(args, "poles", "linear closed loop to analyse") if args.ctrl else None

@@ -26,6 +26,7 @@ from uavrig.cli.common import (
     settings_per_controller,
     video_settings,
     warn,
+    with_settings_file,
 )
 
 DEMO_SCENARIO = "scenario3"
@@ -148,7 +149,8 @@ def _out_dir(path: Path) -> Path:
 
 
 def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace, *, video: bool,
-                 runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None) -> Any:
+                 runs_dir: Path | None = None, settings: dict[str, dict[str, Any]] | None = None,
+                 presets: dict[str, str | None] | None = None) -> Any:
     from uavrig.files import OutputPathError
     from uavrig.registry import RegistryError
     from uavrig.render.frames import RenderError
@@ -158,12 +160,34 @@ def _run_compare(sc: Any, ctrls: list[str], out: Path, args: argparse.Namespace,
     try:
         return compare(sc, ctrls, out, runs_dir=runs_dir, video=video, fps=args.fps, size=args.size,
                        fresh=args.fresh, progress=not args.no_progress and sys.stderr.isatty(), log=print,
-                       render_settings=args.render_settings, settings=settings)
+                       render_settings=args.render_settings, settings=settings, presets=presets)
     except (RegistryError, ControllerSetupError) as exc:
         hint = rig_parameter_hint({k: v for s in (settings or {}).values() for k, v in s.items()})
         raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
     except (RenderError, OutputPathError) as exc:  # RenderBackendError (what to install) or a failed render
         raise render_error(exc) from exc
+
+
+def _settings_file_for(args: argparse.Namespace, ctrls: list[str], classes: dict[str, Any],
+                       settings: dict[str, dict[str, Any]]) -> dict[str, str | None]:
+    """``--settings FILE`` of ``compare``: its controller (one of --ctrl) takes the file's preset and settings,
+    ``--set`` over them (``settings`` updated in place). Returns the presets by controller.
+    """
+    if getattr(args, "settings_file", None) is None:
+        return {}
+    from uavrig.settings_file import SettingsFileError, load_settings_file
+
+    try:
+        sf = load_settings_file(args.settings_file)
+    except SettingsFileError as exc:
+        raise CLIError(f"--settings: {exc}") from None
+    takers = [c for c in ctrls if sf.controller in (c, classes[c].name)]
+    if not takers:
+        raise CLIError(f"--settings {args.settings_file}: the settings are for '{sf.controller}', which --ctrl "
+                       f"does not name ({', '.join(ctrls)})")
+    _preset, merged = with_settings_file(args, takers[0], None, settings[takers[0]])
+    settings[takers[0]] = merged
+    return {takers[0]: sf.preset}
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -175,9 +199,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     classes = {name: check_controller(name) for name in ctrls}
     settings = settings_per_controller(given, classes)
+    presets = _settings_file_for(args, ctrls, classes, settings)
     out = _out_dir(Path(args.out) if args.out else Path("out") / f"compare_{slug(sc.name)}")
     video_settings(args)
-    res = _run_compare(sc, ctrls, out, args, video=args.video, settings=settings)
+    res = _run_compare(sc, ctrls, out, args, video=args.video, settings=settings, presets=presets)
     for r in res.results:
         warn(deadline_warning(r))
     print()

@@ -38,6 +38,7 @@ from uavrig.cli.common import (
     scenario_with_rig,
     video_settings,
     warn,
+    with_settings_file,
 )
 from uavrig.results.tables import metrics_table
 
@@ -110,6 +111,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         check_output_dir(args.out, "--out")
     sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
     check_controller(args.ctrl, args.preset)  # before the loop's modules (MuJoCo) are imported
+    preset, overrides = with_settings_file(args, args.ctrl, args.preset, overrides)  # --settings FILE
 
     from uavrig.params import ParamsError
     from uavrig.registry import RegistryError
@@ -128,7 +130,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 from uavrig.scenario.schema import with_shaping
 
                 sc = with_shaping(sc, args.shaping)
-            result = run(sc, args.ctrl, preset=args.preset, overrides=overrides or None,
+            result = run(sc, args.ctrl, preset=preset, overrides=overrides or None,
                          progress=tty and not args.quiet and not args.json)
         except (ScenarioError, RegistryError, ParamsError, ControllerSetupError, ControllerContractError) as exc:
             hint = rig_parameter_hint(overrides)

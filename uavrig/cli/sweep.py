@@ -72,8 +72,20 @@ def _run_parser() -> argparse.ArgumentParser:
                         "sweep file or the code changed)")
     p.add_argument("--json", action="store_true", help="no progress bar; print the report as JSON at the end")
     p.add_argument("--no-figures", action="store_true", help="write the table and report without the figures")
+    p.add_argument("--settings", type=Path, metavar="FILE", dest="settings_file",
+                   help="a settings file (e.g. uavrig tune's best.yaml): every entry of its controller takes its "
+                        "preset and settings, labelled controller/<file stem>")
     add_rig_options(p)
     return p
+
+
+def _settings_file(path: Path) -> Any:
+    from uavrig.settings_file import SettingsFileError, load_settings_file
+
+    try:
+        return load_settings_file(path)
+    except SettingsFileError as exc:
+        raise CLIError(f"--settings: {exc}") from None
 
 
 def _report_parser() -> argparse.ArgumentParser:
@@ -143,6 +155,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             sweep = sweep.with_samples(args.samples)
         if rig:
             sweep = sweep.with_params(rig)
+        if args.settings_file is not None:  # --settings FILE: its controller's entries take it
+            sweep = sweep.with_settings_file(_settings_file(args.settings_file), args.settings_file.stem)
         p = plan(sweep)
         outcome = run_sweep(p, args.out, backend=args.backend, workers=args.workers, address=args.address,
                             resume=args.resume, progress=not args.json)

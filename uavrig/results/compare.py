@@ -130,8 +130,10 @@ def run_or_reuse(
     return result, False
 
 
-def check_settings(scenario: Any, controller: str, overrides: Mapping[str, Any] | None) -> None:
-    """Refuse settings ``controller`` would refuse on ``scenario``, before any plant or design is built.
+def check_settings(scenario: Any, controller: str, overrides: Mapping[str, Any] | None,
+                   preset: str | None = None) -> None:
+    """Refuse settings ``controller`` would refuse on ``scenario`` (with ``preset``, else the scenario's choice
+    or the default), before any plant or design is built.
 
     Raises:
         uavrig.sim.ControllerSetupError: naming the controller and the setting.
@@ -139,7 +141,7 @@ def check_settings(scenario: Any, controller: str, overrides: Mapping[str, Any] 
     """
     from uavrig.sim import ControllerSetupError, resolve
 
-    sc, cls, name, preset_name, merged = resolve(scenario, controller, overrides=overrides)
+    sc, cls, name, preset_name, merged = resolve(scenario, controller, preset=preset, overrides=overrides)
     try:
         cls.check_settings(merged, Ts=sc.Ts)
     except (ValueError, TypeError, KeyError) as exc:
@@ -198,6 +200,7 @@ def compare(
     render_settings: Any = None,
     rerun: bool = False,
     settings: Mapping[str, Mapping[str, Any]] | None = None,
+    presets: Mapping[str, str | None] | None = None,
 ) -> CompareOutputs:
     """Run (or reuse) each controller on ``scenario`` and write the comparison into ``out``.
 
@@ -222,6 +225,8 @@ def compare(
         rerun: Older name of ``fresh``.
         settings: Settings over the preset's, by controller (as given in ``controllers``); every
             controller's are checked before any runs (:class:`uavrig.sim.ControllerSetupError`).
+        presets: The preset of a controller (by name), instead of the scenario's choice or its default
+            (``compare --settings FILE``).
 
     """
     from uavrig.files import atomic_write_text, check_writable, folder_lock
@@ -239,8 +244,9 @@ def compare(
     unknown = sorted(set(settings) - set(controllers))
     if unknown:
         raise ValueError(f"settings for controllers not compared: {unknown}")
+    presets = dict(presets or {})
     for ctrl in controllers:  # ... and so do bad settings (the last controller's before the first runs)
-        check_settings(sc, ctrl, settings[ctrl])
+        check_settings(sc, ctrl, settings[ctrl], presets.get(ctrl))
     out = check_writable(out, kinds="folder")
     runs_root = Path(runs_dir) if runs_dir is not None else out / "runs"
     say = log or (lambda _s: None)
@@ -249,8 +255,8 @@ def compare(
         results, runs, reused = [], {}, []
         for ctrl in controllers:
             folder = runs_root / f"{slug(sc.name)}_{slug(ctrl)}"
-            result, was_reused = run_or_reuse(sc, ctrl, folder, fresh=fresh, progress=progress, log=say,
-                                              overrides=settings[ctrl] or None)
+            result, was_reused = run_or_reuse(sc, ctrl, folder, preset=presets.get(ctrl), fresh=fresh,
+                                              progress=progress, log=say, overrides=settings[ctrl] or None)
             results.append(result)
             runs[ctrl] = folder
             if was_reused:

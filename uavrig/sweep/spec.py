@@ -200,6 +200,34 @@ class Sweep:
         _check_against_scenario(new)
         return new
 
+    def with_settings_file(self, settings_file: Any, name: str) -> Sweep:
+        """The same sweep with every entry of the settings file's controller taking its preset and settings
+        (``uavrig sweep --settings FILE``; a grid's points still go over them), labelled ``controller/name``.
+
+        Raises:
+            SweepError: no entry runs that controller, or two entries of it would get the same label.
+
+        """
+        import dataclasses
+
+        ctrl = settings_file.controller
+        out: list[ControllerVariant] = []
+        for c in self.controllers:
+            if c.controller != ctrl:
+                out.append(c)
+                continue
+            tag = c.label[c.label.index("["):] if c.grid_point and "[" in c.label else ""
+            out.append(dataclasses.replace(c, label=f"{ctrl}/{name}{tag}", preset=settings_file.preset,
+                                           settings=_merge(dict(settings_file.settings), c.grid_point)))
+        if all(c.controller != ctrl for c in self.controllers):
+            raise SweepError(f"--settings: {settings_file.source} is for '{ctrl}', which no controller entry of "
+                             f"{self.source} runs (its controllers: {', '.join(c.label for c in self.controllers)})")
+        labels = [c.label for c in out]
+        if len(set(labels)) != len(labels):
+            raise SweepError(f"--settings: {self.source} has several '{ctrl}' entries, which would all be "
+                             f"{ctrl}/{name}: give the file to one entry instead (controllers[i].settings: FILE)")
+        return dataclasses.replace(self, controllers=tuple(out))
+
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "<sweep>", name: str = "sweep", folder: Path | None = None) -> Sweep:
         """Build and check a sweep from a mapping; ``folder`` resolves a relative scenario path."""
@@ -270,7 +298,7 @@ def _parse(data: Any, source: str, *, default_name: str, folder: Path) -> Sweep:
                 except PathError as exc:
                     c.fail(f"set.{path}", str(exc))
 
-    controllers = _parse_controllers(c, top["controllers"]) if "controllers" in top else ()
+    controllers = _parse_controllers(c, top["controllers"], folder) if "controllers" in top else ()
     quantities = _parse_uncertain(c, top["uncertain"]) if "uncertain" in top else ()
 
     method, samples, seed, seeds = "random", None, 0, "per_sample"
@@ -344,7 +372,7 @@ def _parse_base(c: v.Checker, value: Any, folder: Path) -> tuple[dict[str, Any],
     return data, value
 
 
-def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...]:
+def _parse_controllers(c: v.Checker, value: Any, folder: Path) -> tuple[ControllerVariant, ...]:
     seq = c.sequence(value, "controllers", "{controller, preset, settings, grid} entries")
     if seq is None:
         return ()
@@ -361,6 +389,13 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
         ctrl = c.get(e, "controller", p, v.String(nonempty=True))
         preset = c.get(e, "preset", p, v.Optional(v.String(nonempty=True)), default=None)
         settings = e.get("settings", {})
+        from_file = ""
+        if isinstance(settings, str) and ctrl is not None:  # a settings file (uavrig tune's best.yaml)
+            loaded = _settings_file(c, settings, ctrl, folder, f"{p}.settings")
+            settings = dict(loaded.settings) if loaded is not None else {}
+            if loaded is not None:
+                preset = preset or loaded.preset
+                from_file = Path(str(e["settings"])).stem
         if not isinstance(settings, Mapping):
             c.fail(f"{p}.settings", f"expected a mapping of setting name to value, got {v.describe(settings)}")
             settings = {}
@@ -377,7 +412,7 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
                         grid[str(key)] = vs
         if ctrl is None:
             continue
-        base_label = label or (f"{ctrl}/{preset}" if preset else ctrl)
+        base_label = label or (f"{ctrl}/{from_file}" if from_file else f"{ctrl}/{preset}" if preset else ctrl)
         combos = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())] or [{}]
         for point in combos:
             tag = ",".join(f"{k}={_short(val)}" for k, val in point.items())
@@ -388,6 +423,18 @@ def _parse_controllers(c: v.Checker, value: Any) -> tuple[ControllerVariant, ...
     for lab in sorted({x for x in labels if labels.count(x) > 1}):
         c.fail("controllers", f"two entries have the label '{lab}': give them different presets, or a 'label'")
     return tuple(out)
+
+
+def _settings_file(c: v.Checker, text: str, ctrl: str, folder: Path, path: str) -> Any:
+    """A controller entry's ``settings: FILE`` (relative to the sweep file), or None after recording why not."""
+    from uavrig.settings_file import SettingsFileError, load_settings_file
+
+    p = Path(text).expanduser()
+    try:
+        return load_settings_file(p if p.is_absolute() else folder / p, controller=ctrl)
+    except SettingsFileError as exc:
+        c.fail(path, str(exc))
+        return None
 
 
 def _merge(settings: dict[str, Any], point: Mapping[str, Any]) -> dict[str, Any]:
