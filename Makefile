@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(BIN)/pip install --quiet --upgrade pip
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e '.[dev,fast,envs]'
+	$(BIN)/pip install --quiet -e '.[dev,fast,envs,tune]'
 	touch $@
 
 venv: $(VENV)/.installed

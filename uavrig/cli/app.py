@@ -39,6 +39,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "uavrig.cli.identify",  # experiment, identify
     "uavrig.cli.deploy",  # export-c, hil
     "uavrig.cli.sweep",  # sweep (run, report, show)
+    "uavrig.cli.tune",  # tune (run, report)
 )
 
 

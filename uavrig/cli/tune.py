@@ -1,0 +1,152 @@
+"""``uavrig tune``: search a controller's settings for the design whose worst cases over a sweep are best.
+
+* ``uavrig tune FILE --out DIR [--trials N] [--workers K] [--backend local|ray] [--address A] [--resume]
+  [--json] [--storage URL]``: an Optuna study in ``DIR/study.db``, each trial a sweep; then
+  ``DIR/best.yaml`` and the held-out check. Exit 0 when the study has its trials, 130 when interrupted
+  (finished trials kept: ``--resume`` goes on), 2 for a usage error.
+* ``uavrig tune report DIR [--json]``: the winner, the held-out check, the trial counts, the Pareto front,
+  the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from uavrig.cli.common import EXIT_INTERRUPTED, CLIError, OneLineParser, check_output_dir
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a count (a whole number >= 1), got {text!r}")
+    return n
+
+
+def _run_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(
+        prog="uavrig tune",
+        description="Tune a controller against a sweep: an Optuna study whose every trial is a sweep of the "
+                    "tune file's samples; the winner is written as DIR/best.yaml (for --settings) and checked on "
+                    "held-out samples. Also: `uavrig tune report DIR`.",
+    )
+    p.add_argument("tune", metavar="FILE", help="a tune file, or a built-in tune (lqr-lab, nmpc-lab)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the study, trials and best.yaml")
+    p.add_argument("--trials", type=_positive_int, metavar="N",
+                   help="finished trials the study should have (default: the file's trials)")
+    p.add_argument("--workers", type=_positive_int, metavar="K",
+                   help="worker processes of each trial's sweep (local) or CPUs of a local Ray (default: the cores)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where each trial's sweep runs: local processes (default) or a Ray cluster")
+    p.add_argument("--address", metavar="A", help="Ray cluster: 'auto' or the head node (with --backend ray)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the study in DIR (refused when the tune file or the code changed)")
+    p.add_argument("--json", action="store_true", help="no progress bar; print the report as JSON at the end")
+    p.add_argument("--storage", metavar="URL",
+                   help="the study's Optuna storage URL (default sqlite:///DIR/study.db)")
+    p.add_argument("--no-heldout", action="store_true", help="skip the held-out re-run of the winner")
+    p.add_argument("--no-figures", action="store_true", help="write the report without the figures")
+    return p
+
+
+def _report_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="uavrig tune report",
+                      description="The tune's report: best settings, objective and success rate on the tuning and "
+                                  "held-out samples, trial counts, the Pareto front, figures (Optuna's plots).")
+    p.add_argument("folder", type=Path, metavar="DIR", help="the tune's folder (its --out)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--storage", metavar="URL", help="the study's storage URL (default: the one the tune used)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    return p
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``tune`` subcommand (its own parsers read the arguments after the word ``tune``)."""
+    p = sub.add_parser("tune", help="tune a controller's settings against a sweep (Optuna; run, report)",
+                       description=_run_parser().description, add_help=False, prefix_chars="\0")
+    p.add_argument("argv", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_tune)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Dispatch ``tune`` and ``tune report``."""
+    argv = list(args.argv)
+    if argv and argv[0] == "report":
+        return cmd_report(_report_parser().parse_args(argv[1:]))
+    return cmd_run(_run_parser().parse_args(argv))
+
+
+def _need_optuna() -> None:
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise CLIError("uavrig tune needs Optuna: pip install 'uavrig[tune]'") from None
+
+
+def _error(exc: Exception) -> CLIError:
+    from uavrig.validate import one_line
+
+    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``uavrig tune FILE --out DIR ...``."""
+    if args.address and args.backend != "ray":
+        raise CLIError("--address names a Ray cluster: add --backend ray")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    _need_optuna()
+    check_output_dir(args.out)
+    from uavrig.files import OutputPathError
+    from uavrig.sweep import SweepError, SweepInterruptedError
+    from uavrig.tune import TuneError, TuneInterruptedError, load_tune, run_tune
+    from uavrig.tune.report import make_report
+
+    try:
+        tune = load_tune(args.tune)
+        outcome = run_tune(tune, args.out, trials=args.trials, backend=args.backend, workers=args.workers,
+                           address=args.address, resume=args.resume, storage=args.storage, progress=not args.json,
+                           heldout=not args.no_heldout)
+    except (TuneInterruptedError, SweepInterruptedError) as exc:
+        print(f"uavrig: {exc}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (TuneError, SweepError, OutputPathError) as exc:
+        raise _error(exc) from exc
+    data = make_report(args.out, with_figures=not args.no_figures, storage=args.storage)
+    data["run"] = {"backend": args.backend, "workers": args.workers, "ran": outcome.ran,
+                   "finished": outcome.finished, "elapsed_s": round(outcome.elapsed_s, 3)}
+    _print(data, args.json, args.out)
+    return 0
+
+
+def _print(data: dict[str, Any], as_json: bool, folder: Path) -> None:
+    from uavrig.tune.report import markdown
+
+    if as_json:
+        print(json.dumps(data, indent=2, default=str))
+        return
+    sys.stdout.write(markdown(data))
+    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in data.get("files", [])))
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``uavrig tune report DIR [--json]``."""
+    _need_optuna()
+    from uavrig.files import OutputPathError
+    from uavrig.tune.report import TuneReportError, make_report
+
+    try:
+        data = make_report(args.folder, with_figures=not args.no_figures, storage=args.storage)
+    except (TuneReportError, OutputPathError) as exc:
+        raise _error(exc) from exc
+    _print(data, args.json, args.folder)
+    return 0
