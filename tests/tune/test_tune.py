@@ -219,6 +219,8 @@ def test_a_hopeless_design_is_pruned_after_its_first_failures(tmp_path):
     assert counts(study)["pruned"] == 2
     for t in study.trials:  # stopped after the runs that decided it, not after all three
         assert t.user_attrs["pruned_after_runs"] == 2 and t.user_attrs["success_rate"] == 0.0
+        # one report at the step of the whole sweep; its constraint recorded as violated, whatever the order
+        assert t.intermediate_values == {3: 1.0} and t.constraints == {"success_rate >= 0.5": 1.0}
 
 
 @pytest.mark.slow

@@ -362,13 +362,14 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
             excess = excess_failures(tune, rows, total)
             if not math.isfinite(excess):
                 return
-            if tune.multi:
-                if excess > 0:
-                    raise _HopelessError
+            if excess <= 0:
                 return
-            trial.report(excess, step=len(rows))
-            if trial.should_prune():
-                raise _HopelessError
+            if not tune.multi:  # Optuna's pruning (single objective only): one report, at a step that does
+                # not depend on the order the rows arrived in (the excess is 1 at its first row above 0)
+                trial.report(excess, step=total)
+                if not trial.should_prune():
+                    return
+            raise _HopelessError
 
         pruned = False
         resume = (out / "sweep.json").exists()
@@ -384,7 +385,9 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
         rows = [r for r in read_rows(out) if r.get("controller") == TUNED_LABEL]
         ev = evaluate(tune, rows, duration)
         for k, value in zip(tune.constraints, ev["constraints"], strict=True):
-            trial.set_constraint(k.text, value)  # the samplers and best_trial read them (Optuna 5)
+            # the samplers and best_trial read them (Optuna 5); a pruned trial's are "violated" (1.0), not
+            # those of its first rows, which depend on the order the runs finished in
+            trial.set_constraint(k.text, 1.0 if pruned else value)
         trial.set_user_attr("success_rate", ev["success_rate"])
         trial.set_user_attr("runs", ev["runs"])
         trial.set_user_attr("terms", ev["terms"])
