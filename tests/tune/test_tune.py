@@ -279,3 +279,15 @@ def test_ctrl_c_then_resume_gives_the_study_of_an_uninterrupted_run(tmp_path):
     a, b = finished_trials(out), finished_trials(whole)
     assert len(a) == 6 and len({x[0] for x in a}) == 6  # none lost, none run twice
     assert a == b  # the same settings, in the same order, with the same objective values
+
+
+def test_a_setting_inside_a_group_is_searched_by_its_dotted_path():
+    # the way a settings group (the NMPC's ekf here; a latency group likewise) becomes tunable: by name
+    data = {**SMALL, "controller": {"controller": "nmpc", "preset": "n30"},
+            "space": {"ekf.p0_velocity": {"low": 0.1, "high": 2.0, "log": True}, "N": {"choices": [10, 20]}}}
+    tune = Tune.from_dict(data)
+    assert trial_settings(tune, {"ekf.p0_velocity": 0.7, "N": 20}) == {"ekf": {"p0_velocity": 0.7}, "N": 20}
+    with pytest.raises(TuneError, match=r"space\.ekf\.p0_speed: .*p0_speed"):
+        Tune.from_dict({**data, "space": {"ekf.p0_speed": {"low": 0.1, "high": 2.0}}})
+    with pytest.raises(TuneError, match=r"space\.horizon: .*horizon"):  # a controller without a settings class
+        Tune.from_dict({**data, "space": {"horizon": {"low": 5, "high": 9, "int": True}}})

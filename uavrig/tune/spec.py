@@ -338,11 +338,13 @@ def _parse_controller(c: v.Checker, value: Any, path: str, folder: Path
     return ctrl, preset, copy.deepcopy(dict(settings)), cls
 
 
-def known_settings(cls: Any) -> set[str]:
-    """The setting names a controller declares (its settings class, else the keys of its presets)."""
+def known_settings(cls: Any) -> set[str] | None:
+    """The setting names a controller declares in its settings class (None without one: its own
+    ``check_settings`` decides, see :func:`_check_nominal`).
+    """
     if getattr(cls, "settings_class", None) is not None:
         return set(v.setting_names(cls.settings_class))
-    return {k for preset in (cls.presets or {}).values() for k in preset}
+    return None
 
 
 def _number(c: v.Checker, e: Mapping[str, Any], key: str, path: str) -> float | None:
@@ -403,7 +405,7 @@ def _parse_space(c: v.Checker, value: Any, cls: Any, settings: Mapping[str, Any]
         except PathError as exc:
             c.fail(where, str(exc))
             continue
-        if segments[0] not in known:
+        if known is not None and segments[0] not in known:
             c.fail(where, f"unknown setting '{segments[0]}' of controller '{cls.name or cls.__name__}' "
                           f"(its settings: {', '.join(sorted(known))})")
             continue
@@ -603,11 +605,23 @@ def _check_nominal(tune: Tune) -> None:
         raise TuneError(f"{tune.source}: space.{bad or '?'}: {exc}") from exc
     cls = load_controller_class(tune.controller)
     _p, base = resolve_settings(cls, tune.preset)
+    Ts = float(tune.sweep.base.get("Ts", 0.05))
+    nominal = nominal_values(tune)
+    for s in tune.space:  # each setting alone first, so that a refusal names its key path
+        alone = dataclasses.replace(tune, space=(s,))
+        try:
+            cls.check_settings(merge_settings(base, trial_settings(alone, nominal)), Ts=Ts)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise TuneError(f"{tune.source}: space.{s.path}: {_text(exc)}") from exc
     try:
-        cls.check_settings(merge_settings(base, settings), Ts=float(tune.sweep.base.get("Ts", 0.05)))
+        cls.check_settings(merge_settings(base, settings), Ts=Ts)
     except (ValueError, TypeError, KeyError) as exc:
         raise TuneError(f"{tune.source}: controller.settings (with the space at its nominal values): "
-                        f"{v.one_line(str(exc).splitlines() or [str(exc)])}") from exc
+                        f"{_text(exc)}") from exc
+
+
+def _text(exc: BaseException) -> str:
+    return v.one_line(str(exc).splitlines() or [str(exc)])
 
 
 def describe_tune(tune: Tune) -> dict[str, Any]:
