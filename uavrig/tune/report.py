@@ -91,7 +91,7 @@ def figures(folder: str | Path, *, storage: str | None = None) -> tuple[list[Pat
     study = open_study(tune, folder, storage or manifest.get("storage"), create=False)
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     target = (lambda t: t.values[0]) if tune.multi else None
-    name = " + ".join(t.text for t in tune.objectives[0])
+    name = objective_text(tune.objectives[0])
     plots: list[tuple[str, Any]] = [
         ("history.png", lambda: vm.plot_optimization_history(study, target=target, target_name=name)),
     ]
@@ -108,7 +108,7 @@ def figures(folder: str | Path, *, storage: str | None = None) -> tuple[list[Pat
             skipped.append(f"{file}: {exc}")
             continue
         fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
-        fig.set_size_inches(8, 5)
+        fig.set_size_inches(10, 5)
         fig.tight_layout()
         with atomic_file(folder / file) as tmp:
             fig.savefig(tmp, format="png", dpi=110)
@@ -134,6 +134,11 @@ def make_report(folder: str | Path, *, with_figures: bool = True, storage: str |
     atomic_write_text(folder / "report.md", markdown(data))
     data["files"] += [str(folder / "report.json"), str(folder / "report.md")]
     return data
+
+
+def objective_text(terms: Any) -> str:
+    """``"cvar90(settling_time) + 2 cvar90(max_abs_phi)"``: an objective's terms with their weights."""
+    return " + ".join(t.text if t.weight == 1 else f"{t.weight:g} {t.text}" for t in terms)
 
 
 def _num(x: Any) -> str:
@@ -164,13 +169,14 @@ def markdown(data: dict[str, Any]) -> str:
     h = data.get("heldout")
     if h:
         lines += ["", f"held-out samples ({h['samples']}, seed {h['seed']}):", "",
-                  "| design | success | objective | CVaR90 settling [s] | CVaR90 max abs phi [rad] | "
-                  "CVaR90 peak T [N] |", "|---|---|---|---|---|---|"]
+                  "| design | success | objective | CVaR90 settling [s] (a failure: never settled) | "
+                  "CVaR90 max abs phi [rad] | CVaR90 peak T [N] |", "|---|---|---|---|---|---|"]
         for label, e in h["controllers"].items():
             m = e["metrics"]
             name = f"{label} (trial {h['trial']})" if label == TUNED_LABEL else label
             lines.append(f"| {name} | {e['success_rate']:.1%} | {_num(e['objective'])} | "
-                         f"{_num(m.get('settling_time'))} | {_num(m.get('max_abs_phi'))} | {_num(m.get('peak_T'))} |")
+                         f"{_num(e.get('settling_time_cvar90'))} | {_num(m.get('max_abs_phi'))} | "
+                         f"{_num(m.get('peak_T'))} |")
     if data.get("pareto"):
         lines += ["", "Pareto front:", "", "| trial | objectives | success |", "|---|---|---|"]
         lines += [f"| {p['trial']} | {_num(p['values'])} | {_num(p['success_rate'])} |" for p in data["pareto"]]

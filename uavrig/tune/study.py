@@ -547,18 +547,20 @@ def run_heldout(tune: Tune, trial: Any, folder: Path, *, duration: float, backen
 
 def heldout_summary(tune: Tune, out: Path, duration: float, number: int) -> dict[str, Any]:
     """The held-out sweep's summary (see :func:`run_heldout`)."""
-    from uavrig.sweep.report import summarize
+    from uavrig.sweep.report import derive, summarize
     from uavrig.sweep.store import dataframe, read_manifest, read_rows
 
     rows = read_rows(out)
     summary = summarize(dataframe(rows), read_manifest(out))
     per: dict[str, Any] = {}
     for label, entry in summary["controllers"].items():
-        ev = evaluate(tune, [r for r in rows if r.get("controller") == label], duration)
+        mine = [r for r in rows if r.get("controller") == label]
+        ev = evaluate(tune, mine, duration)
+        settling = _stat(metric_columns(derive(dataframe(mine)), duration)["settling_time"], "cvar90")
         per[label] = {"objective": ev["values"][0] if not tune.multi else ev["values"],
                       "success_rate": ev["success_rate"], "feasible": ev["feasible"], "runs": entry["runs"],
                       "metrics": {m: s.get("cvar90") for m, s in entry.get("metrics", {}).items()},
-                      "terms": ev["terms"]}
+                      "settling_time_cvar90": settling, "terms": ev["terms"]}
     mine = per.get(TUNED_LABEL, {})
     return {"trial": int(number), "folder": str(out), "samples": summary["samples"], "seed": tune.heldout_seed,
             "objective": mine.get("objective"), "success_rate": mine.get("success_rate"), "controllers": per}
