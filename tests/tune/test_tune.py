@@ -291,3 +291,21 @@ def test_a_setting_inside_a_group_is_searched_by_its_dotted_path():
         Tune.from_dict({**data, "space": {"ekf.p0_speed": {"low": 0.1, "high": 2.0}}})
     with pytest.raises(TuneError, match=r"space\.horizon: .*horizon"):  # a controller without a settings class
         Tune.from_dict({**data, "space": {"horizon": {"low": 5, "high": 9, "int": True}}})
+
+
+@pytest.mark.slow
+def test_several_objectives_give_a_pareto_front_and_its_figure(tmp_path, capsys):
+    data = {**SMALL, "objective": [{"cvar90(settling_time)": 1.0}, {"cvar90(max_abs_phi)": 1.0}],
+            "sampler": {"seed": 2, "population": 2}, "trials": 4, "heldout": {"seed": 11, "samples": 1}}
+    tune = Tune.from_dict(data)
+    assert tune.multi and tune.sampler == "nsga2"
+    run_tune(tune, tmp_path / "o", workers=1, progress=False)
+    assert main(["tune", "report", str(tmp_path / "o"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    front = report["pareto"]
+    assert front and all(len(p["values"]) == 2 for p in front)
+    for a in front:  # no trial of the front is dominated by another
+        assert not any(all(y <= x for x, y in zip(a["values"], b["values"], strict=True)) and b["values"] != a["values"]
+                       for b in front)
+    assert report["best"]["trial"] in [p["trial"] for p in front]
+    assert isinstance(report["best"]["objective"], list) and (tmp_path / "o" / "pareto.png").stat().st_size > 0
