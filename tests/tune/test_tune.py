@@ -309,3 +309,10 @@ def test_several_objectives_give_a_pareto_front_and_its_figure(tmp_path, capsys)
                        for b in front)
     assert report["best"]["trial"] in [p["trial"] for p in front]
     assert isinstance(report["best"]["objective"], list) and (tmp_path / "o" / "pareto.png").stat().st_size > 0
+
+
+def test_a_storage_that_cannot_be_opened_is_one_line_with_exit_2(tmp_path, capsys):
+    path = write(tmp_path, SMALL)
+    assert main(["tune", str(path), "--out", str(tmp_path / "o"), "--storage", "nosuchdb://x/y"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--storage nosuchdb://x/y: cannot open the study" in err

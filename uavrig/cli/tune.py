@@ -142,11 +142,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``uavrig tune report DIR [--json]``."""
     _need_optuna()
     from uavrig.files import OutputPathError
+    from uavrig.tune import TuneError
     from uavrig.tune.report import TuneReportError, make_report
 
     try:
         data = make_report(args.folder, with_figures=not args.no_figures, storage=args.storage)
-    except (TuneReportError, OutputPathError) as exc:
+    except (TuneReportError, TuneError, OutputPathError) as exc:
         raise _error(exc) from exc
     _print(data, args.json, args.folder)
     return 0

@@ -259,7 +259,31 @@ def _quiet_optuna() -> Any:
 
 
 def open_study(tune: Tune, folder: Path, storage: str | None, *, create: bool) -> Any:
-    """The tune's Optuna study (created with ``create``, else loaded)."""
+    """The tune's Optuna study (created with ``create``, else loaded).
+
+    Raises:
+        TuneError: the storage cannot be opened, already holds a study of this name (``create``) or holds
+            none (not ``create``).
+
+    """
+    from uavrig.tune.spec import TuneError
+
+    try:
+        return _open_study(tune, folder, storage, create=create)
+    except Exception as exc:  # noqa: BLE001 - Optuna and SQLAlchemy raise many kinds; each is one line here
+        import optuna
+
+        url = storage_url(folder, storage)
+        if isinstance(exc, optuna.exceptions.DuplicatedStudyError):
+            raise TuneError(f"--storage {url}: it already holds a study named '{tune.name}' (another folder's "
+                            "tune?): give the tune another name, or --resume in that folder") from exc
+        if isinstance(exc, KeyError):
+            raise TuneError(f"--storage {url}: it holds no study named '{tune.name}'") from exc
+        raise TuneError(f"--storage {url}: cannot open the study ({type(exc).__name__}: "
+                        f"{str(exc).splitlines()[0] if str(exc) else exc!r})") from exc
+
+
+def _open_study(tune: Tune, folder: Path, storage: str | None, *, create: bool) -> Any:
     optuna = _quiet_optuna()
     url = storage_url(folder, storage)
     kwargs: dict[str, Any] = {"study_name": tune.name, "storage": url, "pruner": hopeless_pruner()}
