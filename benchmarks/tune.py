@@ -1,7 +1,7 @@
 """Tune speed: the same study with one worker and with two, in this process, as trials per hour.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/tune.py [--tune lqr-lab] [--trials 6] [--samples 8]
-                                                              [--workers 2] [--json]
+                                                              [--workers 2] [--no-pruning] [--json]
 
 The tune (default the built-in ``lqr-lab``, at ``--samples`` samples per trial, without its held-out
 check) runs ``--trials`` trials into a fresh folder with ``--workers 1`` and again with ``--workers N``
@@ -9,7 +9,10 @@ check) runs ``--trials`` trials into a fresh folder with ``--workers 1`` and aga
 planning, the pools' start and the study's storage included. ``parallel_speedup`` is the ratio of the
 trials per hour (N workers over one); ``same_study`` says whether both studies asked for the same
 settings and got the same objective values, trial by trial (they should: the trials run one after
-another, each sampler seeded from the tune's seed and the trials before it). The load average before
+another, each sampler seeded from the tune's seed and the trials before it). ``--no-pruning`` runs
+every trial to its last sample: a pruned trial stops after its first failures, often its first run,
+which a second worker cannot share, so with pruning the ratio depends on how many trials are
+hopeless, without it it measures the sweeps' parallel throughput. The load average before
 and after is printed beside the figures: on a shared machine they move.
 """
 
@@ -40,13 +43,16 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=6)
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-pruning", action="store_true",
+                    help="run every trial to its last sample (the sweeps' parallel throughput alone)")
     ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     args = ap.parse_args()
 
     from uavrig.tune import load_tune, run_tune
 
     tune = load_tune(args.tune)
-    tune = dataclasses.replace(tune, sweep=tune.sweep.with_samples(args.samples), heldout_seed=None)
+    tune = dataclasses.replace(tune, sweep=tune.sweep.with_samples(args.samples), heldout_seed=None,
+                               pruning=tune.pruning and not args.no_pruning)
     load_before = os.getloadavg()
     times: dict[int, float] = {}
     studies: dict[int, list] = {}
@@ -61,6 +67,7 @@ def main() -> int:
     per_hour = {w: 3600.0 * args.trials / t for w, t in times.items()}
     out = {
         "tune": tune.name, "trials": args.trials, "samples": args.samples, "workers": args.workers,
+        "pruning": tune.pruning,
         "one_worker_s": round(times[1], 3), "n_workers_s": round(times[args.workers], 3),
         "trials_per_hour_one": round(per_hour[1], 1), "trials_per_hour_n": round(per_hour[args.workers], 1),
         "parallel_speedup": round(per_hour[args.workers] / per_hour[1], 3),
