@@ -316,3 +316,42 @@ def test_a_storage_that_cannot_be_opened_is_one_line_with_exit_2(tmp_path, capsy
     assert main(["tune", str(path), "--out", str(tmp_path / "o"), "--storage", "nosuchdb://x/y"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--storage nosuchdb://x/y: cannot open the study" in err
+
+
+@pytest.mark.slow
+def test_the_progress_bar_shows_the_trials_and_the_best_so_far(tmp_path):
+    import fcntl
+    import os
+    import pty
+    import select
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    path = write(tmp_path, {**SMALL, "trials": 3})
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a terminal 120 columns wide
+    cmd = [sys.executable, "-m", "uavrig.cli", "tune", str(path), "--out", str(tmp_path / "o"), "--workers", "1",
+           "--no-heldout", "--no-figures"]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=slave, env=env)
+    os.close(slave)
+    shown = b""
+    try:
+        while True:
+            if select.select([master], [], [], 0.5)[0]:
+                try:
+                    chunk = os.read(master, 4096)
+                except OSError:  # the child closed its end and all was read
+                    break
+                if not chunk:
+                    break
+                shown += chunk
+            elif proc.poll() is not None:
+                break
+        assert proc.wait(timeout=300) == 0
+    finally:
+        os.close(master)
+    text = shown.decode(errors="replace")
+    assert "tune small" in text and "3/3" in text and "best = #" in text, text
