@@ -233,7 +233,7 @@ def test_ctrl_c_then_resume_gives_the_study_of_an_uninterrupted_run(tmp_path):
 
     from uavrig.tune.study import counts, open_study
 
-    data = {**SMALL, "trials": 6}
+    data = {**SMALL, "trials": 8}
     path = write(tmp_path, data)
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
 
@@ -253,8 +253,7 @@ def test_ctrl_c_then_resume_gives_the_study_of_an_uninterrupted_run(tmp_path):
         return c["complete"] + c["pruned"] + c["failed"]
 
     while time.monotonic() < deadline and proc.poll() is None and done() < 2:
-        time.sleep(0.2)
-    time.sleep(0.3)  # into the next trial's sweep
+        time.sleep(0.1)
     assert proc.poll() is None, "the study ended before it could be interrupted"
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
     _, err = proc.communicate(timeout=60)
@@ -264,7 +263,7 @@ def test_ctrl_c_then_resume_gives_the_study_of_an_uninterrupted_run(tmp_path):
     assert resumed.returncode == 0, resumed.stderr.decode()
     report = json.loads(resumed.stdout)
     t = report["trials"]
-    assert t["complete"] + t["pruned"] + t["failed"] == 6 and t["running"] == 0 and t["waiting"] == 0
+    assert t["complete"] + t["pruned"] + t["failed"] == 8 and t["running"] == 0 and t["waiting"] == 0
 
     whole = tmp_path / "w"
     assert subprocess.run(cmd(whole), capture_output=True, env=env, timeout=300).returncode == 0
@@ -277,7 +276,7 @@ def test_ctrl_c_then_resume_gives_the_study_of_an_uninterrupted_run(tmp_path):
                                                        for y in study.trials))]
 
     a, b = finished_trials(out), finished_trials(whole)
-    assert len(a) == 6 and len({x[0] for x in a}) == 6  # none lost, none run twice
+    assert len(a) == 8 and len({x[0] for x in a}) == 8  # none lost, none run twice
     assert a == b  # the same settings, in the same order, with the same objective values
 
 

@@ -638,8 +638,8 @@ def run_tune(
                     try:
                         state, frozen = run_trial(tune, study, out, duration=duration, backend=backend,
                                                   workers=workers, address=address)
-                    except TuneInterruptedError:
-                        bar.note("interrupted")
+                    except (TuneInterruptedError, KeyboardInterrupt):  # a trial left RUNNING (Ctrl-C in
+                        bar.note("interrupted")  # Optuna's own calls) is queued again at the resume
                         raise TuneInterruptedError(finished(study), target) from None
                     ran += 1
                     best = best_trial(study, tune)
