@@ -13,8 +13,8 @@ $(BIN)/python:
 	$(BIN)/pip install --quiet --upgrade pip
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	@echo "make: installing uavrig and its dependencies into $(VENV) (pip install -e '.[dev,fast,envs]')"
-	$(BIN)/pip install --quiet -e '.[dev,fast,envs]'
+	@echo "make: installing uavrig and its dependencies into $(VENV) (pip install -e '.[dev,fast,envs,tune]')"
+	$(BIN)/pip install --quiet -e '.[dev,fast,envs,tune]'
 	touch $@
 
 venv: $(VENV)/.installed

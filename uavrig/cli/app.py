@@ -34,6 +34,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "uavrig.cli.deploy",  # export-c, hil
     "uavrig.cli.sweep",  # sweep (run, report, show)
     "uavrig.cli.thesis",  # thesis
+    "uavrig.cli.tune",  # tune (run, report)
 )
 
 

@@ -20,6 +20,7 @@ from uavrig.cli.common import (
     parse_assignments,
     rig_parameter_hint,
     rig_params,
+    with_settings_file,
 )
 from uavrig.errors import EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_LINK_LOST, EXIT_OK, EXIT_USAGE, InputError
 from uavrig.files import DEFAULT_OUT, slug
@@ -252,10 +253,11 @@ def cmd_hil_client(args: argparse.Namespace) -> int:
     _check_port(args.port, allow_zero=False)
     settings = parse_assignments(args.settings, "--set")
     check_controller(args.ctrl, args.preset)
+    preset, settings = with_settings_file(args, args.ctrl, args.preset, settings)  # --settings FILE
     from uavrig.hil.client import run_client
 
     try:
-        report = run_client(args.ctrl, host=args.host, port=args.port, preset=args.preset, overrides=settings,
+        report = run_client(args.ctrl, host=args.host, port=args.port, preset=preset, overrides=settings,
                             scenario=args.scenario, timeout=args.timeout)
     except ValueError as exc:  # a bad setting from the controller's own checks (uavrig's errors: by kind, in main)
         raise CLIError(str(exc)) from None
@@ -285,6 +287,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     p = rig_params(args)
     if not cls.implements("export"):
         raise CLIError(f"controller '{args.ctrl}' has no fixed-gain law to export as C (no export() method)")
+    preset, settings = with_settings_file(args, args.ctrl, args.preset, settings)  # --settings FILE
     from uavrig.controller import DesignModel
     from uavrig.deploy.export_c import write_library
     from uavrig.model.linearize import linearize
@@ -292,7 +295,7 @@ def cmd_export_c(args: argparse.Namespace) -> int:
 
     try:
         lm = linearize(p, Ts=args.Ts)
-        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=args.preset,
+        ctrl = build_controller(cls, DesignModel(params=p, linear=lm, Ts=args.Ts), preset=preset,
                                 overrides=settings)
         files = write_library({**ctrl.export(), "params": p.to_dict()}, out)
     except (InputError, ValueError) as exc:  # a bad name, setting or gain (ValueError: a plugin's own check)

@@ -16,6 +16,7 @@ from uavrig.cli.common import (
     check_controller,
     check_output,
     rig_params,
+    with_settings_file,
 )
 from uavrig.errors import EXIT_DIVERGED, EXIT_OK
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT
@@ -147,6 +148,7 @@ def _linear_class(args: argparse.Namespace, method: str, lacks: str) -> Any:
     cls = check_controller(args.ctrl, args.preset)
     if not cls.implements(method):
         raise CLIError(f"controller '{args.ctrl}' has no {lacks} (no {method}() method)")
+    with_settings_file(args, args.ctrl, args.preset, None)  # a bad --settings FILE before any design work
     return cls
 
 
@@ -158,7 +160,9 @@ def _linear_design(args: argparse.Namespace, cls: Any, p: Params, lm: Any, laten
     from uavrig.registry import build_controller
 
     try:
-        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts, latency=latency), preset=args.preset)
+        preset, overrides = with_settings_file(args, args.ctrl, args.preset, None)  # --settings FILE
+        return build_controller(cls, DesignModel(params=p, linear=lm, Ts=lm.Ts, latency=latency), preset=preset,
+                                overrides=overrides or None)
     except ValueError as exc:  # a plugin's own check (uavrig's errors: by kind, in main)
         raise CLIError(str(exc)) from None
 
@@ -259,6 +263,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         raise CLIError("--preset needs --ctrl")
     if args.margins and not args.ctrl:
         raise CLIError("--margins needs --ctrl")
+    if args.settings_file and not args.ctrl:
+        raise CLIError("--settings needs --ctrl")
     p, sc, Ts = _analyze_rig(args)
     if args.plot:
         check_output(args.plot, "figure", what="pole map")
