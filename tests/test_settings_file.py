@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from uavrig.cli import main
-from uavrig.settings_file import SettingsFileError, load_settings_file, settings_file_text
+from uavrig.registry import SettingsFileError, load_settings_file, settings_file_text
 from uavrig.sweep.spec import Sweep, SweepError
 
 SWEEP = {

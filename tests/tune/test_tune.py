@@ -161,7 +161,7 @@ def small_study(tmp_path_factory):
 
 @pytest.mark.slow
 def test_a_study_writes_its_trials_best_yaml_and_the_heldout_check(small_study, capsys):
-    from uavrig.settings_file import load_settings_file
+    from uavrig.registry import load_settings_file
     from uavrig.sweep import store
 
     tune, folder, outcome = small_study

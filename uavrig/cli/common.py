@@ -304,7 +304,7 @@ def add_settings_file_option(p: argparse.ArgumentParser, *, several: bool = Fals
 
 
 def settings_file_arg(args: argparse.Namespace, ctrl: str) -> Any:
-    """The ``--settings FILE`` of ``args`` (a :class:`uavrig.settings_file.SettingsFile`) checked to be for
+    """The ``--settings FILE`` of ``args`` (a :class:`uavrig.registry.SettingsFile`) checked to be for
     ``ctrl`` (a registered name or ``file.py:Class``), or None without the flag.
 
     Raises:
@@ -314,7 +314,7 @@ def settings_file_arg(args: argparse.Namespace, ctrl: str) -> Any:
     path = getattr(args, "settings_file", None)
     if path is None:
         return None
-    from uavrig.settings_file import SettingsFileError, load_settings_file
+    from uavrig.registry import SettingsFileError, load_settings_file
 
     cls = check_controller(ctrl)
     try:

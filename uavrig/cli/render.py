@@ -167,7 +167,7 @@ def _settings_file_for(args: argparse.Namespace, ctrls: list[str], classes: dict
     """
     if getattr(args, "settings_file", None) is None:
         return {}
-    from uavrig.settings_file import SettingsFileError, load_settings_file
+    from uavrig.registry import SettingsFileError, load_settings_file
 
     try:
         sf = load_settings_file(args.settings_file)

@@ -84,7 +84,7 @@ def _run_parser() -> argparse.ArgumentParser:
 
 
 def _settings_file(path: Path) -> Any:
-    from uavrig.settings_file import SettingsFileError, load_settings_file
+    from uavrig.registry import SettingsFileError, load_settings_file
 
     try:
         return load_settings_file(path)

@@ -437,7 +437,7 @@ def _parse_controllers(c: v.Checker, value: Any, folder: Path) -> tuple[Controll
 
 def _settings_file(c: v.Checker, text: str, ctrl: str, folder: Path, path: str) -> Any:
     """A controller entry's ``settings: FILE`` (relative to the sweep file), or None after recording why not."""
-    from uavrig.settings_file import SettingsFileError, load_settings_file
+    from uavrig.registry import SettingsFileError, load_settings_file
 
     p = Path(text).expanduser()
     try:

@@ -317,7 +317,7 @@ def _parse_controller(c: v.Checker, value: Any, path: str, folder: Path
         c.fail(f"{path}.controller", str(exc))
         return ctrl, preset, {}, None
     if isinstance(settings, str):
-        from uavrig.settings_file import SettingsFileError, load_settings_file
+        from uavrig.registry import SettingsFileError, load_settings_file
 
         p = Path(settings).expanduser()
         try:

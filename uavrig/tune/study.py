@@ -523,7 +523,7 @@ def prepare(tune: Tune, folder: Path, storage: str | None, *, resume: bool) -> A
 def write_best(tune: Tune, study: Any, folder: Path, heldout: Mapping[str, Any] | None = None) -> Any:
     """Write ``DIR/best.yaml`` (atomically) for the winner; returns its trial (None: nothing to write)."""
     from uavrig.files import atomic_write_text
-    from uavrig.settings_file import settings_file_text
+    from uavrig.registry import settings_file_text
 
     t = best_trial(study, tune)
     if t is None:
