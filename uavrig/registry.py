@@ -353,7 +353,7 @@ def load_settings_file(path: str | Path, *, controller: str | None = None) -> Se
     top = c.mapping(data, "", required=("controller",), optional=[k for k in _SETTINGS_FILE_KEYS if k != "controller"])
     c.raise_if_any(SettingsFileError)
     ctrl = c.get(top, "controller", "", v.String(nonempty=True))
-    preset = c.get(top, "preset", "", v.Optional(v.String(nonempty=True)), default=None)
+    preset = c.get(top, "preset", "", v.Nullable(v.String(nonempty=True)), default=None)
     settings = top.get("settings", {}) or {}
     if not isinstance(settings, Mapping):
         c.fail("settings", f"expected a mapping of setting name to value, got {v.describe(settings)}")

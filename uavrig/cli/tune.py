@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli.common import EXIT_INTERRUPTED, CLIError, OneLineParser, check_output_dir
+from uavrig.cli.common import CLIError, OneLineParser, check_output_dir
+from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
 
 
 def _positive_int(text: str) -> int:
@@ -125,7 +126,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     data["run"] = {"backend": args.backend, "workers": args.workers, "ran": outcome.ran,
                    "finished": outcome.finished, "elapsed_s": round(outcome.elapsed_s, 3)}
     _print(data, args.json, args.out)
-    return 0
+    return EXIT_OK
 
 
 def _print(data: dict[str, Any], as_json: bool, folder: Path) -> None:
@@ -150,4 +151,4 @@ def cmd_report(args: argparse.Namespace) -> int:
     except (TuneReportError, TuneError, OutputPathError) as exc:
         raise _error(exc) from exc
     _print(data, args.json, args.folder)
-    return 0
+    return EXIT_OK

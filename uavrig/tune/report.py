@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from uavrig.errors import InputError
 from uavrig.tune.study import (
     HELDOUT_DIR,
     TUNED_LABEL,
@@ -30,7 +31,7 @@ from uavrig.tune.study import (
 )
 
 
-class TuneReportError(ValueError):
+class TuneReportError(InputError, ValueError):
     """The folder holds no tune (one line)."""
 
 

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from uavrig import validate as v
+from uavrig.errors import InputError
 from uavrig.resources import display_path
 from uavrig.sweep.paths import PathError, parse_path, set_path
 from uavrig.sweep.report import METRICS
@@ -55,7 +56,7 @@ _TOP = ("name", "description", "sweep", "samples", "controller", "space", "objec
         "sampler", "pruning", "trials", "heldout")
 
 
-class TuneError(ValueError):
+class TuneError(InputError, ValueError):
     """A tune file is malformed or cannot be resolved; the message names the key path of each problem."""
 
 
@@ -307,7 +308,7 @@ def _parse_controller(c: v.Checker, value: Any, path: str, folder: Path
         value = {"controller": value}
     e = c.mapping(value, path, required=("controller",), optional=("preset", "settings", "label"))
     ctrl = c.get(e, "controller", path, v.String(nonempty=True))
-    preset = c.get(e, "preset", path, v.Optional(v.String(nonempty=True)), default=None)
+    preset = c.get(e, "preset", path, v.Nullable(v.String(nonempty=True)), default=None)
     settings: Any = e.get("settings", {})
     if ctrl is None:
         return "", None, {}, None
@@ -360,7 +361,7 @@ def _parse_param(c: v.Checker, spec: Any, path: str, name: str) -> Param | None:
         if extra:
             c.fail(f"{path}.{extra[0]}", "a setting takes either choices or a range (low, high), not both")
             return None
-        ch = c.check(e["choices"], f"{path}.choices", v.Sequence(min_length=1, what="values"))
+        ch = c.check(e["choices"], f"{path}.choices", v.ListOf(min_length=1, what="values"))
         return None if ch is None else Param(name, "choice", choices=tuple(ch))
     if "low" not in e or "high" not in e:
         c.fail(path, "expected a range {low, high} (log: true for a log scale, int: true for whole numbers) "

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from uavrig.errors import InterruptError, RunError
 from uavrig.tune.spec import FAILURE_TERMS, RATES, Constraint, Tune, describe_tune, trial_settings
 
 STUDY_DB = "study.db"
@@ -48,7 +49,7 @@ NO_VALUE = 1.0e6
 FORMAT = 1
 
 
-class TuneInterruptedError(Exception):
+class TuneInterruptedError(InterruptError):
     """The tune was stopped (Ctrl-C); finished trials are kept, the running one is queued again."""
 
     def __init__(self, done: int, total: int) -> None:
@@ -57,7 +58,7 @@ class TuneInterruptedError(Exception):
         self.total = total
 
 
-class _HopelessError(Exception):
+class _HopelessError(RunError):
     """Raised from the sweep's row callback to stop a trial that can no longer meet a rate constraint."""
 
 
