@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import re
 import sys
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -46,8 +47,21 @@ class ControllerRaised(ControllerError):  # noqa: N818 - it names what happened,
 MAX_SIZE = (7680, 4320)
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's help layout, but a line is never broken inside a hyphenated name (``robust-load``)."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:  # argparse's hook for wrapping help text
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """argparse with a usage error as one line, like every other bad input (exit code 2)."""
+    """argparse with a usage error as one line, like every other bad input (exit code 2); help lines
+    are not broken inside hyphenated names.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
         command = self.prog.removeprefix("uavrig").strip()
