@@ -44,8 +44,7 @@ from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
 )
 
 from uavrig import coords, validate
-from uavrig.controller import Controller, DesignModel, Reference, Status, StepInfo, reference_derivatives
-from uavrig.margins.loop import FeedbackLaw
+from uavrig.controller import Controller, DesignModel, FeedbackLaw, Reference, Status, StepInfo, reference_derivatives
 from uavrig.model.latency import LATENCY_KEYS, Latency, latency_model
 
 

@@ -156,3 +156,35 @@ def test_nothing_imports_the_plugins_by_their_folder_name() -> None:
                 offenders += [f"{path.relative_to(ROOT)}:{node.lineno}" for n in names
                               if n == "controllers" or n.startswith("controllers.")]
     assert not offenders, offenders
+
+
+#: The layers of docs/architecture.md: the foundations import nothing above them; the capabilities built
+#: on the loop are imported by nothing below them; the command line by nothing but itself.
+FOUNDATIONS = {"uavrig.params", "uavrig.coords", "uavrig.timegrid", "uavrig.validate", "uavrig.resources",
+               "uavrig.files", "uavrig.progress", "uavrig.errors"}
+CAPABILITIES = ("uavrig.sweep", "uavrig.tune", "uavrig.hil", "uavrig.envs", "uavrig.deploy", "uavrig.thesis",
+                "uavrig.margins", "uavrig.identify")
+
+
+def _under(module: str, packages: tuple[str, ...]) -> bool:
+    return any(module == p or module.startswith(p + ".") for p in packages)
+
+
+def layer_violations(g: dict[str, set[str]]) -> list[str]:
+    """The imports of ``g`` that go against the layers, as "importer -> imported"."""
+    above = CAPABILITIES + ("uavrig.cli",)
+    wrong = [f"{m} -> {x}" for m in sorted(FOUNDATIONS & set(g)) for x in sorted(g[m])
+             if x not in FOUNDATIONS | {"uavrig"}]
+    wrong += [f"{m} -> {x}" for m in sorted(g) if not _under(m, above) for x in sorted(g[m]) if _under(x, above)]
+    wrong += [f"{m} -> {x}" for m in sorted(g) if _under(m, CAPABILITIES) for x in sorted(g[m])
+              if _under(x, ("uavrig.cli",))]
+    return wrong
+
+
+def test_the_layers_import_only_downwards() -> None:
+    wrong = layer_violations(import_graph())
+    assert not wrong, "imports against the layers: " + "; ".join(wrong)
+    # the rule itself: each kind of upward import is found
+    assert layer_violations({"uavrig.files": {"uavrig.rig"}, "uavrig.rig": {"uavrig.sweep.run"},
+                             "uavrig.sweep.run": {"uavrig.cli.common"}, "uavrig.tune.study": {"uavrig.sweep"}}) == [
+        "uavrig.files -> uavrig.rig", "uavrig.rig -> uavrig.sweep.run", "uavrig.sweep.run -> uavrig.cli.common"]

@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from uavrig.controller import DesignModel
+from uavrig.controller import DesignModel, FeedbackLaw
 from uavrig.margins.analysis import nmpc_hover_gain, state_feedback_law
-from uavrig.margins.loop import FeedbackLaw
 
 
 def nmpc_feedback_law(design: DesignModel, settings: Mapping[str, Any]) -> FeedbackLaw:

@@ -15,67 +15,11 @@ simultaneous ("both motors") margins are found.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from uavrig import coords
+from uavrig.controller import FeedbackLaw
 from uavrig.model.latency import Latency, latency_model
-
-
-@dataclass(frozen=True)
-class FeedbackLaw:
-    """A linear output-feedback law about hover, as the loop runs it (without saturation).
-
-    With xi the estimated state, p the commands in flight (2 per sample, newest first) and x_I the
-    integrators, at each sample (dy: the measurement's deviation from hover):
-
-        e = dy - C xi_pred;  xi_hat = xi_pred + M e;  du = -K [xi_hat; p; x_I]
-        xi_pred+ = Phi xi_pred + G [du; p] + L e;  p+ = [du; p[:-2]];  x_I+ = x_I - dy[:n_int]
-
-    Attributes:
-        Phi: (n, n). G: (n, 2 (N + 1)). C: (4, n). K: (2, n + 2 N + n_int). L: (n, 4).
-        M: (n, 4) the current-form gain (zeros for the predictor form).
-        n_int: Integrators (2 for the linear designs, 0 for the NMPC's hover gain).
-        Ts: Sample period [s].
-
-    """
-
-    Phi: np.ndarray
-    G: np.ndarray
-    C: np.ndarray
-    K: np.ndarray
-    L: np.ndarray
-    M: np.ndarray
-    n_int: int
-    Ts: float
-
-    def system(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B, C, D) of the law as a discrete system from dy (4) to du (2)."""
-        n, m = self.Phi.shape[0], coords.NU
-        n_past = self.G.shape[1] // m - 1
-        n_p, n_i = m * n_past, self.n_int
-        ns = n + n_p + n_i
-        Kx, Kp, Ki = self.K[:, :n], self.K[:, n:n + n_p], self.K[:, n + n_p:]
-        ny = self.C.shape[0]
-        Cu = np.hstack([-Kx @ (np.eye(n) - self.M @ self.C), -Kp, -Ki])
-        Du = -Kx @ self.M
-        A = np.zeros((ns, ns))
-        B = np.zeros((ns, ny))
-        G0, Gp = self.G[:, :m], self.G[:, m:]
-        A[:n, :n] = self.Phi - self.L @ self.C
-        A[:n, n:n + n_p] = Gp
-        A[:n] += G0 @ Cu
-        B[:n] = self.L + G0 @ Du
-        if n_p:
-            A[n:n + m] = Cu
-            B[n:n + m] = Du
-            for i in range(1, n_past):
-                A[n + m * i:n + m * (i + 1), n + m * (i - 1):n + m * i] = np.eye(m)
-        if n_i:
-            A[n + n_p:, n + n_p:] = np.eye(n_i)
-            B[n + n_p:, :n_i] = -np.eye(n_i)
-        return A, B, Cu, Du
 
 
 def plant_model(A_c: np.ndarray, B_c: np.ndarray, C: np.ndarray, Ts: float, motor_tau: float = 0.0,
