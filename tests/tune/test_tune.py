@@ -354,3 +354,23 @@ def test_the_progress_bar_shows_the_trials_and_the_best_so_far(tmp_path):
         os.close(master)
     text = shown.decode(errors="replace")
     assert "tune small" in text and "3/3" in text and "best = #" in text, text
+
+
+def test_a_ctrl_c_swallowed_where_python_ignores_exceptions_still_stops_the_tune():
+    """A SIGINT that lands in a fork's at-fork handler raises there and is ignored ("Exception ignored
+    in ..."); the latch keeps it, so the tune stops at its next check instead of running on."""
+    import os
+    import signal
+
+    from uavrig.tune.study import _CtrlC
+
+    latch = _CtrlC()
+    with latch.installed():
+        try:  # the KeyboardInterrupt the handler raises, swallowed as a finalizer would
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:
+            pass
+        assert latch.seen
+        with pytest.raises(KeyboardInterrupt):
+            latch.check()
+    assert signal.getsignal(signal.SIGINT) is not latch  # the previous handler is back

@@ -58,6 +58,46 @@ class TuneInterruptedError(InterruptError):
         self.total = total
 
 
+class _CtrlC:
+    """Ctrl-C seen by this process, kept also when the KeyboardInterrupt it raised was swallowed.
+
+    Python ignores an exception raised where it cannot propagate (a fork's at-fork handlers, a
+    finalizer): a Ctrl-C that lands there is lost, and the sweep's pool forks at every trial. The
+    latch remembers it, so the tune stops at its next check (a row, the end of a trial) all the same.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self._previous: Any = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def installed(self) -> Any:
+        """The latch as the SIGINT handler while the block runs (the main thread only: else a no-op)."""
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        self.seen, self._previous = False, signal.signal(signal.SIGINT, self)
+        try:
+            yield self
+        finally:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt when a Ctrl-C was seen (and perhaps swallowed) since installed."""
+        if self.seen:
+            raise KeyboardInterrupt
+
+
+_CTRL_C = _CtrlC()
+
+
 class _HopelessError(RunError):
     """Raised from the sweep's row callback to stop a trial that can no longer meet a rate constraint."""
 
@@ -382,6 +422,7 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
 
         def on_rows(new: list[dict[str, Any]]) -> None:
             rows.extend(new)
+            _CTRL_C.check()  # a Ctrl-C the pool's fork swallowed stops the sweep here
             if not tune.pruning:
                 return
             excess = excess_failures(tune, rows, total)
@@ -633,12 +674,13 @@ def run_tune(
             ray_init(address, int(workers or 1))  # once for every trial (run_sweep keeps a running Ray)
         try:
             _no_tqdm_thread()  # the sweep's pool forks (cheap) only while this process has one thread
-            with Progress(total=target, label=f"tune {tune.name}", unit="trial", enabled=progress,
-                          initial=min(start, target)) as bar:
+            with _CTRL_C.installed(), Progress(total=target, label=f"tune {tune.name}", unit="trial",
+                                                enabled=progress, initial=min(start, target)) as bar:
                 while finished(study) < target:
                     try:
                         state, frozen = run_trial(tune, study, out, duration=duration, backend=backend,
                                                   workers=workers, address=address)
+                        _CTRL_C.check()  # the trial finished (kept), but a Ctrl-C came during it
                     except (TuneInterruptedError, KeyboardInterrupt):  # a trial left RUNNING (Ctrl-C in
                         bar.note("interrupted")  # Optuna's own calls) is queued again at the resume
                         raise TuneInterruptedError(finished(study), target) from None
