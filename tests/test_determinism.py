@@ -9,19 +9,20 @@ warm-up, the thrust maps kept per process (``lab``), the linearization and every
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from uavrig import sim
-from uavrig.results.run import ARRAY_FIELDS, WALL_CLOCK_METRICS, WALL_CLOCK_VALUES, RunResult, to_jsonable
-from uavrig.scenario import Scenario, load_scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_run_hash import run_hash  # noqa: E402
+
+from uavrig import sim  # noqa: E402
+from uavrig.results.run import WALL_CLOCK_VALUES, RunResult  # noqa: E402
+from uavrig.scenario import Scenario, load_scenario  # noqa: E402
 
 CONTROLLERS = ("pole-placement", "lqr", "nmpc")
 DURATION = 3.0  # [s] of each scenario: the pole-placement cache's layout showed from the first samples
@@ -35,20 +36,7 @@ def short(name: str) -> Scenario:
 
 def run_digest(r: RunResult) -> str:
     """SHA-256 of every array, per-step value and metric of a run, except what the wall clock decides."""
-    h = hashlib.sha256()
-    for name in ARRAY_FIELDS:
-        if name == "compute_time":
-            continue
-        a = np.ascontiguousarray(getattr(r, name))
-        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
-        h.update(a.tobytes())
-    for key in sorted(set(r.values) - set(WALL_CLOCK_VALUES)):
-        h.update(f"values/{key}|".encode())
-        h.update(np.ascontiguousarray(r.values[key], dtype=float).tobytes())
-    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS}
-    h.update(json.dumps(m, sort_keys=True).encode())
-    h.update(json.dumps(to_jsonable(r.meta["events"]), sort_keys=True).encode())
-    return h.hexdigest()
+    return run_hash(r, skip_metrics=())
 
 
 def digests(scenarios: tuple[str, ...], times: int = 1) -> dict[str, list[str]]:

@@ -29,11 +29,11 @@ from uavrig.scenario.schema import Scenario, load_scenario  # noqa: E402
 ADDED_METRICS = ("min_travel_margin", "safety_trips", "sensor_dropouts", "command_delay_s")
 
 
-def run_hash(r: RunResult) -> str:
+def run_hash(r: RunResult, *, skip_metrics: tuple[str, ...] = ADDED_METRICS) -> str:
     """SHA-256 of everything a run computed except what depends on the wall clock.
 
     Every array (name, dtype, shape, bytes), every per-step value, the metrics (JSON, exact float
-    repr), the plant's events and how the run ended.
+    repr) but ``skip_metrics``, the plant's events and how the run ended.
     """
     h = hashlib.sha256()
     for name in ARRAY_FIELDS:
@@ -46,7 +46,7 @@ def run_hash(r: RunResult) -> str:
         a = np.ascontiguousarray(r.values[key], dtype=float)
         h.update(f"values/{key}|{a.shape}|".encode())
         h.update(a.tobytes())
-    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS and k not in ADDED_METRICS}
+    m = {k: v for k, v in to_jsonable(r.metrics).items() if k not in WALL_CLOCK_METRICS and k not in skip_metrics}
     h.update(json.dumps(m, sort_keys=True).encode())
     h.update(json.dumps(to_jsonable(r.meta["events"]), sort_keys=True).encode())
     h.update(f"{r.meta['complete']}|{r.meta['end_reason']}|{r.meta['message']}".encode())
