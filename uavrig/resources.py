@@ -7,6 +7,7 @@ under ``uavrig/_data/`` (see ``[tool.setuptools.package-dir]`` in pyproject.toml
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
@@ -49,3 +50,28 @@ def display_path(path: Path) -> str:
     except ValueError:
         return str(path)
     return rel if not rel.startswith("..") else str(path)
+
+
+def looks_like_path(text: str) -> bool:
+    """Whether ``text`` names a file (a YAML ending or a folder separator) rather than a built-in name."""
+    return text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text
+
+
+def builtin_or_path(text: str, builtins: Callable[[], Mapping[str, Path]], *, what: str,
+                    error: type[Exception]) -> Path:
+    """The file that ``text`` names: a path as given (``~`` expanded), or the built-in ``what`` of that name.
+
+    Args:
+        text: A built-in name (``scenario3``) or a path (see :func:`looks_like_path`).
+        builtins: Lists the built-in files by name; called only for a name.
+        what: How the message names the kind ("scenario", "sweep", ...).
+        error: The exception type raised for an unknown name (the message lists the built-in ones).
+
+    """
+    if looks_like_path(text):
+        return Path(text).expanduser()
+    found = builtins()
+    if text not in found:
+        raise error(f"unknown {what} '{text}'; built-in {what}s: {', '.join(found) or 'none'} "
+                    "(or give a path to a YAML file)")
+    return found[text]

@@ -13,7 +13,6 @@ The schema, with units and defaults, is documented in ``docs/scenarios.md``.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +23,7 @@ from uavrig.errors import InputError
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.realism import settings as _realism
 from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
-from uavrig.resources import display_path, scenarios_dir
+from uavrig.resources import builtin_or_path, display_path, scenarios_dir
 from uavrig.scenario.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.validate import MISSING as _MISSING
@@ -241,17 +240,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
     """
     if isinstance(spec, Scenario):
         return spec
-    text = str(spec)
-    path = Path(text).expanduser()
-    looks_like_path = text.endswith((".yaml", ".yml")) or os.sep in text or "/" in text
-    if not looks_like_path:
-        builtins = builtin_scenarios()
-        if text not in builtins:
-            raise ScenarioError(
-                f"unknown scenario '{text}'; built-in scenarios: {', '.join(builtins) or 'none'} "
-                "(or give a path to a YAML file)"
-            )
-        path = builtins[text]
+    path = builtin_or_path(str(spec), builtin_scenarios, what="scenario", error=ScenarioError)
     source = display_path(path)
     data = read_yaml(path, what="scenario", error=ScenarioError, source=source, not_found=True)
     return Scenario(data, source=source, name=path.stem)

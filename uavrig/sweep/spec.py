@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +31,7 @@ import yaml
 
 from uavrig import validate as v
 from uavrig.errors import InputError
-from uavrig.resources import display_path
+from uavrig.resources import builtin_or_path, display_path, looks_like_path
 from uavrig.sweep.paths import PathError, parse_path, set_path, with_values
 
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "fixed", "grid")
@@ -254,14 +253,7 @@ def load_sweep(spec: str | Path) -> Sweep:
         SweepError: unknown name, unreadable file or bad values (each line names the key path).
 
     """
-    text = str(spec)
-    path = Path(text).expanduser()
-    if not (text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text):
-        builtins = builtin_sweeps()
-        if text not in builtins:
-            raise SweepError(f"unknown sweep '{text}'; built-in sweeps: {', '.join(builtins) or 'none'} "
-                             "(or give a path to a YAML file)")
-        path = builtins[text]
+    path = builtin_or_path(str(spec), builtin_sweeps, what="sweep", error=SweepError)
     source = display_path(path)
     data = v.read_yaml(path, what="sweep", error=SweepError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
@@ -356,8 +348,7 @@ def _parse_base(c: v.Checker, value: Any, folder: Path) -> tuple[dict[str, Any],
         c.fail("scenario", f"expected a built-in scenario name, a path to a scenario file or a scenario mapping, "
                            f"got {v.describe(value)}")
         return {}, ""
-    looks_like_path = value.endswith((".yaml", ".yml")) or "/" in value or os.sep in value
-    if looks_like_path:
+    if looks_like_path(value):
         p = Path(value).expanduser()
         path = p if p.is_absolute() else folder / p
     else:

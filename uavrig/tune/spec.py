@@ -27,7 +27,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -36,7 +35,7 @@ from typing import Any
 
 from uavrig import validate as v
 from uavrig.errors import InputError
-from uavrig.resources import display_path
+from uavrig.resources import builtin_or_path, display_path, looks_like_path
 from uavrig.sweep.paths import PathError, parse_path, set_path
 from uavrig.sweep.report import METRICS
 
@@ -202,14 +201,7 @@ def load_tune(spec: str | Path) -> Tune:
         TuneError: unknown name, unreadable file or bad values (each line names the key path).
 
     """
-    text = str(spec)
-    path = Path(text).expanduser()
-    if not (text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text):
-        builtins = builtin_tunes()
-        if text not in builtins:
-            raise TuneError(f"unknown tune '{text}'; built-in tunes: {', '.join(builtins) or 'none'} "
-                            "(or give a path to a YAML file)")
-        path = builtins[text]
+    path = builtin_or_path(str(spec), builtin_tunes, what="tune", error=TuneError)
     source = display_path(path)
     data = v.read_yaml(path, what="tune", error=TuneError, source=source, not_found=True)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
@@ -290,8 +282,7 @@ def _parse_sweep(c: v.Checker, value: Any, folder: Path) -> Any:
             c.fail("sweep", f"expected a built-in sweep name, a path to a sweep file or a sweep mapping, "
                             f"got {v.describe(value)}")
             return None
-        looks_like_path = value.endswith((".yaml", ".yml")) or "/" in value or os.sep in value
-        if looks_like_path and not Path(value).expanduser().is_absolute():
+        if looks_like_path(value) and not Path(value).expanduser().is_absolute():
             value = str(folder / value)
         return load_sweep(value)
     except SweepError as exc:
