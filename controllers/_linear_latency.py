@@ -18,7 +18,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from uavrig.controllers._linear_law import N_INT, applied_input, augment
+from uavrig.controllers._linear_law import (
+    N_INT,
+    applied_input,
+    augment,
+    first_prediction,
+    integrator_step,
+    observe,
+)
 
 from uavrig import coords, validate
 from uavrig.model.latency import LATENCY_KEYS, LATENCY_MAX, Latency, LatencyModel
@@ -112,24 +119,18 @@ class LatencyLaw:
         m = coords.NU
         dy = np.asarray(y, dtype=float) - self._y_e
         if not self._started:
-            self.xi_pred = np.zeros(mdl.n_xi)
-            if self.observer_init == "measurement":
-                self.xi_pred[: dy.size] = np.linalg.lstsq(mdl.C[:, : dy.size], dy, rcond=None)[0]
+            self.xi_pred = first_prediction(dy, mdl.C, mdl.n_xi, self.observer_init)
             self._started = True
         xi_pred, x_int = self.xi_pred, self.x_int
-        innovation = dy - mdl.C @ xi_pred
-        xi_hat = xi_pred + self.current_gain @ innovation if self.observer_form == "current" else xi_pred
+        innovation, xi_hat = observe(xi_pred, dy, mdl.C, self.current_gain, self.observer_form)
         z_hat = np.concatenate([xi_hat, self.past])
         u = d.u_e - d.K @ np.concatenate([z_hat, x_int])
         u_app, saturated = applied_input(u, d.a1, d.thrust_max)
         du_app = u_app - d.u_e
-        dr = np.asarray(r, dtype=float) - d.x_e[:N_INT]
-        integrate = not (saturated and self.anti_windup == "conditional")
         self.xi_pred = mdl.Phi @ xi_pred + mdl.G[:, :m] @ du_app + mdl.G[:, m:] @ self.past + d.L @ innovation
         if self.past.size:
             self.past = np.concatenate([du_app, self.past[:-m]])
-        if integrate:
-            self.x_int = x_int + dr - dy[:N_INT]
+        self.x_int, integrate = integrator_step(x_int, r, dy, d.x_e, saturated, self.anti_windup)
         x_now = mdl.P_now @ z_hat
         return u, {"x_hat": x_now + d.x_e, "x_int": x_int.copy(), "saturated": saturated,
                    "integrating": integrate}

@@ -55,6 +55,37 @@ def applied_input(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarr
     return applied, saturated
 
 
+def first_prediction(dy: np.ndarray, C: np.ndarray, n: int, observer_init: str) -> np.ndarray:
+    """The prediction (n,) a law starts from: zero, or with ``observer_init`` "measurement" fitted to dy.
+
+    The fit is the least-squares state whose first ``dy.size`` entries the first measurement deviation
+    dy shows through the output matrix C.
+    """
+    x_pred = np.zeros(n)
+    if observer_init == "measurement":
+        x_pred[: dy.size] = np.linalg.lstsq(C[:, : dy.size], dy, rcond=None)[0]
+    return x_pred
+
+
+def observe(x_pred: np.ndarray, dy: np.ndarray, C: np.ndarray, current_gain: np.ndarray,
+            observer_form: str) -> tuple[np.ndarray, np.ndarray]:
+    """(innovation dy - C x_pred, estimate): the prediction corrected by ``current_gain`` in the "current" form."""
+    innovation = dy - C @ x_pred
+    x_hat = x_pred + current_gain @ innovation if observer_form == "current" else x_pred
+    return innovation, x_hat
+
+
+def integrator_step(x_int: np.ndarray, r: np.ndarray, dy: np.ndarray, x_e: np.ndarray, saturated: bool,
+                    anti_windup: str) -> tuple[np.ndarray, bool]:
+    """(next integrator state, whether it advanced): x_I + (r - x_e[:2]) - dy[:2], held while a "conditional"
+    anti-windup sees a motor saturated.
+    """
+    integrating = not (saturated and anti_windup == "conditional")
+    if not integrating:
+        return x_int, False
+    return x_int + (np.asarray(r, dtype=float) - x_e[:N_INT]) - dy[:N_INT], True
+
+
 def quasi_steady_feedforward(A_c: np.ndarray, B_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The reference state and the input feed-forward of a smooth position reference, from the model.
 
@@ -196,13 +227,10 @@ class LinearLaw:
         d = self.d
         dy = np.asarray(y, dtype=float) - self._y_e
         if not self._started:
-            self.x_pred = np.zeros(coords.NX)
-            if self.observer_init == "measurement":
-                self.x_pred[: dy.size] = np.linalg.lstsq(d.C_d[:, : dy.size], dy, rcond=None)[0]
+            self.x_pred = first_prediction(dy, d.C_d, coords.NX, self.observer_init)
             self._started = True
         x_pred, x_int = self.x_pred, self.x_int
-        innovation = dy - d.C_d @ x_pred
-        x_hat = x_pred + self.current_gain @ innovation if self.observer_form == "current" else x_pred
+        innovation, x_hat = observe(x_pred, dy, d.C_d, self.current_gain, self.observer_form)
         if x_ref is None:
             du = -d.K @ np.concatenate([x_hat, x_int])
         else:
@@ -212,12 +240,9 @@ class LinearLaw:
             u_app, saturated = applied_input(u, d.a1, d.thrust_max)
         else:
             u_app, saturated = u, False
-        dr = np.asarray(r, dtype=float) - d.x_e[:N_INT]
-        integrate = not (saturated and self.anti_windup == "conditional")
         # Next prediction and integrator state (eq. 33 and 35).
         self.x_pred = d.A_d @ x_pred + d.B_d @ (u_app - self._u_e) + d.L @ innovation
-        if integrate:
-            self.x_int = x_int + dr - dy[:N_INT]
+        self.x_int, integrate = integrator_step(x_int, r, dy, d.x_e, saturated, self.anti_windup)
         log = {
             "x_hat": x_hat + d.x_e,
             "x_int": x_int.copy(),
