@@ -332,6 +332,62 @@ def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -
     return ca.Function("FJ", [x, v, *pin], [xk, S], ["x", "v", *["p"] * len(pin)], ["x_next", "J"])
 
 
+def _gap_jacobian(Xn: Any, X_next: Any, J: Any, N: int, nx: int, nw: int) -> tuple[Any, Any]:
+    """(gaps, A): the shooting gaps vec(F(x_k, v_k) - x_{k+1}) and their block-banded Jacobian in w.
+
+    ``J`` holds the N stage Jacobians [dF/dx, dF/dv] side by side; A (nx N, nw) places stage k's in the
+    rows nx k.. and the columns of x_k, v_k, with -I in those of x_{k+1}.
+    """
+    n = nx + NV
+    gaps = ca.vec(Xn - X_next)
+    blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
+    minus_I = ca.DM(ca.Sparsity(N * nx, nw))
+    for k in range(N):
+        for i in range(nx):
+            minus_I[k * nx + i, (k + 1) * n + i] = -1.0
+    return gaps, ca.horzcat(blocks, ca.MX(N * nx, nx)) + minus_I
+
+
+def _shifted(w: Any, N: int, nx: int, step: Any) -> Any:
+    """The warm start from w: stage 0 dropped, the last input kept, x_N propagated by ``step(x_N, v_last)``."""
+    n = nx + NV
+    v_last = w[(N - 1) * n + nx : N * n]
+    x_last = w[N * n :]
+    return ca.vertcat(w[n : N * n], x_last, v_last, step(x_last, v_last))
+
+
+def _shift_prep_function(w: Any, r: Any, ws: Any, w_ref: Any, H: Any, prep: ca.Function, extra: list[Any],
+                         extra_names: list[str]) -> ca.Function:
+    """``shift_prep(w, r_now, r, *extra) -> (cost, w_s, *prep(w_s, r, *extra))``; the cost is that of w
+    against ``w_ref(r_now)``.
+    """
+    r_now = ca.MX.sym("r_now", r.shape[0])
+    e = w - w_ref(r_now)
+    cost = 0.5 * ca.bilin(H, e, e)
+    return ca.Function(
+        "uavrig_nmpc_shift_prep",
+        [w, r_now, r, *extra],
+        [cost, ws, *prep(ws, r, *extra)],
+        ["w", "r_now", "r", *extra_names],
+        ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+    )
+
+
+def _fix_x0_function(w: Any, nx: int) -> ca.Function:
+    """``fix_x0(lbx, ubx, w, x0) -> (lbx_0, ubx_0)``: the x_0 block of the step bounds set to x0 - w_0."""
+    nw = w.shape[0]
+    lbx, ubx = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw)
+    x0 = ca.MX.sym("x0", nx)
+    d0 = x0 - w[:nx]
+    return ca.Function(
+        "uavrig_nmpc_fix_x0",
+        [lbx, ubx, w, x0],
+        [ca.vertcat(d0, lbx[nx:]), ca.vertcat(d0, ubx[nx:])],
+        ["lbx", "ubx", "w", "x0"],
+        ["lbx_0", "ubx_0"],
+    )
+
+
 class OCP:
     """The multiple-shooting OCP of eq. 65 with its compiled QP data and its HPIPM QP solver.
 
@@ -635,13 +691,7 @@ class OCP:
         if sym is not None and self.s.input_set == "motors":
             data = ca.Function("uavrig_nmpc_param_bounds", [sym.sym], list(self._parametric_data())[1:])
             lbw, ubw = data(pm[0])
-        gaps = ca.vec(Xn - X_next)
-        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
-        minus_I = ca.DM(ca.Sparsity(N * nx, self.nw))
-        for k in range(N):
-            for i in range(nx):
-                minus_I[k * nx + i, (k + 1) * n + i] = -1.0
-        A = ca.horzcat(blocks, ca.MX(N * nx, nx)) + minus_I
+        gaps, A = _gap_jacobian(Xn, X_next, J, N, nx, self.nw)
         Tv, Tc = ca.DM(ca.sparsify(ca.DM(self._Tv))), ca.DM(ca.sparsify(ca.DM(self._Tc)))
         E = ca.DM(ca.sparsify(ca.DM(self._E)))
 
@@ -654,31 +704,10 @@ class OCP:
         A1, g1, b1 = lin(*ins)
         prep = ca.Function("uavrig_nmpc_prep", ins, [A1, g1, b1, lbw - w, ubw - w], names,
                            ["A", "g", "b", "lbx", "ubx"])
-        v_last = w[(N - 1) * n + nx : N * n]
-        x_last = w[N * n :]
         F = FJ.slice("F", list(range(FJ.n_in())), [0])
-        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, dm, *pm))
-        r_now = ca.MX.sym("r_now", 2 * (N + 1))
-        e = w - w_ref(r_now)
-        cost = 0.5 * ca.bilin(H, e, e)
-        shift_prep = ca.Function(
-            "uavrig_nmpc_shift_prep",
-            [w, r_now, r, *pm, dm],
-            [cost, ws, *prep(ws, r, *pm, dm)],
-            ["w", "r_now", "r", *pnames, "d"],
-            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
-        )
-        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
-        x0 = ca.MX.sym("x0", nx)
-        d0 = x0 - w[:nx]
-        fix_x0 = ca.Function(
-            "uavrig_nmpc_fix_x0",
-            [lbx, ubx, w, x0],
-            [ca.vertcat(d0, lbx[nx:]), ca.vertcat(d0, ubx[nx:])],
-            ["lbx", "ubx", "w", "x0"],
-            ["lbx_0", "ubx_0"],
-        )
-        return [lin, prep, shift_prep, fix_x0]
+        ws = _shifted(w, N, nx, lambda x_last, v_last: F(x_last, v_last, dm, *pm))
+        shift_prep = _shift_prep_function(w, r, ws, w_ref, H, prep, [*pm, dm], [*pnames, "d"])
+        return [lin, prep, shift_prep, _fix_x0_function(w, nx)]
 
     def _parametric_data(self) -> tuple[Any, ...]:
         """The Hessian H and the bounds lbw, ubw on the symbolic parameters (what the motor set's depend on).
@@ -741,13 +770,7 @@ class OCP:
                 H, lbw, ubw = data(pm[0])
             else:
                 H, lbw, ubw = self.H, ca.DM(self.lbw), ca.DM(self.ubw)
-        gaps = ca.vec(Xn - X_next)
-        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
-        minus_I = ca.DM(ca.Sparsity(N * NX, self.nw))
-        for k in range(N):
-            for i in range(NX):
-                minus_I[k * NX + i, (k + 1) * n + i] = -1.0
-        A = ca.horzcat(blocks, ca.MX(N * NX, NX)) + minus_I
+        gaps, A = _gap_jacobian(Xn, X_next, J, N, NX, self.nw)
         g = ca.mtimes(H, w) - ca.mtimes(self._HE, r)
         lin = ca.Function(
             "uavrig_nmpc_lin", [w, r, *pm], [A, g, -gaps], ["w", "r", *pnames], ["A", "g", "b"]
@@ -761,31 +784,11 @@ class OCP:
             ["A", "g", "b", "lbx", "ubx"],
         )
         # shift: drop stage 0, keep the last input, propagate x_N by F with it
-        v_last = w[(N - 1) * n + NX : N * n]
-        x_last = w[N * n :]
-        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, *pm))
+        ws = _shifted(w, N, NX, lambda x_last, v_last: F(x_last, v_last, *pm))
         # the objective at w for the reference r_now (what the plan w costs; logged per step)
-        r_now = ca.MX.sym("r_now", 2 * (N + 1))
-        e = w - ca.mtimes(ca.DM(ca.sparsify(ca.DM(self._E))), r_now)
-        cost = 0.5 * ca.bilin(H, e, e)
-        shift_prep = ca.Function(
-            "uavrig_nmpc_shift_prep",
-            [w, r_now, r, *pm],
-            [cost, ws, *prep(ws, r, *pm)],
-            ["w", "r_now", "r", *pnames],
-            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
-        )
-        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
-        x0 = ca.MX.sym("x0", NX)
-        d0 = x0 - w[:NX]
-        fix_x0 = ca.Function(
-            "uavrig_nmpc_fix_x0",
-            [lbx, ubx, w, x0],
-            [ca.vertcat(d0, lbx[NX:]), ca.vertcat(d0, ubx[NX:])],
-            ["lbx", "ubx", "w", "x0"],
-            ["lbx_0", "ubx_0"],
-        )
-        return [lin, prep, shift_prep, fix_x0]
+        E = ca.DM(ca.sparsify(ca.DM(self._E)))
+        shift_prep = _shift_prep_function(w, r, ws, lambda r_now: ca.mtimes(E, r_now), H, prep, pm, pnames)
+        return [lin, prep, shift_prep, _fix_x0_function(w, NX)]
 
     # ----- helpers on w -----
     def states(self, w: np.ndarray) -> np.ndarray:
