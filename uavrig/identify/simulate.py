@@ -127,14 +127,7 @@ def _step(lm: LockedModel, nsub: int) -> ca.Function:
     u = ca.SX.sym("u", 2)
     dt = ca.SX.sym("dt")
     p = ca.SX.sym("p", len(lm.fit))
-    h = dt / nsub
-    xk = x
-    for _ in range(nsub):
-        k1 = f(xk, u, p)
-        k2 = f(xk + h / 2 * k1, u, p)
-        k3 = f(xk + h / 2 * k2, u, p)
-        k4 = f(xk + h * k3, u, p)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = model.rk4(lambda xk: f(xk, u, p), x, dt / nsub, nsub)
     return ca.Function("step", [x, u, dt, p], [xk])
 
 

@@ -19,6 +19,7 @@ the thesis's Appendix B to every printed digit (docs/thesis.md).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -218,12 +219,37 @@ def discrete_model(p: Params, Ts: float, substeps: int, G: np.ndarray | None = N
     x = ca.SX.sym("x", 8)
     v = ca.SX.sym("v", 2)
     u = v if G is None else ca.mtimes(ca.DM(G), v)
-    h = Ts / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = fc(xk, u)
-        k2 = fc(xk + h / 2 * k1, u)
-        k3 = fc(xk + h / 2 * k2, u)
-        k4 = fc(xk + h * k3, u)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = rk4(lambda xk: fc(xk, u), x, Ts / substeps, substeps)
     return ca.Function("F", [x, v], [xk], ["x", "v"], ["x_next"])
+
+
+def rk4(f: Callable[[Any], Any], x: Any, h: Any, steps: int) -> Any:
+    """``steps`` explicit RK4 steps of length h of xdot = f(x), from x (numbers or CasADi expressions)."""
+    xk = x
+    for _ in range(steps):
+        k1 = f(xk)
+        k2 = f(xk + h / 2 * k1)
+        k3 = f(xk + h / 2 * k2)
+        k4 = f(xk + h * k3)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return xk
+
+
+def rk4_variational(Jf: Callable[[Any, Any], Any], x: Any, S: Any, h: Any,
+                    stages: Sequence[tuple[Any, Any]]) -> tuple[Any, Any]:
+    """One RK4 step of length h of xdot = f(x, u) and of its sensitivity S = dx / dz (CasADi expressions).
+
+    The scheme's variational equations: each stage's sensitivity is the model's Jacobian times the
+    sensitivity of its argument. ``Jf(x, u) -> (xdot, d xdot / d[x, u])``; ``stages`` the input u and its
+    sensitivity E = du / dz at the start, the middle and the end of the step.
+    """
+    (u1, E1), (uh, Eh), (u4, E4) = stages
+    k1, J1 = Jf(x, u1)
+    K1 = ca.mtimes(J1, ca.vertcat(S, E1))
+    k2, J2 = Jf(x + h / 2 * k1, uh)
+    K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, Eh))
+    k3, J3 = Jf(x + h / 2 * k2, uh)
+    K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, Eh))
+    k4, J4 = Jf(x + h * k3, u4)
+    K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E4))
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)

@@ -38,6 +38,7 @@ import numpy as np
 
 from uavrig import validate
 from uavrig.coords import NX
+from uavrig.model.equations import rk4_variational
 
 #: Inputs per stage ([T, M] and the decision v).
 NU = 2
@@ -170,19 +171,8 @@ class Augmentation:
         xk, S = x, ca.horzcat(ca.DM.eye(NX), ca.DM(NX, nth - NX))
         for j in range(steps):
             t0 = j * h
-            u1, E1 = u_at(t0)
-            uh, Eh = u_at(t0 + h / 2)
-            u4, E4 = u_at(t0 + h)
-            k1, J1 = Jf(xk, u1, *pin)
-            K1 = ca.mtimes(J1, ca.vertcat(S, E1))
-            k2, J2 = Jf(xk + h / 2 * k1, uh, *pin)
-            K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, Eh))
-            k3, J3 = Jf(xk + h / 2 * k2, uh, *pin)
-            K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, Eh))
-            k4, J4 = Jf(xk + h * k3, u4, *pin)
-            K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E4))
-            xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+            stages = (u_at(t0), u_at(t0 + h / 2), u_at(t0 + h))
+            xk, S = rk4_variational(lambda xx, uu: Jf(xx, uu, *pin), xk, S, h, stages)
         e = lag(duration)
         m_next = c + (m - c) * e
         Jm = ca.horzcat(ca.DM(NU, NX), e * I2, (1.0 - e) * I2, ca.DM(NU, NU))

@@ -19,7 +19,7 @@ import numpy as np
 
 from uavrig import coords, validate
 from uavrig.model.equations import casadi_terms as model_terms
-from uavrig.model.equations import damping_matrix, discrete_model
+from uavrig.model.equations import damping_matrix, discrete_model, rk4, rk4_variational
 from uavrig.nmpc import cache
 from uavrig.nmpc.augment import AUX_BOUND, Augmentation
 from uavrig.params import Params
@@ -243,14 +243,7 @@ def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None
         return ca.vertcat(qd, ca.solve(M, ca.mtimes(L, u) - ca.mtimes(D, qd) - h - Qg))
 
     u = v if G is None else ca.mtimes(G, v)
-    h = Ts / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = f(xk, u)
-        k2 = f(xk + h / 2 * k1, u)
-        k3 = f(xk + h / 2 * k2, u)
-        k4 = f(xk + h * k3, u)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = rk4(lambda xk: f(xk, u), x, Ts / substeps, substeps)
     return ca.Function("F", [x, v, params.sym], [xk], ["x", "v", "p"], ["x_next"])
 
 
@@ -319,16 +312,7 @@ def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -
     h = Ts / substeps
     xk, S = x, ca.horzcat(ca.DM.eye(NX), ca.DM(NX, NV))  # the state and d state / d[x, v]
     for _ in range(substeps):
-        k1, J1 = Jf(xk, u, *pin)
-        K1 = ca.mtimes(J1, ca.vertcat(S, E))
-        k2, J2 = Jf(xk + h / 2 * k1, u, *pin)
-        K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, E))
-        k3, J3 = Jf(xk + h / 2 * k2, u, *pin)
-        K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, E))
-        k4, J4 = Jf(xk + h * k3, u, *pin)
-        K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E))
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+        xk, S = rk4_variational(lambda xx, uu: Jf(xx, uu, *pin), xk, S, h, ((u, E),) * 3)
     return ca.Function("FJ", [x, v, *pin], [xk, S], ["x", "v", *["p"] * len(pin)], ["x_next", "J"])
 
 
