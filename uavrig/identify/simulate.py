@@ -25,7 +25,6 @@ from uavrig.params import Params
 #: Parameters the analytic model depends on (Params fields that are numbers; not the limits).
 MODEL_PARAMS: tuple[str, ...] = ("m1", "m2", "m3", "m4", "a1", "a2", "a3", "l", "I_S1", "I_S2",
                                  "c_x", "c_y", "c_theta", "c_phi", "g")
-_DAMPINGS = ("c_x", "c_y", "c_theta", "c_phi")
 #: Largest RK4 step of the fitting model [s]; each sample interval is cut into equal steps below it.
 DEFAULT_MAX_STEP = 0.005
 
@@ -40,16 +39,6 @@ class _SymbolicParams:
     @property
     def m123(self) -> Any:
         return self.m1 + self.m2 + self.m3
-
-
-def _damping(base: Params, sp: _SymbolicParams) -> Any:
-    """D as the model builds it: damping_matrix is linear in the four dampings, so D = sum c_i D_i."""
-    zero = base.replace(**dict.fromkeys(_DAMPINGS, 0.0))
-    D: Any = ca.DM.zeros(4, 4)
-    for name in _DAMPINGS:
-        Di = model.damping_matrix(zero.replace(**{name: 1.0}))
-        D = D + getattr(sp, name) * ca.DM(Di)
-    return D
 
 
 @dataclass(frozen=True)
@@ -112,7 +101,7 @@ def _rhs(lm: LockedModel) -> ca.Function:
     sp = _SymbolicParams(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
     q, qd = lm.full_q(xf)
     M, h, Q, L = model.casadi_terms(q, qd, sp)  # the model's own terms, written once there
-    rhs = ca.mtimes(L, u) - ca.mtimes(_damping(lm.base, sp), qd) - h - Q
+    rhs = ca.mtimes(L, u) - ca.mtimes(model.casadi_damping(sp), qd) - h - Q
     f = list(lm.free)
     qdd = ca.solve(M[f, f], rhs[f])
     nf = len(f)

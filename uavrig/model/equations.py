@@ -67,11 +67,32 @@ def damping_matrix(p: Params) -> np.ndarray:
     pendulum and its reaction on the quadrotor (Rayleigh term 1/2 c_phi (phid - thetad)^2); with
     ``"absolute"`` it is c_phi phid on the pendulum alone (thesis eq. 5).
     """
-    D = np.diag([p.c_x, p.c_y, p.c_theta, 0.0])
+    D = np.zeros((4, 4))
+    for (i, j), value in damping_entries(p).items():
+        D[i, j] = value
+    return D
+
+
+def casadi_damping(p: Any) -> ca.SX:
+    """:func:`damping_matrix` as a sparse CasADi matrix, for parameters whose entries may be CasADi symbols."""
+    D = ca.SX(4, 4)
+    for (i, j), value in damping_entries(p).items():
+        D[i, j] = value
+    return D
+
+
+def damping_entries(p: Any) -> dict[tuple[int, int], Any]:
+    """The entries of :func:`damping_matrix` that are not zero by structure, by (row, column).
+
+    ``p`` is anything with Params' damping attributes: numbers, or CasADi symbols (a symbolic model
+    builds its sparse D from these).
+    """
+    c = p.c_phi
+    D = {(0, 0): p.c_x, (1, 1): p.c_y, (2, 2): p.c_theta}
     if p.phi_damping == "relative":
-        D[2:, 2:] += p.c_phi * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    else:
-        D[3, 3] += p.c_phi
+        D[2, 2] = p.c_theta + c
+        D[2, 3] = D[3, 2] = 0.0 - c
+    D[3, 3] = 0.0 + c
     return D
 
 
@@ -168,11 +189,20 @@ def f(x: np.ndarray, u: np.ndarray, p: Params) -> np.ndarray:
     return _f(np.asarray(x, float), np.asarray(u, float), p, _NUMPY, damping_matrix(p))
 
 
+def casadi_xdot(x: ca.SX, u: ca.SX, p: Any, D: Any) -> ca.SX:
+    """State derivative xdot (8,) as a CasADi expression of x (8,) and u (2,), with the damping matrix D.
+
+    ``p`` may hold CasADi symbols (a parametric model) with D from :func:`casadi_damping`; the caller
+    builds D once for all the expressions that share it.
+    """
+    return _f(x, u, p, _CASADI, D)
+
+
 def casadi_f(p: Params, *, name: str = "f") -> ca.Function:
     """CasADi Function ``f(x[8], u[2]) -> xdot[8]`` of the analytic model (SX graph)."""
     x = ca.SX.sym("x", 8)
     u = ca.SX.sym("u", 2)
-    xdot = _f(x, u, p, _CASADI, ca.DM(damping_matrix(p)))
+    xdot = casadi_xdot(x, u, p, ca.DM(damping_matrix(p)))
     return ca.Function(name, [x, u], [xdot], ["x", "u"], ["xdot"])
 
 

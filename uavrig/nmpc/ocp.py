@@ -18,8 +18,8 @@ import casadi as ca
 import numpy as np
 
 from uavrig import coords, validate
+from uavrig.model.equations import casadi_damping, casadi_xdot, damping_matrix, discrete_model, rk4, rk4_variational
 from uavrig.model.equations import casadi_terms as model_terms
-from uavrig.model.equations import damping_matrix, discrete_model, rk4, rk4_variational
 from uavrig.nmpc import cache
 from uavrig.nmpc.augment import AUX_BOUND, Augmentation
 from uavrig.params import Params
@@ -207,15 +207,7 @@ def damping(params: AnyParams) -> ca.DM | ca.SX:
     """:func:`uavrig.model.equations.damping_matrix` as a CasADi matrix, symbolic for :class:`SymbolicParams`."""
     if isinstance(params, Params):
         return ca.DM(damping_matrix(params))
-    D = ca.SX(4, 4)
-    D[0, 0], D[1, 1], D[2, 2] = params.c_x, params.c_y, params.c_theta
-    c = params.c_phi
-    if params.phi_damping == "relative":
-        D[2, 2] += c
-        D[2, 3], D[3, 2], D[3, 3] = -c, -c, c
-    else:
-        D[3, 3] = c
-    return D
+    return casadi_damping(params)
 
 
 def mixer(params: AnyParams) -> np.ndarray | ca.SX:
@@ -236,14 +228,8 @@ def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None
         return discrete_model(params, Ts, substeps, None if G is None else np.asarray(G))
     x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
     D = damping(params)
-
-    def f(xk: ca.SX, u: ca.SX) -> ca.SX:  # as uavrig.model.equations.casadi_f, on the symbolic parameters
-        q, qd = xk[:4], xk[4:]
-        M, h, Qg, L = model_terms(q, qd, params)
-        return ca.vertcat(qd, ca.solve(M, ca.mtimes(L, u) - ca.mtimes(D, qd) - h - Qg))
-
     u = v if G is None else ca.mtimes(G, v)
-    xk = rk4(lambda xk: f(xk, u), x, Ts / substeps, substeps)
+    xk = rk4(lambda xk: casadi_xdot(xk, u, params, D), x, Ts / substeps, substeps)
     return ca.Function("F", [x, v, params.sym], [xk], ["x", "v", "p"], ["x_next"])
 
 
