@@ -24,6 +24,7 @@ from uavrig.controllers._linear_law import (
     augment,
     first_prediction,
     integrator_step,
+    loop_poles,
     observe,
 )
 
@@ -82,10 +83,7 @@ class LatencyDesign:
 
     def poles(self) -> dict[str, np.ndarray]:
         """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K), "observer" eig(Phi - L C)."""
-        A_aug, B_aug = self.augmented()
-        mdl = self.model
-        return {"closed loop": np.linalg.eigvals(A_aug - B_aug @ self.K),
-                "observer": np.linalg.eigvals(mdl.Phi - self.L @ mdl.C)}
+        return loop_poles(*self.augmented(), self.K, self.model.Phi, self.L, self.model.C)
 
 
 class LatencyLaw:

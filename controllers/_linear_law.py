@@ -55,6 +55,12 @@ def applied_input(u: np.ndarray, a1: float, thrust_max: float) -> tuple[np.ndarr
     return applied, saturated
 
 
+def loop_poles(A_aug: np.ndarray, B_aug: np.ndarray, K: np.ndarray, A_obs: np.ndarray, L: np.ndarray,
+               C_obs: np.ndarray) -> dict[str, np.ndarray]:
+    """Discrete eigenvalues of a design: "closed loop" eig(A_aug - B_aug K), "observer" eig(A_obs - L C_obs)."""
+    return {"closed loop": np.linalg.eigvals(A_aug - B_aug @ K), "observer": np.linalg.eigvals(A_obs - L @ C_obs)}
+
+
 def first_prediction(dy: np.ndarray, C: np.ndarray, n: int, observer_init: str) -> np.ndarray:
     """The prediction (n,) a law starts from: zero, or with ``observer_init`` "measurement" fitted to dy.
 
@@ -152,11 +158,7 @@ class LinearDesign:
 
     def poles(self) -> dict[str, np.ndarray]:
         """Discrete eigenvalues: "closed loop" eig(A_aug - B_aug K) (10,), "observer" eig(A_d - L C_d) (8,)."""
-        A_aug, B_aug = self.augmented()
-        return {
-            "closed loop": np.linalg.eigvals(A_aug - B_aug @ self.K),
-            "observer": np.linalg.eigvals(self.A_d - self.L @ self.C_d),
-        }
+        return loop_poles(*self.augmented(), self.K, self.A_d, self.L, self.C_d)
 
 
 class LinearLaw:
