@@ -14,7 +14,7 @@ import contextlib
 import re
 import sys
 import textwrap
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -583,6 +583,35 @@ def check_output_dir(path: str | Path, flag: str = "--out", *, what: str = "outp
     return path
 
 
+#: A command's own parser maker and the function that runs what it parses.
+ParsedCommand = tuple[Callable[[], argparse.ArgumentParser], Callable[[argparse.Namespace], int]]
+
+
+def add_word_command(sub: argparse._SubParsersAction, name: str, help: str, description: str | None,  # noqa: A002
+                     func: Callable[[argparse.Namespace], int]) -> None:
+    """Add a subcommand whose own parsers read every argument after its name (``func`` gets them as ``argv``)."""
+    p = sub.add_parser(name, help=help, description=description, add_help=False, prefix_chars="\0")
+    p.add_argument("argv", nargs=argparse.REMAINDER)
+    p.set_defaults(func=func)
+
+
+def dispatch_words(argv: Sequence[str], words: Mapping[str, ParsedCommand], default: ParsedCommand) -> int:
+    """Run ``words[argv[0]]`` on the rest of argv when the first word is one of them, else ``default`` on all of it."""
+    argv = list(argv)
+    if argv and argv[0] in words:
+        parser, run = words[argv[0]]
+        return run(parser().parse_args(argv[1:]))
+    parser, run = default
+    return run(parser().parse_args(argv))
+
+
+def one_line_error(exc: Exception) -> CLIError:
+    """An error's first line as a CLI error (one line, as every bad input is reported)."""
+    from uavrig.validate import one_line
+
+    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
+
+
 def render_error(exc: Exception) -> CLIError:
     """A rendering failure as a one-line CLI error (backend and path errors keep their own message)."""
     from uavrig.files import OutputPathError
@@ -593,6 +622,7 @@ def render_error(exc: Exception) -> CLIError:
 
 
 __all__ = [
+    "add_word_command", "dispatch_words", "one_line_error", "ParsedCommand",
     "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float", "out_arg", "out_path_arg",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",

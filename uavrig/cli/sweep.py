@@ -22,7 +22,9 @@ from uavrig.cli.common import (
     CLIError,
     OneLineParser,
     add_rig_options,
+    add_word_command,
     check_output_dir,
+    dispatch_words,
     out_path_arg,
     rig_overrides,
 )
@@ -131,26 +133,15 @@ def builtin_names() -> list[str]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` subcommand (its own parsers read the arguments after the word ``sweep``)."""
-    p = sub.add_parser("sweep", help="Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
-                       description=_run_parser().description, add_help=False, prefix_chars="\0")
-    p.add_argument("argv", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_sweep)
+    add_word_command(sub, "sweep", "Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
+                     _run_parser().description, cmd_sweep)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Dispatch ``sweep``, ``sweep report`` and ``sweep show``."""
-    argv = list(args.argv)
-    if argv and argv[0] == "report":
-        return cmd_report(_report_parser().parse_args(argv[1:]))
-    if argv and argv[0] == "show":
-        return cmd_show(_show_parser().parse_args(argv[1:]))
-    return cmd_run(_run_parser().parse_args(argv))
+    return dispatch_words(args.argv, {"report": (_report_parser, cmd_report), "show": (_show_parser, cmd_show)},
+                          (_run_parser, cmd_run))
 
-
-def _error(exc: Exception) -> CLIError:
-    from uavrig.validate import one_line
-
-    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
 
 
 def cmd_run(args: argparse.Namespace) -> int:

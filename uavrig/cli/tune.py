@@ -16,7 +16,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uavrig.cli.common import CLIError, OneLineParser, check_output_dir
+from uavrig.cli.common import (
+    CLIError,
+    OneLineParser,
+    add_word_command,
+    check_output_dir,
+    dispatch_words,
+    one_line_error,
+)
 from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
 
 
@@ -69,18 +76,13 @@ def _report_parser() -> argparse.ArgumentParser:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``tune`` subcommand (its own parsers read the arguments after the word ``tune``)."""
-    p = sub.add_parser("tune", help="tune a controller's settings against a sweep (Optuna; run, report)",
-                       description=_run_parser().description, add_help=False, prefix_chars="\0")
-    p.add_argument("argv", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_tune)
+    add_word_command(sub, "tune", "tune a controller's settings against a sweep (Optuna; run, report)",
+                     _run_parser().description, cmd_tune)
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """Dispatch ``tune`` and ``tune report``."""
-    argv = list(args.argv)
-    if argv and argv[0] == "report":
-        return cmd_report(_report_parser().parse_args(argv[1:]))
-    return cmd_run(_run_parser().parse_args(argv))
+    return dispatch_words(args.argv, {"report": (_report_parser, cmd_report)}, (_run_parser, cmd_run))
 
 
 def _need_optuna() -> None:
@@ -89,11 +91,6 @@ def _need_optuna() -> None:
     except ImportError:
         raise CLIError("uavrig tune needs Optuna: pip install 'uavrig[tune]'") from None
 
-
-def _error(exc: Exception) -> CLIError:
-    from uavrig.validate import one_line
-
-    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -121,7 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"uavrig: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (TuneError, SweepError, OutputPathError) as exc:
-        raise _error(exc) from exc
+        raise one_line_error(exc) from exc
     data = make_report(args.out, with_figures=not args.no_figures, storage=args.storage)
     data["run"] = {"backend": args.backend, "workers": args.workers, "ran": outcome.ran,
                    "finished": outcome.finished, "elapsed_s": round(outcome.elapsed_s, 3)}
@@ -149,6 +146,6 @@ def cmd_report(args: argparse.Namespace) -> int:
     try:
         data = make_report(args.folder, with_figures=not args.no_figures, storage=args.storage)
     except (TuneReportError, TuneError, OutputPathError) as exc:
-        raise _error(exc) from exc
+        raise one_line_error(exc) from exc
     _print(data, args.json, args.folder)
     return EXIT_OK
