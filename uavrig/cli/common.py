@@ -612,6 +612,29 @@ def one_line_error(exc: Exception) -> CLIError:
     return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
 
 
+def check_backend(args: argparse.Namespace) -> None:
+    """``--backend`` and ``--address`` of a command that runs sweeps: the address only with Ray, Ray installed."""
+    if args.address and args.backend != "ray":
+        raise CLIError("--address names a Ray cluster: add --backend ray")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401, PLC0415 - only a Ray run needs it
+        except ImportError:
+            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+
+
+def print_report(data: Mapping[str, Any], as_json: bool, folder: Path, markdown: Callable[[Any], str],
+                 default: Callable[[Any], Any] | None = None) -> None:
+    """A report on stdout: its JSON (``default`` for values JSON lacks), or its ``markdown`` and the files written."""
+    import json
+
+    if as_json:
+        print(json.dumps(data, indent=2, default=default))
+        return
+    sys.stdout.write(markdown(data))
+    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in data.get("files", [])))
+
+
 def render_error(exc: Exception) -> CLIError:
     """A rendering failure as a one-line CLI error (backend and path errors keep their own message)."""
     from uavrig.files import OutputPathError
@@ -622,7 +645,7 @@ def render_error(exc: Exception) -> CLIError:
 
 
 __all__ = [
-    "add_word_command", "dispatch_words", "one_line_error", "ParsedCommand",
+    "add_word_command", "dispatch_words", "one_line_error", "ParsedCommand", "check_backend", "print_report",
     "CLIError", "ControllerRaised", "MAX_SIZE", "size_arg", "fps_arg", "positive_float", "out_arg", "out_path_arg",
     "add_video_options", "video_settings", "render_settings_from", "parse_assignments", "add_rig_options",
     "add_settings_option", "add_controller_options", "check_controller", "settings_per_controller", "CTRL_HELP",

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -23,9 +22,11 @@ from uavrig.cli.common import (
     OneLineParser,
     add_rig_options,
     add_word_command,
+    check_backend,
     check_output_dir,
     dispatch_words,
     out_path_arg,
+    print_report,
     rig_overrides,
 )
 from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
@@ -148,17 +149,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig sweep SWEEP.yaml --out DIR ...``."""
     from uavrig.sweep import SweepInterruptedError, load_sweep, make_report, plan, run_sweep
 
-    if args.address and args.backend != "ray":
-        raise CLIError("--address names a Ray cluster: add --backend ray")
+    check_backend(args)
     most = max_local_workers()
     if args.backend == "local" and args.workers is not None and args.workers > most:
         raise CLIError(f"--workers {args.workers}: expected at most {most} local worker processes (4 per core: "
                        "more only wait for the cores, and each holds MuJoCo and the controllers in memory)")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
     made = not Path(args.out).exists()  # the check below makes the folder: a refused sweep removes it again
     check_output_dir(args.out)
     rig, _where = rig_overrides(args)
@@ -191,11 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _print_report(summary: dict[str, Any], as_json: bool, folder: Path) -> None:
     from uavrig.sweep.report import markdown
 
-    if as_json:
-        print(json.dumps(summary, indent=2))
-        return
-    sys.stdout.write(markdown(summary))
-    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in summary.get("files", [])))
+    print_report(summary, as_json, folder, markdown)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

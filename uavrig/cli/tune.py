@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,9 +19,11 @@ from uavrig.cli.common import (
     CLIError,
     OneLineParser,
     add_word_command,
+    check_backend,
     check_output_dir,
     dispatch_words,
     one_line_error,
+    print_report,
 )
 from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
 
@@ -95,13 +96,7 @@ def _need_optuna() -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig tune FILE --out DIR ...``."""
-    if args.address and args.backend != "ray":
-        raise CLIError("--address names a Ray cluster: add --backend ray")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
+    check_backend(args)
     _need_optuna()
     check_output_dir(args.out)
     from uavrig.files import OutputPathError
@@ -129,11 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _print(data: dict[str, Any], as_json: bool, folder: Path) -> None:
     from uavrig.tune.report import markdown
 
-    if as_json:
-        print(json.dumps(data, indent=2, default=str))
-        return
-    sys.stdout.write(markdown(data))
-    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in data.get("files", [])))
+    print_report(data, as_json, folder, markdown, default=str)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
