@@ -52,6 +52,11 @@ def display_path(path: Path) -> str:
     return rel if not rel.startswith("..") else str(path)
 
 
+def builtin_files(folder: Path) -> dict[str, Path]:
+    """The YAML files of ``folder`` by name (their stem), sorted."""
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
 def looks_like_path(text: str) -> bool:
     """Whether ``text`` names a file (a YAML ending or a folder separator) rather than a built-in name."""
     return text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text

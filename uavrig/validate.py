@@ -67,6 +67,7 @@ from pathlib import Path
 from typing import Any as _AnyT
 
 from uavrig.errors import InputError
+from uavrig.resources import builtin_or_path, display_path
 
 __all__ = [
     "MISSING", "AnyValue", "Boolean", "Checker", "Choice", "Integer", "BadValueError", "MappingOf", "Number",
@@ -674,6 +675,18 @@ def read_yaml(path: str | os.PathLike[str], *, what: str, error: type[Exception]
         raise error(f"{src}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from exc
     except yaml.YAMLError as exc:
         raise error(f"{src}: not valid YAML ({yaml_problem(exc)})") from exc
+
+
+def read_named_yaml(spec: str | os.PathLike[str], builtins: Callable[[], _MappingABC[str, Path]], *, what: str,
+                    error: type[Exception]) -> tuple[_AnyT, str, Path]:
+    """(data, source, path) of the YAML file a built-in name or a path names (:func:`uavrig.resources.builtin_or_path`).
+
+    ``source`` is how messages show the file (:func:`uavrig.resources.display_path`); every failure is one
+    line ``error`` (:func:`read_yaml`, a missing file worded as "<what> file not found").
+    """
+    path = builtin_or_path(str(spec), builtins, what=what, error=error)
+    source = display_path(path)
+    return read_yaml(path, what=what, error=error, source=source, not_found=True), source, path
 
 
 def load_yaml(text: str | bytes) -> _AnyT:

@@ -23,7 +23,7 @@ from uavrig.errors import InputError
 from uavrig.params import Params, ParamsError, hover_problem
 from uavrig.realism import settings as _realism
 from uavrig.realism.sensors import ENCODER_RESOLUTIONS, SensorModel
-from uavrig.resources import builtin_or_path, display_path, scenarios_dir
+from uavrig.resources import builtin_files, scenarios_dir
 from uavrig.scenario.references import ScenarioReference, StepReference, Waypoint, WaypointReference
 from uavrig.timegrid import INTEGRATOR_DEFAULT, INTEGRATORS, PHYSICS_TIMESTEP_DEFAULT, TS_DEFAULT  # noqa: F401
 from uavrig.validate import MISSING as _MISSING
@@ -38,7 +38,7 @@ from uavrig.validate import (
     describe,
     join_path,
     named_numbers,
-    read_yaml,
+    read_named_yaml,
 )
 
 __all__ = [
@@ -216,8 +216,7 @@ def with_shaping(sc: Scenario, shaping: str | Mapping[str, Any]) -> Scenario:
 
 def builtin_scenarios() -> dict[str, Path]:
     """Built-in scenario files by name (the YAML files in :func:`uavrig.resources.scenarios_dir`)."""
-    folder = scenarios_dir()
-    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+    return builtin_files(scenarios_dir())
 
 
 def list_scenarios() -> list[tuple[str, str]]:
@@ -240,9 +239,7 @@ def load_scenario(spec: str | Path | Scenario) -> Scenario:
     """
     if isinstance(spec, Scenario):
         return spec
-    path = builtin_or_path(str(spec), builtin_scenarios, what="scenario", error=ScenarioError)
-    source = display_path(path)
-    data = read_yaml(path, what="scenario", error=ScenarioError, source=source, not_found=True)
+    data, source, path = read_named_yaml(spec, builtin_scenarios, what="scenario", error=ScenarioError)
     return Scenario(data, source=source, name=path.stem)
 
 

@@ -31,7 +31,7 @@ import yaml
 
 from uavrig import validate as v
 from uavrig.errors import InputError
-from uavrig.resources import builtin_or_path, display_path, looks_like_path
+from uavrig.resources import builtin_files, display_path, looks_like_path
 from uavrig.sweep.paths import PathError, parse_path, set_path, with_values
 
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "lognormal", "choice", "fixed", "grid")
@@ -243,7 +243,7 @@ class Sweep:
 
 def builtin_sweeps() -> dict[str, Path]:
     """Built-in sweep files by name."""
-    return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.yaml"))}
+    return builtin_files(_BUILTIN_DIR)
 
 
 def load_sweep(spec: str | Path) -> Sweep:
@@ -253,9 +253,7 @@ def load_sweep(spec: str | Path) -> Sweep:
         SweepError: unknown name, unreadable file or bad values (each line names the key path).
 
     """
-    path = builtin_or_path(str(spec), builtin_sweeps, what="sweep", error=SweepError)
-    source = display_path(path)
-    data = v.read_yaml(path, what="sweep", error=SweepError, source=source, not_found=True)
+    data, source, path = v.read_named_yaml(spec, builtin_sweeps, what="sweep", error=SweepError)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
 
 

@@ -35,7 +35,7 @@ from typing import Any
 
 from uavrig import validate as v
 from uavrig.errors import InputError
-from uavrig.resources import builtin_or_path, display_path, looks_like_path
+from uavrig.resources import builtin_files, looks_like_path
 from uavrig.sweep.paths import PathError, parse_path, set_path
 from uavrig.sweep.report import METRICS
 
@@ -191,7 +191,7 @@ class Tune:
 
 def builtin_tunes() -> dict[str, Path]:
     """Built-in tune files by name."""
-    return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.yaml"))}
+    return builtin_files(_BUILTIN_DIR)
 
 
 def load_tune(spec: str | Path) -> Tune:
@@ -201,9 +201,7 @@ def load_tune(spec: str | Path) -> Tune:
         TuneError: unknown name, unreadable file or bad values (each line names the key path).
 
     """
-    path = builtin_or_path(str(spec), builtin_tunes, what="tune", error=TuneError)
-    source = display_path(path)
-    data = v.read_yaml(path, what="tune", error=TuneError, source=source, not_found=True)
+    data, source, path = v.read_named_yaml(spec, builtin_tunes, what="tune", error=TuneError)
     return _parse(data, source, default_name=path.stem, folder=path.parent)
 
 
