@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
 import numpy as np
 import pytest
 
@@ -41,3 +45,14 @@ def short_scenario():  # noqa: ANN201 - returns the factory below
         return load_scenario(name).replace(duration=duration, name=f"{name}-short", **changes)
 
     return make
+
+
+@pytest.fixture(scope="session")
+def ipopt_baseline() -> ModuleType:
+    """The benchmark's IPOPT baseline module (benchmarks/nmpc_baseline.py), loaded from its file."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "nmpc_baseline.py"
+    spec = importlib.util.spec_from_file_location("uavrig_test_nmpc_baseline", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

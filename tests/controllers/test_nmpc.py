@@ -6,8 +6,6 @@ are then shared through the cache by every test here. The long horizons run in t
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
 from types import ModuleType
 
 import numpy as np
@@ -71,16 +69,6 @@ def test_motor_set_keeps_each_motor_in_range(params: Params) -> None:
     assert np.linalg.norm(res.x[-1, :2] - res.reference[-1]) < 5e-3  # as in the box test
 
 
-def _baseline() -> ModuleType:
-    """The benchmark's IPOPT baseline module (benchmarks/nmpc_baseline.py), loaded from its file."""
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "nmpc_baseline.py"
-    spec = importlib.util.spec_from_file_location("uavrig_test_nmpc_baseline", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def _kkt_case(ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
     x0 = np.array([0.1, -0.05, 0.1, -0.15, 0.2, 0.0, 0.3, -0.2])
     r = ocp.reference_vector(lambda t: np.array([0.5, 0.5]), 0.0)
@@ -88,7 +76,8 @@ def _kkt_case(ocp: OCP) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("input_set", ["box", "motors"])
-def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set: str) -> None:
+def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set: str,
+                                                      ipopt_baseline: ModuleType) -> None:
     ocp = OCP(params, OCPSettings(N=4, input_set=input_set))
     x0, r = _kkt_case(ocp)
     sol = ocp.solve(x0, r, tol=1e-10)
@@ -100,7 +89,7 @@ def test_ocp_solution_satisfies_kkt_and_matches_ipopt(params: Params, input_set:
     assert kkt["feasibility"] < 1e-9  # the gaps close to machine precision at a converged SQP
     assert kkt["bounds"] == 0.0
     assert kkt["complementarity"] < 1e-6
-    ipopt = _baseline().IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10})
+    ipopt = ipopt_baseline.IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10})
     ok, w_ip, _, _ = ipopt.solve(x0, r)
     assert ok
     # IPOPT's interior point keeps ~1e-7 away from active bounds (the thrust sits at 35 N), so the
@@ -484,14 +473,14 @@ def test_presets_closed_loop_scenario3(preset: str) -> None:
 
 
 @pytest.mark.slow
-def test_n30_ocp_kkt_against_ipopt(params: Params) -> None:
+def test_n30_ocp_kkt_against_ipopt(params: Params, ipopt_baseline: ModuleType) -> None:
     ocp = OCP(params, OCPSettings(N=30))
     x0, r = _kkt_case(ocp)
     sol = ocp.solve(x0, r, tol=1e-10)
     assert sol.ok
     kkt = ocp.kkt_residual(sol.w, r, sol.lam_g, sol.lam_x)
     assert kkt["stationarity"] < 1e-6 and kkt["feasibility"] < 1e-9  # as in the N = 4 test
-    ok, w_ip, _, _ = _baseline().IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
+    ok, w_ip, _, _ = ipopt_baseline.IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
     assert ok
     np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)  # as in the N = 4 test
 

@@ -9,6 +9,7 @@ done-means ask, and offset-free tracking on scenario 3 with weaker motors.
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -222,21 +223,9 @@ def test_the_controller_with_additions_builds_on_a_design(params: Params) -> Non
     assert math.isclose(ctrl.reference_shift, 0.01)  # stage k of the OCP is t + d_c + k Ts
 
 
-def _baseline_module() -> object:
-    """The benchmark's IPOPT baseline (benchmarks/nmpc_baseline.py), loaded from its file."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "nmpc_baseline.py"
-    spec = importlib.util.spec_from_file_location("uavrig_test_nmpc_robust_baseline", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.mark.parametrize("input_set", ["box", "motors"])
-def test_augmented_ocp_converges_to_ipopts_solution_of_the_same_problem(params: Params, input_set: str) -> None:
+def test_augmented_ocp_converges_to_ipopts_solution_of_the_same_problem(params: Params, input_set: str,
+                                                                       ipopt_baseline: ModuleType) -> None:
     """The SQP of the augmented OCP (lag, delay-free start, target, rate penalty with its S block) and
     the benchmark's IPOPT baseline on the same problem reach the same optimum."""
     ocp = OCP(params, OCPSettings(N=4, input_set=input_set), compile=False, aug=_aug())
@@ -245,7 +234,7 @@ def test_augmented_ocp_converges_to_ipopts_solution_of_the_same_problem(params: 
     r = ocp.reference_vector(lambda t: np.array([0.5, 0.5]), 0.0)
     sol = ocp.solve(x0, r, tol=1e-10)
     assert sol.ok, sol.status
-    ok, w_ip, _, _ = _baseline_module().IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
+    ok, w_ip, _, _ = ipopt_baseline.IpoptOCP(ocp, ipopt_options={"ipopt.tol": 1e-10}).solve(x0, r)
     assert ok
     # as for eq. 65's OCP (tests/controllers/test_nmpc.py): IPOPT stays ~1e-7 inside active bounds
     np.testing.assert_allclose(sol.w, w_ip, atol=1e-4)
