@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import os
+import select
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -56,3 +59,27 @@ def ipopt_baseline() -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def read_terminal(master: int, done: Callable[[], bool] = lambda: True) -> bytes:
+    """Everything the other end of the pseudo-terminal ``master`` writes: read until that end is closed, or
+    until nothing comes for 0.5 s and ``done()`` (by default at once: a writer that has already finished)."""
+    shown = b""
+    while True:
+        if select.select([master], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the other end is closed and all was read
+                break
+            if not chunk:
+                break
+            shown += chunk
+        elif done():
+            break
+    return shown
+
+
+@pytest.fixture(scope="session")
+def terminal_output() -> Callable[..., bytes]:
+    """:func:`read_terminal`, for the tests that draw on a pseudo-terminal."""
+    return read_terminal

@@ -275,10 +275,9 @@ def test_a_resumed_bar_rates_only_the_units_run_since_it_started():
         assert d["rate"] is not None and d["rate"] * d["elapsed"] < 100
 
 
-def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width():
+def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width(terminal_output):
     import os
     import pty
-    import select
 
     from uavrig.progress import Progress
 
@@ -288,15 +287,7 @@ def test_the_bar_is_drawn_on_a_terminal_that_reports_no_width():
             assert os.get_terminal_size(tty.fileno()).columns == 0
             with Progress(10, "job", unit="run", stream=tty) as bar:
                 bar.update(3)
-        shown = b""
-        while select.select([master], [], [], 0.5)[0]:  # everything the bar wrote (several writes)
-            try:
-                chunk = os.read(master, 4096)
-            except OSError:  # the slave end is closed and all was read
-                break
-            if not chunk:
-                break
-            shown += chunk
+        shown = terminal_output(master)  # everything the bar wrote (several writes)
     finally:
         os.close(master)
     text = shown.decode(errors="replace")

@@ -318,11 +318,10 @@ def test_a_storage_that_cannot_be_opened_is_one_line_with_exit_2(tmp_path, capsy
 
 
 @pytest.mark.slow
-def test_the_progress_bar_shows_the_trials_and_the_best_so_far(tmp_path):
+def test_the_progress_bar_shows_the_trials_and_the_best_so_far(tmp_path, terminal_output):
     import fcntl
     import os
     import pty
-    import select
     import struct
     import subprocess
     import sys
@@ -336,19 +335,8 @@ def test_the_progress_bar_shows_the_trials_and_the_best_so_far(tmp_path):
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=slave, env=env)
     os.close(slave)
-    shown = b""
     try:
-        while True:
-            if select.select([master], [], [], 0.5)[0]:
-                try:
-                    chunk = os.read(master, 4096)
-                except OSError:  # the child closed its end and all was read
-                    break
-                if not chunk:
-                    break
-                shown += chunk
-            elif proc.poll() is not None:
-                break
+        shown = terminal_output(master, lambda: proc.poll() is not None)
         assert proc.wait(timeout=300) == 0
     finally:
         os.close(master)
