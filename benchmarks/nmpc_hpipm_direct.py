@@ -30,18 +30,12 @@ import numpy as np  # noqa: E402
 
 def load_shim() -> ctypes.CDLL:
     """The project's shim (uavrig.nmpc.direct, built into the cache on first use), loaded with its signatures."""
-    from uavrig.nmpc.direct import shim_library
+    from uavrig.nmpc.direct import load_shim, shim_library
 
     lib = shim_library()
     if lib is None:
         raise SystemExit("uavrig: error: no C compiler (or the shim did not build): nothing to measure")
-    dll = ctypes.CDLL(str(lib))
-    dll.uavrig_hpipm_create.restype = ctypes.c_void_p
-    dll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int] + [
-        ctypes.c_void_p] * 2
-    dll.uavrig_hpipm_solve.restype = ctypes.c_int
-    dll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
-    return dll
+    return load_shim(lib)
 
 
 def qp_case() -> tuple:

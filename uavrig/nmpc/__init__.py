@@ -18,7 +18,7 @@ EXPORTS: dict[str, tuple[str, ...]] = {
     ".rti": ("FusedRTI",),
     ".direct": (
         "HPIPM_MODES", "HPIPM_REAL_OPTIONS", "HPIPM_INT_OPTIONS", "HPIPM_OPTIONS", "option_arrays", "SHIM",
-        "shim_library", "DirectRTI", "a_map"
+        "shim_library", "load_shim", "DirectRTI", "a_map"
     ),
     ".cache": (
         "DEFAULT_FLAGS", "PORTABLE_FLAGS", "cache_dir", "find_compiler", "generated_source", "cpu_identity",

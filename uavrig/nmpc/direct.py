@@ -88,6 +88,17 @@ def shim_library() -> Path | None:
     return lib
 
 
+def load_shim(path: str | Path) -> ctypes.CDLL:
+    """The compiled shim at ``path`` (:func:`shim_library`), loaded with its two functions' C signatures."""
+    dll = ctypes.CDLL(str(path))
+    dll.uavrig_hpipm_create.restype = ctypes.c_void_p
+    dll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int] + [
+        ctypes.c_void_p] * 2
+    dll.uavrig_hpipm_solve.restype = ctypes.c_int
+    dll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
+    return dll
+
+
 def _ptr(a: np.ndarray) -> int:
     return a.ctypes.data
 
@@ -194,12 +205,7 @@ class DirectRTI:
         self._out = _CFunction(dll, fns["rti_out"], out_sets)
         self._prep = (_CFunction(dll, fns["rti_prep"], [self._bind(fns["rti_prep"], c) for c in (0, 1)])
                       if "rti_prep" in fns else None)
-        sdll = ctypes.CDLL(str(shim))
-        sdll.uavrig_hpipm_create.restype = ctypes.c_void_p
-        sdll.uavrig_hpipm_create.argtypes = [ctypes.c_int] * 4 + [ctypes.c_void_p] * 3 + [ctypes.c_int] + [
-            ctypes.c_void_p] * 2
-        sdll.uavrig_hpipm_solve.restype = ctypes.c_int
-        sdll.uavrig_hpipm_solve.argtypes = [ctypes.c_void_p] * 8
+        sdll = load_shim(shim)
         self._amap = a_map(ocp)
         self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
         self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
