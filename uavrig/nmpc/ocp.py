@@ -302,6 +302,19 @@ def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -
     return ca.Function("FJ", [x, v, *pin], [xk, S], ["x", "v", *["p"] * len(pin)], ["x_next", "J"])
 
 
+def _horizon_symbols(N: int, nx: int, nw: int, parametric: bool) -> tuple[Any, ...]:
+    """(w, r, [p] or [], X (nx, N), V (NV, N), X_next (nx, N)): the MX inputs of the QP-data functions and
+    the decision vector's states, inputs and next states by stage.
+    """
+    n = nx + NV
+    w = ca.MX.sym("w", nw)
+    r = ca.MX.sym("r", 2 * (N + 1))
+    pm = [ca.MX.sym("p", NP)] if parametric else []
+    Z = ca.reshape(w[: N * n], n, N)
+    X, V = Z[:nx, :], Z[nx:, :]
+    return w, r, pm, X, V, ca.horzcat(X[:, 1:], w[N * n :])
+
+
 def _gap_jacobian(Xn: Any, X_next: Any, J: Any, N: int, nx: int, nw: int) -> tuple[Any, Any]:
     """(gaps, A): the shooting gaps vec(F(x_k, v_k) - x_{k+1}) and their block-banded Jacobian in w.
 
@@ -628,16 +641,10 @@ class OCP:
         aug = self.aug
         assert aug is not None
         N, nx = self.N, self.nx
-        n = nx + NV
-        w = ca.MX.sym("w", self.nw)
-        r = ca.MX.sym("r", 2 * (N + 1))
+        w, r, pm, X, V, X_next = _horizon_symbols(N, nx, self.nw, self._sym is not None)
         dm = ca.MX.sym("d", 2)
         sym = self._sym
-        pm = [] if sym is None else [ca.MX.sym("p", NP)]
         pnames = ["p"] * len(pm)
-        Z = ca.reshape(w[: N * n], n, N)
-        X, V = Z[:nx, :], Z[nx:, :]
-        X_next = ca.horzcat(X[:, 1:], w[N * n :])
         if sym is None:
             FJ = aug.ocp_stage(model_jacobian(self.params), [], self.s.substeps, self.G)
             Xn, J = FJ.map("FJ_map", "serial", N, [2], [])(X, V, dm)
@@ -714,15 +721,10 @@ class OCP:
         With ``parametric`` the first three take the parameter vector p (:data:`PARAM_NAMES`) as a
         last input, and the generated code holds no parameter value.
         """
-        N, n = self.N, NX + NV
-        w = ca.MX.sym("w", self.nw)
-        r = ca.MX.sym("r", 2 * (N + 1))
+        N = self.N
+        w, r, pm, X, V, X_next = _horizon_symbols(N, NX, self.nw, self._sym is not None)
         sym = self._sym
-        pm = [] if sym is None else [ca.MX.sym("p", NP)]
         pnames = ["p"] * len(pm)
-        Z = ca.reshape(w[: N * n], n, N)
-        X, V = Z[:NX, :], Z[NX:, :]
-        X_next = ca.horzcat(X[:, 1:], w[N * n :])
         # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon, placed in the
         # block-banded gap Jacobian [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k, x_{k+1}).
         if sym is None:
