@@ -159,6 +159,15 @@ def experiment_names() -> list[str]:
     return list(EXPERIMENTS)
 
 
+def _set_number(key: str, value: Any) -> float:
+    """A ``--set`` value as a float: a finite number (a bool is not one, but for ``quantization``: on or off)."""
+    if key == "quantization" and isinstance(value, bool):
+        return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise LabError(f"--set {key}: expected a finite number, got {value!r}")
+    return float(value)
+
+
 def thrust_stand_settings(values: Mapping[str, Any]) -> tuple[dict[str, float], tuple[float, float, float]]:
     """Check ``--set`` values of the thrust stand: (settings, the true coefficients a, b, d in kgf)."""
     from uavrig.realism.actuators import EQ18_COEFFICIENTS
@@ -166,15 +175,11 @@ def thrust_stand_settings(values: Mapping[str, Any]) -> tuple[dict[str, float], 
     settings = dict(THRUST_STAND_SETTINGS)
     coef = dict(zip(THRUST_COEFFICIENTS, EQ18_COEFFICIENTS, strict=True))
     for key, value in values.items():
-        if key == "quantization" and isinstance(value, bool):
-            settings[key] = float(value)
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-            raise LabError(f"--set {key}: expected a finite number, got {value!r}")
+        number = _set_number(key, value)
         if key in settings:
-            settings[key] = float(value)
+            settings[key] = number
         elif key in coef:
-            coef[key] = float(value)
+            coef[key] = number
         else:
             raise LabError(f"--set {key}: not a setting of 'thrust-stand' ({', '.join([*settings, *coef])})")
     steps = (settings["cmd_stop"] - settings["cmd_start"]) / max(settings["cmd_step"], 1e-12)
@@ -291,19 +296,15 @@ def split_settings(name: str, values: Mapping[str, Any], base: Params | None = N
         if key == "phi_damping":
             overrides[key] = value
             continue
-        if key == "quantization" and isinstance(value, bool):
-            sensors[key] = float(value)
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-            raise LabError(f"--set {key}: expected a finite number, got {value!r}")
+        number = _set_number(key, value)
         if key in settings:
-            settings[key] = float(value)
+            settings[key] = number
         elif key in sensors:
-            if value < 0:
+            if number < 0:
                 raise LabError(f"--set {key}: expected a value >= 0, got {value!r}")
-            sensors[key] = float(value)
+            sensors[key] = number
         elif key in pnames:
-            overrides[key] = float(value)
+            overrides[key] = number
         else:
             known = ", ".join([*settings, *SENSOR_SETTINGS])
             raise LabError(f"--set {key}: not a setting of '{name}' ({known}) nor a rig parameter")
