@@ -190,10 +190,12 @@ def test_help_texts():
     assert "--camera" in help_of("sim") and "--antialias" in help_of("sim") and "--param" in help_of("sim")
 
 
-def test_a_bad_linear_controller_setting_is_refused_before_the_design(monkeypatch):
-    # the declared settings (settings_class) are checked before the plant is built and the design made
-    import pytest as _pytest
-
+@pytest.mark.parametrize(("ctrl", "overrides", "match"), [
+    ("lqr", {"nosuch": 1}, "unknown setting"),  # a linear controller's declared settings (settings_class)
+    ("nmpc", {"N": True}, "'N'"),
+])
+def test_a_bad_controller_setting_is_refused_before_the_design(monkeypatch, ctrl, overrides, match):
+    # the declared settings are checked before the plant is built and the design made
     from uavrig import sim
 
     def no_design(*_a, **_k):
@@ -201,19 +203,5 @@ def test_a_bad_linear_controller_setting_is_refused_before_the_design(monkeypatc
 
     monkeypatch.setattr(sim, "make_design", no_design)
     monkeypatch.setattr(sim, "make_rig", no_design)
-    with _pytest.raises(sim.ControllerSetupError, match="unknown setting"):
-        sim.run("scenario3", "lqr", overrides={"nosuch": 1})
-
-
-def test_a_bad_nmpc_setting_is_refused_before_the_design(monkeypatch):
-    import pytest as _pytest
-
-    from uavrig import sim
-
-    def no_design(*_a, **_k):
-        raise AssertionError("the design was built before the settings were checked")
-
-    monkeypatch.setattr(sim, "make_design", no_design)
-    monkeypatch.setattr(sim, "make_rig", no_design)
-    with _pytest.raises(sim.ControllerSetupError, match="'N'"):
-        sim.run("scenario3", "nmpc", overrides={"N": True})
+    with pytest.raises(sim.ControllerSetupError, match=match):
+        sim.run("scenario3", ctrl, overrides=overrides)
