@@ -11,7 +11,7 @@ fixed-step RK4, unrolled over the samples with ``mapaccum``).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -27,18 +27,6 @@ MODEL_PARAMS: tuple[str, ...] = ("m1", "m2", "m3", "m4", "a1", "a2", "a3", "l", 
                                  "c_x", "c_y", "c_theta", "c_phi", "g")
 #: Largest RK4 step of the fitting model [s]; each sample interval is cut into equal steps below it.
 DEFAULT_MAX_STEP = 0.005
-
-
-class _SymbolicParams:
-    """A stand-in for Params whose fitted entries are CasADi symbols (duck-typed for model.casadi_terms)."""
-
-    def __init__(self, base: Params, symbols: Mapping[str, Any]) -> None:
-        for f in fields(base):
-            setattr(self, f.name, symbols.get(f.name, getattr(base, f.name)))
-
-    @property
-    def m123(self) -> Any:
-        return self.m1 + self.m2 + self.m3
 
 
 @dataclass(frozen=True)
@@ -98,7 +86,7 @@ def _rhs(lm: LockedModel) -> ca.Function:
     xf = ca.SX.sym("xf", lm.nx)
     u = ca.SX.sym("u", 2)
     p = ca.SX.sym("p", len(lm.fit))
-    sp = _SymbolicParams(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
+    sp = model.ParamsView(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
     q, qd = lm.full_q(xf)
     M, h, Q, L = model.casadi_terms(q, qd, sp)  # the model's own terms, written once there
     rhs = ca.mtimes(L, u) - ca.mtimes(model.casadi_damping(sp), qd) - h - Q

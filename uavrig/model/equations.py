@@ -19,8 +19,8 @@ the thesis's Appendix B to every printed digit (docs/thesis.md).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import casadi as ca
@@ -58,6 +58,28 @@ _CASADI = _Backend(
     mv=ca.mtimes,
     concat=ca.vertcat,
 )
+
+
+class ParamsView:
+    """A stand-in for :class:`~uavrig.params.Params` with some entries replaced, e.g. by CasADi symbols.
+
+    The model's expressions read the parameters as attributes, so they build on this object
+    unchanged: a symbolic entry then stays an input of the expression instead of a constant in it.
+
+    Args:
+        base: The parameters every entry not in ``values`` is taken from.
+        values: Entry name -> its replacement (a number or a CasADi expression).
+
+    """
+
+    def __init__(self, base: Params, values: Mapping[str, Any]) -> None:
+        for f in fields(base):
+            setattr(self, f.name, values.get(f.name, getattr(base, f.name)))
+
+    @property
+    def m123(self) -> Any:
+        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
+        return self.m1 + self.m2 + self.m3
 
 
 def damping_matrix(p: Params) -> np.ndarray:

@@ -18,7 +18,15 @@ import casadi as ca
 import numpy as np
 
 from uavrig import coords, validate
-from uavrig.model.equations import casadi_damping, casadi_xdot, damping_matrix, discrete_model, rk4, rk4_variational
+from uavrig.model.equations import (
+    ParamsView,
+    casadi_damping,
+    casadi_xdot,
+    damping_matrix,
+    discrete_model,
+    rk4,
+    rk4_variational,
+)
 from uavrig.model.equations import casadi_terms as model_terms
 from uavrig.nmpc import cache
 from uavrig.nmpc.augment import AUX_BOUND, Augmentation
@@ -169,12 +177,13 @@ def param_vector(params: Params) -> np.ndarray:
     return np.array([float(getattr(params, name)) for name in PARAM_NAMES])
 
 
-class SymbolicParams:
+class SymbolicParams(ParamsView):
     """A stand-in for :class:`~uavrig.params.Params` whose numeric entries are CasADi symbols.
 
     The model's expressions (:func:`uavrig.model.equations.casadi_terms`) read the parameters as attributes, so
-    they build on this object unchanged: their numbers then stay inputs of the generated code
-    instead of constants folded into it. The structural entries (``phi_damping``) are ``params``'s.
+    they build on this object unchanged (:class:`uavrig.model.equations.ParamsView`): their numbers then stay
+    inputs of the generated code instead of constants folded into it. The structural entries
+    (``phi_damping``) are ``params``'s.
 
     Args:
         params: The parameters whose structural entries are used.
@@ -184,15 +193,7 @@ class SymbolicParams:
 
     def __init__(self, params: Params, sym: ca.SX | None = None) -> None:
         self.sym = ca.SX.sym("p", NP) if sym is None else sym
-        for f in fields(Params):
-            setattr(self, f.name, getattr(params, f.name))
-        for i, name in enumerate(PARAM_NAMES):
-            setattr(self, name, self.sym[i])
-
-    @property
-    def m123(self) -> ca.SX:
-        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
-        return self.m1 + self.m2 + self.m3
+        super().__init__(params, {name: self.sym[i] for i, name in enumerate(PARAM_NAMES)})
 
 
 AnyParams = Params | SymbolicParams
