@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -22,8 +21,12 @@ from uavrig.cli.common import (
     CLIError,
     OneLineParser,
     add_rig_options,
+    add_word_command,
+    check_backend,
     check_output_dir,
+    dispatch_words,
     out_path_arg,
+    print_report,
     rig_overrides,
 )
 from uavrig.errors import EXIT_INTERRUPTED, EXIT_OK
@@ -131,43 +134,26 @@ def builtin_names() -> list[str]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` subcommand (its own parsers read the arguments after the word ``sweep``)."""
-    p = sub.add_parser("sweep", help="Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
-                       description=_run_parser().description, add_help=False, prefix_chars="\0")
-    p.add_argument("argv", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_sweep)
+    add_word_command(sub, "sweep", "Monte Carlo / grid sweeps over uncertain quantities (run, report, show)",
+                     _run_parser().description, cmd_sweep)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Dispatch ``sweep``, ``sweep report`` and ``sweep show``."""
-    argv = list(args.argv)
-    if argv and argv[0] == "report":
-        return cmd_report(_report_parser().parse_args(argv[1:]))
-    if argv and argv[0] == "show":
-        return cmd_show(_show_parser().parse_args(argv[1:]))
-    return cmd_run(_run_parser().parse_args(argv))
+    return dispatch_words(args.argv, {"report": (_report_parser, cmd_report), "show": (_show_parser, cmd_show)},
+                          (_run_parser, cmd_run))
 
-
-def _error(exc: Exception) -> CLIError:
-    from uavrig.validate import one_line
-
-    return CLIError(one_line(str(exc).splitlines() or [str(exc)]))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig sweep SWEEP.yaml --out DIR ...``."""
     from uavrig.sweep import SweepInterruptedError, load_sweep, make_report, plan, run_sweep
 
-    if args.address and args.backend != "ray":
-        raise CLIError("--address names a Ray cluster: add --backend ray")
+    check_backend(args)
     most = max_local_workers()
     if args.backend == "local" and args.workers is not None and args.workers > most:
         raise CLIError(f"--workers {args.workers}: expected at most {most} local worker processes (4 per core: "
                        "more only wait for the cores, and each holds MuJoCo and the controllers in memory)")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise CLIError("--backend ray needs Ray: pip install 'uavrig[cluster]'") from None
     made = not Path(args.out).exists()  # the check below makes the folder: a refused sweep removes it again
     check_output_dir(args.out)
     rig, _where = rig_overrides(args)
@@ -200,11 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _print_report(summary: dict[str, Any], as_json: bool, folder: Path) -> None:
     from uavrig.sweep.report import markdown
 
-    if as_json:
-        print(json.dumps(summary, indent=2))
-        return
-    sys.stdout.write(markdown(summary))
-    print(f"\nwritten to {folder}: " + ", ".join(Path(f).name for f in summary.get("files", [])))
+    print_report(summary, as_json, folder, markdown)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -11,7 +11,7 @@ fixed-step RK4, unrolled over the samples with ``mapaccum``).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -25,31 +25,8 @@ from uavrig.params import Params
 #: Parameters the analytic model depends on (Params fields that are numbers; not the limits).
 MODEL_PARAMS: tuple[str, ...] = ("m1", "m2", "m3", "m4", "a1", "a2", "a3", "l", "I_S1", "I_S2",
                                  "c_x", "c_y", "c_theta", "c_phi", "g")
-_DAMPINGS = ("c_x", "c_y", "c_theta", "c_phi")
 #: Largest RK4 step of the fitting model [s]; each sample interval is cut into equal steps below it.
 DEFAULT_MAX_STEP = 0.005
-
-
-class _SymbolicParams:
-    """A stand-in for Params whose fitted entries are CasADi symbols (duck-typed for model.casadi_terms)."""
-
-    def __init__(self, base: Params, symbols: Mapping[str, Any]) -> None:
-        for f in fields(base):
-            setattr(self, f.name, symbols.get(f.name, getattr(base, f.name)))
-
-    @property
-    def m123(self) -> Any:
-        return self.m1 + self.m2 + self.m3
-
-
-def _damping(base: Params, sp: _SymbolicParams) -> Any:
-    """D as the model builds it: damping_matrix is linear in the four dampings, so D = sum c_i D_i."""
-    zero = base.replace(**dict.fromkeys(_DAMPINGS, 0.0))
-    D: Any = ca.DM.zeros(4, 4)
-    for name in _DAMPINGS:
-        Di = model.damping_matrix(zero.replace(**{name: 1.0}))
-        D = D + getattr(sp, name) * ca.DM(Di)
-    return D
 
 
 @dataclass(frozen=True)
@@ -109,10 +86,10 @@ def _rhs(lm: LockedModel) -> ca.Function:
     xf = ca.SX.sym("xf", lm.nx)
     u = ca.SX.sym("u", 2)
     p = ca.SX.sym("p", len(lm.fit))
-    sp = _SymbolicParams(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
+    sp = model.ParamsView(lm.base, {n: p[i] for i, n in enumerate(lm.fit)})
     q, qd = lm.full_q(xf)
     M, h, Q, L = model.casadi_terms(q, qd, sp)  # the model's own terms, written once there
-    rhs = ca.mtimes(L, u) - ca.mtimes(_damping(lm.base, sp), qd) - h - Q
+    rhs = ca.mtimes(L, u) - ca.mtimes(model.casadi_damping(sp), qd) - h - Q
     f = list(lm.free)
     qdd = ca.solve(M[f, f], rhs[f])
     nf = len(f)
@@ -127,14 +104,7 @@ def _step(lm: LockedModel, nsub: int) -> ca.Function:
     u = ca.SX.sym("u", 2)
     dt = ca.SX.sym("dt")
     p = ca.SX.sym("p", len(lm.fit))
-    h = dt / nsub
-    xk = x
-    for _ in range(nsub):
-        k1 = f(xk, u, p)
-        k2 = f(xk + h / 2 * k1, u, p)
-        k3 = f(xk + h / 2 * k2, u, p)
-        k4 = f(xk + h * k3, u, p)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = model.rk4(lambda xk: f(xk, u, p), x, dt / nsub, nsub)
     return ca.Function("step", [x, u, dt, p], [xk])
 
 

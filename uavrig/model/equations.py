@@ -19,7 +19,8 @@ the thesis's Appendix B to every printed digit (docs/thesis.md).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import casadi as ca
@@ -59,6 +60,28 @@ _CASADI = _Backend(
 )
 
 
+class ParamsView:
+    """A stand-in for :class:`~uavrig.params.Params` with some entries replaced, e.g. by CasADi symbols.
+
+    The model's expressions read the parameters as attributes, so they build on this object
+    unchanged: a symbolic entry then stays an input of the expression instead of a constant in it.
+
+    Args:
+        base: The parameters every entry not in ``values`` is taken from.
+        values: Entry name -> its replacement (a number or a CasADi expression).
+
+    """
+
+    def __init__(self, base: Params, values: Mapping[str, Any]) -> None:
+        for f in fields(base):
+            setattr(self, f.name, values.get(f.name, getattr(base, f.name)))
+
+    @property
+    def m123(self) -> Any:
+        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
+        return self.m1 + self.m2 + self.m3
+
+
 def damping_matrix(p: Params) -> np.ndarray:
     """Constant viscous damping matrix D (4, 4) acting on qd = [xd, yd, thetad, phid].
 
@@ -66,11 +89,32 @@ def damping_matrix(p: Params) -> np.ndarray:
     pendulum and its reaction on the quadrotor (Rayleigh term 1/2 c_phi (phid - thetad)^2); with
     ``"absolute"`` it is c_phi phid on the pendulum alone (thesis eq. 5).
     """
-    D = np.diag([p.c_x, p.c_y, p.c_theta, 0.0])
+    D = np.zeros((4, 4))
+    for (i, j), value in damping_entries(p).items():
+        D[i, j] = value
+    return D
+
+
+def casadi_damping(p: Any) -> ca.SX:
+    """:func:`damping_matrix` as a sparse CasADi matrix, for parameters whose entries may be CasADi symbols."""
+    D = ca.SX(4, 4)
+    for (i, j), value in damping_entries(p).items():
+        D[i, j] = value
+    return D
+
+
+def damping_entries(p: Any) -> dict[tuple[int, int], Any]:
+    """The entries of :func:`damping_matrix` that are not zero by structure, by (row, column).
+
+    ``p`` is anything with Params' damping attributes: numbers, or CasADi symbols (a symbolic model
+    builds its sparse D from these).
+    """
+    c = p.c_phi
+    D = {(0, 0): p.c_x, (1, 1): p.c_y, (2, 2): p.c_theta}
     if p.phi_damping == "relative":
-        D[2:, 2:] += p.c_phi * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    else:
-        D[3, 3] += p.c_phi
+        D[2, 2] = p.c_theta + c
+        D[2, 3] = D[3, 2] = 0.0 - c
+    D[3, 3] = 0.0 + c
     return D
 
 
@@ -167,11 +211,20 @@ def f(x: np.ndarray, u: np.ndarray, p: Params) -> np.ndarray:
     return _f(np.asarray(x, float), np.asarray(u, float), p, _NUMPY, damping_matrix(p))
 
 
+def casadi_xdot(x: ca.SX, u: ca.SX, p: Any, D: Any) -> ca.SX:
+    """State derivative xdot (8,) as a CasADi expression of x (8,) and u (2,), with the damping matrix D.
+
+    ``p`` may hold CasADi symbols (a parametric model) with D from :func:`casadi_damping`; the caller
+    builds D once for all the expressions that share it.
+    """
+    return _f(x, u, p, _CASADI, D)
+
+
 def casadi_f(p: Params, *, name: str = "f") -> ca.Function:
     """CasADi Function ``f(x[8], u[2]) -> xdot[8]`` of the analytic model (SX graph)."""
     x = ca.SX.sym("x", 8)
     u = ca.SX.sym("u", 2)
-    xdot = _f(x, u, p, _CASADI, ca.DM(damping_matrix(p)))
+    xdot = casadi_xdot(x, u, p, ca.DM(damping_matrix(p)))
     return ca.Function(name, [x, u], [xdot], ["x", "u"], ["xdot"])
 
 
@@ -218,12 +271,37 @@ def discrete_model(p: Params, Ts: float, substeps: int, G: np.ndarray | None = N
     x = ca.SX.sym("x", 8)
     v = ca.SX.sym("v", 2)
     u = v if G is None else ca.mtimes(ca.DM(G), v)
-    h = Ts / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = fc(xk, u)
-        k2 = fc(xk + h / 2 * k1, u)
-        k3 = fc(xk + h / 2 * k2, u)
-        k4 = fc(xk + h * k3, u)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = rk4(lambda xk: fc(xk, u), x, Ts / substeps, substeps)
     return ca.Function("F", [x, v], [xk], ["x", "v"], ["x_next"])
+
+
+def rk4(f: Callable[[Any], Any], x: Any, h: Any, steps: int) -> Any:
+    """``steps`` explicit RK4 steps of length h of xdot = f(x), from x (numbers or CasADi expressions)."""
+    xk = x
+    for _ in range(steps):
+        k1 = f(xk)
+        k2 = f(xk + h / 2 * k1)
+        k3 = f(xk + h / 2 * k2)
+        k4 = f(xk + h * k3)
+        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return xk
+
+
+def rk4_variational(Jf: Callable[[Any, Any], Any], x: Any, S: Any, h: Any,
+                    stages: Sequence[tuple[Any, Any]]) -> tuple[Any, Any]:
+    """One RK4 step of length h of xdot = f(x, u) and of its sensitivity S = dx / dz (CasADi expressions).
+
+    The scheme's variational equations: each stage's sensitivity is the model's Jacobian times the
+    sensitivity of its argument. ``Jf(x, u) -> (xdot, d xdot / d[x, u])``; ``stages`` the input u and its
+    sensitivity E = du / dz at the start, the middle and the end of the step.
+    """
+    (u1, E1), (uh, Eh), (u4, E4) = stages
+    k1, J1 = Jf(x, u1)
+    K1 = ca.mtimes(J1, ca.vertcat(S, E1))
+    k2, J2 = Jf(x + h / 2 * k1, uh)
+    K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, Eh))
+    k3, J3 = Jf(x + h / 2 * k2, uh)
+    K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, Eh))
+    k4, J4 = Jf(x + h * k3, u4)
+    K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E4))
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)

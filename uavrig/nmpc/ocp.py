@@ -18,8 +18,16 @@ import casadi as ca
 import numpy as np
 
 from uavrig import coords, validate
+from uavrig.model.equations import (
+    ParamsView,
+    casadi_damping,
+    casadi_xdot,
+    damping_matrix,
+    discrete_model,
+    rk4,
+    rk4_variational,
+)
 from uavrig.model.equations import casadi_terms as model_terms
-from uavrig.model.equations import damping_matrix, discrete_model
 from uavrig.nmpc import cache
 from uavrig.nmpc.augment import AUX_BOUND, Augmentation
 from uavrig.params import Params
@@ -169,12 +177,13 @@ def param_vector(params: Params) -> np.ndarray:
     return np.array([float(getattr(params, name)) for name in PARAM_NAMES])
 
 
-class SymbolicParams:
+class SymbolicParams(ParamsView):
     """A stand-in for :class:`~uavrig.params.Params` whose numeric entries are CasADi symbols.
 
     The model's expressions (:func:`uavrig.model.equations.casadi_terms`) read the parameters as attributes, so
-    they build on this object unchanged: their numbers then stay inputs of the generated code
-    instead of constants folded into it. The structural entries (``phi_damping``) are ``params``'s.
+    they build on this object unchanged (:class:`uavrig.model.equations.ParamsView`): their numbers then stay
+    inputs of the generated code instead of constants folded into it. The structural entries
+    (``phi_damping``) are ``params``'s.
 
     Args:
         params: The parameters whose structural entries are used.
@@ -184,15 +193,7 @@ class SymbolicParams:
 
     def __init__(self, params: Params, sym: ca.SX | None = None) -> None:
         self.sym = ca.SX.sym("p", NP) if sym is None else sym
-        for f in fields(Params):
-            setattr(self, f.name, getattr(params, f.name))
-        for i, name in enumerate(PARAM_NAMES):
-            setattr(self, name, self.sym[i])
-
-    @property
-    def m123(self) -> ca.SX:
-        """Mass carried by the vertical slide, m1 + m2 + m3 [kg]."""
-        return self.m1 + self.m2 + self.m3
+        super().__init__(params, {name: self.sym[i] for i, name in enumerate(PARAM_NAMES)})
 
 
 AnyParams = Params | SymbolicParams
@@ -207,15 +208,7 @@ def damping(params: AnyParams) -> ca.DM | ca.SX:
     """:func:`uavrig.model.equations.damping_matrix` as a CasADi matrix, symbolic for :class:`SymbolicParams`."""
     if isinstance(params, Params):
         return ca.DM(damping_matrix(params))
-    D = ca.SX(4, 4)
-    D[0, 0], D[1, 1], D[2, 2] = params.c_x, params.c_y, params.c_theta
-    c = params.c_phi
-    if params.phi_damping == "relative":
-        D[2, 2] += c
-        D[2, 3], D[3, 2], D[3, 3] = -c, -c, c
-    else:
-        D[3, 3] = c
-    return D
+    return casadi_damping(params)
 
 
 def mixer(params: AnyParams) -> np.ndarray | ca.SX:
@@ -236,21 +229,8 @@ def discrete_dynamics(params: AnyParams, Ts: float, substeps: int, G: Any = None
         return discrete_model(params, Ts, substeps, None if G is None else np.asarray(G))
     x, v = ca.SX.sym("x", NX), ca.SX.sym("v", NV)
     D = damping(params)
-
-    def f(xk: ca.SX, u: ca.SX) -> ca.SX:  # as uavrig.model.equations.casadi_f, on the symbolic parameters
-        q, qd = xk[:4], xk[4:]
-        M, h, Qg, L = model_terms(q, qd, params)
-        return ca.vertcat(qd, ca.solve(M, ca.mtimes(L, u) - ca.mtimes(D, qd) - h - Qg))
-
     u = v if G is None else ca.mtimes(G, v)
-    h = Ts / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = f(xk, u)
-        k2 = f(xk + h / 2 * k1, u)
-        k3 = f(xk + h / 2 * k2, u)
-        k4 = f(xk + h * k3, u)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xk = rk4(lambda xk: casadi_xdot(xk, u, params, D), x, Ts / substeps, substeps)
     return ca.Function("F", [x, v, params.sym], [xk], ["x", "v", "p"], ["x_next"])
 
 
@@ -319,17 +299,77 @@ def stage_function(params: AnyParams, Ts: float, substeps: int, G: Any = None) -
     h = Ts / substeps
     xk, S = x, ca.horzcat(ca.DM.eye(NX), ca.DM(NX, NV))  # the state and d state / d[x, v]
     for _ in range(substeps):
-        k1, J1 = Jf(xk, u, *pin)
-        K1 = ca.mtimes(J1, ca.vertcat(S, E))
-        k2, J2 = Jf(xk + h / 2 * k1, u, *pin)
-        K2 = ca.mtimes(J2, ca.vertcat(S + h / 2 * K1, E))
-        k3, J3 = Jf(xk + h / 2 * k2, u, *pin)
-        K3 = ca.mtimes(J3, ca.vertcat(S + h / 2 * K2, E))
-        k4, J4 = Jf(xk + h * k3, u, *pin)
-        K4 = ca.mtimes(J4, ca.vertcat(S + h * K3, E))
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+        xk, S = rk4_variational(lambda xx, uu: Jf(xx, uu, *pin), xk, S, h, ((u, E),) * 3)
     return ca.Function("FJ", [x, v, *pin], [xk, S], ["x", "v", *["p"] * len(pin)], ["x_next", "J"])
+
+
+def _horizon_symbols(N: int, nx: int, nw: int, parametric: bool) -> tuple[Any, ...]:
+    """(w, r, [p] or [], X (nx, N), V (NV, N), X_next (nx, N)): the MX inputs of the QP-data functions and
+    the decision vector's states, inputs and next states by stage.
+    """
+    n = nx + NV
+    w = ca.MX.sym("w", nw)
+    r = ca.MX.sym("r", 2 * (N + 1))
+    pm = [ca.MX.sym("p", NP)] if parametric else []
+    Z = ca.reshape(w[: N * n], n, N)
+    X, V = Z[:nx, :], Z[nx:, :]
+    return w, r, pm, X, V, ca.horzcat(X[:, 1:], w[N * n :])
+
+
+def _gap_jacobian(Xn: Any, X_next: Any, J: Any, N: int, nx: int, nw: int) -> tuple[Any, Any]:
+    """(gaps, A): the shooting gaps vec(F(x_k, v_k) - x_{k+1}) and their block-banded Jacobian in w.
+
+    ``J`` holds the N stage Jacobians [dF/dx, dF/dv] side by side; A (nx N, nw) places stage k's in the
+    rows nx k.. and the columns of x_k, v_k, with -I in those of x_{k+1}.
+    """
+    n = nx + NV
+    gaps = ca.vec(Xn - X_next)
+    blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
+    minus_I = ca.DM(ca.Sparsity(N * nx, nw))
+    for k in range(N):
+        for i in range(nx):
+            minus_I[k * nx + i, (k + 1) * n + i] = -1.0
+    return gaps, ca.horzcat(blocks, ca.MX(N * nx, nx)) + minus_I
+
+
+def _shifted(w: Any, N: int, nx: int, step: Any) -> Any:
+    """The warm start from w: stage 0 dropped, the last input kept, x_N propagated by ``step(x_N, v_last)``."""
+    n = nx + NV
+    v_last = w[(N - 1) * n + nx : N * n]
+    x_last = w[N * n :]
+    return ca.vertcat(w[n : N * n], x_last, v_last, step(x_last, v_last))
+
+
+def _shift_prep_function(w: Any, r: Any, ws: Any, w_ref: Any, H: Any, prep: ca.Function, extra: list[Any],
+                         extra_names: list[str]) -> ca.Function:
+    """``shift_prep(w, r_now, r, *extra) -> (cost, w_s, *prep(w_s, r, *extra))``; the cost is that of w
+    against ``w_ref(r_now)``.
+    """
+    r_now = ca.MX.sym("r_now", r.shape[0])
+    e = w - w_ref(r_now)
+    cost = 0.5 * ca.bilin(H, e, e)
+    return ca.Function(
+        "uavrig_nmpc_shift_prep",
+        [w, r_now, r, *extra],
+        [cost, ws, *prep(ws, r, *extra)],
+        ["w", "r_now", "r", *extra_names],
+        ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
+    )
+
+
+def _fix_x0_function(w: Any, nx: int) -> ca.Function:
+    """``fix_x0(lbx, ubx, w, x0) -> (lbx_0, ubx_0)``: the x_0 block of the step bounds set to x0 - w_0."""
+    nw = w.shape[0]
+    lbx, ubx = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw)
+    x0 = ca.MX.sym("x0", nx)
+    d0 = x0 - w[:nx]
+    return ca.Function(
+        "uavrig_nmpc_fix_x0",
+        [lbx, ubx, w, x0],
+        [ca.vertcat(d0, lbx[nx:]), ca.vertcat(d0, ubx[nx:])],
+        ["lbx", "ubx", "w", "x0"],
+        ["lbx_0", "ubx_0"],
+    )
 
 
 class OCP:
@@ -602,16 +642,10 @@ class OCP:
         aug = self.aug
         assert aug is not None
         N, nx = self.N, self.nx
-        n = nx + NV
-        w = ca.MX.sym("w", self.nw)
-        r = ca.MX.sym("r", 2 * (N + 1))
+        w, r, pm, X, V, X_next = _horizon_symbols(N, nx, self.nw, self._sym is not None)
         dm = ca.MX.sym("d", 2)
         sym = self._sym
-        pm = [] if sym is None else [ca.MX.sym("p", NP)]
         pnames = ["p"] * len(pm)
-        Z = ca.reshape(w[: N * n], n, N)
-        X, V = Z[:nx, :], Z[nx:, :]
-        X_next = ca.horzcat(X[:, 1:], w[N * n :])
         if sym is None:
             FJ = aug.ocp_stage(model_jacobian(self.params), [], self.s.substeps, self.G)
             Xn, J = FJ.map("FJ_map", "serial", N, [2], [])(X, V, dm)
@@ -635,13 +669,7 @@ class OCP:
         if sym is not None and self.s.input_set == "motors":
             data = ca.Function("uavrig_nmpc_param_bounds", [sym.sym], list(self._parametric_data())[1:])
             lbw, ubw = data(pm[0])
-        gaps = ca.vec(Xn - X_next)
-        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
-        minus_I = ca.DM(ca.Sparsity(N * nx, self.nw))
-        for k in range(N):
-            for i in range(nx):
-                minus_I[k * nx + i, (k + 1) * n + i] = -1.0
-        A = ca.horzcat(blocks, ca.MX(N * nx, nx)) + minus_I
+        gaps, A = _gap_jacobian(Xn, X_next, J, N, nx, self.nw)
         Tv, Tc = ca.DM(ca.sparsify(ca.DM(self._Tv))), ca.DM(ca.sparsify(ca.DM(self._Tc)))
         E = ca.DM(ca.sparsify(ca.DM(self._E)))
 
@@ -654,31 +682,10 @@ class OCP:
         A1, g1, b1 = lin(*ins)
         prep = ca.Function("uavrig_nmpc_prep", ins, [A1, g1, b1, lbw - w, ubw - w], names,
                            ["A", "g", "b", "lbx", "ubx"])
-        v_last = w[(N - 1) * n + nx : N * n]
-        x_last = w[N * n :]
         F = FJ.slice("F", list(range(FJ.n_in())), [0])
-        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, dm, *pm))
-        r_now = ca.MX.sym("r_now", 2 * (N + 1))
-        e = w - w_ref(r_now)
-        cost = 0.5 * ca.bilin(H, e, e)
-        shift_prep = ca.Function(
-            "uavrig_nmpc_shift_prep",
-            [w, r_now, r, *pm, dm],
-            [cost, ws, *prep(ws, r, *pm, dm)],
-            ["w", "r_now", "r", *pnames, "d"],
-            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
-        )
-        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
-        x0 = ca.MX.sym("x0", nx)
-        d0 = x0 - w[:nx]
-        fix_x0 = ca.Function(
-            "uavrig_nmpc_fix_x0",
-            [lbx, ubx, w, x0],
-            [ca.vertcat(d0, lbx[nx:]), ca.vertcat(d0, ubx[nx:])],
-            ["lbx", "ubx", "w", "x0"],
-            ["lbx_0", "ubx_0"],
-        )
-        return [lin, prep, shift_prep, fix_x0]
+        ws = _shifted(w, N, nx, lambda x_last, v_last: F(x_last, v_last, dm, *pm))
+        shift_prep = _shift_prep_function(w, r, ws, w_ref, H, prep, [*pm, dm], [*pnames, "d"])
+        return [lin, prep, shift_prep, _fix_x0_function(w, nx)]
 
     def _parametric_data(self) -> tuple[Any, ...]:
         """The Hessian H and the bounds lbw, ubw on the symbolic parameters (what the motor set's depend on).
@@ -715,15 +722,10 @@ class OCP:
         With ``parametric`` the first three take the parameter vector p (:data:`PARAM_NAMES`) as a
         last input, and the generated code holds no parameter value.
         """
-        N, n = self.N, NX + NV
-        w = ca.MX.sym("w", self.nw)
-        r = ca.MX.sym("r", 2 * (N + 1))
+        N = self.N
+        w, r, pm, X, V, X_next = _horizon_symbols(N, NX, self.nw, self._sym is not None)
         sym = self._sym
-        pm = [] if sym is None else [ca.MX.sym("p", NP)]
         pnames = ["p"] * len(pm)
-        Z = ca.reshape(w[: N * n], n, N)
-        X, V = Z[:NX, :], Z[NX:, :]
-        X_next = ca.horzcat(X[:, 1:], w[N * n :])
         # Stage Jacobians [dF/dx, dF/dv] from one SX function mapped over the horizon, placed in the
         # block-banded gap Jacobian [... J_k  -I ...] (rows 8k..8k+7, columns of x_k, v_k, x_{k+1}).
         if sym is None:
@@ -741,13 +743,7 @@ class OCP:
                 H, lbw, ubw = data(pm[0])
             else:
                 H, lbw, ubw = self.H, ca.DM(self.lbw), ca.DM(self.ubw)
-        gaps = ca.vec(Xn - X_next)
-        blocks = ca.diagcat(*[J[:, k * n : (k + 1) * n] for k in range(N)])
-        minus_I = ca.DM(ca.Sparsity(N * NX, self.nw))
-        for k in range(N):
-            for i in range(NX):
-                minus_I[k * NX + i, (k + 1) * n + i] = -1.0
-        A = ca.horzcat(blocks, ca.MX(N * NX, NX)) + minus_I
+        gaps, A = _gap_jacobian(Xn, X_next, J, N, NX, self.nw)
         g = ca.mtimes(H, w) - ca.mtimes(self._HE, r)
         lin = ca.Function(
             "uavrig_nmpc_lin", [w, r, *pm], [A, g, -gaps], ["w", "r", *pnames], ["A", "g", "b"]
@@ -761,31 +757,11 @@ class OCP:
             ["A", "g", "b", "lbx", "ubx"],
         )
         # shift: drop stage 0, keep the last input, propagate x_N by F with it
-        v_last = w[(N - 1) * n + NX : N * n]
-        x_last = w[N * n :]
-        ws = ca.vertcat(w[n : N * n], x_last, v_last, F(x_last, v_last, *pm))
+        ws = _shifted(w, N, NX, lambda x_last, v_last: F(x_last, v_last, *pm))
         # the objective at w for the reference r_now (what the plan w costs; logged per step)
-        r_now = ca.MX.sym("r_now", 2 * (N + 1))
-        e = w - ca.mtimes(ca.DM(ca.sparsify(ca.DM(self._E))), r_now)
-        cost = 0.5 * ca.bilin(H, e, e)
-        shift_prep = ca.Function(
-            "uavrig_nmpc_shift_prep",
-            [w, r_now, r, *pm],
-            [cost, ws, *prep(ws, r, *pm)],
-            ["w", "r_now", "r", *pnames],
-            ["cost", "w_s", "A", "g", "b", "lbx", "ubx"],
-        )
-        lbx, ubx = ca.MX.sym("lbx", self.nw), ca.MX.sym("ubx", self.nw)
-        x0 = ca.MX.sym("x0", NX)
-        d0 = x0 - w[:NX]
-        fix_x0 = ca.Function(
-            "uavrig_nmpc_fix_x0",
-            [lbx, ubx, w, x0],
-            [ca.vertcat(d0, lbx[NX:]), ca.vertcat(d0, ubx[NX:])],
-            ["lbx", "ubx", "w", "x0"],
-            ["lbx_0", "ubx_0"],
-        )
-        return [lin, prep, shift_prep, fix_x0]
+        E = ca.DM(ca.sparsify(ca.DM(self._E)))
+        shift_prep = _shift_prep_function(w, r, ws, lambda r_now: ca.mtimes(E, r_now), H, prep, pm, pnames)
+        return [lin, prep, shift_prep, _fix_x0_function(w, NX)]
 
     # ----- helpers on w -----
     def states(self, w: np.ndarray) -> np.ndarray:
