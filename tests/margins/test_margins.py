@@ -140,3 +140,30 @@ def test_analyze_margins_says_when_the_nominal_loop_is_unstable(capsys) -> None:
     for loop in LOOPS:
         assert loops[loop]["stable"] is False and loops[loop]["spectral_radius"] > 1
         assert all(loops[loop][k] is None for k in MARGIN_KEYS)
+
+
+def test_analyze_margins_of_a_settings_file_are_its_design(capsys, tmp_path) -> None:
+    """``--settings FILE``: the margins are the file's design (its preset, its settings), not the default's."""
+    import json
+
+    from uavrig.cli.app import main
+
+    def both_motors(*argv: str) -> tuple[str, float]:
+        assert main(["analyze", "--ctrl", "lqr", "--margins", "--scenario", "lab", "--json", *argv]) == 0
+        m = json.loads(capsys.readouterr().out)["margins"]
+        return m["preset"], m["loops"]["both_motors"]["gain_margin_db"]
+
+    f = tmp_path / "best.yaml"
+    f.write_text("controller: lqr\npreset: design1\nsettings: {R: [1.0, 1.0]}\n")
+    preset, tuned = both_motors("--settings", str(f))
+    assert preset == "design1"
+    assert tuned != both_motors("--preset", "design1")[1]  # the file's R, not design1's
+    assert tuned != both_motors()[1]  # nor the default preset (design2)
+
+
+def test_analyze_margins_refuses_an_nmpc_whose_additions_the_hover_law_leaves_out(capsys) -> None:
+    from uavrig.cli.app import main
+
+    assert main(["analyze", "--ctrl", "nmpc", "--preset", "robust", "--margins"]) == 2
+    err = capsys.readouterr().err
+    assert "does not model latency, offset_free, rate_weight" in err and err.count("\n") == 1

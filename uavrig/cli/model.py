@@ -216,8 +216,9 @@ def _margins_report(args: argparse.Namespace, cls: Any, p: Params, sc: Any, lm: 
 
     latency = None if sc is None else _margins_latency(sc)
     design = DesignModel(params=p, linear=lm, Ts=lm.Ts, latency=latency)
+    preset, overrides = with_settings_file(args, args.ctrl, args.preset, None)  # --settings FILE
     try:
-        preset, law, how = feedback_law(cls, design, args.preset)
+        preset, law, how = feedback_law(cls, design, preset, overrides or None)
     except (RegistryError, ValueError) as exc:
         raise CLIError(str(exc)) from None
     with Progress(total=len(LOOPS), label=f"margins {args.ctrl} / {preset or '-'}", unit="loop",

@@ -45,6 +45,19 @@ def nmpc_feedback_law(design: DesignModel, settings: Mapping[str, Any]) -> Feedb
     return state_feedback_law(A_d, B_d, C, K, L, design.Ts, current=True)
 
 
+#: NMPC settings the hover law leaves out: a preset with any of them on is refused, not misreported.
+NMPC_UNMODELLED: tuple[str, ...] = ("latency", "offset_free", "rate_weight")
+
+
+def _is_on(value: Any) -> bool:
+    """Whether an NMPC addition's setting is on (a non-empty latency, true, a non-zero rate weight)."""
+    if isinstance(value, Mapping):
+        return any(float(v or 0.0) > 0.0 for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return any(float(v) != 0.0 for v in value)
+    return bool(value)
+
+
 def feedback_law(cls: type, design: DesignModel, preset: str | None, overrides: Mapping[str, Any] | None = None
                  ) -> tuple[str, FeedbackLaw, str]:
     """(preset used, the law, how it was obtained) of controller class ``cls`` with ``preset``.
@@ -57,9 +70,15 @@ def feedback_law(cls: type, design: DesignModel, preset: str | None, overrides: 
 
     name, settings = resolve_settings(cls, preset, overrides)
     if cls.implements("feedback_law"):
-        ctrl = build_controller(cls, design, preset=preset, settings=overrides)
+        ctrl = build_controller(cls, design, preset=name, settings=settings)
         return name, ctrl.feedback_law(), "the design's own law (observer, integrators, gain)"
     if getattr(cls, "name", "") == "nmpc":
+        unmodelled = [k for k in NMPC_UNMODELLED if _is_on(settings.get(k))]
+        if unmodelled:
+            raise ValueError(
+                f"nmpc: the margins' hover law (the horizon's LQ gain on the 8-state model) does not model "
+                f"{', '.join(unmodelled)}, which preset '{name}' turns on: its margins would be another "
+                "design's (docs/robust.md)")
         return name, nmpc_feedback_law(design, settings), (
             "unconstrained hover gain of the horizon (finite-horizon LQ) on the steady-state EKF")
     raise ValueError(f"controller '{cls.name}' has no linear feedback law to analyse (no feedback_law() method)")
