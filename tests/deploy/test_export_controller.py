@@ -50,3 +50,14 @@ def test_exported_law_reproduces_the_controller(tmp_path, ctrl, preset, capsys):
 def test_export_refuses_a_controller_without_a_fixed_law(tmp_path, capsys):
     assert main(["export-controller", str(tmp_path / "g.json"), "--ctrl", "nmpc"]) == 2
     assert "no fixed-gain law" in capsys.readouterr().err
+
+
+def test_a_design_with_latency_is_refused_in_one_line(tmp_path, capsys):
+    """export-controller with the robust preset (a latency design the exported law cannot carry): exit 2,
+    one line, no file; it was a traceback."""
+    from uavrig.cli import main
+
+    out = tmp_path / "c.json"
+    assert main(["export-controller", str(out), "--ctrl", "lqr", "--preset", "robust"]) == 2
+    err = capsys.readouterr().err
+    assert "has no latency model" in err and err.count("\n") == 1 and not out.exists()

@@ -362,3 +362,23 @@ def test_a_ctrl_c_swallowed_where_python_ignores_exceptions_still_stops_the_tune
         with pytest.raises(KeyboardInterrupt):
             latch.check()
     assert signal.getsignal(signal.SIGINT) is not latch  # the previous handler is back
+
+
+def test_a_refused_tune_leaves_no_folder_and_names_the_key_that_does_not_fit(tmp_path, capsys):
+    out = tmp_path / "o"
+    bad = {**SMALL, "space": {"R[0]": {"low": 0.1, "high": 1.0}, "R[5]": {"low": 0.1, "high": 1.0}}}
+    assert main(["tune", str(write(tmp_path, bad)), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "space.R[5]: R has 2 entries; index 5 is out of range" in err and err.count("\n") == 1
+    (tmp_path / "y.yaml").write_text("bad: [\n")
+    assert main(["tune", str(tmp_path / "y.yaml"), "--out", str(out)]) == 2
+    assert not out.exists()  # neither refusal made the folder
+
+
+def test_trials_flag_is_bounded_as_the_file_is(tmp_path, capsys):
+    from uavrig.tune.spec import MAX_TRIALS
+
+    out = tmp_path / "o"
+    assert main(["tune", str(write(tmp_path, SMALL)), "--out", str(out), "--trials", str(10 * MAX_TRIALS)]) == 2
+    assert f"--trials {10 * MAX_TRIALS}: expected at most {MAX_TRIALS}" in capsys.readouterr().err
+    assert not out.exists()

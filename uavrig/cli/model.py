@@ -402,7 +402,10 @@ def cmd_export_controller(args: argparse.Namespace) -> int:
     from uavrig.model.linearize import linearize
 
     ctrl = _linear_design(args, cls, p, linearize(p, Ts=args.Ts))
-    data = {**ctrl.export(), "params": p.to_dict()}
+    try:
+        data = {**ctrl.export(), "params": p.to_dict()}
+    except ValueError as exc:  # a design the export cannot carry (e.g. one with latency)
+        raise CLIError(str(exc)) from None
     try:
         atomic_write_text(out, json.dumps(data, indent=1))
     except OSError as exc:

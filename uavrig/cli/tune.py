@@ -98,14 +98,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``uavrig tune FILE --out DIR ...``."""
     check_backend(args)
     _need_optuna()
-    check_output_dir(args.out)
     from uavrig.files import OutputPathError
     from uavrig.sweep import SweepError, SweepInterruptedError
     from uavrig.tune import TuneError, TuneInterruptedError, load_tune, run_tune
     from uavrig.tune.report import make_report
+    from uavrig.tune.spec import MAX_TRIALS
 
-    try:
+    try:  # the file and the counts first: a refused tune leaves no folder behind
         tune = load_tune(args.tune)
+    except TuneError as exc:
+        raise one_line_error(exc) from exc
+    if args.trials is not None and args.trials > MAX_TRIALS:
+        raise CLIError(f"--trials {args.trials}: expected at most {MAX_TRIALS} (as a tune file's trials)")
+    check_output_dir(args.out)
+    try:
         outcome = run_tune(tune, args.out, trials=args.trials, backend=args.backend, workers=args.workers,
                            address=args.address, resume=args.resume, storage=args.storage, progress=not args.json,
                            heldout=not args.no_heldout)

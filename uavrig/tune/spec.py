@@ -55,6 +55,10 @@ _TOP = ("name", "description", "sweep", "samples", "controller", "space", "objec
         "sampler", "pruning", "trials", "heldout")
 
 
+#: The most trials a study may ask for (a tune file's ``trials``, ``uavrig tune --trials``).
+MAX_TRIALS = 100_000
+
+
 class TuneError(InputError, ValueError):
     """A tune file is malformed or cannot be resolved; the message names the key path of each problem."""
 
@@ -218,7 +222,7 @@ def _parse(data: Any, source: str, *, default_name: str, folder: Path) -> Tune:
     name = c.get(top, "name", "", v.String(nonempty=True), default=default_name) or default_name
     description = c.get(top, "description", "", v.String(), default="") or ""
     samples = c.get(top, "samples", "", v.Integer(lo=1, hi=100_000), default=None)
-    trials = c.get(top, "trials", "", v.Integer(lo=1, hi=100_000), default=40)
+    trials = c.get(top, "trials", "", v.Integer(lo=1, hi=MAX_TRIALS), default=40)
 
     ctrl, preset, settings, cls = _parse_controller(c, top["controller"], "controller", folder)
     space = _parse_space(c, top["space"], cls, settings, preset) if cls is not None else ()
@@ -591,8 +595,12 @@ def _check_nominal(tune: Tune) -> None:
     try:
         settings = trial_settings(tune, nominal_values(tune))
     except PathError as exc:
-        bad = next((s.path for s in tune.space if str(exc).find(str(parse_path(s.path)[0])) >= 0), "")
-        raise TuneError(f"{tune.source}: space.{bad or '?'}: {exc}") from exc
+        for s in tune.space:  # the setting whose key path does not fit, tried alone
+            try:
+                trial_settings(dataclasses.replace(tune, space=(s,)), nominal_values(tune))
+            except PathError as alone:
+                raise TuneError(f"{tune.source}: space.{s.path}: {alone}") from alone
+        raise TuneError(f"{tune.source}: space: {exc}") from exc
     cls = load_controller_class(tune.controller)
     _p, base = resolve_settings(cls, tune.preset)
     Ts = float(tune.sweep.base.get("Ts", 0.05))
