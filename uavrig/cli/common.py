@@ -288,13 +288,14 @@ LINEAR_CTRL_HELP = "a linear controller (pole-placement, lqr, ...) or path/to/fi
 
 def add_controller_options(
     p: argparse.ArgumentParser, *, several: bool = False, required: bool = True, settings: bool = True,
-    ctrl_help: str = CTRL_HELP, preset_default: str = "the controller's default",
+    ctrl_help: str = CTRL_HELP, preset_default: str = "the controller's default", set_over_file: bool | None = None,
 ) -> None:
     """The controller options: ``--ctrl NAME`` (``A,B,...`` with ``several``), ``--preset P`` (one
     controller only), ``--settings FILE`` (:func:`add_settings_file_option`) and, with ``settings``,
     ``--set KEY=VALUE`` (:func:`add_settings_option`).
 
-    ``preset_default`` words what ``--preset`` defaults to in the help.
+    ``preset_default`` words what ``--preset`` defaults to in the help; ``set_over_file`` (default:
+    ``settings``) says whether the command has a controller ``--set`` that goes over the settings file.
     """
     if several:
         p.add_argument("--ctrl", required=required, metavar="A,B,...",
@@ -302,19 +303,21 @@ def add_controller_options(
     else:
         p.add_argument("--ctrl", required=required, metavar="NAME", help=ctrl_help)
         p.add_argument("--preset", metavar="P", help=f"controller preset (default: {preset_default})")
-    add_settings_file_option(p, several=several)
+    add_settings_file_option(p, several=several, with_set=settings if set_over_file is None else set_over_file)
     if settings:
         add_settings_option(p, several=several)
 
 
-def add_settings_file_option(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+def add_settings_file_option(p: argparse.ArgumentParser, *, several: bool = False, with_set: bool = True) -> None:
     """``--settings FILE``: a settings file (``uavrig tune``'s ``best.yaml``, docs/tune.md): its controller's
-    preset (unless ``--preset`` is given) and settings, under ``--set``.
+    preset (unless ``--preset`` is given) and settings, under ``--set`` (``with_set``: the command's ``--set``
+    sets controller settings; ``analyze``'s sets rig parameters).
     """
     which = "the controller of --ctrl it names" if several else "the --ctrl controller"
+    over = "--preset and --set go over them" if with_set else "--preset goes over its preset"
     p.add_argument("--settings", type=Path, metavar="FILE", dest="settings_file",
                    help=f"a settings file (e.g. uavrig tune's best.yaml): preset and settings for {which} "
-                        "(--preset and --set go over them)")
+                        f"({over})")
 
 
 def settings_file_arg(args: argparse.Namespace, ctrl: str) -> Any:

@@ -93,7 +93,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                     "server names, and answer every measurement with a command. The controller is "
                                     "designed for that scenario's rig parameters (or --scenario's); the mixer's arm "
                                     "a1 comes from the server's SETUP.")
-    add_controller_options(p, settings=False)
+    add_controller_options(p, settings=False, set_over_file=True)
     add_settings_option(p, rig_help="Rig parameters come from the scenario (--scenario FILE to change them)")
     p.add_argument("--host", default="127.0.0.1", help="the server's address (default %(default)s)")
     p.add_argument("--port", type=int, default=9000, help="the server's UDP port (default %(default)s)")
