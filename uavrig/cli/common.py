@@ -582,7 +582,7 @@ def check_output_dir(path: str | Path, flag: str = "--out", *, what: str = "outp
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise CLIError(f"{flag} {path}: exists and is not a folder")
-    check_output(path if make else path.parent, "folder", what if make else f"folder of the {what}")
+    check_output(path if make else path.parent, "folder", what if make else f"{flag} parent folder")
     return path
 
 

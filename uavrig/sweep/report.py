@@ -229,7 +229,8 @@ def figures(df: Any, folder: str | Path, *, labels: Sequence[str], success_map: 
     fig = _figure(3.2 * len(METRICS), 3.6)
     for i, (m, title) in enumerate(METRICS.items()):
         ax = fig.add_subplot(1, len(METRICS), i + 1)
-        data = [np.asarray(d.loc[d["controller"] == lab, m], float) for lab in labels]
+        # completed runs only: a diverged run's metrics (a swing of 1e7 rad) would flatten every violin
+        data = [np.asarray(d.loc[(d["controller"] == lab) & d["completed"], m], float) for lab in labels]
         data = [a[np.isfinite(a)] for a in data]
         pos = [j for j, a in enumerate(data) if a.size]
         if pos:
@@ -240,7 +241,7 @@ def figures(df: Any, folder: str | Path, *, labels: Sequence[str], success_map: 
         ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=8)
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
-    fig.suptitle("distribution over the samples, per controller (runs where the metric is defined)", fontsize=10)
+    fig.suptitle("distribution over the completed runs, per controller (where the metric is defined)", fontsize=10)
     fig.tight_layout()
     out.append(_save(fig, folder / "distributions.png"))
 
