@@ -1,15 +1,17 @@
-# The NMPC (RTI, HPIPM, EKF) tuned for the lab rig: state and input weights, terminal weight and horizon
-# whose worst cases over `robust-lab` settle fastest and fail least. The input set is the motor polytope
-# (the lab rig's eq. 18 motors: the thesis's box allows 35 N of thrust, the rig gives 25.3 N).
+# The NMPC (RTI, HPIPM, EKF) tuned for the lab rig: around the `robust` preset (the motor polytope,
+# offset-free action, the lag and the delays in the prediction, a motor-rate penalty; docs/nmpc.md),
+# the state and input weights, the terminal weight, the horizon, the rate penalty and the motor lag
+# the prediction assumes, whose worst cases over `robust-lab` settle fastest while 95 % succeed.
+# Offset-free action stays on: without it no NMPC design settles once the motors are a few per cent
+# weaker than the model (docs/sweeps.md, robust-load). The modelled lag stays at or below 45 ms: a
+# model lag longer than the plant's over-compensates (docs/nmpc.md, "The robust preset").
 # Uncompiled (compile: false): every new set of weights would otherwise build its own C library (about
-# 40 s). Not pruned: without integral action no NMPC design settles once the motors are a few per cent
-# weaker than the model (docs/sweeps.md, robust-load), so every design fails some samples early and
-# pruning would stop every trial at its first failure, leaving the sampler nothing to learn from.
+# 40 s); the uncompiled functions give the same closed loop to round-off.
 name: nmpc-lab
-description: "NMPC weights, terminal weight and horizon tuned on robust-lab (motor polytope): CVaR90 of settling time and swing"
+description: "NMPC weights, horizon, rate penalty and modelled lag tuned on robust-lab around the robust preset: CVaR90 of settling time and swing"
 sweep: robust-lab
 samples: 16
-controller: {controller: nmpc, preset: n30, settings: {compile: false, input_set: motors}}
+controller: {controller: nmpc, preset: robust, settings: {compile: false}}
 space:
   Q[0]: {low: 1, high: 1000, log: true}       # x
   Q[1]: {low: 1, high: 1000, log: true}       # y
@@ -22,12 +24,14 @@ space:
   R[0]: {low: 1.0e-4, high: 1.0, log: true}   # thrust
   R[1]: {low: 1.0e-4, high: 1.0, log: true}   # torque
   gamma: {low: 1, high: 100, log: true}       # terminal weight factor
-  N: {choices: [10, 15, 20, 30]}              # horizon
+  N: {choices: [15, 20, 30]}                  # horizon
+  rate_weight[0]: {low: 0.01, high: 1.0, log: true}   # motor-rate penalty on T
+  rate_weight[1]: {low: 0.5, high: 20, log: true}     # ... and on M
+  latency.motor_tau: {low: 0.01, high: 0.045}         # [s] the motor lag the prediction assumes
 objective:
   cvar90(settling_time): 1.0
   cvar90(max_abs_phi): 2.0
 constraints: ["success_rate >= 0.95"]
-pruning: false
 sampler: {kind: tpe, seed: 2, startup_trials: 8}
 trials: 24
 heldout:
@@ -36,3 +40,4 @@ heldout:
   baselines:
     - {controller: nmpc, preset: n30, settings: {compile: false}, label: nmpc/n30}
     - {controller: nmpc, preset: n30, settings: {compile: false, input_set: motors}, label: nmpc/n30-motors}
+    - {controller: nmpc, preset: robust, settings: {compile: false}, label: nmpc/robust}
