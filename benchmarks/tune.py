@@ -57,6 +57,10 @@ def main() -> int:
     times: dict[int, float] = {}
     studies: dict[int, list] = {}
     with tempfile.TemporaryDirectory() as tmp:
+        # a one-trial study with each worker count first, untimed: the process's first imports and the
+        # per-process caches (placements, compiled code) are paid before either timed study
+        for workers in (1, args.workers):
+            run_tune(tune, Path(tmp) / f"warm{workers}", trials=1, workers=workers, progress=False, heldout=False)
         for workers in (1, args.workers):
             folder = Path(tmp) / f"w{workers}"
             t0 = time.perf_counter()
