@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "deploy"))
 from test_export_c import build, noisy, replay  # noqa: E402 - the tests' own export/replay helpers
 
 from uavrig import sim  # noqa: E402
