@@ -55,6 +55,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 _EKF_OWNER = "nmpc: ekf"
 _LATENCY_OWNER = "nmpc: latency"
+#: The keys of the ``latency`` setting (the fields of :class:`~uavrig.nmpc.augment.Latency`).
+_LATENCY_KEYS: tuple[str, ...] = validate.setting_names(Latency)
 
 _warned: set[str] = set()
 
@@ -64,6 +66,26 @@ def _warn_once(message: str) -> None:
     if message not in _warned:
         _warned.add(message)
         warnings.warn(message, UserWarning, stacklevel=4)
+
+
+class _LatencySetting(validate.Spec):
+    """The NMPC's ``latency`` setting: a mapping (checked by :class:`~uavrig.nmpc.augment.Latency`), null
+    or ``off`` (none: an empty mapping), or ``scenario`` (the values the scenario declares, taken when
+    the controller is built on its design).
+    """
+
+    expect = ("a mapping with keys among motor_tau, command_delay, measurement_delay (seconds), null, 'off' "
+              "or 'scenario'")
+
+    def check(self, value: Any, path: str = "") -> dict[str, Any] | str:
+        """The mapping as a dict ({} for none), or ``"scenario"``."""
+        if value is None or value is False or value == "off":
+            return {}
+        if value == "scenario":
+            return "scenario"
+        if not isinstance(value, Mapping):
+            raise self.fail(path, value)
+        return dict(value)
 
 
 class _AnyMapping(validate.Spec):
@@ -91,7 +113,7 @@ class ControllerSettings:
     qp_interface: str = validate.setting("direct", validate.Choice(QP_INTERFACES))
     qp_options: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
     ekf: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
-    latency: dict[str, Any] = validate.setting(spec=_AnyMapping(), default_factory=dict)
+    latency: dict[str, Any] | str = validate.setting(spec=_LatencySetting(), default_factory=dict)
     offset_free: bool = validate.setting(False, validate.Boolean())
     rate_weight: tuple[float, ...] = validate.setting(
         (0.0, 0.0), validate.ListOf(validate.Number(lo=0), length=2, what="finite numbers >= 0")
@@ -127,7 +149,8 @@ class NMPCController(Controller):
         ekf: EKF tuning, keys Q (8), R (4), p0_velocity, Q_disturbance, p0_disturbance, Q_lag (see
             :mod:`uavrig.nmpc.ekf`).
         latency: The rig's latency the model includes: ``motor_tau``, ``command_delay``,
-            ``measurement_delay`` [s] (0 each: none); see :mod:`uavrig.nmpc.augment`.
+            ``measurement_delay`` [s] (0 each: none), or ``scenario`` (the nominal values the scenario
+            declares for its rig); see :mod:`uavrig.nmpc.augment`.
         offset_free: Input disturbances [d_T, d_M] in the EKF and the steady-state target that cancels
             them (False).
         rate_weight: The motor-rate penalty's diagonal on [T, M] per sample ([0, 0]: off).
@@ -142,9 +165,14 @@ class NMPCController(Controller):
                                   "RTI + HPIPM, EKF estimator")
 
     @classmethod
-    def _checked(cls, settings: Mapping[str, Any], Ts: float) -> tuple[Any, OCPSettings, EKFSettings, Augmentation]:
+    def _checked(
+        cls, settings: Mapping[str, Any], Ts: float, declared: Mapping[str, float] | None | str = "unknown"
+    ) -> tuple[Any, OCPSettings, EKFSettings, Augmentation]:
         """(own settings, OCPSettings, EKFSettings, the model's additions) from the merged settings;
         ValueError naming a bad key.
+
+        ``declared`` is the design's latency (:attr:`~uavrig.controller.DesignModel.latency`) that
+        ``latency: scenario`` takes; ``"unknown"`` (settings checked without a design) checks the rest.
         """
         check_keys(settings, (*_OCP_KEYS, *_OWN_KEYS), cls.name)
         own = validate.settings_from(
@@ -156,9 +184,15 @@ class NMPCController(Controller):
         ekf_settings = validate.settings_from(
             EKFSettings, own.ekf, owner=_EKF_OWNER, Ts=Ts, substeps=ocp_settings.substeps
         )
-        latency = validate.settings_from(Latency, own.latency, owner=_LATENCY_OWNER)
+        values = own.latency
+        if values == "scenario":
+            if declared is None:
+                raise ValueError(f"{cls.name}: setting 'latency': 'scenario' needs a scenario's latency, and this "
+                                 "design has none (give the values: motor_tau, command_delay, measurement_delay)")
+            values = {} if declared == "unknown" else {k: float(declared.get(k, 0.0)) for k in _LATENCY_KEYS}
+        latency = validate.settings_from(Latency, values, owner=_LATENCY_OWNER)
         aug = Augmentation(latency, own.offset_free, (float(own.rate_weight[0]), float(own.rate_weight[1])), Ts)
-        if aug.active and own.estimator == "truth":
+        if (aug.active or own.latency == "scenario") and own.estimator == "truth":
             raise ValueError("nmpc: estimator 'truth' takes none of latency, offset_free, rate_weight "
                              "(they live in the EKF's model)")
         return own, ocp_settings, ekf_settings, aug
@@ -170,7 +204,7 @@ class NMPCController(Controller):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         super().__init__(design, settings)
-        own, self.ocp_settings, ekf_settings, aug = self._checked(self.settings, design.Ts)
+        own, self.ocp_settings, ekf_settings, aug = self._checked(self.settings, design.Ts, design.latency)
         #: The model's additions (:mod:`uavrig.nmpc.augment`), None when all are off (eq. 65 as printed).
         self.aug: Augmentation | None = aug if aug.active else None
         #: The OCP's stage k is the plant's state at t + command delay + k Ts (with the delays modelled).

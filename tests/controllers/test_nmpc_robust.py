@@ -259,3 +259,27 @@ def test_the_documented_nmpc_sweeps_are_the_builtin_samples(name: str) -> None:
     pb = plan(builtin, check_controllers=False)
     assert len(p.values) == sw.n_samples == builtin.n_samples and len(sw.controllers) == 1
     assert np.array_equal(np.asarray(p.values, dtype=object), np.asarray(pb.values, dtype=object))
+
+
+def test_latency_scenario_takes_the_values_the_scenario_declares() -> None:
+    design = sim.make_design(load_scenario("lab"))
+    assert design.latency is not None
+    ctrl = NMPCController(design, {**PRESETS["robust"], "N": 4, "compile": False, "latency": "scenario"})
+    assert ctrl.aug is not None
+    declared = Latency(**{k: float(design.latency.get(k, 0.0)) for k in ("motor_tau", "command_delay",
+                                                                           "measurement_delay")})
+    assert ctrl.aug.latency == declared and declared.motor_tau > 0  # lab declares a motor lag and both delays
+    assert math.isclose(ctrl.reference_shift, declared.command_delay)
+
+
+def test_latency_scenario_is_checked_without_a_design_and_refused_on_a_design_without_one(params: Params) -> None:
+    NMPCController.check_settings({**PRESETS["n4"], "latency": "scenario"}, Ts=TS)  # accepted: taken when built
+    for off in (None, "off"):
+        NMPCController.check_settings({**PRESETS["n4"], "latency": off}, Ts=TS)
+    with pytest.raises(ValueError, match="truth"):
+        NMPCController.check_settings({**PRESETS["n4"], "latency": "scenario", "estimator": "truth"}, Ts=TS)
+    with pytest.raises(ValueError, match="latency"):
+        NMPCController.check_settings({**PRESETS["n4"], "latency": "lab"}, Ts=TS)
+    design = DesignModel(params=params, linear=linearize(params, Ts=TS, source="analytic"), Ts=TS)
+    with pytest.raises(ValueError, match="'latency': 'scenario' needs a scenario"):
+        NMPCController(design, {**PRESETS["n4"], "compile": False, "latency": "scenario"})

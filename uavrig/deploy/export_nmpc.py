@@ -27,6 +27,7 @@ is written here:
 from __future__ import annotations
 
 import collections
+import dataclasses
 import json
 import re
 import tempfile
@@ -263,7 +264,7 @@ def write_nmpc_library(
         "operations": {role: {"total": sum(c.values()), **c} for role, c in flops.items()},
         "hpipm_flops_per_iteration": hpipm_flops_per_iteration(N, nxq, NV),
         "additions": None if aug is None else {
-            "latency": dict(ctrl.config.latency), "offset_free": bool(ctrl.config.offset_free),
+            "latency": dataclasses.asdict(aug.latency), "offset_free": bool(ctrl.config.offset_free),
             "rate_weight": [float(v) for v in ctrl.config.rate_weight], "ocp_states": nxq, "ekf_states": nx_e},
     }
     out = Path(out)
