@@ -209,7 +209,7 @@ class DirectRTI:
         self._amap = a_map(ocp)
         self._qd = np.ascontiguousarray(np.asarray(ocp.stage_state_weights, float).ravel())
         self._rm = np.ascontiguousarray(np.asarray(ocp.input_weight, float).T.ravel())
-        self._opt, self._opt_set = opt_values, opt_set
+        self._opt, self._opt_set, self._mode = opt_values, opt_set, mode
         self._handle = sdll.uavrig_hpipm_create(N, ocp.nx, NV, len(self._amap), _ptr(self._amap), _ptr(self._qd),
                                                 _ptr(self._rm), mode, _ptr(self._opt), _ptr(self._opt_set))
         if not self._handle:
@@ -320,6 +320,21 @@ class DirectRTI:
         """The QP (HPIPM, C API): (HPIPM's status, its iterations); the step is in :attr:`dw`."""
         status = self._solve(*self._solve_args)
         return int(status), int(self._iter.value)
+
+    def qp_snapshot(self) -> dict[str, Any]:
+        """The QP the shim solves next (or solved last) in its own layout, copied: for studies of the QP alone.
+
+        Keys: ``N``, ``nx``, ``nu``, ``A`` (the gap Jacobian's nonzeros), ``a_map`` (:func:`a_map`), ``g``,
+        ``b``, ``lbx``, ``ubx`` (the step bounds, x_0's block fixed), ``Qd`` (the stage state weights),
+        ``Rm`` (the input weight, column-major), ``S`` (the cross block, column-major nu x nx, or None),
+        ``mode``, ``options``, ``options_set`` (:func:`option_arrays`), ``dw`` (the last step).
+        """
+        s_blk = getattr(self, "_s_blk", None)
+        return {"N": self.ocp.N, "nx": self.ocp.nx, "nu": NV, "A": self.A.copy(), "a_map": self._amap.copy(),
+                "g": self.g.copy(), "b": self.b.copy(), "lbx": self.lb0.copy(), "ubx": self.ub0.copy(),
+                "Qd": self._qd.copy(), "Rm": self._rm.copy(), "S": None if s_blk is None else s_blk.copy(),
+                "mode": self._mode, "options": self._opt.copy(), "options_set": self._opt_set.copy(),
+                "dw": self.dw.copy()}
 
     def step_is_finite(self) -> bool:
         """Whether every entry of the QP's step is finite."""
