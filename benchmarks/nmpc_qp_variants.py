@@ -15,8 +15,8 @@ here with the shim's flags):
 For each: the median time per QP, the iterations, the time per iteration, the floating-point rate that
 implies (:func:`uavrig.deploy.export_nmpc.hpipm_flops_per_iteration`: the uncondensed QP's count, so for the
 condensed variants a comparison of times, not their rate), and the largest difference of its step from the
-shim's (the IPM's tolerance; ``iter_max`` 1 and 2 stop some QPs early). It also prints the BLASFEO target the wheel's HPIPM was built for
-(``blasfeo_target.h``).
+shim's (the IPM's tolerance; ``iter_max`` 1 and 2 stop some QPs early). It also prints the BLASFEO target
+the wheel's HPIPM was built for (``blasfeo_target.h``).
 
     python benchmarks/nmpc_qp_variants.py [--preset robust] [--scenario scenario3] [--qps 30] [--reps 200] [--json]
 """

@@ -612,3 +612,22 @@ def test_a_fallback_from_the_direct_path_warns_once(design: DesignModel, monkeyp
     assert first.path == second.path == "fused" and "no C compiler" in first.path_note
     chosen = _controller(design, qp_interface="casadi")  # the user's own choice: no warning, named
     assert chosen.path == "fused" and chosen.path_note == "qp_interface is 'casadi'"
+
+
+def test_qp_snapshot_copies_the_qp_of_the_direct_path(design: DesignModel, params: Params) -> None:
+    """DirectRTI.qp_snapshot (benchmarks/nmpc_qp_variants.py's seam): the shim's QP in its layout, copied."""
+    ctrl = _controller(design, budget_fraction=1e9)
+    if ctrl._direct is None:
+        pytest.skip("no C compiler here")
+    _manual_loop(ctrl, params, 5)
+    d = ctrl._direct
+    snap = d.qp_snapshot()
+    N, nx, nu = snap["N"], snap["nx"], snap["nu"]
+    nw = (N + 1) * nx + N * nu
+    assert (N, nx, nu) == (ctrl.ocp.N, ctrl.ocp.nx, 2)
+    assert snap["g"].size == snap["lbx"].size == snap["dw"].size == nw and snap["b"].size == N * nx
+    assert snap["A"].size == snap["a_map"].size and snap["Qd"].size == (N + 1) * nx and snap["S"] is None
+    np.testing.assert_array_equal(snap["lbx"][:nx], snap["ubx"][:nx])  # x_0's step fixed by equal bounds
+    np.testing.assert_array_equal(snap["A"], d.A)
+    snap["A"][:] = 0.0  # a copy: the shim's own buffer is untouched
+    assert np.any(d.A != 0.0)
