@@ -30,6 +30,8 @@ from uavrig.nmpc.rti import FusedRTI
 from uavrig.timegrid import same_time
 
 ESTIMATORS: tuple[str, ...] = ("ekf", "truth")
+#: The most SQP iterations a step may take (Gauss-Newton converges in a few; more is a typo, not a design).
+MAX_SQP_ITERATIONS = 100
 #: ``direct``: HPIPM's C API and the compiled code on numpy buffers (:mod:`uavrig.nmpc.direct`) for
 #: every sample after a run's first, with either estimator, any number of SQP iterations and every
 #: HPIPM option CasADi accepts, wherever a C compiler is (else the fused or CasADi path, with one
@@ -106,7 +108,7 @@ class ControllerSettings:
 
     estimator: str = validate.setting("ekf", validate.Choice(ESTIMATORS))
     budget_fraction: float = validate.setting(0.8, validate.Number(lo=0, lo_open=True, what="of Ts"))
-    sqp_iterations: int = validate.setting(1, validate.Integer(lo=1))
+    sqp_iterations: int = validate.setting(1, validate.Integer(lo=1, hi=MAX_SQP_ITERATIONS))
     sqp_tol: float = validate.setting(1e-6, validate.Number(lo=0, lo_open=True))
     compile: bool = validate.setting(True, validate.Boolean())
     parametric: bool = validate.setting(True, validate.Boolean())

@@ -127,6 +127,7 @@ def test_all_additions_off_is_the_thesis_ocp(params: Params) -> None:
         ({"offset_free": "yes"}, "offset_free"),
         ({"estimator": "truth", "offset_free": True}, "truth"),
         ({"ekf": {"Q_disturbance": [0.0, 1.0]}}, "Q_disturbance"),
+        ({"sqp_iterations": 101}, "sqp_iterations"),
     ],
 )
 def test_bad_additions_are_refused_naming_the_key(settings: dict, needle: str) -> None:

@@ -142,7 +142,8 @@ def test_bad_options_are_refused(short_scenario):
                           ({"randomize": {"m1": {"gamma": [1, 2]}}}, "unknown distribution"),
                           ({"randomize": {"m1": {"uniform": [2, 1]}}}, "low <= high"),
                           ({"randomize": {"m1": {"uniform": [-1, 0]}}}, "randomize.m1: -1"),
-                          ({"initial_phi": (0.5, 0.1)}, "initial_phi")):
+                          ({"initial_phi": (0.5, 0.1)}, "initial_phi"),
+                          ({"render_size": (100000, 480)}, "render_size")):
         with pytest.raises(ValueError, match=words):
             gym.make("uavrig/Rig-v0", scenario=short_scenario(), **kwargs)
     # Gymnasium itself warns about an unknown render mode before the environment refuses it

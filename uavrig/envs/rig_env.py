@@ -66,7 +66,9 @@ class EnvOptions:
     state_in_info: bool = validate.setting(False, validate.Boolean())
     initial_phi: tuple[float, float] | None = validate.setting(None, _PhiRange())
     render_mode: str | None = validate.setting(None, validate.Nullable(validate.Choice(RENDER_MODES)))
-    render_size: tuple[int, int] = validate.setting((640, 480), validate.ListOf(validate.Integer(lo=16), length=2))
+    render_size: tuple[int, int] = validate.setting(
+        (640, 480), validate.ListOf(validate.Integer(lo=16, hi=8192), length=2)
+    )
 
     def __post_init__(self) -> None:
         validate.check_fields(self, owner="RigEnv")

@@ -17,7 +17,7 @@ from uavrig import validate
 from uavrig.coords import NX, NY
 from uavrig.nmpc import cache
 from uavrig.nmpc.augment import Augmentation
-from uavrig.nmpc.ocp import SymbolicParams, model_jacobian, param_vector, stage_function
+from uavrig.nmpc.ocp import MAX_SUBSTEPS, SymbolicParams, model_jacobian, param_vector, stage_function
 from uavrig.params import Params
 from uavrig.timegrid import TS_DEFAULT
 
@@ -54,7 +54,7 @@ class EKFSettings:
     """
 
     Ts: float = validate.setting(TS_DEFAULT, validate.Number(lo=0, lo_open=True, what="s"))
-    substeps: int = validate.setting(2, validate.Integer(lo=1))
+    substeps: int = validate.setting(2, validate.Integer(lo=1, hi=MAX_SUBSTEPS))
     Q: tuple[float, ...] | None = validate.setting(
         None, validate.Nullable(validate.ListOf(validate.Number(lo=0), length=NX, what="finite numbers >= 0"))
     )
