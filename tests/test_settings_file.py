@@ -78,3 +78,15 @@ def test_analyze_designs_the_settings_file(best, capsys):
     assert main(["analyze", "--ctrl", "lqr", "--preset", "design1", "--json"]) == 0
     plain = yaml.safe_load(capsys.readouterr().out)
     assert with_file["controller"] == "lqr / design1" and with_file["poles"] != plain["poles"]
+
+
+def test_sim_says_which_settings_it_took_over_the_preset(tmp_path, best, capsys):
+    short = tmp_path / "short.yaml"
+    short.write_text(yaml.safe_dump({"duration": 0.5, "reference": {"steps": [{"t": 0.0, "x": 0.1, "y": 0.05}]}}))
+    argv = ["sim", str(short), "--ctrl", "lqr", "--out", str(tmp_path / "run")]
+    assert main([*argv, "--settings", str(best), "--set", "Q=[1,2,3,4,5,6,7,8,9,10]"]) == 0
+    line = [s for s in capsys.readouterr().out.splitlines() if "settings over the preset" in s]
+    assert line == [f"  settings over the preset (--settings {best} and --set; exact in meta.json): "
+                    "R=[0.02,0.03], Q=[1,2,3,4,5,6,7,8,9,10]"]
+    assert main(["sim", str(short), "--ctrl", "lqr", "--out", str(tmp_path / "plain")]) == 0
+    assert "settings over the preset" not in capsys.readouterr().out

@@ -146,6 +146,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 files.append(out / name)
         if not args.json and not args.quiet:
             print(metrics_table(result), flush=True)  # before the video, which takes a while
+            line = settings_line(overrides, getattr(args, "settings_file", None), bool(args.settings))
+            if line:
+                print(line, flush=True)
         if args.video:
             files.append(_video(result, args, progress=tty and not args.quiet and not args.json))
 
@@ -170,6 +173,29 @@ def cmd_sim(args: argparse.Namespace) -> int:
               f"(saved the run in {out})", file=sys.stderr)
         return EXIT_SAFETY_TRIP
     return EXIT_OK
+
+
+def settings_line(overrides: dict[str, Any] | None, settings_file: str | None, has_set: bool) -> str:
+    """The settings a run took over its preset's, and where they came from, as one line ("" for none)."""
+    if not overrides:
+        return ""
+    where = " and ".join(w for w, on in ((f"--settings {settings_file}", settings_file is not None),
+                                         ("--set", has_set)) if on)
+    text = ", ".join(f"{k}={_short(v)}" for k, v in overrides.items())
+    return f"  settings over the preset ({where}; exact in meta.json): {text}"
+
+
+def _short(value: Any) -> str:
+    """A setting's value for a line: numbers to 4 significant digits, lists and mappings in brackets."""
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_short(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{_short(v)}" for k, v in value.items()) + "}"
+    return str(value)
 
 
 def _first_trip(result: Any) -> str:
