@@ -101,3 +101,9 @@ def test_export_c_output_path_checked_before_work(tmp_path, capsys):
     assert "not a folder" in capsys.readouterr().err
     assert main(["export-c", "--ctrl", "lqr", "--out", "/proc/uavrig-c"]) == 2
     assert capsys.readouterr().err.startswith("uavrig: error: cannot write")
+
+
+def test_the_example_names_a_malformed_line(libs):
+    from test_export_nmpc import assert_malformed_lines_are_named  # the same folder: one check of both examples
+
+    assert_malformed_lines_are_named(libs["lqr"] / "example")

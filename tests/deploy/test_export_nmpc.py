@@ -76,6 +76,19 @@ def test_exported_nmpc_builds_clean_and_replays_the_python_nmpc(tmp_path):
     assert c.shape == (100, 5) and np.all(c[:, 2] == 0)  # every step OK (no fallback)
     np.testing.assert_allclose(c[:, :2], py, rtol=0, atol=TOL_N)
     assert "static_bytes" in err and "workspace_bytes" in err
+    assert_malformed_lines_are_named(lib / "example")
+
+
+def assert_malformed_lines_are_named(example: Path) -> None:
+    """A replay never stops early in silence: a malformed line is one message naming it, exit 2."""
+    good = "0.1 0.05 0 0 0 0"
+    for bad, what in (("0.1 0.05 0 0 0", "got \"0.1 0.05 0 0 0\""), ("0.1 0.05 0 0 0 0 7", "7"),
+                      ("0.1 0.05 0 nan 0 0", "nan"), ("0.1 0.05 0 x 0 0", "x"), ("9" * 2000, "longer than")):
+        r = subprocess.run([str(example)], input=f"# replay\n{good}\n\n{bad}\n{good}\n", capture_output=True,
+                           text=True, check=False)
+        assert r.returncode == 2, (bad, r.returncode, r.stderr)
+        assert r.stderr.startswith("example: line 4: ") and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert what in r.stderr and len(r.stdout.splitlines()) == 1, (r.stderr, r.stdout)  # the one sample before
 
 
 @pytest.mark.slow  # a build per set-up: 10-20 s each

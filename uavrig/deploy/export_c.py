@@ -20,7 +20,8 @@ import numpy as np
 from uavrig.errors import InputError
 
 #: The fixed sources copied next to the generated header.
-SOURCES: tuple[str, ...] = ("uavrig_ctrl.h", "uavrig_ctrl.c", "main.c", "hil_client.c", "hil_controller.h", "Makefile")
+SOURCES: tuple[str, ...] = ("uavrig_ctrl.h", "uavrig_ctrl.c", "main.c", "sample_line.h", "hil_client.c",
+                            "hil_controller.h", "Makefile")
 DATA_HEADER = "uavrig_ctrl_data.h"
 DESIGN_JSON = "design.json"
 

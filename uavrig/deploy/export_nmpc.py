@@ -43,7 +43,7 @@ from uavrig.deploy.export_c import ExportError
 #: The fixed sources copied into the library folder (the Makefile from its template); the HIL client
 #: is the linear library's (``deploy/c/hil_client.c``), with this library behind its hil_controller.h.
 SOURCES: tuple[str, ...] = ("uavrig_nmpc.h", "uavrig_nmpc.c", "main.c", "hil_controller.h")
-SHARED_SOURCES: tuple[str, ...] = ("hil_client.c",)
+SHARED_SOURCES: tuple[str, ...] = ("hil_client.c", "sample_line.h")
 GENERATED = "uavrig_nmpc_fns"
 DATA_HEADER = "uavrig_nmpc_data.h"
 INFO_JSON = "nmpc.json"

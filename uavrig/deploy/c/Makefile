@@ -18,7 +18,7 @@ uavrig_ctrl.o: uavrig_ctrl.c uavrig_ctrl.h uavrig_ctrl_data.h
 libuavrig_ctrl.a: uavrig_ctrl.o
 	$(AR) rcs $@ $^
 
-example: main.c libuavrig_ctrl.a
+example: main.c sample_line.h libuavrig_ctrl.a
 	$(CC) $(CFLAGS) main.c libuavrig_ctrl.a -o $@
 
 hil_client: hil_client.c hil_controller.h libuavrig_ctrl.a

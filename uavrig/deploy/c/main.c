@@ -1,7 +1,8 @@
 /*
  * main.c: a small example of the uavrig_ctrl library, and a replay tool.
  *
- * Reads one sample per line from standard input, "x_ref y_ref x y theta phi" (m, m, m, m, rad, rad),
+ * Reads one sample per line from standard input, "x_ref y_ref x y theta phi" (m, m, m, m, rad, rad;
+ * blank lines and '#' lines skipped; a malformed line is named on stderr and ends the run with status 2),
  * runs one controller step per line and prints "T M T_l T_r saturated" (N, N m, N, N, 0/1) with 17
  * significant digits. The first line also resets the controller with its reference.
  *
@@ -12,6 +13,7 @@
  */
 #include <stdio.h>
 
+#include "sample_line.h"
 #include "uavrig_ctrl.h"
 
 int main(void)
@@ -19,11 +21,12 @@ int main(void)
     uavrig_ctrl c;
     double v[6];
     uavrig_real r[2], y[4], motors[2];
-    long k = 0;
+    long k = 0, line = 0;
+    int got;
     int i;
 
     uavrig_ctrl_init(&c);
-    while (scanf("%lf %lf %lf %lf %lf %lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]) == 6) {
+    while ((got = uavrig_read_sample(stdin, "example", v, &line)) == 1) {
         for (i = 0; i < 2; ++i) r[i] = (uavrig_real)v[i];
         for (i = 0; i < 4; ++i) y[i] = (uavrig_real)v[2 + i];
         if (k == 0)
@@ -35,6 +38,8 @@ int main(void)
                (double)motors[1], c.saturated);
         ++k;
     }
+    if (got < 0)
+        return 2; /* the malformed line is named on stderr; the samples before it were printed */
     fprintf(stderr, "%ld samples, Ts = %g s\n", k, uavrig_ctrl_Ts());
     return 0;
 }
