@@ -236,18 +236,18 @@ def test_client_that_dies_mid_run_ends_the_run_as_link_lost(tmp_path, short_scen
 def test_garbage_is_refused_and_logged_never_crashes_the_server(short_scenario):
     sc = short_scenario("scenario3", 1.0)
     srv = Server(sc)
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.connect(("127.0.0.1", srv.port))
-    for junk in (b"", b"hello", b"UVRG\x09\x01" + bytes(40), bytes(range(256)), b"UVRG\x01\x63" + bytes(10)):
-        sock.send(junk)
-    time.sleep(0.05)
-    report_holder = {}
-    t = threading.Thread(target=lambda: report_holder.update(r=run_client("lqr", port=srv.port, scenario=sc)))
-    t.start()
-    time.sleep(0.3)
-    sock.send(b"\xff" * 30)  # from another address during the run: refused, counted
-    t.join(30)
-    res = srv.join()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.connect(("127.0.0.1", srv.port))
+        for junk in (b"", b"hello", b"UVRG\x09\x01" + bytes(40), bytes(range(256)), b"UVRG\x01\x63" + bytes(10)):
+            sock.send(junk)
+        time.sleep(0.05)
+        report_holder = {}
+        t = threading.Thread(target=lambda: report_holder.update(r=run_client("lqr", port=srv.port, scenario=sc)))
+        t.start()
+        time.sleep(0.3)
+        sock.send(b"\xff" * 30)  # from another address during the run: refused, counted
+        t.join(30)
+        res = srv.join()
     assert res.meta["end_reason"] == "completed"
     assert res.metrics["packets_bad"] >= 5
     assert any("version" in line or "magic" in line for line in srv.lines)
