@@ -200,6 +200,11 @@ class NMPCController(Controller):
         return own, ocp_settings, ekf_settings, aug
 
     @classmethod
+    def augmentation(cls, settings: Mapping[str, Any], design: DesignModel) -> Augmentation:
+        """The model's additions the merged ``settings`` give on ``design`` (``.active`` False: none)."""
+        return cls._checked(dict(settings), design.Ts, design.latency)[3]
+
+    @classmethod
     def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
         """The settings checked without a design (so ``--set N=true`` is refused at once)."""
         cls._checked(dict(settings), Ts)

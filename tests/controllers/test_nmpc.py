@@ -399,7 +399,7 @@ def test_settings_are_validated(design: DesignModel) -> None:
         _controller(design, gamma=True)
     with pytest.raises(ValueError, match="ekf: setting 'p0_velocity': expected a finite number > 0"):
         _controller(design, ekf={"p0_velocity": -3})
-    with pytest.raises(ValueError, match="setting 'substeps': expected an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match="setting 'substeps': expected an integer >= 1 and <= 20, got 0"):
         EKFSettings(substeps=0)
     with pytest.raises(ValueError, match="setting 'p0_velocity'"):
         EKFSettings(p0_velocity=-3)

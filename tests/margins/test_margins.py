@@ -3,6 +3,7 @@ checked by the closed loop's eigenvalues."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -161,9 +162,58 @@ def test_analyze_margins_of_a_settings_file_are_its_design(capsys, tmp_path) -> 
     assert tuned != both_motors()[1]  # nor the default preset (design2)
 
 
-def test_analyze_margins_refuses_an_nmpc_whose_additions_the_hover_law_leaves_out(capsys) -> None:
+def _open_loop_inputs(law, dy: np.ndarray) -> np.ndarray:
+    """The law's input changes du (K, 2) on the output changes dy (K, 4), from rest."""
+    A, B, C, D = law.system()
+    s, out = np.zeros(A.shape[0]), []
+    for e in dy:
+        out.append(C @ s + D @ e)
+        s = A @ s + B @ e
+    return np.array(out)
+
+
+@pytest.mark.parametrize("extra", [
+    {},  # the robust preset: a 20 ms delay (a fraction of a sample), lag, offset-free, rate penalty
+    {"latency": {"command_delay": 0.06, "measurement_delay": 0.03, "motor_tau": 0.02}},  # whole samples + a fraction
+    {"offset_free": False},  # no disturbance states: at rest a little off hover (the input cost is on |u|)
+])
+def test_the_nmpc_hover_law_with_additions_is_the_controllers_own_linearization(lab_design, extra) -> None:
+    """The real NMPC (its EKF converged at hover, then small output changes dy) against the law on the
+    same dy: the difference is the controller's nonlinearity, second order in the size of dy.
+
+    Tolerance: with dy of 1e-5 (m, rad) the difference is below 0.5 % of the largest du and at least
+    three times smaller, relatively, than with dy of 1e-4 (measured 0.03 % against 0.3 %; a first-order
+    mistake in the law would give the same relative difference at both sizes). 20 samples: a law
+    that is open-loop unstable (the second set-up's: spectral radius 1.12) is compared before it grows.
+    """
+    from uavrig.controllers.nmpc import PRESETS, NMPCController
+
+    from uavrig.margins.designs import nmpc_augmented_law
+
+    settings = {**PRESETS["robust"], "budget_fraction": 1e9, "compile": False, **extra}
+    law = nmpc_augmented_law(lab_design, settings)
+    rng = np.random.default_rng(1)
+    rel = {}
+    for eps in (1e-4, 1e-5):
+        ctrl = NMPCController(lab_design, settings)
+        ctrl.reset(lambda t: np.zeros(2))
+        for k in range(300):  # the EKF's covariance converges to the law's steady state
+            u_rest = ctrl.step(k * lab_design.Ts, np.zeros(4))
+        dy = eps * rng.standard_normal((20, 4))
+        du = np.array([ctrl.step((300 + k) * lab_design.Ts, e) - u_rest for k, e in enumerate(dy)])
+        ctrl.close()
+        du_law = _open_loop_inputs(law, dy)
+        rel[eps] = float(np.max(np.abs(du - du_law)) / np.max(np.abs(du_law)))
+    assert rel[1e-5] < 5e-3 and rel[1e-5] < rel[1e-4] / 3, rel
+
+
+def test_analyze_margins_of_the_robust_nmpc(capsys) -> None:
     from uavrig.cli.app import main
 
-    assert main(["analyze", "--ctrl", "nmpc", "--preset", "robust", "--margins"]) == 2
-    err = capsys.readouterr().err
-    assert "does not model latency, offset_free, rate_weight" in err and err.count("\n") == 1
+    assert main(["analyze", "--ctrl", "nmpc", "--preset", "robust", "--margins", "--scenario", "lab", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["margins"]
+    assert "augmented" in m["law"] and set(m["loops"]) == set(LOOPS)
+    for loop in LOOPS:
+        assert set(MARGIN_KEYS) <= set(m["loops"][loop]), loop
+    both = m["loops"]["both_motors"]
+    assert 0 < both["delay_margin_ms"] < 1000 and both["gain_margin_db"] > 0  # the loop is stable on the lab rig

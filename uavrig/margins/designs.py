@@ -8,6 +8,14 @@
   hover linearization of its analytic model; its EKF is, at hover, the steady-state Kalman filter
   of the same covariances (Q of the EKF settings, R), feeding back the filtered estimate. The
   controller itself is not built (that compiles its solver): its settings are read and checked.
+- With the NMPC's additions (``latency``, ``offset_free``, ``rate_weight``: :mod:`uavrig.nmpc.augment`)
+  the law is built from the controller's own model, uncompiled (:func:`nmpc_augmented_law`): the
+  augmented EKF's prediction linearized at hover (with the commands in flight as its states) and its
+  steady-state Kalman gain, the OCP's first state predicted through the commands in flight, and the
+  unconstrained LQ solution of the augmented OCP (its stage, its Hessian and the steady-state
+  target that cancels the disturbance estimate) at the hover plan, solved in closed form; as the
+  real-time iteration prepares each QP with the disturbance of the previous sample's prediction,
+  the law keeps that estimate one sample as a state.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from uavrig import coords
 from uavrig.controller import DesignModel, FeedbackLaw
 from uavrig.margins.analysis import nmpc_hover_gain, state_feedback_law
 
@@ -45,17 +54,110 @@ def nmpc_feedback_law(design: DesignModel, settings: Mapping[str, Any]) -> Feedb
     return state_feedback_law(A_d, B_d, C, K, L, design.Ts, current=True)
 
 
-#: NMPC settings the hover law leaves out: a preset with any of them on is refused, not misreported.
-NMPC_UNMODELLED: tuple[str, ...] = ("latency", "offset_free", "rate_weight")
+def _jacobians(fn: Any, out: int, point: list[Any], wrt: tuple[int, ...]) -> list[np.ndarray]:
+    """The Jacobians of output ``out`` of the CasADi function ``fn`` at ``point``, by each argument in ``wrt``."""
+    import casadi as ca
+
+    syms = [ca.SX.sym(f"a{i}", ca.DM(a).shape[0], ca.DM(a).shape[1]) for i, a in enumerate(point)]
+    y = fn.call(syms)[out]
+    jac = ca.Function("uavrig_hover_jacobians", syms, [ca.jacobian(y, syms[i]) for i in wrt])
+    return [np.array(j) for j in jac(*point)] if len(wrt) > 1 else [np.array(jac(*point))]
 
 
-def _is_on(value: Any) -> bool:
-    """Whether an NMPC addition's setting is on (a non-empty latency, true, a non-zero rate weight)."""
-    if isinstance(value, Mapping):
-        return any(float(v or 0.0) > 0.0 for v in value.values())
-    if isinstance(value, (list, tuple)):
-        return any(float(v) != 0.0 for v in value)
-    return bool(value)
+def ocp_hover_gains(ocp: Any, x0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Kx, Kd): the augmented OCP's first decision's change dv_0 = Kx dx_0 + Kd dd about the plan held at
+    (x0, v0), unconstrained (the QP's bounds inactive), in closed form (its KKT system).
+
+    The OCP: min 0.5 (w - w_ref(d))' H (w - w_ref(d)) over w = [x_0, v_0, ..., x_N] with x_0 given and
+    x_{k+1} = F_d(x_k, v_k, d), linearized at the held plan; ``w_ref`` holds the steady-state target,
+    which moves with the disturbance estimate d (offset-free).
+    """
+    import casadi as ca
+
+    N, nx, nv = ocp.N, ocp.nx, 2
+    n = nx + nv
+    nw = ocp.nw
+    A, B, Bd = _jacobians(ocp.F_d, 0, [x0, v0, np.zeros(2)], (0, 1, 2))
+    H = np.array(ca.densify(ocp.H))
+    r = np.zeros(2 * (N + 1))
+    d_saved = ocp.disturbance
+    try:
+        ocp.set_disturbance(np.zeros(2))
+        w_ref0 = ocp.w_reference(r)
+        Wd = np.zeros((nw, 2))
+        for i in range(2):
+            ocp.set_disturbance(np.eye(2)[i])
+            Wd[:, i] = ocp.w_reference(r) - w_ref0  # the target is linear in d
+    finally:
+        ocp.set_disturbance(d_saved)
+    m = (N + 1) * nx
+    E = np.zeros((m, nw))
+    E[:nx, :nx] = np.eye(nx)
+    for k in range(N):
+        rows = slice((k + 1) * nx, (k + 2) * nx)
+        E[rows, (k + 1) * n : (k + 1) * n + nx] = np.eye(nx)
+        E[rows, k * n : k * n + nx] = -A
+        E[rows, k * n + nx : k * n + n] = -B
+    kkt = np.block([[H, E.T], [E, np.zeros((m, m))]])
+    rhs = np.zeros((nw + m, nx + 2))
+    rhs[nw : nw + nx, :nx] = np.eye(nx)  # dx_0
+    rhs[:nw, nx:] = H @ Wd  # the target's move with d
+    rhs[nw + nx :, nx:] = np.tile(Bd, (N, 1))  # d in every stage's prediction
+    sol = np.linalg.solve(kkt, rhs)
+    dv0 = sol[nx : nx + nv, :]
+    return dv0[:, :nx], dv0[:, nx:]
+
+
+def nmpc_augmented_law(design: DesignModel, settings: Mapping[str, Any]) -> FeedbackLaw:
+    """The NMPC's hover law with its additions (module docstring), from the controller's own model.
+
+    Raises:
+        ValueError: a setting the controller refuses (its own message), or a model whose hover is not
+            a fixed point of its prediction (the law would be about another point).
+
+    """
+    import scipy.linalg
+
+    from uavrig.controllers.nmpc import NMPCController
+
+    ctrl = NMPCController(design, {**dict(settings), "compile": False, "qp_interface": "casadi"})
+    try:
+        aug, ekf, ocp = ctrl.aug, ctrl.ekf, ctrl.ocp
+        assert aug is not None
+        update_fn, predict_fn, x0_fn = ekf.graphs
+        p = list(ekf.param_args)
+        u_h = np.asarray(design.u_e, float)
+        xe = ekf.initial_state(np.zeros(4))
+        nxe = xe.size
+        x_next = np.array(predict_fn(xe, np.zeros((nxe, nxe)), u_h, *p)[0]).ravel()
+        if np.max(np.abs(x_next - xe)) > 1e-9 * max(1.0, float(np.max(np.abs(xe)))):
+            raise ValueError("nmpc: hover is not a fixed point of the EKF's model; no hover law")
+        F, G0 = _jacobians(predict_fn, 0, [xe, np.zeros((nxe, nxe)), u_h, *p], (0, 2))
+        C = np.hstack([np.eye(4), np.zeros((4, nxe - 4))])
+        Qe, Re = np.asarray(ekf.Q, float), np.asarray(ekf.R, float)
+        P = scipy.linalg.solve_discrete_are(F.T, C.T, Qe, Re)  # the predicted covariance, steady state
+        Mk = P @ C.T @ np.linalg.inv(C @ P @ C.T + Re)  # the update's (current-form) gain
+        x0 = np.array(x0_fn(xe, *p)).ravel()
+        (J0,) = _jacobians(x0_fn, 0, [xe, *p], (0,))
+        v0 = ocp.v_from_u(u_h)
+        Kx, Kd = ocp_hover_gains(ocp, x0, v0)
+        Gm = np.asarray(ocp.G, float)
+        # xi = [x_e; d_prev]: d_prev, the disturbance this sample's QP was prepared with (the prediction's)
+        nd, i0 = aug.nd, coords.NX + aug.na
+        Sd = np.zeros((nd, nxe))
+        Sd[:, i0 : i0 + nd] = np.eye(nd)
+        n = nxe + nd
+        Phi = np.zeros((n, n))
+        Phi[:nxe, :nxe] = F
+        Phi[nxe:, :nxe] = Sd
+        L = np.vstack([F @ Mk, Sd @ Mk])
+        M = np.vstack([Mk, np.zeros((nd, 4))])
+        G = np.vstack([G0, np.zeros((nd, 2))])
+        K = -np.hstack([Gm @ Kx @ J0, Gm @ Kd[:, :nd]])  # du = -K xi_hat
+        return FeedbackLaw(Phi=Phi, G=G, C=np.hstack([C, np.zeros((4, nd))]), K=K, L=L, M=M, n_int=0,
+                           Ts=design.Ts)
+    finally:
+        ctrl.close()
 
 
 def feedback_law(cls: type, design: DesignModel, preset: str | None, overrides: Mapping[str, Any] | None = None
@@ -73,12 +175,10 @@ def feedback_law(cls: type, design: DesignModel, preset: str | None, overrides: 
         ctrl = build_controller(cls, design, preset=name, settings=settings)
         return name, ctrl.feedback_law(), "the design's own law (observer, integrators, gain)"
     if getattr(cls, "name", "") == "nmpc":
-        unmodelled = [k for k in NMPC_UNMODELLED if _is_on(settings.get(k))]
-        if unmodelled:
-            raise ValueError(
-                f"nmpc: the margins' hover law (the horizon's LQ gain on the 8-state model) does not model "
-                f"{', '.join(unmodelled)}, which preset '{name}' turns on: its margins would be another "
-                "design's (docs/robust.md)")
+        if cls.augmentation(settings, design).active:
+            return name, nmpc_augmented_law(design, settings), (
+                "unconstrained hover gain of the augmented horizon (finite-horizon LQ with the lag, the delays, "
+                "the disturbance target and the rate penalty) on the augmented EKF in steady state")
         return name, nmpc_feedback_law(design, settings), (
             "unconstrained hover gain of the horizon (finite-horizon LQ) on the steady-state EKF")
     raise ValueError(f"controller '{cls.name}' has no linear feedback law to analyse (no feedback_law() method)")
