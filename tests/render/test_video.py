@@ -86,7 +86,8 @@ def test_render_command_renders_a_saved_run(tmp_path, capsys):
     assert frames.shape == (6, 120, 160, 3)  # 0.5 s at 10 fps
     from PIL import Image
 
-    assert Image.open(png).size == (160, 120)
+    with Image.open(png) as im:
+        assert im.size == (160, 120)
     assert main(["render", str(run_dir)]) == 2
     assert "--video" in capsys.readouterr().err
 
@@ -168,3 +169,10 @@ def test_the_target_marker_leaves_the_rig_visible_once_it_is_reached(tmp_path):
     a = np.asarray(Image.open(png).convert("RGB")).astype(int)
     body = (a[..., 2] > 180) & (a[..., 0] < 110) & (a[..., 1] < 160)  # the quadrotor's blue
     assert body.sum() > 200, body.sum()  # 672 px here; 0 with the marker in front
+
+
+def test_read_video_names_a_file_that_is_not_a_video(tmp_path) -> None:
+    bad = tmp_path / "bad.mp4"
+    bad.write_text("not a video")
+    with pytest.raises(OSError, match="bad.mp4: no video stream ffmpeg can read"):
+        read_video(bad)

@@ -204,6 +204,18 @@ class Track:
             return cls(t=f["t"], x=f["x"], t_ref=f["t_ref"], reference=f["reference"], **meta)
 
 
+def ffmpeg_exe() -> str:
+    """The ffmpeg the videos are written and read with: the one on PATH, else the imageio-ffmpeg wheel's."""
+    import shutil
+
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        import imageio_ffmpeg
+
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    return exe
+
+
 def run_label(meta: Mapping[str, Any]) -> str:
     """"controller / preset" from a run's meta (what the overlay and the tiles show)."""
     ctrl = str(meta.get("controller", "") or "")

@@ -197,12 +197,32 @@ def parse_fps(text: str) -> float:
 
 
 def read_video(path: str | Path) -> tuple[np.ndarray, float]:
-    """Decode an MP4 with imageio-ffmpeg: frames (n, H, W, 3) uint8 and the stream's fps."""
-    import imageio_ffmpeg
+    """Decode a video with the ffmpeg the writer uses: frames (n, H, W, 3) uint8 and the stream's fps.
 
-    gen = imageio_ffmpeg.read_frames(str(path))
-    meta = next(gen)
-    w, h = meta["size"]
-    frames = [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3) for b in gen]
-    return np.stack(frames) if frames else np.zeros((0, h, w, 3), np.uint8), float(meta.get("fps", 0.0))
+    Raises:
+        OSError: a file ffmpeg cannot read, or one without a video stream.
+
+    """
+    import re
+    import subprocess
+
+    from uavrig.render.base import ffmpeg_exe
+
+    exe, name = ffmpeg_exe(), str(path)
+    head = subprocess.run([exe, "-hide_banner", "-nostdin", "-i", name], capture_output=True, text=True,
+                          check=False).stderr  # no output file: ffmpeg prints the streams and exits 1
+    stream = next((line for line in head.splitlines() if "Video:" in line), None)
+    size = re.search(r"[ ,](\d{1,5})x(\d{1,5})[ ,\[]", stream or "")
+    if stream is None or size is None:
+        last = head.strip().splitlines()[-1] if head.strip() else "no output"
+        raise OSError(f"{name}: no video stream ffmpeg can read ({last})")
+    fps = re.search(r"(\d+(?:\.\d+)?) fps", stream)
+    w, h = int(size.group(1)), int(size.group(2))
+    raw = subprocess.run([exe, "-v", "error", "-nostdin", "-i", name, "-f", "rawvideo", "-pix_fmt", "rgb24", "-"],
+                         capture_output=True, check=False)
+    if raw.returncode != 0:
+        raise OSError(f"{name}: ffmpeg could not decode it ({raw.stderr.decode(errors='replace').strip()[:200]})")
+    frames = np.frombuffer(raw.stdout, dtype=np.uint8)
+    n = frames.size // (w * h * 3)
+    return frames[: n * w * h * 3].reshape(n, h, w, 3).copy(), float(fps.group(1)) if fps else 0.0
 

@@ -8,7 +8,6 @@ Call only inside the render worker (see :mod:`uavrig.render.launch`).
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -17,7 +16,16 @@ from typing import Any
 import numpy as np
 
 from uavrig.progress import Progress
-from uavrig.render.base import RenderSettings, Track, check_size, frame_times, overlay_lines, tile_layout, view_box
+from uavrig.render.base import (
+    RenderSettings,
+    Track,
+    check_size,
+    ffmpeg_exe,
+    frame_times,
+    overlay_lines,
+    tile_layout,
+    view_box,
+)
 
 BACKGROUND = (24, 26, 30)
 TILE_GAP = 4  # [px] between tiles
@@ -28,14 +36,10 @@ _TRAIL_STEP = 1 / 60  # [s] between the trail's points
 
 
 def ensure_ffmpeg() -> str:
-    """Point mediapy at an ffmpeg: the one on PATH, else the imageio-ffmpeg wheel's binary; returns it."""
+    """Point mediapy at an ffmpeg (:func:`uavrig.render.base.ffmpeg_exe`); returns it."""
     import mediapy
 
-    exe = shutil.which("ffmpeg")
-    if exe is None:
-        import imageio_ffmpeg
-
-        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    exe = ffmpeg_exe()
     mediapy.set_ffmpeg(exe)
     return exe
 
