@@ -108,6 +108,7 @@ def test_folder_lock_refuses_a_second_process_naming_its_pid(tmp_path):
     finally:
         proc.kill()
         proc.wait()
+        proc.stdout.close()
     # the holder died without releasing: its lock file remains, and is taken over at once
     assert (tmp_path / LOCK_NAME).exists()
     with folder_lock(tmp_path):
@@ -123,6 +124,7 @@ def test_folder_lock_waits_for_the_holder(tmp_path):
     finally:
         proc.kill()
         proc.wait()
+        proc.stdout.close()
 
 
 def test_folder_lock_is_reentrant_in_one_process(tmp_path):
@@ -180,6 +182,7 @@ def test_a_second_sim_into_a_locked_folder_is_refused_naming_the_holder(tmp_path
     finally:
         proc.kill()
         proc.wait()
+        proc.stdout.close()
     err = capsys.readouterr().err
     assert f"pid {proc.pid}" in err and err.count("\n") == 1
     assert not (out / "meta.json").exists()  # refused before running
@@ -195,6 +198,7 @@ def test_a_second_hil_server_into_a_locked_folder_is_refused_before_it_listens(t
     finally:
         proc.kill()
         proc.wait()
+        proc.stdout.close()
     err = capsys.readouterr().err
     assert f"pid {proc.pid}" in err and err.count("\n") == 1, err  # one line, and no "serving ..." line before it
     assert not (out / "meta.json").exists()
