@@ -209,7 +209,8 @@ def test_replace_changes_the_data_and_checks_it_like_a_file():
     assert with_shaping(short, "zvd").name == "scenario3-zvd"
     with pytest.raises(ScenarioError, match=r"scenario3.yaml: duration: expected .*got -5"):
         s.replace(duration=-5)
-    with pytest.raises(ScenarioError, match=r"initial_state\[3\]: expected .*\(phi, rad\), got 2.0"):
+    given = r" \(a value given to Scenario.replace: x0; x0 is the file's initial_state\)"
+    with pytest.raises(ScenarioError, match=r"initial_state\[3\]: expected .*\(phi, rad\), got 2.0" + given):
         s.replace(x0=(0, 0, 0, 2.0, 0, 0, 0, 0))
     with pytest.raises(ScenarioError, match="durationn: not a scenario key"):
         s.replace(durationn=1.0)

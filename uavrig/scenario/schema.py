@@ -176,7 +176,12 @@ class Scenario:
         data = dict(self.raw)
         for key, value in changes.items():
             _put(data, key, value, self.source or self.name)
-        return Scenario(data, source=self.source, name=self.name)
+        try:
+            return Scenario(data, source=self.source, name=self.name)
+        except ScenarioError as exc:  # the scenario was valid: the changed values are what is wrong
+            given = ", ".join(changes)
+            note = "; x0 is the file's initial_state" if "x0" in changes else ""
+            raise ScenarioError(f"{exc} (a value given to Scenario.replace: {given}{note})") from None
 
 
 def _put(data: dict[str, Any], key: str, value: Any, source: str) -> None:
