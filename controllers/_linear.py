@@ -13,6 +13,7 @@ place_poles`` keeps working.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -31,6 +32,7 @@ from uavrig.controllers._linear_design import (  # noqa: F401 - re-exported
 from uavrig.controllers._linear_latency import LatencyDesign, LatencyLaw, LatencySpec
 from uavrig.controllers._linear_law import (  # noqa: F401 - re-exported
     ANTI_WINDUP_MODES,
+    EXPORTED_LATENCY_LAW,
     EXPORTED_LAW,
     N_AUG,
     N_INT,
@@ -287,15 +289,14 @@ class LinearController(Controller):
         The law is :data:`EXPORTED_LAW` (the same as :class:`LinearLaw`), listed in the export's
         ``law`` entry with the matrices, operating point, motor data and options it uses.
         """
-        if self.latency is not None:
-            raise ValueError(f"{self.name}: the exported law has no latency model; "
-                             "export the design with latency off")
         if self.feedforward_maps is not None:
             raise ValueError(f"{self.name}: the exported law has no reference feed-forward; "
                              "export the design with feedforward off")
         if not (self.config.hover_feedforward and self.config.motor_limit):
             raise ValueError(f"{self.name}: the exported law adds the hover input and clips through the motors; "
                              "export the design with hover_feedforward and motor_limit on")
+        if self.latency is not None:
+            return self._export_latency()
         d = self.linear_design
         law = self.law
         return {
@@ -319,6 +320,40 @@ class LinearController(Controller):
             "observer_init": law.observer_init,
             "observer_form": law.observer_form,
             "law": list(EXPORTED_LAW),
+        }
+
+    def _export_latency(self) -> dict[str, Any]:
+        """:meth:`export` of a design with latency: the law :data:`EXPORTED_LATENCY_LAW` on its latency model."""
+        d = self.linear_design
+        law = self.law
+        mdl = d.model
+        m = coords.NU
+        return {
+            "controller": self.name,
+            "preset": self.preset,
+            "Ts": float(self.design.Ts),
+            "state_order": list(coords.STATE_NAMES),
+            "input_order": list(coords.INPUT_NAMES),
+            "output_order": list(coords.OUTPUT_NAMES),
+            "latency": dataclasses.asdict(mdl.latency),
+            "n_xi": int(mdl.n_xi),
+            "n_past": int(mdl.n_z - mdl.n_xi),
+            "x_e": d.x_e.tolist(),
+            "u_e": d.u_e.tolist(),
+            "A_d": mdl.Phi.tolist(),
+            "B_d": mdl.G[:, :m].tolist(),
+            "G_past": mdl.G[:, m:].tolist(),
+            "C_d": mdl.C.tolist(),
+            "K": d.K.tolist(),
+            "L": d.L.tolist(),
+            "M_current": law.current_gain.tolist(),
+            "P_now": mdl.P_now.tolist(),
+            "a1": d.a1,
+            "thrust_max": d.thrust_max,
+            "anti_windup": law.anti_windup,
+            "observer_init": law.observer_init,
+            "observer_form": law.observer_form,
+            "law": list(EXPORTED_LATENCY_LAW),
         }
 
     def reset(self, reference: Reference) -> None:

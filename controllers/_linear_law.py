@@ -265,3 +265,17 @@ EXPORTED_LAW: tuple[str, ...] = (
     "x_pred <- A_d x_pred + B_d (ua - u_e) + L e",
     "x_I <- x_I + (r - x_e[:2]) - (y[:2] - x_e[:2]), except when anti_windup is 'conditional' and m was clipped",
 )
+
+#: The same loop with a latency model (a ``latency`` design): the estimate xi (n_xi: the state and, with a
+#: motor lag, the motors' thrust and moment) and the commands in flight p (n_past: 2 per whole sample of
+#: delay, newest first, deviations from hover) enter the feedback and the prediction.
+EXPORTED_LATENCY_LAW: tuple[str, ...] = (
+    "start: xi_pred = 0, p = 0, x_I = 0; with observer_init 'measurement' the first xi_pred[:4] = y - C_d x_e[:4]",
+    "e = (y - C_d[:, :8] x_e) - C_d xi_pred  (innovation; C_d is 4 x n_xi)",
+    "xh = xi_pred + M_current e if observer_form is 'current', else xh = xi_pred",
+    "u = u_e - K [xh; p; x_I]  (command [T, M])",
+    "m = clip([(T - M/a1)/2, (T + M/a1)/2], 0, thrust_max); ua = [m_l + m_r, a1 (m_r - m_l)]",
+    "xi_pred <- A_d xi_pred + B_d (ua - u_e) + G_past p + L e;  p <- [ua - u_e; p[:-2]]",
+    "x_hat = P_now [xh; p] + x_e  (the present state, for logging)",
+    "x_I <- x_I + (r - x_e[:2]) - (y[:2] - x_e[:2]), except when anti_windup is 'conditional' and m was clipped",
+)

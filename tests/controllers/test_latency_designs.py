@@ -73,9 +73,13 @@ def test_latency_and_feedforward_are_refused_together(design) -> None:
         LQRController(design, {**LQRController.presets["design1"], "latency": LAB, "feedforward": True})
 
 
-def test_latency_design_has_no_export(design) -> None:
-    with pytest.raises(ValueError, match="latency off"):
-        LQRController(design, {**LQRController.presets["design1"], "latency": LAB}).export()
+def test_latency_design_exports_its_latency_law(design) -> None:
+    ctrl = LQRController(design, {**LQRController.presets["design1"], "latency": LAB})
+    e = ctrl.export()
+    n_xi, n_past = ctrl.linear_design.model.n_xi, ctrl.linear_design.model.n_z - ctrl.linear_design.model.n_xi
+    assert (e["n_xi"], e["n_past"]) == (n_xi, n_past) and np.shape(e["K"]) == (2, n_xi + n_past + 2)
+    assert np.shape(e["G_past"]) == (n_xi, n_past) and np.shape(e["P_now"]) == (8, n_xi + n_past)
+    assert e["latency"] == LAB and "p <- [ua - u_e; p[:-2]]" in " ".join(e["law"])
 
 
 def test_thesis_presets_are_unchanged() -> None:

@@ -53,6 +53,22 @@ def libs(tmp_path_factory):
             "lqr-float": build(tmp, "lqr", "design2", float_=True)}
 
 
+@pytest.mark.parametrize("ctrl", ["lqr", "pole-placement"])
+def test_c_library_reproduces_a_latency_design(tmp_path, ctrl):
+    """The robust presets: the estimator with the motors' state and the commands in flight, in C, on a
+    noisy rig with their latency: the Python controller's commands to round-off (1e-9 N, as above), and
+    the float build of the same design builds clean."""
+    lib = build(tmp_path, ctrl, "robust")
+    assert "#define UAVRIG_CTRL_NP 2" in (lib / "uavrig_ctrl_dims.h").read_text()
+    late = noisy("scenario3").replace(actuators={"motor_tau": 0.04},
+                                      timing={"command_delay": 0.01, "measurement_delay": 0.01})
+    result = sim.run(late, ctrl, preset="robust")
+    c = replay(lib, result)
+    np.testing.assert_allclose(c[:, :2], result.u_cmd, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(c[:, 4].astype(bool), result.saturated)
+    build(tmp_path / "f", ctrl, "robust", float_=True)
+
+
 @pytest.mark.parametrize(("scenario", "ctrl", "preset"), [
     ("scenario1", "lqr", "design2"), ("scenario2", "lqr", "design2"), ("scenario3", "lqr", "design2"),
     ("scenario3", "pole-placement", "poles1"),

@@ -12,7 +12,7 @@ endif
 .PHONY: all clean
 all: libuavrig_ctrl.a example hil_client
 
-uavrig_ctrl.o: uavrig_ctrl.c uavrig_ctrl.h uavrig_ctrl_data.h
+uavrig_ctrl.o: uavrig_ctrl.c uavrig_ctrl.h uavrig_ctrl_dims.h uavrig_ctrl_data.h
 	$(CC) $(CFLAGS) -c uavrig_ctrl.c -o $@
 
 libuavrig_ctrl.a: uavrig_ctrl.o

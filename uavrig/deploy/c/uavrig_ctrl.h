@@ -4,7 +4,8 @@
  * The law is the one the Python controller runs, sample by sample: an observer (current or
  * predictor form) on the measured outputs, an integrator on the position errors with conditional
  * anti-windup, state feedback about hover, and the mixer that turns the command [T, M] into the two
- * propeller thrusts, each clipped to 0..UAVRIG_CTRL_THRUST_MAX.
+ * propeller thrusts, each clipped to 0..UAVRIG_CTRL_THRUST_MAX. A design with a latency model (the
+ * `robust` presets) also keeps the motors' state and the commands in flight in its estimate.
  *
  * Fixed-size static memory, no allocation, no dependency beyond the C library. The numbers of one
  * design live in uavrig_ctrl_data.h, written by `uavrig export-c`. Build with -DUAVRIG_CTRL_FLOAT to
@@ -32,8 +33,16 @@ typedef double uavrig_real;
 #define UAVRIG_CTRL_NU 2   /* command [T, M] (N, N m) */
 #define UAVRIG_CTRL_NI 2   /* integrator states (x and y position errors) */
 
+/* UAVRIG_CTRL_NXI (the estimated states: 8, or more with a motor lag), UAVRIG_CTRL_NP (the commands in
+ * flight kept: 2 per whole sample of delay, 0 without) and UAVRIG_CTRL_LATENCY (1 for a design with a
+ * latency model), written by `uavrig export-c` for the design. */
+#include "uavrig_ctrl_dims.h"
+
 typedef struct {
-    uavrig_real x_pred[UAVRIG_CTRL_NX]; /* observer's one-step prediction, deviation from hover */
+    uavrig_real x_pred[UAVRIG_CTRL_NXI]; /* observer's one-step prediction, deviation from hover */
+#if UAVRIG_CTRL_NP > 0
+    uavrig_real past[UAVRIG_CTRL_NP];   /* commands in flight, newest first, deviation from hover */
+#endif
     uavrig_real x_int[UAVRIG_CTRL_NI];  /* integrator state */
     uavrig_real r[UAVRIG_CTRL_NI];      /* position reference [x_ref, y_ref] (m, absolute) */
     int started;                        /* 0 until the first step initialised the estimate */
