@@ -148,6 +148,43 @@ def test_a_trial_is_hopeless_only_once_the_bound_cannot_be_met_over_every_sample
     assert excess_failures(Tune.from_dict({**SMALL, "constraints": []}), two, 20) == -math.inf
 
 
+def test_the_pruning_count_kept_row_by_row_is_the_rule_over_all_rows():
+    """FailureCount (the check at every arriving run) against excess_failures (the rows so far re-derived as
+    the sweep report does), at every arrival of many random sequences of rows: equal, exactly (integers)."""
+    import numpy as np
+
+    from uavrig.tune.study import FailureCount
+
+    rng = np.random.default_rng(23)
+    missing = object()
+    statuses = ["completed", "completed", "diverged", "error"]
+    flags = [True, False, np.True_, np.False_, 1, 0, None, missing]
+    limits = [0, 0, 0.0, np.int64(0), 2, np.int64(5), None, float("nan"), missing]
+    constraint_sets = [["success_rate >= 0.9"], ["completed_rate >= 0.5"], ["settled_rate >= 0.75"],
+                       ["no_travel_violation_rate >= 0.95"], ["success_rate >= 0.8", "completed_rate >= 0.9"],
+                       ["success_rate >= 1.0", "no_travel_violation_rate >= 0.5", "settled_rate >= 0.6"], []]
+    checked = 0
+    for case in range(300):
+        tune = Tune.from_dict({**SMALL, "constraints": constraint_sets[case % len(constraint_sets)]})
+        total = int(rng.integers(1, 25))
+        count = FailureCount(tune, total)
+        rows: list[dict] = []
+        while len(rows) < total:
+            batch = []
+            for _ in range(min(int(rng.integers(1, 4)), total - len(rows))):
+                row = {"sample": len(rows) + len(batch), "controller": "tuned", "variant": 0,
+                       "status": statuses[rng.integers(len(statuses))]}
+                for key, choices in (("settled.x", flags), ("settled.y", flags), ("travel_limit_steps", limits)):
+                    value = choices[rng.integers(len(choices))]
+                    if value is not missing:
+                        row[key] = value
+                batch.append(row)
+            rows.extend(batch)
+            assert count.add(batch) == excess_failures(tune, rows, total), (case, rows)
+            checked += 1
+    assert checked > 1000  # many arrivals compared, not a few
+
+
 # --- studies -------------------------------------------------------------------------------------------
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -52,10 +52,15 @@ def _both(df: Any, base: str) -> np.ndarray:
     return np.where(np.isnan(a) | np.isnan(b), np.nan, np.fmax(a, b))
 
 
+def _is_set(x: Any) -> bool:
+    """A flag's value as :func:`derive` reads it (True, 1 or "True"; missing or anything else: False)."""
+    return bool(x is True or x == 1 or x == "True")
+
+
 def _flag(df: Any, name: str) -> np.ndarray:
     if name not in df.columns:
         return np.zeros(len(df), dtype=bool)
-    return np.asarray(df[name].map(lambda x: x is True or x == 1 or x == "True"), dtype=bool)
+    return np.asarray(df[name].map(_is_set), dtype=bool)
 
 
 def derive(df: Any) -> Any:
@@ -75,6 +80,18 @@ def derive(df: Any) -> Any:
     out["no_travel_violation"] = no_violation
     out["success"] = completed & settled & no_violation
     return out
+
+
+def row_flags(row: Mapping[str, Any]) -> dict[str, bool]:
+    """The success flags of one row, as :func:`derive` makes them (``completed``, ``settled``,
+    ``no_travel_violation``, ``success``), without a DataFrame: for a count kept as the rows arrive.
+    """
+    completed = row.get("status") == "completed"
+    settled = _is_set(row.get("settled.x")) and _is_set(row.get("settled.y"))
+    limit = row.get("travel_limit_steps")
+    no_violation = limit is not None and float(limit) == 0  # missing or NaN: a violation, as in derive
+    return {"completed": completed, "settled": completed and settled, "no_travel_violation": no_violation,
+            "success": completed and settled and no_violation}
 
 
 def cvar(values: np.ndarray, level: float = 0.9) -> float | None:
@@ -319,4 +336,4 @@ def make_report(folder: str | Path, *, with_figures: bool = True, success_map: S
     return summary
 
 
-__all__ = ["summarize", "derive", "stats", "cvar", "markdown", "figures", "make_report", "METRICS"]
+__all__ = ["summarize", "derive", "row_flags", "stats", "cvar", "markdown", "figures", "make_report", "METRICS"]

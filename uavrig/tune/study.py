@@ -215,6 +215,36 @@ def excess_failures(tune: Tune, rows: Sequence[Mapping[str, Any]], total: int) -
     return worst
 
 
+class FailureCount:
+    """The runs that failed each ``rate >= bound`` constraint, counted as the rows arrive: at every row the
+    number :func:`excess_failures` gives for all the rows so far, without re-deriving them (a trial's
+    pruning check runs at every arriving run, on the process that waits for the workers).
+    """
+
+    def __init__(self, tune: Tune, total: int) -> None:
+        self.bounds = [(_flag_of(k.metric), math.floor((1.0 - k.bound) * total + 1e-9))
+                       for k in tune.constraints if k.metric in RATES and k.op == ">="]
+        self.failed = {flag: 0 for flag, _ in self.bounds}
+        self.rows = 0
+
+    def add(self, rows: Sequence[Mapping[str, Any]]) -> float:
+        """Count ``rows``; returns the excess failures of every row counted so far (as :func:`excess_failures`)."""
+        from uavrig.sweep.report import row_flags
+
+        for row in rows:
+            flags = row_flags(row)
+            for flag in self.failed:
+                self.failed[flag] += not flags[flag]
+        self.rows += len(rows)
+        return self.excess()
+
+    def excess(self) -> float:
+        """How many more runs failed than a bound allows (the largest; -inf without a rate constraint or rows)."""
+        if not self.bounds or not self.rows:
+            return -math.inf
+        return max(float(self.failed[flag] - allowed) for flag, allowed in self.bounds)
+
+
 def hopeless_pruner() -> Any:
     """An Optuna pruner: prune when the last reported value (the excess failures) is above 0."""
     import optuna
@@ -417,15 +447,14 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
             p = plan(sweep)
         except SweepError as exc:  # the design cannot be made (e.g. a Riccati equation without a solution)
             return _fail(study, trial, str(exc).splitlines()[0])
-        rows: list[dict[str, Any]] = []
         total = p.total
+        failures = FailureCount(tune, total)
 
         def on_rows(new: list[dict[str, Any]]) -> None:
-            rows.extend(new)
             _CTRL_C.check()  # a Ctrl-C the pool's fork swallowed stops the sweep here
             if not tune.pruning:
                 return
-            excess = excess_failures(tune, rows, total)
+            excess = failures.add(new)  # = excess_failures(tune, rows so far, total), counted row by row
             if not math.isfinite(excess):
                 return
             if excess <= 0:
