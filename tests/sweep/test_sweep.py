@@ -468,6 +468,38 @@ def test_the_local_pool_stops_its_runs_in_flight_when_the_sweep_stops():
     assert not any(p.is_alive() for p in workers)
 
 
+def test_a_kept_pool_serves_sweep_after_sweep_and_starts_again_after_an_early_end(tmp_path):
+    # a tune's trials: the same workers for every sweep that ran to its end (no new process), the rows
+    # those of a plain run in this process; a sweep stopped early takes its workers with it
+    import multiprocessing
+
+    from uavrig.sweep import WorkerPool
+
+    p = plan(Sweep.from_dict(SMALL))
+    run_sweep(p, tmp_path / "plain", workers=1, progress=False)
+    plain = sorted((deterministic(r) for r in store.read_rows(tmp_path / "plain")),
+                   key=lambda r: (r["sample"], r["variant"]))
+    before = set(multiprocessing.active_children())
+    with WorkerPool(2) as pool:
+        seen = []
+        for k in range(2):
+            outcome = run_sweep(p, tmp_path / f"kept{k}", progress=False, pool=pool)
+            assert outcome.workers == 2
+            seen.append({q.pid for q in multiprocessing.active_children() if q not in before})
+            rows = sorted((deterministic(r) for r in store.read_rows(tmp_path / f"kept{k}")),
+                          key=lambda r: (r["sample"], r["variant"]))
+            assert rows == plain  # bit for bit (the wall-clock columns aside)
+        assert pool.starts == 1 and len(seen[0]) == 2 and seen[1] == seen[0]
+        results = pool.results(_nap, [0.0, 60.0, 60.0, 60.0])
+        assert next(results) == 0.0
+        results.close()  # stopped early: the runs of 60 s in flight are terminated, not waited for
+        assert not any(q.is_alive() for q in multiprocessing.active_children() if q.pid in seen[0])
+        assert pool.starts == 1
+        run_sweep(p, tmp_path / "again", progress=False, pool=pool)
+        assert pool.starts == 2
+    assert not [q for q in multiprocessing.active_children() if q not in before]  # closed: no worker left
+
+
 def test_a_controller_that_raises_mid_run_is_an_error_row_not_a_divergence(tmp_path):
     toy = Path(__file__).parents[1] / "toy_controller.py"
     data = {**SMALL, "controllers": [{"controller": f"{toy}:RaisesMidRun"}], "sampling": {"samples": 1}}

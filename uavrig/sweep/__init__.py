@@ -8,8 +8,8 @@ A sweep stands on the closed loop: each sample is a fully resolved scenario run 
 from __future__ import annotations
 
 from uavrig.sweep.report import make_report, summarize
-from uavrig.sweep.run import Outcome, Plan, SweepInterruptedError, plan, run_sweep
+from uavrig.sweep.run import Outcome, Plan, SweepInterruptedError, WorkerPool, plan, run_sweep
 from uavrig.sweep.spec import Sweep, SweepError, builtin_sweeps, load_sweep
 
 __all__ = ["Sweep", "SweepError", "SweepInterruptedError", "load_sweep", "builtin_sweeps", "plan", "Plan",
-           "run_sweep", "Outcome", "make_report", "summarize"]
+           "run_sweep", "Outcome", "WorkerPool", "make_report", "summarize"]

@@ -203,59 +203,115 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _local(chunks: list[list[Task]], workers: int) -> Iterator[list[dict[str, Any]]]:
+def _local(chunks: list[list[Task]], workers: int, pool: WorkerPool | None = None) -> Iterator[list[dict[str, Any]]]:
     """Rows of each chunk as it finishes, from a pool of ``workers`` processes (in this process if 1).
 
-    The pool is started here, at once (not at the first ``next``), before anything else of the sweep
-    starts a thread: see :func:`_mp_context`.
+    The pool (``pool``, kept across sweeps, or one for this sweep alone) is started here, at once (not at
+    the first ``next``), before anything else of the sweep starts a thread: see :func:`_mp_context`.
     """
+    if pool is not None and pool.workers > 1:
+        return pool.results(run_tasks, chunks)
     if workers <= 1:
         return (run_tasks(chunk) for chunk in chunks)
     return _pool_results(run_tasks, chunks, workers)
 
 
 def _pool_results(fn: Callable[[Any], Any], items: Sequence[Any], workers: int) -> Iterator[Any]:
-    """``fn(item)`` for every item, in the order they finish, from a pool of ``workers`` processes started now."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    before = set(multiprocessing.active_children())
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=_worker_init)
-    pending = {ex.submit(fn, c) for c in items}
-    # the pool starts its workers as the work is submitted (all of them for this many chunks): they are
-    # this process's children that were not there before (multiprocessing.active_children, public API)
-    procs = [p for p in multiprocessing.active_children() if p not in before]
-    return _drain(ex, pending, procs)
-
-
-def _drain(ex: Any, pending: set[Any], procs: Sequence[Any] = ()) -> Iterator[list[dict[str, Any]]]:
-    """Results as they finish; at the end, whatever ended it (Ctrl-C, an error), the pool is stopped at once.
-
-    ``shutdown(wait=False, cancel_futures=True)`` drops the chunks not started; the runs in flight are
-    stopped by terminating the workers: ``terminate_workers()`` where the pool has it (Python 3.14), else
-    the worker processes ``procs`` (``multiprocessing.Process.terminate``).
+    """``fn(item)`` for every item, in the order they finish, from a pool of ``workers`` processes started now
+    and stopped at the end.
     """
-    from concurrent.futures import FIRST_COMPLETED, wait
+    return WorkerPool(workers).results(fn, items, keep=False)
 
-    try:
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
-                yield f.result()
-    finally:
-        unfinished = any(not f.done() for f in pending)
-        ex.shutdown(wait=False, cancel_futures=True)
-        if unfinished:  # stop the runs in flight at once (after Ctrl-C or an error)
-            terminate = getattr(ex, "terminate_workers", None)
-            if terminate is not None:
+
+class WorkerPool:
+    """Local worker processes kept for several sweeps in a row (the trials of a tune, one after another).
+
+    Started at the first sweep that uses it (:func:`run_sweep`'s ``pool``); a sweep that ran to its end
+    leaves the workers for the next, which then starts no process. A sweep that ends early (Ctrl-C, an
+    error, a caller that stopped reading its rows) stops the pool at once, its runs in flight terminated,
+    and the next sweep starts it again. A worker is the same whatever sweep it ran before: a row depends
+    only on its task. Use it as a context manager (or call :meth:`close`).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = int(workers)
+        self._ex: Any = None
+        self._before: set[Any] = set()
+        self._procs: list[Any] = []
+        self._pending: set[Any] = set()
+        #: How many times the worker processes were started (once, plus once after each early end).
+        self.starts = 0
+
+    def results(self, fn: Callable[[Any], Any], items: Sequence[Any], *, keep: bool = True) -> Iterator[Any]:
+        """``fn(item)`` for every item, in the order they finish; the work is handed to the workers now.
+
+        ``keep``: leave the workers running when every item finished (else stop the pool at the end).
+        """
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        if any(not f.done() for f in self._pending):  # a sweep that was never read to its end: start afresh
+            self._stop(terminate=True)
+        if self._ex is None:
+            self._before = set(multiprocessing.active_children())
+            self._ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
+                                           initializer=_worker_init)
+            self.starts += 1
+        pending = {self._ex.submit(fn, c) for c in items}
+        self._pending = set(pending)
+        # the pool starts its workers as the work is submitted (with fork all of them at the first submit):
+        # they are this process's children that were not there before (multiprocessing.active_children)
+        self._procs = [p for p in multiprocessing.active_children() if p not in self._before]
+        return self._drain(pending, keep)
+
+    def _drain(self, pending: set[Any], keep: bool) -> Iterator[Any]:
+        """Results as they finish; whatever ended it early (Ctrl-C, an error, ``close()``), the pool is stopped."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield f.result()
+        finally:
+            unfinished = any(not f.done() for f in pending)
+            if unfinished or not keep:
+                self._stop(terminate=unfinished)
+
+    def _stop(self, *, terminate: bool) -> None:
+        """Stop the pool: drop the work not started; with ``terminate``, stop the runs in flight at once.
+
+        The runs in flight are stopped by ``terminate_workers()`` where the pool has it (Python 3.14),
+        else by terminating the worker processes (``multiprocessing.Process.terminate``). The pool's
+        manager thread is then waited for (``shutdown(wait=True)``, the workers being idle or stopped),
+        so that the next pool of this process may fork again (:func:`_mp_context`).
+        """
+        ex, procs, self._ex, self._procs, self._pending = self._ex, self._procs, None, [], set()
+        if ex is None:
+            return
+        if terminate:  # the work not started is dropped by the shutdown below (cancel_futures)
+            stop = getattr(ex, "terminate_workers", None)
+            if stop is not None:
                 with contextlib.suppress(Exception):
-                    terminate()
+                    stop()
             for proc in procs:
                 with contextlib.suppress(Exception):
                     proc.terminate()
             for proc in procs:
                 with contextlib.suppress(Exception):
                     proc.join(timeout=5)
+        with contextlib.suppress(Exception):
+            ex.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        """Stop the workers (the runs in flight, if any, terminated)."""
+        self._stop(terminate=any(not f.done() for f in self._pending))
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def _mp_context() -> Any:
@@ -350,10 +406,12 @@ def ray_init(address: str | None, workers: int) -> None:
 
 
 def execute(chunks: list[list[Task]], *, backend: str, workers: int, address: str | None,
-            samples_per_task: int | None = None) -> Iterator[list[dict]]:
-    """Rows of each chunk as it finishes, on ``backend`` (``samples_per_task``: Ray's grouping, see :func:`_ray`)."""
+            samples_per_task: int | None = None, pool: WorkerPool | None = None) -> Iterator[list[dict]]:
+    """Rows of each chunk as it finishes, on ``backend`` (``samples_per_task``: Ray's grouping, see :func:`_ray`;
+    ``pool``: the local workers to use, kept across sweeps, see :class:`WorkerPool`).
+    """
     if backend == "local":
-        return _local(chunks, workers)
+        return _local(chunks, workers, pool)
     if backend == "ray":
         return _ray(chunks, workers, address, samples_per_task)
     raise SweepError(f"unknown backend {backend!r} (expected one of {', '.join(BACKENDS)})")
@@ -431,8 +489,12 @@ def run_sweep(
     progress: bool = True,
     on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
     samples_per_task: int | None = None,
+    pool: WorkerPool | None = None,
 ) -> Outcome:
     """Run the plan's missing tasks, appending each finished chunk's rows to ``folder``'s log.
+
+    ``pool`` (local backend): worker processes kept from one sweep to the next (:class:`WorkerPool`;
+    its ``workers`` then stand for ``workers``); without it the sweep starts its own and stops it.
 
     Raises:
         SweepError: a bad folder or resume (see :func:`prepare_folder`), or an unavailable backend.
@@ -444,7 +506,7 @@ def run_sweep(
 
     out = Path(folder)
     check_writable(out, kinds="folder", what="sweep folder")
-    n_workers = int(workers or default_workers())
+    n_workers = pool.workers if pool is not None and backend == "local" else int(workers or default_workers())
     with folder_lock(out, what="sweep folder"):
         done = prepare_folder(p, out, resume=resume)
         todo = [t for t in p.tasks if (t.sample, t.label) not in done]
@@ -452,7 +514,7 @@ def run_sweep(
         ran = 0
         label = f"sweep {p.sweep.name} ({backend}, {n_workers} worker{'s' * (n_workers != 1)})"
         rows_in = execute(_chunks(todo), backend=backend, workers=n_workers, address=address,  # workers start
-                          samples_per_task=samples_per_task)
+                          samples_per_task=samples_per_task, pool=pool)
         try:
             # the rows already there count in the bar's position, not in its rate or time left
             with Progress(total=p.total, label=label, unit="run", enabled=progress, initial=len(done)) as bar, \
@@ -476,4 +538,4 @@ def run_sweep(
 
 
 __all__ = ["plan", "Plan", "run_sweep", "Outcome", "SweepInterruptedError", "fingerprint", "BACKENDS", "execute",
-           "default_workers"]
+           "default_workers", "WorkerPool"]

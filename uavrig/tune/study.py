@@ -6,7 +6,9 @@
   into ``DIR/trials/<n>/``: its rows, report and table are that sweep's (``uavrig sweep report`` reads
   them). Its objective values and constraint values come from those rows (:func:`evaluate`).
 * The trials run one after another, each sweep on ``workers`` processes (or a Ray cluster): the
-  study is then the same for the same file, whatever the number of workers. Each trial's sampler is
+  study is then the same for the same file, whatever the number of workers. The local workers are
+  started once and kept from trial to trial (:class:`uavrig.sweep.WorkerPool`; started again after a
+  pruned trial, whose runs in flight are stopped). Each trial's sampler is
   seeded from the tune's seed and the number of trials finished before it, so a resumed study asks
   for the same settings an uninterrupted one would.
 * A trial is pruned (Optuna's ``trial.report`` / ``should_prune``, state PRUNED) as soon as its rows
@@ -62,8 +64,9 @@ class _CtrlC:
     """Ctrl-C seen by this process, kept also when the KeyboardInterrupt it raised was swallowed.
 
     Python ignores an exception raised where it cannot propagate (a fork's at-fork handlers, a
-    finalizer): a Ctrl-C that lands there is lost, and the sweep's pool forks at every trial. The
-    latch remembers it, so the tune stops at its next check (a row, the end of a trial) all the same.
+    finalizer): a Ctrl-C that lands there is lost, and the trials' pool forks its workers at the first
+    trial and again after every trial stopped early (pruned). The latch remembers it, so the tune
+    stops at its next check (a row, the end of a trial) all the same.
     """
 
     def __init__(self) -> None:
@@ -418,8 +421,9 @@ def _recover(study: Any) -> int:
 
 
 def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend: str, workers: int | None,
-              address: str | None) -> tuple[str, Any]:
-    """Ask, run and tell one trial; returns (state name, the frozen trial).
+              address: str | None, pool: Any = None) -> tuple[str, Any]:
+    """Ask, run and tell one trial; returns (state name, the frozen trial). ``pool``: the local workers kept
+    from trial to trial (:class:`uavrig.sweep.WorkerPool`; none: the sweep starts its own).
 
     Raises:
         TuneInterruptedError: on Ctrl-C (the trial is marked interrupted and queued again).
@@ -470,7 +474,7 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
         resume = (out / "sweep.json").exists()
         try:
             run_sweep(p, out, backend=backend, workers=workers, address=address, resume=resume, progress=False,
-                      on_rows=on_rows)
+                      on_rows=on_rows, pool=pool)
         except _HopelessError:
             pruned = True
         except SweepInterruptedError:
@@ -686,6 +690,7 @@ def run_tune(
     """
     from uavrig.files import check_writable, folder_lock
     from uavrig.progress import Progress
+    from uavrig.sweep.run import WorkerPool, default_workers
 
     out = Path(folder)
     check_writable(out, kinds="folder", what="tune folder")
@@ -703,12 +708,15 @@ def run_tune(
             ray_init(address, int(workers or 1))  # once for every trial (run_sweep keeps a running Ray)
         try:
             _no_tqdm_thread()  # the sweep's pool forks (cheap) only while this process has one thread
+            # the trials' local workers, started once and kept from trial to trial (again after a pruned one)
+            pool = WorkerPool(int(workers or default_workers())) if backend == "local" else None
             with _CTRL_C.installed(), Progress(total=target, label=f"tune {tune.name}", unit="trial",
-                                                enabled=progress, initial=min(start, target)) as bar:
+                                                enabled=progress, initial=min(start, target)) as bar, \
+                    pool or contextlib.nullcontext():
                 while finished(study) < target:
                     try:
                         state, frozen = run_trial(tune, study, out, duration=duration, backend=backend,
-                                                  workers=workers, address=address)
+                                                  workers=workers, address=address, pool=pool)
                         _CTRL_C.check()  # the trial finished (kept), but a Ctrl-C came during it
                     except (TuneInterruptedError, KeyboardInterrupt):  # a trial left RUNNING (Ctrl-C in
                         bar.note("interrupted")  # Optuna's own calls) is queued again at the resume
