@@ -468,6 +468,26 @@ def test_the_local_pool_stops_its_runs_in_flight_when_the_sweep_stops():
     assert not any(p.is_alive() for p in workers)
 
 
+def test_a_plan_made_like_another_is_the_plan_made_afresh():
+    # a tune's trials: the same samples, other settings; the earlier plan's checked samples and code
+    # fingerprint serve the next, which is the plan made from nothing; a sweep of other samples ignores it
+    import dataclasses
+
+    from uavrig.sweep.spec import ControllerVariant
+
+    first = Sweep.from_dict(SMALL)
+    other = dataclasses.replace(first, name="other", controllers=(
+        ControllerVariant(label="tuned", controller="lqr", preset="design2", settings={"R": [0.01, 0.02]}),))
+    fewer = Sweep.from_dict({**SMALL, "sampling": {**SMALL["sampling"], "samples": 2}})
+    earlier = plan(first)
+    for sweep in (other, fewer):
+        reused, fresh = plan(sweep, like=earlier), plan(sweep)
+        assert reused.tasks == fresh.tasks and reused.values == fresh.values
+        assert reused.fingerprint == fresh.fingerprint and reused.choice_keys == fresh.choice_keys
+    assert plan(other, like=earlier).values is earlier.values  # reused, not made again
+    assert plan(fewer, like=earlier).values != earlier.values
+
+
 def test_a_kept_pool_serves_sweep_after_sweep_and_starts_again_after_an_early_end(tmp_path):
     # a tune's trials: the same workers for every sweep that ran to its end (no new process), the rows
     # those of a plain run in this process; a sweep stopped early takes its workers with it

@@ -21,7 +21,7 @@ import contextlib
 import json
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -89,8 +89,13 @@ def _choice_key(spec: str) -> str:
     return cls.name or cls.__name__
 
 
-def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
+def plan(sweep: Sweep, *, check_controllers: bool = True, like: Plan | None = None) -> Plan:
     """Every task of the sweep, after checking each sample's scenario and each controller variant.
+
+    ``like``: the plan of a sweep that differs from this one in its controllers (their settings) and its
+    name at most, such as a tune's earlier trial: its samples, checked already, and its code fingerprint
+    (the same controller classes) are taken from it instead of being made again. Any other difference
+    and it is not used. The plan is the same either way.
 
     Raises:
         SweepError: a sample that is not a valid scenario (naming the sample, the key path and its
@@ -98,6 +103,39 @@ def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
 
     """
     from uavrig.registry import RegistryError
+
+    if like is not None and not _same_samples(like.sweep, sweep):
+        like = None
+    values = like.values if like is not None else _checked_values(sweep)
+    keys: list[str] = []
+    for i, variant in enumerate(sweep.controllers):
+        try:
+            keys.append(_choice_key(variant.controller))
+        except RegistryError as exc:
+            raise SweepError(f"{sweep.source}: controllers[{_index(sweep, i)}].controller: {exc}") from exc
+    if check_controllers and values:
+        _check_controllers(sweep, values[0], keys)
+    tasks = [Task(sample=k, variant=j, label=variant.label, controller=variant.controller,
+                  scenario=sample_scenario(sweep, k, vals, variant, choice_key=keys[j]), values=vals)
+             for k, vals in enumerate(values) for j, variant in enumerate(sweep.controllers)]
+    same_code = like is not None and _classes(like.sweep) == _classes(sweep)
+    fp = fingerprint(sweep, code=like.fingerprint if same_code else None)
+    return Plan(sweep=sweep, tasks=tasks, values=values, choice_keys=keys, fingerprint=fp)
+
+
+def _same_samples(a: Sweep, b: Sweep) -> bool:
+    """True when the sweeps differ in their controllers and name at most (the same samples, checked alike)."""
+    import dataclasses
+
+    return dataclasses.replace(a, controllers=(), name="") == dataclasses.replace(b, controllers=(), name="")
+
+
+def _classes(sweep: Sweep) -> list[str]:
+    return sorted({c.controller for c in sweep.controllers})
+
+
+def _checked_values(sweep: Sweep) -> list[dict[str, Any]]:
+    """The samples' values, after checking that each sample is a valid scenario (see :func:`plan`)."""
     from uavrig.scenario.schema import Scenario, ScenarioError
 
     values = sample_values(sweep)
@@ -112,18 +150,7 @@ def plan(sweep: Sweep, *, check_controllers: bool = True) -> Plan:
                 break
     if problems:
         raise SweepError("\n".join(problems))
-    keys: list[str] = []
-    for i, variant in enumerate(sweep.controllers):
-        try:
-            keys.append(_choice_key(variant.controller))
-        except RegistryError as exc:
-            raise SweepError(f"{sweep.source}: controllers[{_index(sweep, i)}].controller: {exc}") from exc
-    if check_controllers and values:
-        _check_controllers(sweep, values[0], keys)
-    tasks = [Task(sample=k, variant=j, label=variant.label, controller=variant.controller,
-                  scenario=sample_scenario(sweep, k, vals, variant, choice_key=keys[j]), values=vals)
-             for k, vals in enumerate(values) for j, variant in enumerate(sweep.controllers)]
-    return Plan(sweep=sweep, tasks=tasks, values=values, choice_keys=keys, fingerprint=fingerprint(sweep))
+    return values
 
 
 def _index(sweep: Sweep, variant: int) -> int:
@@ -159,10 +186,13 @@ def _fmt(x: Any) -> str:
 SWEEP_MODULES: tuple[str, ...] = ("uavrig.sweep.run",)
 
 
-def fingerprint(sweep: Sweep) -> dict[str, Any]:
+def fingerprint(sweep: Sweep, *, code: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """What decides the sweep's rows: ``sweep`` (the resolved base scenario, controllers, quantities,
     sampling and sample count) and ``code`` (the code the sweep and its runs import, and any controller
     plugin's files; :mod:`uavrig.results.provenance`), with ``code_files`` naming each file by a digest.
+
+    ``code``: the fingerprint of a sweep of this process with the same controller classes: its ``code``
+    and ``code_files`` are taken as they are (the modules it digested are the ones that run here).
     """
     spec = {
         "base": sweep.base,
@@ -174,6 +204,8 @@ def fingerprint(sweep: Sweep) -> dict[str, Any]:
     from uavrig.registry import load_controller_class
     from uavrig.results import provenance
 
+    if code is not None:
+        return {"sweep": provenance.digest(spec)[:16], "code": code["code"], "code_files": dict(code["code_files"])}
     classes = {name: load_controller_class(name) for name in sorted({c.controller for c in sweep.controllers})}
     modules = SWEEP_MODULES + tuple(sorted({m for cls in classes.values() for m in provenance.controller_modules(cls)}))
     files = provenance.source_files(modules)

@@ -421,9 +421,12 @@ def _recover(study: Any) -> int:
 
 
 def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend: str, workers: int | None,
-              address: str | None, pool: Any = None) -> tuple[str, Any]:
+              address: str | None, pool: Any = None, plans: list[Any] | None = None,
+              done: int | None = None) -> tuple[str, Any]:
     """Ask, run and tell one trial; returns (state name, the frozen trial). ``pool``: the local workers kept
-    from trial to trial (:class:`uavrig.sweep.WorkerPool`; none: the sweep starts its own).
+    from trial to trial (:class:`uavrig.sweep.WorkerPool`; none: the sweep starts its own). ``plans``: a
+    list holding the last trial's plan, if any (its checked samples are reused, see
+    :func:`uavrig.sweep.plan`), where this trial's is left. ``done``: the finished trials (counted if None).
 
     Raises:
         TuneInterruptedError: on Ctrl-C (the trial is marked interrupted and queued again).
@@ -434,7 +437,7 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
 
     from uavrig.sweep import SweepError, SweepInterruptedError, plan, run_sweep
 
-    study.sampler = make_sampler(tune, finished(study))
+    study.sampler = make_sampler(tune, finished(study) if done is None else done)
     trial = study.ask()
     params: dict[str, Any] = {}
     try:
@@ -448,7 +451,9 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
         out = folder / TRIALS_DIR / f"{trial.number:04d}"
         trial.set_user_attr("folder", str(out.relative_to(folder)))
         try:
-            p = plan(sweep)
+            p = plan(sweep, like=plans[-1] if plans else None)
+            if plans is not None:
+                plans[:] = [p]
         except SweepError as exc:  # the design cannot be made (e.g. a Riccati equation without a solution)
             return _fail(study, trial, str(exc).splitlines()[0])
         total = p.total
@@ -713,18 +718,22 @@ def run_tune(
             with _CTRL_C.installed(), Progress(total=target, label=f"tune {tune.name}", unit="trial",
                                                 enabled=progress, initial=min(start, target)) as bar, \
                     pool or contextlib.nullcontext():
-                while finished(study) < target:
+                plans: list[Any] = []  # the last trial's plan: its checked samples serve the next
+                done = start
+                while done < target:
                     try:
                         state, frozen = run_trial(tune, study, out, duration=duration, backend=backend,
-                                                  workers=workers, address=address, pool=pool)
+                                                  workers=workers, address=address, pool=pool, plans=plans,
+                                                  done=done)
                         _CTRL_C.check()  # the trial finished (kept), but a Ctrl-C came during it
                     except (TuneInterruptedError, KeyboardInterrupt):  # a trial left RUNNING (Ctrl-C in
                         bar.note("interrupted")  # Optuna's own calls) is queued again at the resume
                         raise TuneInterruptedError(finished(study), target) from None
                     ran += 1
+                    done = finished(study)
                     best = best_trial(study, tune)
                     info = {"best": _best_text(best, tune)} if best is not None else {}
-                    bar.update(finished(study), **info)
+                    bar.update(done, **info)
                     if on_trial is not None:
                         on_trial(state, frozen)
             best = write_best(tune, study, out)
