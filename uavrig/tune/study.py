@@ -6,7 +6,9 @@
   into ``DIR/trials/<n>/``: its rows, report and table are that sweep's (``uavrig sweep report`` reads
   them). Its objective values and constraint values come from those rows (:func:`evaluate`).
 * The trials run one after another, each sweep on ``workers`` processes (or a Ray cluster): the
-  study is then the same for the same file, whatever the number of workers. Each trial's sampler is
+  study is then the same for the same file, whatever the number of workers. The local workers are
+  started once and kept from trial to trial (:class:`uavrig.sweep.WorkerPool`; started again after a
+  pruned trial, whose runs in flight are stopped). Each trial's sampler is
   seeded from the tune's seed and the number of trials finished before it, so a resumed study asks
   for the same settings an uninterrupted one would.
 * A trial is pruned (Optuna's ``trial.report`` / ``should_prune``, state PRUNED) as soon as its rows
@@ -62,8 +64,9 @@ class _CtrlC:
     """Ctrl-C seen by this process, kept also when the KeyboardInterrupt it raised was swallowed.
 
     Python ignores an exception raised where it cannot propagate (a fork's at-fork handlers, a
-    finalizer): a Ctrl-C that lands there is lost, and the sweep's pool forks at every trial. The
-    latch remembers it, so the tune stops at its next check (a row, the end of a trial) all the same.
+    finalizer): a Ctrl-C that lands there is lost, and the trials' pool forks its workers at the first
+    trial and again after every trial stopped early (pruned). The latch remembers it, so the tune
+    stops at its next check (a row, the end of a trial) all the same.
     """
 
     def __init__(self) -> None:
@@ -213,6 +216,36 @@ def excess_failures(tune: Tune, rows: Sequence[Mapping[str, Any]], total: int) -
         allowed = math.floor((1.0 - k.bound) * total + 1e-9)
         worst = max(worst, float(failed - allowed))
     return worst
+
+
+class FailureCount:
+    """The runs that failed each ``rate >= bound`` constraint, counted as the rows arrive: at every row the
+    number :func:`excess_failures` gives for all the rows so far, without re-deriving them (a trial's
+    pruning check runs at every arriving run, on the process that waits for the workers).
+    """
+
+    def __init__(self, tune: Tune, total: int) -> None:
+        self.bounds = [(_flag_of(k.metric), math.floor((1.0 - k.bound) * total + 1e-9))
+                       for k in tune.constraints if k.metric in RATES and k.op == ">="]
+        self.failed = {flag: 0 for flag, _ in self.bounds}
+        self.rows = 0
+
+    def add(self, rows: Sequence[Mapping[str, Any]]) -> float:
+        """Count ``rows``; returns the excess failures of every row counted so far (as :func:`excess_failures`)."""
+        from uavrig.sweep.report import row_flags
+
+        for row in rows:
+            flags = row_flags(row)
+            for flag in self.failed:
+                self.failed[flag] += not flags[flag]
+        self.rows += len(rows)
+        return self.excess()
+
+    def excess(self) -> float:
+        """How many more runs failed than a bound allows (the largest; -inf without a rate constraint or rows)."""
+        if not self.bounds or not self.rows:
+            return -math.inf
+        return max(float(self.failed[flag] - allowed) for flag, allowed in self.bounds)
 
 
 def hopeless_pruner() -> Any:
@@ -388,8 +421,12 @@ def _recover(study: Any) -> int:
 
 
 def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend: str, workers: int | None,
-              address: str | None) -> tuple[str, Any]:
-    """Ask, run and tell one trial; returns (state name, the frozen trial).
+              address: str | None, pool: Any = None, plans: list[Any] | None = None,
+              done: int | None = None) -> tuple[str, Any]:
+    """Ask, run and tell one trial; returns (state name, the frozen trial). ``pool``: the local workers kept
+    from trial to trial (:class:`uavrig.sweep.WorkerPool`; none: the sweep starts its own). ``plans``: a
+    list holding the last trial's plan, if any (its checked samples are reused, see
+    :func:`uavrig.sweep.plan`), where this trial's is left. ``done``: the finished trials (counted if None).
 
     Raises:
         TuneInterruptedError: on Ctrl-C (the trial is marked interrupted and queued again).
@@ -400,7 +437,7 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
 
     from uavrig.sweep import SweepError, SweepInterruptedError, plan, run_sweep
 
-    study.sampler = make_sampler(tune, finished(study))
+    study.sampler = make_sampler(tune, finished(study) if done is None else done)
     trial = study.ask()
     params: dict[str, Any] = {}
     try:
@@ -414,18 +451,19 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
         out = folder / TRIALS_DIR / f"{trial.number:04d}"
         trial.set_user_attr("folder", str(out.relative_to(folder)))
         try:
-            p = plan(sweep)
+            p = plan(sweep, like=plans[-1] if plans else None)
+            if plans is not None:
+                plans[:] = [p]
         except SweepError as exc:  # the design cannot be made (e.g. a Riccati equation without a solution)
             return _fail(study, trial, str(exc).splitlines()[0])
-        rows: list[dict[str, Any]] = []
         total = p.total
+        failures = FailureCount(tune, total)
 
         def on_rows(new: list[dict[str, Any]]) -> None:
-            rows.extend(new)
             _CTRL_C.check()  # a Ctrl-C the pool's fork swallowed stops the sweep here
             if not tune.pruning:
                 return
-            excess = excess_failures(tune, rows, total)
+            excess = failures.add(new)  # = excess_failures(tune, rows so far, total), counted row by row
             if not math.isfinite(excess):
                 return
             if excess <= 0:
@@ -441,7 +479,7 @@ def run_trial(tune: Tune, study: Any, folder: Path, *, duration: float, backend:
         resume = (out / "sweep.json").exists()
         try:
             run_sweep(p, out, backend=backend, workers=workers, address=address, resume=resume, progress=False,
-                      on_rows=on_rows)
+                      on_rows=on_rows, pool=pool)
         except _HopelessError:
             pruned = True
         except SweepInterruptedError:
@@ -657,6 +695,7 @@ def run_tune(
     """
     from uavrig.files import check_writable, folder_lock
     from uavrig.progress import Progress
+    from uavrig.sweep.run import WorkerPool, default_workers
 
     out = Path(folder)
     check_writable(out, kinds="folder", what="tune folder")
@@ -674,20 +713,27 @@ def run_tune(
             ray_init(address, int(workers or 1))  # once for every trial (run_sweep keeps a running Ray)
         try:
             _no_tqdm_thread()  # the sweep's pool forks (cheap) only while this process has one thread
+            # the trials' local workers, started once and kept from trial to trial (again after a pruned one)
+            pool = WorkerPool(int(workers or default_workers())) if backend == "local" else None
             with _CTRL_C.installed(), Progress(total=target, label=f"tune {tune.name}", unit="trial",
-                                                enabled=progress, initial=min(start, target)) as bar:
-                while finished(study) < target:
+                                                enabled=progress, initial=min(start, target)) as bar, \
+                    pool or contextlib.nullcontext():
+                plans: list[Any] = []  # the last trial's plan: its checked samples serve the next
+                done = start
+                while done < target:
                     try:
                         state, frozen = run_trial(tune, study, out, duration=duration, backend=backend,
-                                                  workers=workers, address=address)
+                                                  workers=workers, address=address, pool=pool, plans=plans,
+                                                  done=done)
                         _CTRL_C.check()  # the trial finished (kept), but a Ctrl-C came during it
                     except (TuneInterruptedError, KeyboardInterrupt):  # a trial left RUNNING (Ctrl-C in
                         bar.note("interrupted")  # Optuna's own calls) is queued again at the resume
                         raise TuneInterruptedError(finished(study), target) from None
                     ran += 1
+                    done = finished(study)
                     best = best_trial(study, tune)
                     info = {"best": _best_text(best, tune)} if best is not None else {}
-                    bar.update(finished(study), **info)
+                    bar.update(done, **info)
                     if on_trial is not None:
                         on_trial(state, frozen)
             best = write_best(tune, study, out)
