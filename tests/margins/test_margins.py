@@ -217,3 +217,24 @@ def test_analyze_margins_of_the_robust_nmpc(capsys) -> None:
         assert set(MARGIN_KEYS) <= set(m["loops"][loop]), loop
     both = m["loops"]["both_motors"]
     assert 0 < both["delay_margin_ms"] < 1000 and both["gain_margin_db"] > 0  # the loop is stable on the lab rig
+
+
+def test_analyze_margins_refuses_what_it_cannot_analyse_and_names_what_it_took(tmp_path, capsys) -> None:
+    from uavrig.cli.app import main
+
+    assert main(["analyze", "--ctrl", "nmpc", "--margins", "--scenario", ""]) == 2  # not the ideal rig in silence
+    assert "--scenario: an empty name" in capsys.readouterr().err
+    truth = tmp_path / "truth.yaml"
+    truth.write_text("controller: nmpc\npreset: n30\nsettings: {estimator: truth}\n")
+    assert main(["analyze", "--ctrl", "nmpc", "--margins", "--settings", str(truth)]) == 2
+    assert "estimator 'truth'" in capsys.readouterr().err
+    assert main(["analyze", "--ctrl", "lqr", "--margins", "--set", "latency.motor_tau=0.03"]) == 2
+    err = capsys.readouterr().err
+    assert "--set gives rig parameters" in err and "--settings FILE" in err and err.count("\n") == 1
+    tuned = tmp_path / "r.yaml"
+    tuned.write_text("controller: lqr\npreset: robust\nsettings: {R: [0.02, 0.02]}\n")
+    assert main(["analyze", "--ctrl", "lqr", "--margins", "--settings", str(tuned), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["margins"]
+    assert m["preset"] == "robust" and m["settings"] == {"R": [0.02, 0.02]}
+    assert main(["analyze", "--ctrl", "lqr", "--margins", "--settings", str(tuned)]) == 0
+    assert "settings over the preset: R=[0.02, 0.02]" in capsys.readouterr().out

@@ -439,7 +439,11 @@ def rig_overrides(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
             merged.update(given)
             sources.append(_flags_text(flags) + " " + " ".join(text for _, text in items))
     except ParamsError as exc:
-        raise CLIError(str(exc)) from None
+        hint = ""
+        if "unknown key" in str(exc) and any(flag == "--set" for flag, _ in (getattr(args, "rig_items", None) or [])):
+            hint = (" (here --set gives rig parameters, as --param does; a controller's settings go in a "
+                    "settings file: --settings FILE)")
+        raise CLIError(f"{exc}{hint}") from None
     return merged, ", ".join(sources)
 
 

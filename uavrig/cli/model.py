@@ -191,7 +191,9 @@ def _analyze_rig(args: argparse.Namespace) -> tuple[Any, Any, float]:
     """
     from uavrig.cli.common import load_scenario_arg, scenario_with_rig
 
-    if args.scenario:
+    if args.scenario is not None:
+        if not str(args.scenario).strip():
+            raise CLIError("--scenario: an empty name (give a built-in scenario or a YAML file, or leave the flag out)")
         sc = scenario_with_rig(load_scenario_arg(args.scenario), args)
         Ts = sc.Ts if args.Ts is None else args.Ts
         return sc.params, sc, Ts
@@ -227,6 +229,7 @@ def _margins_report(args: argparse.Namespace, cls: Any, p: Params, sc: Any, lm: 
                         on_loop=lambda i: bar.update(i + 1))
     return {
         "controller": args.ctrl, "preset": preset, "law": how,
+        "settings": dict(overrides or {}),  # the settings over the preset (from --settings FILE)
         "plant": {"scenario": None if sc is None else sc.name, "source": lm.source, "Ts": lm.Ts,
                   "latency": latency or {"motor_tau": 0.0, "command_delay": 0.0, "measurement_delay": 0.0}},
         "loops": loops,
@@ -240,7 +243,10 @@ def _margins_text(report: dict[str, Any]) -> str:
             f"rig: {report['plant']['scenario'] or 'the --params rig'}, motor lag {1e3 * lat['motor_tau']:g} ms, "
             f"command delay {1e3 * lat['command_delay']:g} ms, measurement delay "
             f"{1e3 * lat['measurement_delay']:g} ms")
-    rows = [head, "", f"{'loop':<12} {'gain [dB]':>10} {'phase [deg]':>12} {'disk':>7} {'delay [ms]':>11}"]
+    rows = [head]
+    if report.get("settings"):
+        rows.append("settings over the preset: " + ", ".join(f"{k}={v}" for k, v in report["settings"].items()))
+    rows += ["", f"{'loop':<12} {'gain [dB]':>10} {'phase [deg]':>12} {'disk':>7} {'delay [ms]':>11}"]
 
     def cell(v: Any, fmt: str) -> str:
         return "inf" if v is None else format(v, fmt)

@@ -175,6 +175,9 @@ def feedback_law(cls: type, design: DesignModel, preset: str | None, overrides: 
         ctrl = build_controller(cls, design, preset=name, settings=settings)
         return name, ctrl.feedback_law(), "the design's own law (observer, integrators, gain)"
     if getattr(cls, "name", "") == "nmpc":
+        if settings.get("estimator") == "truth":
+            raise ValueError("nmpc: estimator 'truth' feeds back the true state, not the measured outputs: "
+                             "no output-feedback law at the plant input to analyse (use the EKF)")
         if cls.augmentation(settings, design).active:
             return name, nmpc_augmented_law(design, settings), (
                 "unconstrained hover gain of the augmented horizon (finite-horizon LQ with the lag, the delays, "
