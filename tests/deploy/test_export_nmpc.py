@@ -83,12 +83,15 @@ def assert_malformed_lines_are_named(example: Path) -> None:
     """A replay never stops early in silence: a malformed line is one message naming it, exit 2."""
     good = "0.1 0.05 0 0 0 0"
     for bad, what in (("0.1 0.05 0 0 0", "got \"0.1 0.05 0 0 0\""), ("0.1 0.05 0 0 0 0 7", "7"),
-                      ("0.1 0.05 0 nan 0 0", "nan"), ("0.1 0.05 0 x 0 0", "x"), ("9" * 2000, "longer than")):
-        r = subprocess.run([str(example)], input=f"# replay\n{good}\n\n{bad}\n{good}\n", capture_output=True,
-                           text=True, check=False)
+                      ("0.1 0.05 0 nan 0 0", "nan"), ("0.1 0.05 0 x 0 0", "x"), ("9" * 2000, "longer than"),
+                      ("0.1-0.05 0 0 0 0", "0.1-0.05"), ("0.1 0.05 0 0\x00 0 0", "NUL"),
+                      ("0.1 0.05 \x1b[31m 0 0 0", "?[31m")):
+        r = subprocess.run([str(example)], input=f"# replay{'-' * 3000}\n{good}\n\n{bad}\n{good}\n",
+                           capture_output=True, text=True, check=False)  # a comment of any length is skipped
         assert r.returncode == 2, (bad, r.returncode, r.stderr)
         assert r.stderr.startswith("example: line 4: ") and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert what in r.stderr and len(r.stdout.splitlines()) == 1, (r.stderr, r.stdout)  # the one sample before
+        assert "\x1b" not in r.stderr  # control characters are not echoed
 
 
 @pytest.mark.slow  # a build per set-up: 10-20 s each

@@ -29,6 +29,11 @@ int main(void)
     while ((got = uavrig_read_sample(stdin, "example", v, &line)) == 1) {
         for (i = 0; i < 2; ++i) r[i] = (uavrig_real)v[i];
         for (i = 0; i < 4; ++i) y[i] = (uavrig_real)v[2 + i];
+        for (i = 0; i < 6; ++i)
+            if (!isfinite((double)(i < 2 ? r[i] : y[i - 2]))) { /* a float build: beyond float's range */
+                fprintf(stderr, "example: line %ld: number %d (%g) is beyond uavrig_real's range\n", line, i + 1, v[i]);
+                return 2;
+            }
         if (k == 0)
             uavrig_ctrl_reset(&c, r);
         else
