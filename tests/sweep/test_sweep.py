@@ -223,6 +223,22 @@ def test_a_failing_design_is_a_row_with_its_reason(tmp_path):
     assert row["status"] == "error" and row["reason"]
 
 
+def test_a_ctrl_c_the_pool_swallowed_stops_the_sweep_at_its_next_row(tmp_path):
+    """The latch saw a Ctrl-C whose KeyboardInterrupt was lost (as in a fork's at-fork handler): the sweep
+    stops after the row in hand with SweepInterruptedError, the rows so far kept for --resume."""
+    from uavrig.sweep.run import CTRL_C, SweepInterruptedError
+
+    p = plan(Sweep.from_dict(SMALL))
+    folder = tmp_path / "out"
+
+    def swallowed(rows):
+        CTRL_C.seen = True  # what the handler records before its exception is ignored
+
+    with pytest.raises(SweepInterruptedError) as err:
+        run_sweep(p, folder, workers=1, progress=False, on_rows=swallowed)
+    assert 0 < err.value.done < p.total and len(store.read_rows(folder)) == err.value.done
+
+
 def test_resume_runs_only_what_is_missing_and_skips_a_torn_line(small_run, tmp_path, monkeypatch):
     from uavrig import progress
 

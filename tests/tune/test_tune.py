@@ -387,17 +387,19 @@ def test_a_ctrl_c_swallowed_where_python_ignores_exceptions_still_stops_the_tune
     import os
     import signal
 
-    from uavrig.tune.study import _CtrlC
+    from uavrig.sweep.run import CtrlCLatch
 
-    latch = _CtrlC()
+    latch = CtrlCLatch()
     with latch.installed():
         try:  # the KeyboardInterrupt the handler raises, swallowed as a finalizer would
             os.kill(os.getpid(), signal.SIGINT)
         except KeyboardInterrupt:
             pass
         assert latch.seen
-        with pytest.raises(KeyboardInterrupt):
-            latch.check()
+        with latch.installed():  # installed again inside (a tune's sweep): what it saw is kept
+            with pytest.raises(KeyboardInterrupt):
+                latch.check()
+        assert signal.getsignal(signal.SIGINT) is latch  # the outer block still has it
     assert signal.getsignal(signal.SIGINT) is not latch  # the previous handler is back
 
 

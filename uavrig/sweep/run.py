@@ -510,6 +510,55 @@ def prepare_folder(p: Plan, folder: Path, *, resume: bool) -> set[tuple[int, str
             if r.get("controller") in labels and int(r.get("sample", -1)) < len(p.values)}
 
 
+class CtrlCLatch:
+    """Ctrl-C seen by this process, kept also when the KeyboardInterrupt it raised was swallowed.
+
+    Python ignores an exception raised where it cannot propagate (a fork's at-fork handlers, a
+    finalizer): a Ctrl-C that lands there is lost, and a sweep's pool forks its workers as it starts
+    (a tune's again after every trial stopped early). The latch remembers it, so the sweep (or the
+    tune) stops at its next check, a row, all the same. Installing it again inside an installed block
+    (a tune's sweeps) keeps what it has seen.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self._previous: Any = None
+        self._depth = 0
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        """The SIGINT handler: remember it, then raise KeyboardInterrupt as Python's own handler does."""
+        self.seen = True
+        raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[CtrlCLatch]:
+        """The latch as the SIGINT handler while the block runs (the main thread only: else a no-op)."""
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        if self._depth == 0:
+            self.seen, self._previous = False, signal.signal(signal.SIGINT, self)
+        self._depth += 1
+        try:
+            yield self
+        finally:
+            self._depth -= 1
+            if self._depth == 0:
+                signal.signal(signal.SIGINT, self._previous)
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt when a Ctrl-C was seen (and perhaps swallowed) since installed."""
+        if self.seen:
+            raise KeyboardInterrupt
+
+
+#: The process's latch: :func:`run_sweep` installs it, and a tune around its sweeps.
+CTRL_C = CtrlCLatch()
+
+
 def run_sweep(
     p: Plan,
     folder: str | Path,
@@ -539,7 +588,7 @@ def run_sweep(
     out = Path(folder)
     check_writable(out, kinds="folder", what="sweep folder")
     n_workers = pool.workers if pool is not None and backend == "local" else int(workers or default_workers())
-    with folder_lock(out, what="sweep folder"):
+    with folder_lock(out, what="sweep folder"), CTRL_C.installed():
         done = prepare_folder(p, out, resume=resume)
         todo = [t for t in p.tasks if (t.sample, t.label) not in done]
         t0 = time.perf_counter()
@@ -556,6 +605,7 @@ def run_sweep(
                         writer.write(rows)
                         ran += len(rows)
                         bar.update(len(done) + ran)
+                        CTRL_C.check()  # a Ctrl-C the pool's fork swallowed stops the sweep here
                         if on_rows is not None:
                             on_rows(rows)
                 except KeyboardInterrupt:
@@ -570,4 +620,4 @@ def run_sweep(
 
 
 __all__ = ["plan", "Plan", "run_sweep", "Outcome", "SweepInterruptedError", "fingerprint", "BACKENDS", "execute",
-           "default_workers", "WorkerPool"]
+           "default_workers", "WorkerPool", "CtrlCLatch", "CTRL_C"]

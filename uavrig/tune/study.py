@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from uavrig.errors import InterruptError, RunError
+from uavrig.sweep.run import CTRL_C
 from uavrig.tune.spec import FAILURE_TERMS, RATES, Constraint, Tune, describe_tune, trial_settings
 
 STUDY_DB = "study.db"
@@ -60,45 +61,8 @@ class TuneInterruptedError(InterruptError):
         self.total = total
 
 
-class _CtrlC:
-    """Ctrl-C seen by this process, kept also when the KeyboardInterrupt it raised was swallowed.
-
-    Python ignores an exception raised where it cannot propagate (a fork's at-fork handlers, a
-    finalizer): a Ctrl-C that lands there is lost, and the trials' pool forks its workers at the first
-    trial and again after every trial stopped early (pruned). The latch remembers it, so the tune
-    stops at its next check (a row, the end of a trial) all the same.
-    """
-
-    def __init__(self) -> None:
-        self.seen = False
-        self._previous: Any = None
-
-    def __call__(self, signum: int, frame: Any) -> None:
-        self.seen = True
-        raise KeyboardInterrupt
-
-    @contextlib.contextmanager
-    def installed(self) -> Any:
-        """The latch as the SIGINT handler while the block runs (the main thread only: else a no-op)."""
-        import signal
-        import threading
-
-        if threading.current_thread() is not threading.main_thread():
-            yield self
-            return
-        self.seen, self._previous = False, signal.signal(signal.SIGINT, self)
-        try:
-            yield self
-        finally:
-            signal.signal(signal.SIGINT, self._previous)
-
-    def check(self) -> None:
-        """Raise KeyboardInterrupt when a Ctrl-C was seen (and perhaps swallowed) since installed."""
-        if self.seen:
-            raise KeyboardInterrupt
-
-
-_CTRL_C = _CtrlC()
+#: The process's Ctrl-C latch (:class:`uavrig.sweep.run.CtrlCLatch`), shared with the sweeps a tune runs.
+_CTRL_C = CTRL_C
 
 
 class _HopelessError(RunError):
