@@ -300,12 +300,7 @@ class LinearController(Controller):
         d = self.linear_design
         law = self.law
         return {
-            "controller": self.name,
-            "preset": self.preset,
-            "Ts": float(self.design.Ts),
-            "state_order": list(coords.STATE_NAMES),
-            "input_order": list(coords.INPUT_NAMES),
-            "output_order": list(coords.OUTPUT_NAMES),
+            **self._export_head(),
             "x_e": d.x_e.tolist(),
             "u_e": d.u_e.tolist(),
             "A_d": d.A_d.tolist(),
@@ -314,27 +309,28 @@ class LinearController(Controller):
             "K": d.K.tolist(),
             "L": d.L.tolist(),
             "M_current": law.current_gain.tolist(),
-            "a1": d.a1,
-            "thrust_max": d.thrust_max,
-            "anti_windup": law.anti_windup,
-            "observer_init": law.observer_init,
-            "observer_form": law.observer_form,
-            "law": list(EXPORTED_LAW),
+            **self._export_tail(EXPORTED_LAW),
         }
+
+    def _export_head(self) -> dict[str, Any]:
+        """The first entries of every export: what it is and the order of its vectors."""
+        return {"controller": self.name, "preset": self.preset, "Ts": float(self.design.Ts),
+                "state_order": list(coords.STATE_NAMES), "input_order": list(coords.INPUT_NAMES),
+                "output_order": list(coords.OUTPUT_NAMES)}
+
+    def _export_tail(self, lines: Sequence[str]) -> dict[str, Any]:
+        """The last entries of every export: the motors, the options and the law's text."""
+        d, law = self.linear_design, self.law
+        return {"a1": d.a1, "thrust_max": d.thrust_max, "anti_windup": law.anti_windup,
+                "observer_init": law.observer_init, "observer_form": law.observer_form, "law": list(lines)}
 
     def _export_latency(self) -> dict[str, Any]:
         """:meth:`export` of a design with latency: the law :data:`EXPORTED_LATENCY_LAW` on its latency model."""
         d = self.linear_design
-        law = self.law
         mdl = d.model
         m = coords.NU
         return {
-            "controller": self.name,
-            "preset": self.preset,
-            "Ts": float(self.design.Ts),
-            "state_order": list(coords.STATE_NAMES),
-            "input_order": list(coords.INPUT_NAMES),
-            "output_order": list(coords.OUTPUT_NAMES),
+            **self._export_head(),
             "latency": dataclasses.asdict(mdl.latency),
             "n_xi": int(mdl.n_xi),
             "n_past": int(mdl.n_z - mdl.n_xi),
@@ -346,14 +342,9 @@ class LinearController(Controller):
             "C_d": mdl.C.tolist(),
             "K": d.K.tolist(),
             "L": d.L.tolist(),
-            "M_current": law.current_gain.tolist(),
+            "M_current": self.law.current_gain.tolist(),
             "P_now": mdl.P_now.tolist(),
-            "a1": d.a1,
-            "thrust_max": d.thrust_max,
-            "anti_windup": law.anti_windup,
-            "observer_init": law.observer_init,
-            "observer_form": law.observer_form,
-            "law": list(EXPORTED_LATENCY_LAW),
+            **self._export_tail(EXPORTED_LATENCY_LAW),
         }
 
     def reset(self, reference: Reference) -> None:
