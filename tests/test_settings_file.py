@@ -90,3 +90,11 @@ def test_sim_says_which_settings_it_took_over_the_preset(tmp_path, best, capsys)
                     "R=[0.02,0.03], Q=[1,2,3,4,5,6,7,8,9,10]"]
     assert main(["sim", str(short), "--ctrl", "lqr", "--out", str(tmp_path / "plain")]) == 0
     assert "settings over the preset" not in capsys.readouterr().out
+
+
+def test_a_bad_value_in_a_settings_file_names_the_file(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller: lqr\npreset: robust\nsettings: {R: [1, -2]}\n")
+    assert main(["sim", "scenario3", "--ctrl", "lqr", "--settings", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert f"(preset 'robust', --settings {bad}): lqr: setting 'R'" in err and err.count("\n") == 1

@@ -181,6 +181,7 @@ def run(
     preset: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     progress: bool = False,
+    overrides_from: str = "--set / overrides",
 ) -> RunResult:
     """Run a scenario in closed loop with a controller.
 
@@ -191,6 +192,7 @@ def run(
             controller's default preset.
         overrides: Settings replacing the preset's (applied over the scenario's settings, if any).
         progress: Show a progress line on stderr.
+        overrides_from: Where the overrides came from, as a refusal of them names it.
 
     Returns:
         The run's result with metrics; check ``result.complete`` / ``result.metrics["diverged"]``; a
@@ -210,7 +212,7 @@ def run(
         if key is not None:
             sources.append(f"{sc.source}: controllers.{key}.settings")
         if overrides:
-            sources.append("--set / overrides")
+            sources.append(overrides_from)
         label = f"controller '{name}'" + (f" ({', '.join(sources)})" if sources else "")
         return ControllerSetupError(f"{label}: {exc}")
 

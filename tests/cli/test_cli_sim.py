@@ -79,7 +79,7 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--preset", "hard"]) == 2
     assert "no preset 'hard'; presets: soft, firm" in capsys.readouterr().err
     assert main(["sim", str(short), "--ctrl", f"{TOY}:TruthLQR", "--set", "gain=3"]) == 2
-    assert "controller 'truth-lqr' (preset 'soft', --set / overrides): unknown setting(s) ['gain']" \
+    assert "controller 'truth-lqr' (preset 'soft', --set): unknown setting(s) ['gain']" \
         in capsys.readouterr().err
     assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=[1, 2"]) == 2
     err = capsys.readouterr().err
@@ -87,7 +87,7 @@ def test_user_errors_exit_2(short: Path, capsys: pytest.CaptureFixture[str]) -> 
     # a design that fails inside the library (slycot's multi-line error) is one line too, naming the controller
     assert main(["sim", str(short), "--ctrl", "lqr", "--set", "Q=0"]) == 2
     err = capsys.readouterr().err
-    assert "controller 'lqr' (preset 'design2', --set / overrides): lqr: Riccati equation has no stabilising" in err
+    assert "controller 'lqr' (preset 'design2', --set): lqr: Riccati equation has no stabilising" in err
     assert err.count("\n") == 1
 
 

@@ -123,8 +123,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 from uavrig.scenario.schema import with_shaping
 
                 sc = with_shaping(sc, args.shaping)
+            given = [f"--settings {args.settings_file}"] if getattr(args, "settings_file", None) else []
             result = run(sc, args.ctrl, preset=preset, overrides=overrides or None,
-                         progress=tty and not args.quiet and not args.json)
+                         progress=tty and not args.quiet and not args.json,
+                         overrides_from=" and ".join(given + (["--set"] if args.settings else [])) or "--set")
         except InputError as exc:  # a bad scenario, controller name, parameter or setting
             hint = rig_parameter_hint(overrides)
             raise CLIError(f"{exc}" + (f" ({hint})" if hint else "")) from exc
