@@ -123,3 +123,12 @@ def test_the_example_names_a_malformed_line(libs):
     from test_export_nmpc import assert_malformed_lines_are_named  # the same folder: one check of both examples
 
     assert_malformed_lines_are_named(libs["lqr"] / "example")
+
+
+def test_c_library_reproduces_a_lag_only_design(tmp_path):
+    """A motor lag and no delay: the latency law with no command in flight (UAVRIG_CTRL_NP 0)."""
+    lib = build(tmp_path, "lqr", "design1", extra=("--set", "latency={motor_tau: 0.04}"))
+    assert "#define UAVRIG_CTRL_NP 0" in (lib / "uavrig_ctrl_dims.h").read_text()
+    lagging = noisy("scenario3").replace(actuators={"motor_tau": 0.04})
+    result = sim.run(lagging, "lqr", preset="design1", overrides={"latency": {"motor_tau": 0.04}})
+    np.testing.assert_allclose(replay(lib, result)[:, :2], result.u_cmd, rtol=0, atol=1e-9)  # round-off, as above
