@@ -124,7 +124,7 @@ def nmpc_augmented_law(design: DesignModel, settings: Mapping[str, Any]) -> Feed
     try:
         aug, ekf, ocp = ctrl.aug, ctrl.ekf, ctrl.ocp
         assert aug is not None
-        update_fn, predict_fn, x0_fn = ekf.graphs
+        _, predict_fn, x0_fn = ekf.graphs  # update, predict, the OCP's first state
         p = list(ekf.param_args)
         u_h = np.asarray(design.u_e, float)
         xe = ekf.initial_state(np.zeros(4))
