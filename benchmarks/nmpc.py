@@ -11,6 +11,7 @@ failures and overruns, closed-loop final error, peak commanded thrust, and the s
     python benchmarks/nmpc.py --repeat 3 --baseline-steps 100
     python benchmarks/nmpc.py --compare        # NMPC / LQR / pole placement and the NMPC presets (no timing)
     python benchmarks/nmpc.py --presets robust --json   # the robust preset against IPOPT on its own problem
+    python benchmarks/nmpc.py --baseline-stage explicit  # n30's IPOPT baseline with the explicit-solve stage
 
 Compiled artifacts come from the cache (see uavrig/nmpc/cache.py); a preset whose artifact is not
 there yet is built first (the build time is reported, not counted in the solve times).
@@ -211,6 +212,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs of ours for the first preset (pooled)")
     ap.add_argument("--baseline-steps", type=int, default=None, help="run the baseline for this many samples only")
     ap.add_argument("--no-baseline", action="store_true", help="skip the IPOPT baseline")
+    ap.add_argument("--baseline-stage", default="thesis", choices=("thesis", "explicit"),
+                    help="the baseline's stage for the thesis's presets: discrete_model's symbolic solve (thesis, "
+                         "the default) or the model's explicit Cholesky solve, as the robust problem's (explicit)")
     ap.add_argument("--input-set", default=None, choices=("box", "motors"),
                     help="override the presets' input set (default: each preset's own)")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -250,7 +254,10 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_baseline:
         # the same problem as the first preset's (its model, additions, weights, bounds), solved by IPOPT
         print(f"[nmpc] baseline {base_key} ...", file=log, flush=True)
-        b = summarize(base_key, closed_loop(args.scenario, BASELINE, main_preset, overrides, args.baseline_steps))
+        base_overrides = dict(overrides)
+        if args.baseline_stage != "thesis":
+            base_overrides["baseline_stage"] = args.baseline_stage
+        b = summarize(base_key, closed_loop(args.scenario, BASELINE, main_preset, base_overrides, args.baseline_steps))
         rows[base_key] = stats([b])
         if args.baseline_steps is not None:
             note = f"baseline ran the first {b.steps} samples only (its final error is not comparable)"
@@ -260,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_1_5_15min": {"start": list(load_start), "end": list(os.getloadavg())},
         "steal_s": None if steal_start is None else (steal_seconds() or 0.0) - steal_start,
         "input_set": args.input_set or "preset",
+        "baseline_stage": args.baseline_stage,
         "timed_preset": main_preset,
         "machine": machine(),
         "build_or_load_s": builds,

@@ -18,7 +18,7 @@ import numpy as np
 from uavrig.controllers.nmpc import NMPCController
 
 from uavrig.controller import DesignModel
-from uavrig.nmpc.ocp import NV, NX, OCP
+from uavrig.nmpc.ocp import NV, NX, OCP, stage_function
 
 
 class IpoptOCP:
@@ -28,9 +28,16 @@ class IpoptOCP:
     with no memory of the previous step would.
     """
 
-    def __init__(self, ocp: OCP, *, ipopt_options: dict[str, Any] | None = None) -> None:
+    def __init__(self, ocp: OCP, *, ipopt_options: dict[str, Any] | None = None, stage: str = "thesis") -> None:
         self.ocp = ocp
         N, s = ocp.N, ocp.s
+        F = ocp.F
+        if stage == "explicit" and ocp.aug is None:
+            # the same discretization with the model's explicit Cholesky solve (model_jacobian), as the
+            # augmented OCP's stage is written: the same solution, a smaller graph for IPOPT to differentiate
+            F = stage_function(ocp.params, s.Ts, s.substeps, ocp.G).slice("F", [0, 1], [0])
+        elif stage not in ("thesis", "explicit"):
+            raise ValueError(f"baseline stage must be 'thesis' or 'explicit', got {stage!r}")
         nx = ocp.nx
         opti = ca.Opti()
         X = opti.variable(nx, N + 1)
@@ -48,7 +55,7 @@ class IpoptOCP:
                 J += (s.gamma if k == N else 1.0) * ca.bilin(Qm, e, e)
                 if k < N:
                     J += ca.bilin(Rv, V[:, k], V[:, k])
-                    opti.subject_to(X[:, k + 1] == ocp.F(X[:, k], V[:, k]))
+                    opti.subject_to(X[:, k + 1] == F(X[:, k], V[:, k]))
         else:  # the model's additions: the OCP's own stage and its cost 0.5 (w - w_ref)' H (w - w_ref)
             w = ca.vertcat(*[ca.vertcat(X[:, k], V[:, k]) for k in range(N)], X[:, N])
             e = w - self.w_ref
@@ -97,7 +104,9 @@ class IpoptBaselineController(NMPCController):
     the thesis's code did; same model, discretization, bounds, estimator and fallback logic as
     :class:`NMPCController`. Not registered as a plugin (``benchmarks/nmpc_baseline.py:IpoptBaselineController``).
     Its default time budget is unlimited (``budget_fraction`` 1e9) so that the pure solve times are
-    measured; IPOPT's iteration count is logged as ``iterations``.
+    measured; IPOPT's iteration count is logged as ``iterations``. ``baseline_stage: explicit`` writes the
+    thesis's presets' stage with the model's explicit Cholesky solve instead of ``discrete_model``'s
+    symbolic one (the same solution; see docs/nmpc.md).
     """
 
     name: ClassVar[str] = "nmpc-ipopt-baseline"
@@ -106,8 +115,18 @@ class IpoptBaselineController(NMPCController):
 
     def __init__(self, design: DesignModel, settings: Mapping[str, Any]) -> None:
         settings = {"budget_fraction": 1e9, "compile": False, **dict(settings)}
+        stage = str(settings.pop("baseline_stage", "thesis"))
         super().__init__(design, settings)
-        self.baseline = IpoptOCP(self.ocp)
+        self.baseline = IpoptOCP(self.ocp, stage=stage)
+
+    @classmethod
+    def check_settings(cls, settings: Mapping[str, Any], *, Ts: float) -> None:
+        """The NMPC's check, with the baseline's own ``baseline_stage`` ("thesis" or "explicit") taken out."""
+        settings = dict(settings)
+        stage = settings.pop("baseline_stage", "thesis")
+        if stage not in ("thesis", "explicit"):
+            raise ValueError(f"nmpc-ipopt-baseline: baseline_stage must be 'thesis' or 'explicit', got {stage!r}")
+        super().check_settings(settings, Ts=Ts)
 
     def _solve(
         self, x0: Any, r: np.ndarray, guess: Any, data: tuple[Any, ...]
