@@ -631,3 +631,17 @@ def test_qp_snapshot_copies_the_qp_of_the_direct_path(design: DesignModel, param
     np.testing.assert_array_equal(snap["A"], d.A)
     snap["A"][:] = 0.0  # a copy: the shim's own buffer is untouched
     assert np.any(d.A != 0.0)
+
+
+def test_the_baselines_explicit_stage_is_the_same_problem(params: Params, ipopt_baseline: ModuleType) -> None:
+    """benchmarks/nmpc.py --baseline-stage explicit: the model's explicit-solve stage in IPOPT's OCP gives the
+    thesis stage's solution (1e-8: two IPOPT runs to tol 1e-10 on the same problem; measured 1e-13)."""
+    ocp = OCP(params, OCPSettings(N=4))
+    x0, r = _kkt_case(ocp)
+    opts = {"ipopt.tol": 1e-10}
+    ok1, w1, _, _ = ipopt_baseline.IpoptOCP(ocp, ipopt_options=opts).solve(x0, r)
+    ok2, w2, _, _ = ipopt_baseline.IpoptOCP(ocp, ipopt_options=opts, stage="explicit").solve(x0, r)
+    assert ok1 and ok2
+    np.testing.assert_allclose(w2, w1, rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match="baseline stage"):
+        ipopt_baseline.IpoptOCP(ocp, stage="fast")
